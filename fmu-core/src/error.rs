@@ -1,0 +1,102 @@
+//! Typed errors of the models and the integrators. The FMU layer maps each of them to an FMI
+//! status in one place (`fmu-export`'s `error.rs`).
+
+use thiserror::Error;
+
+/// A model refused to evaluate: the state or the parameters are not physical.
+#[derive(Debug, Clone, Copy, PartialEq, Error)]
+pub enum ModelError {
+    /// A spring section length xi (m) is zero or negative: the link has collapsed.
+    #[error("spring section xi[{link}] = {value} m is not positive: the link spring has collapsed (non-physical state)")]
+    NonPhysicalLength {
+        /// 1-based link number.
+        link: usize,
+        /// The offending length in m.
+        value: f64,
+    },
+    /// The mass matrix lost positive definiteness (non-physical parameters or state).
+    #[error("the mass matrix is not positive definite")]
+    MassMatrixNotPositiveDefinite,
+    /// A state, input or result is NaN or infinite.
+    #[error("non-finite value in {what}")]
+    NonFinite {
+        /// What was not finite.
+        what: &'static str,
+    },
+    /// A parameter is out of its physical range.
+    #[error("parameter {name} = {value} is invalid: {reason}")]
+    InvalidParameter {
+        /// Parameter name as in the FMU interface.
+        name: &'static str,
+        /// Its value.
+        value: f64,
+        /// What is required.
+        reason: &'static str,
+    },
+    /// An iterative solve (static equilibrium) did not converge.
+    #[error("{what} did not converge in {iterations} iterations (residual {residual})")]
+    NoConvergence {
+        /// What was being solved.
+        what: &'static str,
+        /// Iterations taken.
+        iterations: u32,
+        /// Final residual norm.
+        residual: f64,
+    },
+}
+
+/// An integrator could not reach the requested time.
+#[derive(Debug, Clone, Copy, PartialEq, Error)]
+pub enum IntegratorError {
+    /// The step size fell below what double precision resolves at time t.
+    #[error("step size {h} s underflowed at t = {t} s: the problem is too stiff or the tolerance too tight")]
+    StepSizeTooSmall {
+        /// Time in s of the last accepted state.
+        t: f64,
+        /// The step size that was too small, in s.
+        h: f64,
+    },
+    /// The maximum number of internal steps of one call was reached.
+    #[error("maximum number of steps ({max_steps}) reached at t = {t} s: raise max_steps or loosen the tolerance")]
+    MaxStepsExceeded {
+        /// Time in s of the last accepted state.
+        t: f64,
+        /// The limit.
+        max_steps: u64,
+    },
+    /// The model refused a state even at the smallest step.
+    #[error("at t = {t} s: {source}")]
+    Model {
+        /// Time in s of the last accepted state.
+        t: f64,
+        /// The model's reason.
+        source: ModelError,
+    },
+    /// Settings that cannot be used.
+    #[error("invalid integrator settings: {reason}")]
+    InvalidSettings {
+        /// What is wrong.
+        reason: &'static str,
+    },
+    /// The target time is behind the current time or not finite.
+    #[error("cannot integrate from t = {t} s to t_end = {t_end} s")]
+    InvalidTarget {
+        /// Current time in s.
+        t: f64,
+        /// Requested time in s.
+        t_end: f64,
+    },
+}
+
+impl IntegratorError {
+    /// Time of the last accepted state, where the error carries one.
+    pub fn last_successful_time(&self) -> Option<f64> {
+        match *self {
+            IntegratorError::StepSizeTooSmall { t, .. }
+            | IntegratorError::MaxStepsExceeded { t, .. }
+            | IntegratorError::Model { t, .. }
+            | IntegratorError::InvalidTarget { t, .. } => Some(t),
+            IntegratorError::InvalidSettings { .. } => None,
+        }
+    }
+}

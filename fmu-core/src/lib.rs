@@ -1,0 +1,22 @@
+//! # fmu-core: exoskeleton models and ODE steppers
+//!
+//! The physics of the project, with no knowledge of FMI:
+//! - [`passive_exo5`]: the planar passive exoskeleton of seed 000 (MODEL.md §1), with its
+//!   equations of motion ([`passive_exo5::dynamics`]), inverse dynamics, static equilibrium of the
+//!   link springs, energies and drawing points, and the reference single-support motion;
+//! - [`ode`]: steppers that land exactly on a requested time: adaptive Dormand–Prince 5(4) and
+//!   Bogacki–Shampine 3(2), fixed-step RK4;
+//! - [`sim`]: the neutral variable table and [`sim::Simulation`] interface an exporter drives.
+//!
+//! Units are SI throughout (m, kg, s, rad, N, N·m, J); every public physical quantity states its
+//! unit and frame in its doc comment. The frame is planar and sagittal: x forward (walking
+//! direction), y up, gravity along −y.
+
+#![warn(missing_docs)]
+
+pub mod error;
+pub mod ode;
+pub mod passive_exo5;
+pub mod sim;
+
+pub use error::{IntegratorError, ModelError};

@@ -1,0 +1,1003 @@
+//! ODE steppers that land exactly on a requested stop time.
+//!
+//! Two kinds of stepper share one interface, [`Stepper::advance_to`]:
+//! - [`AdaptiveStepper`]: an embedded explicit Runge–Kutta pair with error control
+//!   (Dormand–Prince 5(4) or Bogacki–Shampine 3(2), both FSAL), relative and absolute tolerance,
+//!   a maximum step, a maximum step count per call, and a typed error when the step size
+//!   underflows;
+//! - [`Rk4Stepper`]: the classical fixed-step fourth-order Runge–Kutta method.
+//!
+//! A stepper owns the state `x(t)` and moves it to `t_end` exactly: the last internal step is
+//! shortened so that `t == t_end` bit for bit afterwards (`t` is assigned, never accumulated).
+//! No method allocates: states are fixed-size nalgebra vectors and the stage buffers live in
+//! the stepper.
+
+use nalgebra::SVector;
+
+use crate::error::{IntegratorError, ModelError};
+
+/// A first-order system `x' = f(t, x)` of fixed dimension `N`.
+pub trait OdeSystem<const N: usize> {
+    /// Writes `f(t, x)` into `dx`. Must not allocate. Returns a [`ModelError`] for a state that
+    /// is not physical (for example a collapsed spring), never a silent continuation.
+    fn rhs(
+        &mut self,
+        t: f64,
+        x: &SVector<f64, N>,
+        dx: &mut SVector<f64, N>,
+    ) -> Result<(), ModelError>;
+}
+
+/// Counters a caller can read after (or between) calls of [`Stepper::advance_to`]. They are
+/// cumulative over the life of the stepper until [`Stats::reset`].
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub struct Stats {
+    /// Accepted internal steps.
+    pub accepted: u64,
+    /// Rejected internal steps (error estimate above tolerance, or a stage state that was not
+    /// physical).
+    pub rejected: u64,
+    /// Right-hand-side evaluations.
+    pub rhs_evals: u64,
+}
+
+impl Stats {
+    /// Sets every counter to zero.
+    pub fn reset(&mut self) {
+        *self = Stats::default();
+    }
+}
+
+/// The common interface of all steppers.
+pub trait Stepper<const N: usize> {
+    /// Current time in s.
+    fn t(&self) -> f64;
+    /// Current state.
+    fn x(&self) -> &SVector<f64, N>;
+    /// Replaces time and state, and forgets everything derived from the old state (the FSAL
+    /// stage). Call it when the state or the right-hand side changes discontinuously, for
+    /// example when an input changes.
+    fn reset_to(&mut self, t: f64, x: SVector<f64, N>);
+    /// Forgets the cached FSAL stage (the right-hand side changed, e.g. new inputs) but keeps the
+    /// step-size history.
+    fn invalidate_rhs_cache(&mut self);
+    /// Integrates from `t()` to exactly `t_end`. On error the stepper is left at the last accepted
+    /// state (`t()` is the last successful time).
+    fn advance_to<S: OdeSystem<N>>(
+        &mut self,
+        sys: &mut S,
+        t_end: f64,
+    ) -> Result<(), IntegratorError>;
+    /// Step statistics.
+    fn stats(&self) -> &Stats;
+}
+
+/// Butcher tableau of an explicit embedded pair with at most 7 stages.
+#[derive(Debug)]
+pub struct Tableau {
+    /// Name used in logs, e.g. "Dormand-Prince 5(4)".
+    pub name: &'static str,
+    /// Number of stages.
+    pub stages: usize,
+    /// Strictly lower-triangular coefficient matrix.
+    pub a: [[f64; 7]; 7],
+    /// Weights of the propagated solution.
+    pub b: [f64; 7],
+    /// Weights of the error estimate: b − b̂.
+    pub e: [f64; 7],
+    /// Nodes.
+    pub c: [f64; 7],
+    /// Order of the propagated solution.
+    pub order: u32,
+    /// Order of the embedded solution (the error estimate is O(h^(embedded_order+1))).
+    pub embedded_order: u32,
+    /// First same as last: the last stage is f(t + h, x_new).
+    pub fsal: bool,
+}
+
+/// Dormand–Prince 5(4) (Hairer, Nørsett, Wanner, Solving ODE I, Table 5.2), FSAL, 7 stages,
+/// 6 new right-hand-side evaluations per accepted step.
+pub static DOPRI5: Tableau = Tableau {
+    name: "Dormand-Prince 5(4)",
+    stages: 7,
+    a: [
+        [0.0; 7],
+        [1.0 / 5.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0],
+        [3.0 / 40.0, 9.0 / 40.0, 0.0, 0.0, 0.0, 0.0, 0.0],
+        [44.0 / 45.0, -56.0 / 15.0, 32.0 / 9.0, 0.0, 0.0, 0.0, 0.0],
+        [
+            19372.0 / 6561.0,
+            -25360.0 / 2187.0,
+            64448.0 / 6561.0,
+            -212.0 / 729.0,
+            0.0,
+            0.0,
+            0.0,
+        ],
+        [
+            9017.0 / 3168.0,
+            -355.0 / 33.0,
+            46732.0 / 5247.0,
+            49.0 / 176.0,
+            -5103.0 / 18656.0,
+            0.0,
+            0.0,
+        ],
+        [
+            35.0 / 384.0,
+            0.0,
+            500.0 / 1113.0,
+            125.0 / 192.0,
+            -2187.0 / 6784.0,
+            11.0 / 84.0,
+            0.0,
+        ],
+    ],
+    b: [
+        35.0 / 384.0,
+        0.0,
+        500.0 / 1113.0,
+        125.0 / 192.0,
+        -2187.0 / 6784.0,
+        11.0 / 84.0,
+        0.0,
+    ],
+    e: [
+        35.0 / 384.0 - 5179.0 / 57600.0,
+        0.0,
+        500.0 / 1113.0 - 7571.0 / 16695.0,
+        125.0 / 192.0 - 393.0 / 640.0,
+        -2187.0 / 6784.0 + 92097.0 / 339200.0,
+        11.0 / 84.0 - 187.0 / 2100.0,
+        -1.0 / 40.0,
+    ],
+    c: [0.0, 1.0 / 5.0, 3.0 / 10.0, 4.0 / 5.0, 8.0 / 9.0, 1.0, 1.0],
+    order: 5,
+    embedded_order: 4,
+    fsal: true,
+};
+
+/// Bogacki–Shampine 3(2), FSAL, 4 stages, 3 new right-hand-side evaluations per accepted step.
+/// Cheaper than [`DOPRI5`] at loose and moderate tolerances.
+pub static BS32: Tableau = Tableau {
+    name: "Bogacki-Shampine 3(2)",
+    stages: 4,
+    a: [
+        [0.0; 7],
+        [1.0 / 2.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0],
+        [0.0, 3.0 / 4.0, 0.0, 0.0, 0.0, 0.0, 0.0],
+        [2.0 / 9.0, 1.0 / 3.0, 4.0 / 9.0, 0.0, 0.0, 0.0, 0.0],
+        [0.0; 7],
+        [0.0; 7],
+        [0.0; 7],
+    ],
+    b: [2.0 / 9.0, 1.0 / 3.0, 4.0 / 9.0, 0.0, 0.0, 0.0, 0.0],
+    e: [
+        2.0 / 9.0 - 7.0 / 24.0,
+        1.0 / 3.0 - 1.0 / 4.0,
+        4.0 / 9.0 - 1.0 / 3.0,
+        -1.0 / 8.0,
+        0.0,
+        0.0,
+        0.0,
+    ],
+    c: [0.0, 1.0 / 2.0, 3.0 / 4.0, 1.0, 0.0, 0.0, 0.0],
+    order: 3,
+    embedded_order: 2,
+    fsal: true,
+};
+
+/// Settings of the adaptive stepper.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct AdaptiveSettings {
+    /// Relative tolerance (1).
+    pub rtol: f64,
+    /// Absolute tolerance, in the units of each state component.
+    pub atol: f64,
+    /// Largest internal step in s (`f64::INFINITY` for none).
+    pub max_step: f64,
+    /// Largest number of internal steps (accepted + rejected) in one call of `advance_to`.
+    pub max_steps: u64,
+}
+
+impl Default for AdaptiveSettings {
+    fn default() -> Self {
+        AdaptiveSettings {
+            rtol: 1e-6,
+            atol: 1e-9,
+            max_step: f64::INFINITY,
+            max_steps: 100_000,
+        }
+    }
+}
+
+impl AdaptiveSettings {
+    /// Checks that the settings can be used: tolerances positive and finite, max_step positive,
+    /// max_steps at least 1.
+    pub fn validate(&self) -> Result<(), IntegratorError> {
+        let bad = |reason| Err(IntegratorError::InvalidSettings { reason });
+        if !(self.rtol.is_finite() && self.rtol > 0.0) {
+            return bad("rtol must be positive and finite");
+        }
+        if !(self.atol.is_finite() && self.atol > 0.0) {
+            return bad("atol must be positive and finite");
+        }
+        if !(self.max_step > 0.0) {
+            return bad("max_step must be positive");
+        }
+        if self.max_steps == 0 {
+            return bad("max_steps must be at least 1");
+        }
+        Ok(())
+    }
+}
+
+const SAFETY: f64 = 0.9;
+const FAC_MIN: f64 = 0.2;
+const FAC_MAX: f64 = 5.0;
+
+/// An adaptive embedded Runge–Kutta stepper.
+///
+/// Its full state is `t`, `x`, the step size proposed for the next step, and the FSAL stage
+/// `f(t, x)` when it is known: [`AdaptiveStepper::save`] and [`AdaptiveStepper::restore`] carry all
+/// of them, so that a restored stepper continues bit-identically.
+#[derive(Debug, Clone)]
+pub struct AdaptiveStepper<const N: usize> {
+    method: &'static Tableau,
+    settings: AdaptiveSettings,
+    t: f64,
+    x: SVector<f64, N>,
+    /// Proposed size of the next step in s; 0 when unknown (then an initial step is estimated).
+    h_next: f64,
+    /// `k[0]` holds f(t, x) when `fsal_valid`.
+    k: [SVector<f64, N>; 7],
+    fsal_valid: bool,
+    stats: Stats,
+}
+
+/// Everything an [`AdaptiveStepper`] needs to continue exactly where it was.
+#[derive(Debug, Clone, PartialEq)]
+pub struct AdaptiveSnapshot<const N: usize> {
+    /// Time in s.
+    pub t: f64,
+    /// State.
+    pub x: SVector<f64, N>,
+    /// Proposed next step in s (0 = unknown).
+    pub h_next: f64,
+    /// The FSAL stage f(t, x), if known.
+    pub fsal: Option<SVector<f64, N>>,
+    /// Statistics.
+    pub stats: Stats,
+}
+
+impl<const N: usize> AdaptiveStepper<N> {
+    /// A stepper at `(t0, x0)` using `method`.
+    pub fn new(
+        method: &'static Tableau,
+        settings: AdaptiveSettings,
+        t0: f64,
+        x0: SVector<f64, N>,
+    ) -> Result<Self, IntegratorError> {
+        settings.validate()?;
+        Ok(AdaptiveStepper {
+            method,
+            settings,
+            t: t0,
+            x: x0,
+            h_next: 0.0,
+            k: [SVector::zeros(); 7],
+            fsal_valid: false,
+            stats: Stats::default(),
+        })
+    }
+
+    /// The method in use.
+    pub fn method(&self) -> &'static Tableau {
+        self.method
+    }
+
+    /// The settings in use.
+    pub fn settings(&self) -> &AdaptiveSettings {
+        &self.settings
+    }
+
+    /// Proposed size of the next internal step in s (0 when not yet known).
+    pub fn h_next(&self) -> f64 {
+        self.h_next
+    }
+
+    /// Mutable statistics, e.g. to reset them.
+    pub fn stats_mut(&mut self) -> &mut Stats {
+        &mut self.stats
+    }
+
+    /// The complete state of the stepper.
+    pub fn save(&self) -> AdaptiveSnapshot<N> {
+        AdaptiveSnapshot {
+            t: self.t,
+            x: self.x,
+            h_next: self.h_next,
+            fsal: self.fsal_valid.then_some(self.k[0]),
+            stats: self.stats,
+        }
+    }
+
+    /// Restores a state saved by [`AdaptiveStepper::save`].
+    pub fn restore(&mut self, s: &AdaptiveSnapshot<N>) {
+        self.t = s.t;
+        self.x = s.x;
+        self.h_next = s.h_next;
+        match s.fsal {
+            Some(k0) => {
+                self.k[0] = k0;
+                self.fsal_valid = true;
+            }
+            None => self.fsal_valid = false,
+        }
+        self.stats = s.stats;
+    }
+
+    fn eval<S: OdeSystem<N>>(
+        &mut self,
+        sys: &mut S,
+        t: f64,
+        x: &SVector<f64, N>,
+        stage: usize,
+    ) -> Result<(), ModelError> {
+        self.stats.rhs_evals += 1;
+        let mut dx = SVector::<f64, N>::zeros();
+        sys.rhs(t, x, &mut dx)?;
+        self.k[stage] = dx;
+        Ok(())
+    }
+
+    /// Weighted RMS norm of `v` with scale atol + rtol·max(|x|, |y|).
+    fn error_norm(&self, v: &SVector<f64, N>, x: &SVector<f64, N>, y: &SVector<f64, N>) -> f64 {
+        let mut sum = 0.0;
+        for i in 0..N {
+            let sc = self.settings.atol + self.settings.rtol * x[i].abs().max(y[i].abs());
+            let r = v[i] / sc;
+            sum += r * r;
+        }
+        (sum / N as f64).sqrt()
+    }
+
+    /// Initial step estimate of Hairer, Nørsett & Wanner (II.4), one extra evaluation.
+    fn initial_step<S: OdeSystem<N>>(&mut self, sys: &mut S, span: f64) -> Result<f64, ModelError> {
+        let x0 = self.x;
+        let f0 = self.k[0];
+        let d0 = self.error_norm(&x0, &x0, &x0);
+        let d1 = self.error_norm(&f0, &x0, &x0);
+        let h0 = if d0 < 1e-5 || d1 < 1e-5 {
+            1e-6
+        } else {
+            0.01 * d0 / d1
+        };
+        let h0 = h0.min(span).min(self.settings.max_step);
+        let x1 = x0 + f0 * h0;
+        let t1 = self.t + h0;
+        self.stats.rhs_evals += 1;
+        let mut f1 = SVector::<f64, N>::zeros();
+        sys.rhs(t1, &x1, &mut f1)?;
+        let d2 = self.error_norm(&(f1 - f0), &x0, &x0) / h0;
+        let p = self.method.embedded_order as f64 + 1.0;
+        let h1 = if d1.max(d2) <= 1e-15 {
+            (h0 * 1e-3).max(1e-6)
+        } else {
+            (0.01 / d1.max(d2)).powf(1.0 / p)
+        };
+        Ok((100.0 * h0).min(h1).min(span).min(self.settings.max_step))
+    }
+}
+
+impl<const N: usize> Stepper<N> for AdaptiveStepper<N> {
+    fn t(&self) -> f64 {
+        self.t
+    }
+
+    fn x(&self) -> &SVector<f64, N> {
+        &self.x
+    }
+
+    fn reset_to(&mut self, t: f64, x: SVector<f64, N>) {
+        self.t = t;
+        self.x = x;
+        self.fsal_valid = false;
+    }
+
+    fn invalidate_rhs_cache(&mut self) {
+        self.fsal_valid = false;
+    }
+
+    fn stats(&self) -> &Stats {
+        &self.stats
+    }
+
+    fn advance_to<S: OdeSystem<N>>(
+        &mut self,
+        sys: &mut S,
+        t_end: f64,
+    ) -> Result<(), IntegratorError> {
+        if !t_end.is_finite() || t_end < self.t {
+            return Err(IntegratorError::InvalidTarget { t: self.t, t_end });
+        }
+        if t_end == self.t {
+            return Ok(());
+        }
+        let tab = self.method;
+        let s = tab.stages;
+        let expo = 1.0 / (tab.embedded_order as f64 + 1.0);
+        let mut steps_this_call: u64 = 0;
+        let mut last_model_error: Option<ModelError> = None;
+
+        if !self.fsal_valid {
+            let (t, x) = (self.t, self.x);
+            self.eval(sys, t, &x, 0)
+                .map_err(|source| IntegratorError::Model { t, source })?;
+            self.fsal_valid = true;
+        }
+        if !(self.h_next > 0.0) {
+            let span = t_end - self.t;
+            let t = self.t;
+            self.h_next = self
+                .initial_step(sys, span)
+                .map_err(|source| IntegratorError::Model { t, source })?;
+        }
+
+        loop {
+            let remaining = t_end - self.t;
+            let mut h = self.h_next.min(self.settings.max_step);
+            let unclipped = h;
+            // Land exactly: take the rest when it is within a hair of the proposal, so that no
+            // sliver step of 1e-16 s is left at the end.
+            let last = h >= remaining * (1.0 - 1e-12);
+            if last {
+                h = remaining;
+            }
+            let h_min = 16.0 * f64::EPSILON * self.t.abs().max(t_end.abs()).max(1.0);
+            if h < h_min && !last {
+                return Err(match last_model_error {
+                    Some(source) => IntegratorError::Model { t: self.t, source },
+                    None => IntegratorError::StepSizeTooSmall { t: self.t, h },
+                });
+            }
+            if steps_this_call >= self.settings.max_steps {
+                return Err(IntegratorError::MaxStepsExceeded {
+                    t: self.t,
+                    max_steps: self.settings.max_steps,
+                });
+            }
+            steps_this_call += 1;
+
+            // Stages 1..s-1 (stage 0 is the FSAL value f(t, x)).
+            let mut stage_err = None;
+            let mut y = self.x;
+            for i in 1..s {
+                let mut xi = self.x;
+                for j in 0..i {
+                    let a = tab.a[i][j];
+                    if a != 0.0 {
+                        xi += self.k[j] * (h * a);
+                    }
+                }
+                let ti = if tab.fsal && i == s - 1 {
+                    if last {
+                        t_end
+                    } else {
+                        self.t + h
+                    }
+                } else {
+                    self.t + tab.c[i] * h
+                };
+                if tab.fsal && i == s - 1 {
+                    y = xi;
+                }
+                if let Err(e) = self.eval(sys, ti, &xi, i) {
+                    stage_err = Some(e);
+                    break;
+                }
+            }
+            if let Some(e) = stage_err {
+                // A trial stage left the physical region: the step is too long. Shrink hard.
+                self.stats.rejected += 1;
+                last_model_error = Some(e);
+                self.h_next = h * 0.25;
+                continue;
+            }
+            if !tab.fsal {
+                y = self.x;
+                for j in 0..s {
+                    y += self.k[j] * (h * tab.b[j]);
+                }
+            }
+            let mut err_vec = SVector::<f64, N>::zeros();
+            for j in 0..s {
+                if tab.e[j] != 0.0 {
+                    err_vec += self.k[j] * (h * tab.e[j]);
+                }
+            }
+            let err = self.error_norm(&err_vec, &self.x, &y);
+            if err.is_finite() && err <= 1.0 {
+                self.stats.accepted += 1;
+                self.t = if last { t_end } else { self.t + h };
+                self.x = y;
+                if tab.fsal {
+                    self.k[0] = self.k[s - 1];
+                } else {
+                    self.fsal_valid = false;
+                }
+                let fac = if err == 0.0 {
+                    FAC_MAX
+                } else {
+                    (SAFETY * err.powf(-expo)).clamp(FAC_MIN, FAC_MAX)
+                };
+                // A final step shortened to land on t_end says little about the step the
+                // solution allows: keep the longer proposal.
+                self.h_next = if last {
+                    (h * fac).max(unclipped.min(h * FAC_MAX))
+                } else {
+                    h * fac
+                };
+                last_model_error = None;
+                if !tab.fsal {
+                    let (t, x) = (self.t, self.x);
+                    self.eval(sys, t, &x, 0)
+                        .map_err(|source| IntegratorError::Model { t, source })?;
+                    self.fsal_valid = true;
+                }
+                if last {
+                    return Ok(());
+                }
+            } else {
+                self.stats.rejected += 1;
+                let fac = if err.is_finite() {
+                    (SAFETY * err.powf(-expo)).clamp(FAC_MIN, 1.0)
+                } else {
+                    FAC_MIN
+                };
+                self.h_next = h * fac;
+            }
+        }
+    }
+}
+
+/// The classical fourth-order Runge–Kutta method with a fixed step `h`. A call of
+/// [`Stepper::advance_to`] divides `[t, t_end]` into `ceil((t_end − t)/h)` equal steps, so it lands
+/// exactly.
+#[derive(Debug, Clone)]
+pub struct Rk4Stepper<const N: usize> {
+    h: f64,
+    t: f64,
+    x: SVector<f64, N>,
+    stats: Stats,
+}
+
+impl<const N: usize> Rk4Stepper<N> {
+    /// A fixed-step RK4 stepper with step `h` (s) starting at `(t0, x0)`.
+    pub fn new(h: f64, t0: f64, x0: SVector<f64, N>) -> Result<Self, IntegratorError> {
+        if !(h.is_finite() && h > 0.0) {
+            return Err(IntegratorError::InvalidSettings {
+                reason: "RK4 step must be positive and finite",
+            });
+        }
+        Ok(Rk4Stepper {
+            h,
+            t: t0,
+            x: x0,
+            stats: Stats::default(),
+        })
+    }
+
+    /// The nominal step in s.
+    pub fn h(&self) -> f64 {
+        self.h
+    }
+
+    /// Mutable statistics.
+    pub fn stats_mut(&mut self) -> &mut Stats {
+        &mut self.stats
+    }
+
+    /// One RK4 step of size `h` from `(t, x)`.
+    pub fn single_step<S: OdeSystem<N>>(
+        sys: &mut S,
+        stats: &mut Stats,
+        t: f64,
+        x: &SVector<f64, N>,
+        h: f64,
+    ) -> Result<SVector<f64, N>, ModelError> {
+        let mut k1 = SVector::zeros();
+        let mut k2 = SVector::zeros();
+        let mut k3 = SVector::zeros();
+        let mut k4 = SVector::zeros();
+        sys.rhs(t, x, &mut k1)?;
+        sys.rhs(t + 0.5 * h, &(x + k1 * (0.5 * h)), &mut k2)?;
+        sys.rhs(t + 0.5 * h, &(x + k2 * (0.5 * h)), &mut k3)?;
+        sys.rhs(t + h, &(x + k3 * h), &mut k4)?;
+        stats.rhs_evals += 4;
+        stats.accepted += 1;
+        Ok(x + (k1 + k2 * 2.0 + k3 * 2.0 + k4) * (h / 6.0))
+    }
+}
+
+impl<const N: usize> Stepper<N> for Rk4Stepper<N> {
+    fn t(&self) -> f64 {
+        self.t
+    }
+
+    fn x(&self) -> &SVector<f64, N> {
+        &self.x
+    }
+
+    fn reset_to(&mut self, t: f64, x: SVector<f64, N>) {
+        self.t = t;
+        self.x = x;
+    }
+
+    fn invalidate_rhs_cache(&mut self) {}
+
+    fn stats(&self) -> &Stats {
+        &self.stats
+    }
+
+    fn advance_to<S: OdeSystem<N>>(
+        &mut self,
+        sys: &mut S,
+        t_end: f64,
+    ) -> Result<(), IntegratorError> {
+        if !t_end.is_finite() || t_end < self.t {
+            return Err(IntegratorError::InvalidTarget { t: self.t, t_end });
+        }
+        let t0 = self.t;
+        let span = t_end - t0;
+        if span == 0.0 {
+            return Ok(());
+        }
+        let n = ((span / self.h) * (1.0 - 1e-12)).ceil().max(1.0) as u64;
+        let h = span / n as f64;
+        for i in 0..n {
+            let t = if i == 0 {
+                t0
+            } else {
+                t0 + span * (i as f64 / n as f64)
+            };
+            let x = Self::single_step(sys, &mut self.stats, t, &self.x, h)
+                .map_err(|source| IntegratorError::Model { t, source })?;
+            self.x = x;
+            self.t = if i + 1 == n {
+                t_end
+            } else {
+                t0 + span * ((i + 1) as f64 / n as f64)
+            };
+        }
+        Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use nalgebra::Vector1;
+
+    /// x' = −k x, x(0) = 1.
+    struct Decay {
+        k: f64,
+    }
+    impl OdeSystem<1> for Decay {
+        fn rhs(
+            &mut self,
+            _t: f64,
+            x: &Vector1<f64>,
+            dx: &mut Vector1<f64>,
+        ) -> Result<(), ModelError> {
+            dx[0] = -self.k * x[0];
+            Ok(())
+        }
+    }
+
+    /// Harmonic oscillator x'' = −w² x with known solution cos(w t).
+    struct Oscillator {
+        w: f64,
+    }
+    impl OdeSystem<2> for Oscillator {
+        fn rhs(
+            &mut self,
+            _t: f64,
+            x: &SVector<f64, 2>,
+            dx: &mut SVector<f64, 2>,
+        ) -> Result<(), ModelError> {
+            dx[0] = x[1];
+            dx[1] = -self.w * self.w * x[0];
+            Ok(())
+        }
+    }
+
+    /// Error at t = 1 of the embedded method run with fixed steps of size h (no adaptivity):
+    /// a huge tolerance makes every step acceptable, and max_step fixes the step.
+    fn fixed_step_error(tab: &'static Tableau, h: f64) -> f64 {
+        let settings = AdaptiveSettings {
+            rtol: 1e10,
+            atol: 1e10,
+            max_step: h,
+            max_steps: 1_000_000,
+        };
+        let mut st = AdaptiveStepper::new(tab, settings, 0.0, Vector1::new(1.0)).unwrap();
+        st.h_next = h;
+        let mut sys = Decay { k: 2.0 };
+        st.advance_to(&mut sys, 1.0).unwrap();
+        assert_eq!(st.t(), 1.0);
+        (st.x()[0] - (-2.0f64).exp()).abs()
+    }
+
+    fn observed_order(e_coarse: f64, e_fine: f64) -> f64 {
+        (e_coarse / e_fine).log2()
+    }
+
+    #[test]
+    fn dopri5_reaches_fifth_order_on_decay() {
+        let p = observed_order(
+            fixed_step_error(&DOPRI5, 0.1),
+            fixed_step_error(&DOPRI5, 0.05),
+        );
+        assert!((p - 5.0).abs() < 0.3, "observed order {p}");
+    }
+
+    #[test]
+    fn bs32_reaches_third_order_on_decay() {
+        let p = observed_order(
+            fixed_step_error(&BS32, 0.05),
+            fixed_step_error(&BS32, 0.025),
+        );
+        assert!((p - 3.0).abs() < 0.2, "observed order {p}");
+    }
+
+    #[test]
+    fn rk4_reaches_fourth_order_on_decay() {
+        let err = |h: f64| {
+            let mut st = Rk4Stepper::new(h, 0.0, Vector1::new(1.0)).unwrap();
+            st.advance_to(&mut Decay { k: 2.0 }, 1.0).unwrap();
+            assert_eq!(st.t(), 1.0);
+            (st.x()[0] - (-2.0f64).exp()).abs()
+        };
+        let p = observed_order(err(0.1), err(0.05));
+        assert!((p - 4.0).abs() < 0.2, "observed order {p}");
+        assert_eq!(
+            Rk4Stepper::<1>::new(0.1, 0.0, Vector1::new(1.0)).map(|_| ()),
+            Ok(())
+        );
+    }
+
+    #[test]
+    fn embedded_error_estimates_have_their_order() {
+        // The error estimate of a pair of orders p(p̂) scales as h^(p̂+1) per step.
+        for (tab, expected) in [(&DOPRI5, 5.0), (&BS32, 3.0)] {
+            let est = |h: f64| {
+                let settings = AdaptiveSettings {
+                    rtol: 1e10,
+                    atol: 1e10,
+                    max_step: h,
+                    max_steps: 10,
+                };
+                let mut st = AdaptiveStepper::new(tab, settings, 0.0, Vector1::new(1.0)).unwrap();
+                let mut sys = Decay { k: 2.0 };
+                st.eval(&mut sys, 0.0, &Vector1::new(1.0), 0).unwrap();
+                let x = st.x;
+                for i in 1..tab.stages {
+                    let mut xi = x;
+                    for j in 0..i {
+                        xi += st.k[j] * (h * tab.a[i][j]);
+                    }
+                    st.eval(&mut sys, tab.c[i] * h, &xi, i).unwrap();
+                }
+                let mut e = 0.0;
+                for j in 0..tab.stages {
+                    e += st.k[j][0] * h * tab.e[j];
+                }
+                e.abs()
+            };
+            let p = observed_order(est(0.1), est(0.05));
+            assert!(
+                (p - expected).abs() < 0.3,
+                "{}: estimate order {p}",
+                tab.name
+            );
+        }
+    }
+
+    #[test]
+    fn adaptive_meets_its_tolerance_on_problems_with_known_solutions() {
+        for tab in [&DOPRI5, &BS32] {
+            for rtol in [1e-4, 1e-6, 1e-8] {
+                // Stable decay over 5 time constants: the global relative error stays within a
+                // small multiple of the tolerance (it grows with the number of steps, not
+                // exponentially).
+                let settings = AdaptiveSettings {
+                    rtol,
+                    atol: 1e-14,
+                    ..Default::default()
+                };
+                let mut st = AdaptiveStepper::new(tab, settings, 0.0, Vector1::new(1.0)).unwrap();
+                let mut sys = Decay { k: 1.0 };
+                let mut worst_rel: f64 = 0.0;
+                for i in 1..=50 {
+                    let t = i as f64 * 0.1;
+                    st.advance_to(&mut sys, t).unwrap();
+                    assert_eq!(st.t(), t, "must land exactly");
+                    worst_rel = worst_rel.max((st.x()[0] / (-t).exp() - 1.0).abs());
+                }
+                assert!(
+                    worst_rel < 10.0 * rtol,
+                    "{} rtol {rtol}: decay relative error {worst_rel}",
+                    tab.name
+                );
+
+                // Undamped oscillator over 2.4 periods: local errors accumulate over the
+                // hundreds of steps, so the global error is a modest multiple of the tolerance.
+                let settings = AdaptiveSettings {
+                    rtol,
+                    atol: rtol,
+                    ..Default::default()
+                };
+                let mut st =
+                    AdaptiveStepper::new(tab, settings, 0.0, SVector::<f64, 2>::new(1.0, 0.0))
+                        .unwrap();
+                let w = 3.0;
+                let mut sys = Oscillator { w };
+                let mut worst: f64 = 0.0;
+                for i in 1..=100 {
+                    let t = i as f64 * 0.05;
+                    st.advance_to(&mut sys, t).unwrap();
+                    assert_eq!(st.t(), t, "must land exactly");
+                    worst = worst.max((st.x()[0] - (w * t).cos()).abs());
+                }
+                assert!(
+                    worst < 50.0 * rtol,
+                    "{} rtol {rtol}: oscillator global error {worst}",
+                    tab.name
+                );
+            }
+        }
+    }
+
+    #[test]
+    fn tighter_tolerance_costs_more_and_is_more_accurate() {
+        let run = |rtol: f64| {
+            let settings = AdaptiveSettings {
+                rtol,
+                atol: rtol,
+                ..Default::default()
+            };
+            let mut st =
+                AdaptiveStepper::new(&DOPRI5, settings, 0.0, SVector::<f64, 2>::new(1.0, 0.0))
+                    .unwrap();
+            st.advance_to(&mut Oscillator { w: 3.0 }, 5.0).unwrap();
+            ((st.x()[0] - 15.0f64.cos()).abs(), st.stats().rhs_evals)
+        };
+        let (e1, n1) = run(1e-5);
+        let (e2, n2) = run(1e-9);
+        assert!(e2 < e1 && n2 > n1, "{e1} {n1} {e2} {n2}");
+    }
+
+    #[test]
+    fn max_steps_is_a_typed_error_and_state_stays_at_last_success() {
+        let settings = AdaptiveSettings {
+            rtol: 1e-12,
+            atol: 1e-12,
+            max_step: 1.0,
+            max_steps: 5,
+        };
+        let mut st =
+            AdaptiveStepper::new(&DOPRI5, settings, 0.0, SVector::<f64, 2>::new(1.0, 0.0)).unwrap();
+        let err = st.advance_to(&mut Oscillator { w: 3.0 }, 10.0).unwrap_err();
+        match err {
+            IntegratorError::MaxStepsExceeded { t, max_steps } => {
+                assert_eq!(max_steps, 5);
+                assert_eq!(t, st.t());
+                assert!(t > 0.0 && t < 10.0);
+            }
+            other => panic!("unexpected {other:?}"),
+        }
+    }
+
+    /// A system whose state becomes non-physical when x < 0.5 (like a collapsing spring).
+    struct Collapsing;
+    impl OdeSystem<1> for Collapsing {
+        fn rhs(
+            &mut self,
+            _t: f64,
+            x: &Vector1<f64>,
+            dx: &mut Vector1<f64>,
+        ) -> Result<(), ModelError> {
+            if x[0] <= 0.5 {
+                return Err(ModelError::NonPhysicalLength {
+                    link: 1,
+                    value: x[0],
+                });
+            }
+            dx[0] = -1.0;
+            Ok(())
+        }
+    }
+
+    #[test]
+    fn a_non_physical_state_is_a_typed_error_not_a_continuation() {
+        let mut st =
+            AdaptiveStepper::new(&DOPRI5, AdaptiveSettings::default(), 0.0, Vector1::new(1.0))
+                .unwrap();
+        let err = st.advance_to(&mut Collapsing, 2.0).unwrap_err();
+        match err {
+            IntegratorError::Model {
+                t,
+                source: ModelError::NonPhysicalLength { .. },
+            } => {
+                assert!((t - 0.5).abs() < 1e-6, "stopped at {t}");
+                assert!(st.x()[0] > 0.5);
+            }
+            other => panic!("unexpected {other:?}"),
+        }
+        let mut rk = Rk4Stepper::new(0.01, 0.0, Vector1::new(1.0)).unwrap();
+        assert!(matches!(
+            rk.advance_to(&mut Collapsing, 2.0),
+            Err(IntegratorError::Model { .. })
+        ));
+    }
+
+    #[test]
+    fn save_and_restore_continue_bit_identically() {
+        let settings = AdaptiveSettings {
+            rtol: 1e-7,
+            atol: 1e-9,
+            ..Default::default()
+        };
+        let mut a =
+            AdaptiveStepper::new(&DOPRI5, settings, 0.0, SVector::<f64, 2>::new(1.0, 0.0)).unwrap();
+        let mut sys = Oscillator { w: 3.0 };
+        a.advance_to(&mut sys, 0.7).unwrap();
+        let snap = a.save();
+        a.advance_to(&mut sys, 2.0).unwrap();
+        let mut b =
+            AdaptiveStepper::new(&DOPRI5, settings, 0.0, SVector::<f64, 2>::zeros()).unwrap();
+        b.restore(&snap);
+        b.advance_to(&mut sys, 2.0).unwrap();
+        assert_eq!(a.x(), b.x());
+        assert_eq!(a.stats(), b.stats());
+        assert_eq!(a.h_next(), b.h_next());
+    }
+
+    #[test]
+    fn bad_settings_and_targets_are_refused() {
+        let bad = AdaptiveSettings {
+            rtol: f64::NAN,
+            ..Default::default()
+        };
+        assert!(AdaptiveStepper::new(&DOPRI5, bad, 0.0, Vector1::new(1.0)).is_err());
+        let bad = AdaptiveSettings {
+            max_steps: 0,
+            ..Default::default()
+        };
+        assert!(AdaptiveStepper::new(&DOPRI5, bad, 0.0, Vector1::new(1.0)).is_err());
+        let mut st =
+            AdaptiveStepper::new(&DOPRI5, AdaptiveSettings::default(), 1.0, Vector1::new(1.0))
+                .unwrap();
+        assert!(matches!(
+            st.advance_to(&mut Decay { k: 1.0 }, 0.5),
+            Err(IntegratorError::InvalidTarget { .. })
+        ));
+        assert!(st.advance_to(&mut Decay { k: 1.0 }, f64::NAN).is_err());
+        assert!(Rk4Stepper::new(0.0, 0.0, Vector1::new(1.0)).is_err());
+    }
+
+    #[test]
+    fn landing_on_many_communication_points_is_exact() {
+        let mut st =
+            AdaptiveStepper::new(&BS32, AdaptiveSettings::default(), 0.0, Vector1::new(1.0))
+                .unwrap();
+        let mut sys = Decay { k: 1.0 };
+        for i in 1..=360 {
+            let t = i as f64 * 1e-3;
+            st.advance_to(&mut sys, t).unwrap();
+            assert_eq!(st.t(), t);
+        }
+        assert!((st.x()[0] - (-0.36f64).exp()).abs() < 1e-6);
+    }
+}

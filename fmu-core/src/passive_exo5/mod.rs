@@ -1,0 +1,1122 @@
+//! PassiveExo5: the planar passive exoskeleton of seed 000, five variable-length links (10 DOF),
+//! torsion springs in the hinges and compression springs in the links (MODEL.md §1).
+//!
+//! [`dynamics`] holds the equations of motion; this module adds the variable table of the FMU
+//! interface and the [`Simulation`] that integrates them.
+//!
+//! # Decisions where MODEL.md is silent
+//! - The integrated state is `x = (φ, ξ, φ̇, ξ̇, W_in, W_diss)` (22 values): the two works are
+//!   integrated with the motion, so `E_total(t) − E_total(0) = W_in − W_diss` holds to the
+//!   integrator's tolerance.
+//! - Solver settings are parameters: `solver` (0 auto, 1 Dormand–Prince 5(4), 2 Bogacki–Shampine
+//!   3(2), 3 fixed-step RK4 with step `solver_max_step`), `solver_rtol`, `solver_atol`,
+//!   `solver_max_step`, `solver_max_steps` (per communication step). A tolerance given to
+//!   fmi2SetupExperiment replaces `solver_rtol`. "auto" takes Bogacki–Shampine 3(2) for
+//!   rtol ≥ 1e-7, where its three evaluations per step cost less than Dormand–Prince's six at the
+//!   same accuracy, and Dormand–Prince 5(4) for tighter tolerances.
+//! - `init_equilibrium` (off by default): when on, the link springs start in static equilibrium
+//!   for the start angles; the ξ start values are then only the first guess of the solve.
+//! - Input derivatives (fmi2SetRealInputDerivatives) extrapolate the inputs linearly over the next
+//!   communication step only; they are cleared after each step.
+//! - E_pot takes gravity with y = 0 at the stance ankle and the springs at their rest values.
+
+pub mod dynamics;
+pub mod reference;
+
+use std::f64::consts::PI;
+
+use nalgebra::SVector;
+
+pub use dynamics::{Coords, Params, PassiveExo5, Points, Terms, NL, NQ};
+
+use crate::error::{IntegratorError, ModelError};
+use crate::ode::{
+    AdaptiveSettings, AdaptiveStepper, OdeSystem, Rk4Stepper, Stats, Stepper, BS32, DOPRI5,
+};
+use crate::sim::{Experiment, ModelInfo, Role, Simulation, VarType, Variable};
+
+/// Size of the integrated state (φ, ξ, φ̇, ξ̇, W_in, W_diss).
+pub const NX: usize = 22;
+/// The integrated state.
+pub type State = SVector<f64, NX>;
+
+/// Value references of the variable table (position in ModelVariables minus one).
+pub mod vr {
+    /// g (m/s2).
+    pub const G: u32 = 0;
+    /// mass_factor (1).
+    pub const MASS_FACTOR: u32 = 1;
+    /// m[1..5] (kg).
+    pub const M: u32 = 2;
+    /// l_part[1..5] (m).
+    pub const L_PART: u32 = M + 5;
+    /// I_part[1..5] (kg.m2).
+    pub const I_PART: u32 = L_PART + 5;
+    /// xi_rest[1..5] (m).
+    pub const XI_REST: u32 = I_PART + 5;
+    /// k_link[1..5] (N/m).
+    pub const K_LINK: u32 = XI_REST + 5;
+    /// b_link[1..5] (N.s/m).
+    pub const B_LINK: u32 = K_LINK + 5;
+    /// c_hinge[1..5] (N.m/rad).
+    pub const C_HINGE: u32 = B_LINK + 5;
+    /// phi_rest[1..5] (rad).
+    pub const PHI_REST: u32 = C_HINGE + 5;
+    /// d_hinge[1..5] (N.m.s/rad).
+    pub const D_HINGE: u32 = PHI_REST + 5;
+    /// t_step (s).
+    pub const T_STEP: u32 = D_HINGE + 5;
+    /// solver_rtol (1).
+    pub const SOLVER_RTOL: u32 = T_STEP + 1;
+    /// solver_atol.
+    pub const SOLVER_ATOL: u32 = SOLVER_RTOL + 1;
+    /// solver_max_step (s).
+    pub const SOLVER_MAX_STEP: u32 = SOLVER_ATOL + 1;
+    /// solver (Integer).
+    pub const SOLVER: u32 = SOLVER_MAX_STEP + 1;
+    /// solver_max_steps (Integer).
+    pub const SOLVER_MAX_STEPS: u32 = SOLVER + 1;
+    /// init_equilibrium (Boolean).
+    pub const INIT_EQUILIBRIUM: u32 = SOLVER_MAX_STEPS + 1;
+    /// tau[1..5] (N.m), inputs.
+    pub const TAU: u32 = INIT_EQUILIBRIUM + 1;
+    /// F[1..5] (N), inputs.
+    pub const F: u32 = TAU + 5;
+    /// phi[1..5] (rad), states.
+    pub const PHI: u32 = F + 5;
+    /// xi[1..5] (m), states.
+    pub const XI: u32 = PHI + 5;
+    /// dphi[1..5] (rad/s), states.
+    pub const DPHI: u32 = XI + 5;
+    /// dxi[1..5] (m/s), states.
+    pub const DXI: u32 = DPHI + 5;
+    /// ddphi[1..5] (rad/s2), outputs.
+    pub const DDPHI: u32 = DXI + 5;
+    /// ddxi[1..5] (m/s2), outputs.
+    pub const DDXI: u32 = DDPHI + 5;
+    /// E_kin (J).
+    pub const E_KIN: u32 = DDXI + 5;
+    /// E_pot (J).
+    pub const E_POT: u32 = E_KIN + 1;
+    /// E_total (J).
+    pub const E_TOTAL: u32 = E_POT + 1;
+    /// W_in (J).
+    pub const W_IN: u32 = E_TOTAL + 1;
+    /// W_diss (J).
+    pub const W_DISS: u32 = W_IN + 1;
+    /// A_x[1..6] (m).
+    pub const A_X: u32 = W_DISS + 1;
+    /// A_y[1..6] (m).
+    pub const A_Y: u32 = A_X + 6;
+    /// B_x[1..5] (m).
+    pub const B_X: u32 = A_Y + 6;
+    /// B_y[1..5] (m).
+    pub const B_Y: u32 = B_X + 5;
+    /// C_x[1..5] (m).
+    pub const C_X: u32 = B_Y + 5;
+    /// C_y[1..5] (m).
+    pub const C_Y: u32 = C_X + 5;
+    /// Number of variables.
+    pub const COUNT: u32 = C_Y + 5;
+}
+
+/// Solver choices of the `solver` parameter.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum SolverChoice {
+    /// Bogacki–Shampine 3(2) for rtol ≥ 1e-7, else Dormand–Prince 5(4).
+    Auto = 0,
+    /// Dormand–Prince 5(4).
+    Dopri5 = 1,
+    /// Bogacki–Shampine 3(2).
+    Bs32 = 2,
+    /// Fixed-step RK4 with step `solver_max_step`.
+    Rk4 = 3,
+}
+
+impl SolverChoice {
+    /// From the Integer parameter value.
+    pub fn from_code(code: f64) -> Option<Self> {
+        match code as i64 {
+            0 => Some(SolverChoice::Auto),
+            1 => Some(SolverChoice::Dopri5),
+            2 => Some(SolverChoice::Bs32),
+            3 => Some(SolverChoice::Rk4),
+            _ => None,
+        }
+    }
+}
+
+const LINK_NAMES: [&str; NL] = [
+    "stance shin",
+    "stance thigh",
+    "swing thigh",
+    "swing shin",
+    "torso",
+];
+const HINGE_NAMES: [&str; NL] = [
+    "stance ankle (ground to stance shin)",
+    "stance knee (stance shin to stance thigh)",
+    "hip between the thighs (stance thigh to swing thigh)",
+    "swing knee (swing thigh to swing shin)",
+    "hip (stance thigh to torso)",
+];
+const POINT_NAMES: [&str; 6] = [
+    "A1 stance ankle",
+    "A2 stance knee",
+    "A3 hip",
+    "A4 swing knee",
+    "A5 swing ankle",
+    "A6 top of the torso",
+];
+
+/// The variable table of PassiveExo5. `variables[i].vr == i`; the value references equal the
+/// constants of [`vr`].
+pub fn variables() -> Vec<Variable> {
+    let p = Params::default();
+    let mut v: Vec<Variable> = Vec::with_capacity(vr::COUNT as usize);
+    let mut push = |name: String,
+                    ty: VarType,
+                    role: Role,
+                    unit: &'static str,
+                    start: f64,
+                    min: Option<f64>,
+                    description: String| {
+        let vr = v.len() as u32;
+        v.push(Variable {
+            name,
+            vr,
+            ty,
+            role,
+            unit,
+            start,
+            min,
+            max: None,
+            description,
+        });
+    };
+    let param =
+        |p: &mut dyn FnMut(String, VarType, Role, &'static str, f64, Option<f64>, String),
+         name: &str,
+         unit: &'static str,
+         vals: &[f64; NL],
+         min: Option<f64>,
+         what: &str| {
+            for i in 0..NL {
+                p(
+                    format!("{name}[{}]", i + 1),
+                    VarType::Real,
+                    Role::Parameter,
+                    unit,
+                    vals[i],
+                    min,
+                    format!("{what}, link {} ({})", i + 1, LINK_NAMES[i]),
+                );
+            }
+        };
+    push(
+        "g".into(),
+        VarType::Real,
+        Role::Parameter,
+        "m/s2",
+        p.g,
+        Some(0.0),
+        "gravitational acceleration, along -y".into(),
+    );
+    push(
+        "mass_factor".into(),
+        VarType::Real,
+        Role::Parameter,
+        "1",
+        p.mass_factor,
+        Some(0.0),
+        "factor on the human link masses and inertias (1.5: the exoskeleton adds 50 %)".into(),
+    );
+    param(
+        &mut push,
+        "m",
+        "kg",
+        &p.m,
+        Some(0.0),
+        "human link mass before mass_factor, split evenly over the two rigid parts",
+    );
+    param(
+        &mut push,
+        "l_part",
+        "m",
+        &p.l_part,
+        Some(0.0),
+        "length of each of the two rigid parts (l_i1 = l_i2)",
+    );
+    param(
+        &mut push,
+        "I_part",
+        "kg.m2",
+        &p.i_part,
+        Some(0.0),
+        "inertia of one rigid part about its end, before mass_factor",
+    );
+    param(
+        &mut push,
+        "xi_rest",
+        "m",
+        &p.xi_rest,
+        Some(0.0),
+        "free length of the link compression spring",
+    );
+    param(
+        &mut push,
+        "k_link",
+        "N/m",
+        &p.k_link,
+        Some(0.0),
+        "link compression spring stiffness",
+    );
+    param(
+        &mut push,
+        "b_link",
+        "N.s/m",
+        &p.b_link,
+        Some(0.0),
+        "link viscous damping",
+    );
+    for i in 0..NL {
+        push(
+            format!("c_hinge[{}]", i + 1),
+            VarType::Real,
+            Role::Parameter,
+            "N.m/rad",
+            p.c_hinge[i],
+            Some(0.0),
+            format!(
+                "torsion spring stiffness, hinge {}: {}",
+                i + 1,
+                HINGE_NAMES[i]
+            ),
+        );
+    }
+    for i in 0..NL {
+        push(
+            format!("phi_rest[{}]", i + 1),
+            VarType::Real,
+            Role::Parameter,
+            "rad",
+            p.phi_rest[i],
+            None,
+            format!(
+                "torsion spring rest angle, hinge {}: {}",
+                i + 1,
+                HINGE_NAMES[i]
+            ),
+        );
+    }
+    for i in 0..NL {
+        push(
+            format!("d_hinge[{}]", i + 1),
+            VarType::Real,
+            Role::Parameter,
+            "N.m.s/rad",
+            p.d_hinge[i],
+            Some(0.0),
+            format!("viscous damping, hinge {}: {}", i + 1, HINGE_NAMES[i]),
+        );
+    }
+    push("t_step".into(), VarType::Real, Role::Parameter, "s", p.t_step, Some(0.0), "duration of the single-support phase (sets the default stop time; the dynamics do not use it)".into());
+    push("solver_rtol".into(), VarType::Real, Role::Parameter, "1", 1e-6, Some(0.0), "relative tolerance of the adaptive integrator (replaced by the fmi2SetupExperiment tolerance when the importer gives one)".into());
+    push(
+        "solver_atol".into(),
+        VarType::Real,
+        Role::Parameter,
+        "1",
+        1e-8,
+        Some(0.0),
+        "absolute tolerance of the adaptive integrator, in the units of each state".into(),
+    );
+    push(
+        "solver_max_step".into(),
+        VarType::Real,
+        Role::Parameter,
+        "s",
+        0.01,
+        Some(0.0),
+        "largest internal step; the fixed step of RK4".into(),
+    );
+    push(
+        "solver".into(),
+        VarType::Integer,
+        Role::Parameter,
+        "",
+        0.0,
+        Some(0.0),
+        "integrator: 0 auto, 1 Dormand-Prince 5(4), 2 Bogacki-Shampine 3(2), 3 fixed-step RK4"
+            .into(),
+    );
+    push(
+        "solver_max_steps".into(),
+        VarType::Integer,
+        Role::Parameter,
+        "",
+        10000.0,
+        Some(1.0),
+        "largest number of internal steps in one communication step".into(),
+    );
+    push("init_equilibrium".into(), VarType::Boolean, Role::Parameter, "", 0.0, None, "start the link springs in static equilibrium for the start angles (the xi start values are then the first guess)".into());
+    for i in 0..NL {
+        push(
+            format!("tau[{}]", i + 1),
+            VarType::Real,
+            Role::Input,
+            "N.m",
+            0.0,
+            None,
+            format!(
+                "hinge torque, hinge {}: {}; acts on the child link, counter-clockwise positive",
+                i + 1,
+                HINGE_NAMES[i]
+            ),
+        );
+    }
+    for i in 0..NL {
+        push(
+            format!("F[{}]", i + 1),
+            VarType::Real,
+            Role::Input,
+            "N",
+            0.0,
+            None,
+            format!(
+                "axial force in link {} ({}), extending positive",
+                i + 1,
+                LINK_NAMES[i]
+            ),
+        );
+    }
+    let phi_start = [PI / 2.0, 0.0, 0.0, 0.0, 0.0];
+    for i in 0..NL {
+        push(
+            format!("phi[{}]", i + 1),
+            VarType::Real,
+            Role::State {
+                derivative_of: None,
+            },
+            "rad",
+            phi_start[i],
+            None,
+            format!(
+                "relative angle, hinge {}: {}, counter-clockwise positive",
+                i + 1,
+                HINGE_NAMES[i]
+            ),
+        );
+    }
+    for i in 0..NL {
+        push(
+            format!("xi[{}]", i + 1),
+            VarType::Real,
+            Role::State {
+                derivative_of: None,
+            },
+            "m",
+            p.xi_rest[i],
+            Some(0.0),
+            format!("spring section length, link {} ({})", i + 1, LINK_NAMES[i]),
+        );
+    }
+    for i in 0..NL {
+        push(
+            format!("dphi[{}]", i + 1),
+            VarType::Real,
+            Role::State {
+                derivative_of: Some(vr::PHI + i as u32),
+            },
+            "rad/s",
+            0.0,
+            None,
+            format!("angular velocity of phi[{}]", i + 1),
+        );
+    }
+    for i in 0..NL {
+        push(
+            format!("dxi[{}]", i + 1),
+            VarType::Real,
+            Role::State {
+                derivative_of: Some(vr::XI + i as u32),
+            },
+            "m/s",
+            0.0,
+            None,
+            format!("rate of xi[{}]", i + 1),
+        );
+    }
+    let states: Vec<u32> = (vr::PHI..vr::DXI + 5).collect();
+    let positions: Vec<u32> = (vr::PHI..vr::XI + 5).collect();
+    let mut states_inputs: Vec<u32> = (vr::TAU..vr::F + 5).collect();
+    states_inputs.extend(&states);
+    for i in 0..NL {
+        push(
+            format!("ddphi[{}]", i + 1),
+            VarType::Real,
+            Role::Output {
+                derivative_of: Some(vr::DPHI + i as u32),
+                depends_on: states_inputs.clone(),
+            },
+            "rad/s2",
+            0.0,
+            None,
+            format!("angular acceleration of phi[{}]", i + 1),
+        );
+    }
+    for i in 0..NL {
+        push(
+            format!("ddxi[{}]", i + 1),
+            VarType::Real,
+            Role::Output {
+                derivative_of: Some(vr::DXI + i as u32),
+                depends_on: states_inputs.clone(),
+            },
+            "m/s2",
+            0.0,
+            None,
+            format!("acceleration of xi[{}]", i + 1),
+        );
+    }
+    let out = |deps: &Vec<u32>| Role::Output {
+        derivative_of: None,
+        depends_on: deps.clone(),
+    };
+    push(
+        "E_kin".into(),
+        VarType::Real,
+        out(&states),
+        "J",
+        0.0,
+        None,
+        "kinetic energy".into(),
+    );
+    push(
+        "E_pot".into(),
+        VarType::Real,
+        out(&positions),
+        "J",
+        0.0,
+        None,
+        "potential energy: gravity (y = 0 at the stance ankle) plus hinge and link springs".into(),
+    );
+    push(
+        "E_total".into(),
+        VarType::Real,
+        out(&states),
+        "J",
+        0.0,
+        None,
+        "E_kin + E_pot".into(),
+    );
+    // The works are integrals: they depend on no state or input at the same instant.
+    push(
+        "W_in".into(),
+        VarType::Real,
+        out(&Vec::new()),
+        "J",
+        0.0,
+        None,
+        "work done by the inputs tau and F since the start".into(),
+    );
+    push(
+        "W_diss".into(),
+        VarType::Real,
+        out(&Vec::new()),
+        "J",
+        0.0,
+        None,
+        "energy dissipated by the hinge and link damping since the start".into(),
+    );
+    for (axis, off) in [("x", vr::A_X), ("y", vr::A_Y)] {
+        for i in 0..6 {
+            debug_assert_eq!(off + i as u32, off + i as u32);
+            push(
+                format!("A_{axis}[{}]", i + 1),
+                VarType::Real,
+                out(&positions),
+                "m",
+                0.0,
+                None,
+                format!("{axis} of hinge point {}", POINT_NAMES[i]),
+            );
+        }
+    }
+    for (pt, what) in [
+        ("B", "bottom (B_i = first hinge + l_part e_i)"),
+        ("C", "top (C_i = B_i + xi e_i)"),
+    ] {
+        for axis in ["x", "y"] {
+            for i in 0..NL {
+                push(
+                    format!("{pt}_{axis}[{}]", i + 1),
+                    VarType::Real,
+                    out(&positions),
+                    "m",
+                    0.0,
+                    None,
+                    format!(
+                        "{axis} of the {what} of the spring section of link {} ({})",
+                        i + 1,
+                        LINK_NAMES[i]
+                    ),
+                );
+            }
+        }
+    }
+    v
+}
+
+/// Static description of PassiveExo5.
+pub fn info() -> ModelInfo {
+    ModelInfo {
+        name: "PassiveExo5",
+        description: "Planar passive exoskeleton with five variable-length links (10 DOF), torsion springs in the hinges and compression springs in the links",
+        documentation: DOC,
+        variables: variables(),
+        experiment: Experiment { start: 0.0, stop: Params::default().t_step, step: 1e-3, tolerance: 1e-6 },
+    }
+}
+
+const DOC: &str = "Single-support phase of a person in a passive exoskeleton (seed 000): the stance ankle A1 \
+is a hinge at the origin; links 1 stance shin, 2 stance thigh, 3 swing thigh, 4 swing shin, 5 torso. \
+Each link is a rigid part, a weightless compression spring of length xi, and a rigid part. phi are relative \
+hinge angles (counter-clockwise positive; upright: phi = (pi/2, 0, 0, 0, 0)). x forward, y up, gravity along -y.";
+
+/// Input signal over one communication step: u(t) = u0 + du·(t − t0).
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct Inputs {
+    u0: [f64; 2 * NL],
+    du: [f64; 2 * NL],
+    t0: f64,
+}
+
+impl Inputs {
+    fn at(&self, t: f64) -> ([f64; NL], [f64; NL]) {
+        let mut tau = [0.0; NL];
+        let mut f = [0.0; NL];
+        let dt = t - self.t0;
+        for i in 0..NL {
+            tau[i] = self.u0[i] + self.du[i] * dt;
+            f[i] = self.u0[NL + i] + self.du[NL + i] * dt;
+        }
+        (tau, f)
+    }
+}
+
+/// PassiveExo5 with its inputs, as an ODE system of the 22 integrated states.
+struct System<'a> {
+    model: &'a PassiveExo5,
+    inputs: Inputs,
+}
+
+impl OdeSystem<NX> for System<'_> {
+    fn rhs(&mut self, t: f64, x: &State, dx: &mut State) -> Result<(), ModelError> {
+        let q: Coords = x.fixed_rows::<NQ>(0).into_owned();
+        let qd: Coords = x.fixed_rows::<NQ>(NQ).into_owned();
+        if qd.iter().any(|v| !v.is_finite()) {
+            return Err(ModelError::NonFinite { what: "velocities" });
+        }
+        let (tau, f) = self.inputs.at(t);
+        let (qdd, _) = self.model.accelerations(&q, &qd, &tau, &f)?;
+        let (p_in, p_diss) = self.model.powers(&qd, &tau, &f);
+        dx.fixed_rows_mut::<NQ>(0).copy_from(&qd);
+        dx.fixed_rows_mut::<NQ>(NQ).copy_from(&qdd);
+        dx[2 * NQ] = p_in;
+        dx[2 * NQ + 1] = p_diss;
+        Ok(())
+    }
+}
+
+#[derive(Debug, Clone)]
+enum Integrator {
+    Adaptive(AdaptiveStepper<NX>),
+    Rk4(Rk4Stepper<NX>),
+}
+
+/// A PassiveExo5 simulation behind the neutral [`Simulation`] interface.
+#[derive(Debug, Clone)]
+pub struct PassiveExo5Sim {
+    model: PassiveExo5,
+    integrator: Option<Integrator>,
+    /// Inputs the cached FSAL stage was computed with.
+    fsal_inputs: Option<Inputs>,
+}
+
+impl Default for PassiveExo5Sim {
+    fn default() -> Self {
+        Self::new()
+    }
+}
+
+fn arr5(values: &[f64], start: u32) -> [f64; NL] {
+    let s = start as usize;
+    [
+        values[s],
+        values[s + 1],
+        values[s + 2],
+        values[s + 3],
+        values[s + 4],
+    ]
+}
+
+/// Reads [`Params`] from a value array laid out as [`variables`].
+pub fn params_from_values(values: &[f64]) -> Params {
+    Params {
+        g: values[vr::G as usize],
+        mass_factor: values[vr::MASS_FACTOR as usize],
+        m: arr5(values, vr::M),
+        l_part: arr5(values, vr::L_PART),
+        i_part: arr5(values, vr::I_PART),
+        xi_rest: arr5(values, vr::XI_REST),
+        k_link: arr5(values, vr::K_LINK),
+        b_link: arr5(values, vr::B_LINK),
+        c_hinge: arr5(values, vr::C_HINGE),
+        phi_rest: arr5(values, vr::PHI_REST),
+        d_hinge: arr5(values, vr::D_HINGE),
+        t_step: values[vr::T_STEP as usize],
+    }
+}
+
+/// The state vector from a value array.
+pub fn state_from_values(values: &[f64]) -> State {
+    let mut x = State::zeros();
+    for i in 0..2 * NQ {
+        x[i] = values[vr::PHI as usize + i];
+    }
+    x[2 * NQ] = values[vr::W_IN as usize];
+    x[2 * NQ + 1] = values[vr::W_DISS as usize];
+    x
+}
+
+fn write_state(values: &mut [f64], x: &State) {
+    for i in 0..2 * NQ {
+        values[vr::PHI as usize + i] = x[i];
+    }
+    values[vr::W_IN as usize] = x[2 * NQ];
+    values[vr::W_DISS as usize] = x[2 * NQ + 1];
+}
+
+fn inputs_from_values(values: &[f64], derivs: &[f64], t0: f64) -> Inputs {
+    let mut u0 = [0.0; 2 * NL];
+    let mut du = [0.0; 2 * NL];
+    for i in 0..2 * NL {
+        u0[i] = values[vr::TAU as usize + i];
+        du[i] = derivs.get(vr::TAU as usize + i).copied().unwrap_or(0.0);
+    }
+    Inputs { u0, du, t0 }
+}
+
+/// Words in a saved state: kind, t, x, h_next, fsal flag, fsal, stats(3), settings(4),
+/// fsal-inputs flag, u0, du, t0.
+const SAVE_WORDS: usize = 1 + 1 + NX + 1 + 1 + NX + 3 + 4 + 1 + 4 * NL + 1;
+
+impl PassiveExo5Sim {
+    /// A simulation with default parameters; call `load_parameters` and `initialize` before
+    /// stepping.
+    pub fn new() -> Self {
+        PassiveExo5Sim {
+            model: PassiveExo5::default(),
+            integrator: None,
+            fsal_inputs: None,
+        }
+    }
+
+    /// The model with the parameters last loaded.
+    pub fn model(&self) -> &PassiveExo5 {
+        &self.model
+    }
+
+    fn outputs_at(
+        &self,
+        values: &mut [f64],
+        x: &State,
+        tau: &[f64; NL],
+        f: &[f64; NL],
+    ) -> Result<(), ModelError> {
+        let q: Coords = x.fixed_rows::<NQ>(0).into_owned();
+        let qd: Coords = x.fixed_rows::<NQ>(NQ).into_owned();
+        let (qdd, t) = self.model.accelerations(&q, &qd, tau, f)?;
+        for i in 0..NQ {
+            values[vr::DDPHI as usize + i] = qdd[i];
+        }
+        values[vr::E_KIN as usize] = t.e_kin;
+        values[vr::E_POT as usize] = t.e_pot;
+        values[vr::E_TOTAL as usize] = t.e_kin + t.e_pot;
+        let pts = self.model.points(&q);
+        for i in 0..6 {
+            values[(vr::A_X as usize) + i] = pts.a[i].x;
+            values[(vr::A_Y as usize) + i] = pts.a[i].y;
+        }
+        for i in 0..NL {
+            values[(vr::B_X as usize) + i] = pts.b[i].x;
+            values[(vr::B_Y as usize) + i] = pts.b[i].y;
+            values[(vr::C_X as usize) + i] = pts.c[i].x;
+            values[(vr::C_Y as usize) + i] = pts.c[i].y;
+        }
+        Ok(())
+    }
+
+    fn settings(&self, values: &[f64], tolerance: Option<f64>) -> (SolverChoice, AdaptiveSettings) {
+        let rtol = tolerance.unwrap_or(values[vr::SOLVER_RTOL as usize]);
+        let choice =
+            SolverChoice::from_code(values[vr::SOLVER as usize]).unwrap_or(SolverChoice::Auto);
+        let settings = AdaptiveSettings {
+            rtol,
+            atol: values[vr::SOLVER_ATOL as usize],
+            max_step: values[vr::SOLVER_MAX_STEP as usize],
+            max_steps: values[vr::SOLVER_MAX_STEPS as usize].max(0.0) as u64,
+        };
+        (choice, settings)
+    }
+}
+
+impl Simulation for PassiveExo5Sim {
+    fn load_parameters(&mut self, values: &[f64]) -> Result<(), ModelError> {
+        self.model = PassiveExo5::new(params_from_values(values))?;
+        let (choice, s) = self.settings(values, None);
+        if SolverChoice::from_code(values[vr::SOLVER as usize]).is_none()
+            || values[vr::SOLVER as usize].fract() != 0.0
+        {
+            return Err(ModelError::InvalidParameter { name: "solver", value: values[vr::SOLVER as usize], reason: "must be 0 (auto), 1 (Dormand-Prince 5(4)), 2 (Bogacki-Shampine 3(2)) or 3 (RK4)" });
+        }
+        let _ = choice;
+        s.validate().map_err(|_| ModelError::InvalidParameter {
+            name: "solver_rtol/solver_atol/solver_max_step/solver_max_steps",
+            value: f64::NAN,
+            reason: "tolerances and max_step must be positive and finite, max_steps at least 1",
+        })?;
+        if !s.max_step.is_finite() {
+            return Err(ModelError::InvalidParameter {
+                name: "solver_max_step",
+                value: s.max_step,
+                reason: "must be positive and finite",
+            });
+        }
+        Ok(())
+    }
+
+    fn compute_outputs(&mut self, values: &mut [f64]) -> Result<(), ModelError> {
+        let x = state_from_values(values);
+        let inp = inputs_from_values(values, &[], 0.0);
+        let (tau, f) = inp.at(0.0);
+        self.outputs_at(values, &x, &tau, &f)
+    }
+
+    fn initialize(
+        &mut self,
+        values: &mut [f64],
+        t0: f64,
+        tolerance: Option<f64>,
+    ) -> Result<(), ModelError> {
+        self.load_parameters(values)?;
+        if values[vr::INIT_EQUILIBRIUM as usize] != 0.0 {
+            let phi = arr5(values, vr::PHI);
+            let guess = arr5(values, vr::XI);
+            let f = arr5(values, vr::F);
+            let xi = self.model.static_equilibrium_xi(&phi, &guess, &f)?;
+            for i in 0..NL {
+                values[vr::XI as usize + i] = xi[i];
+            }
+        }
+        values[vr::W_IN as usize] = 0.0;
+        values[vr::W_DISS as usize] = 0.0;
+        let x = state_from_values(values);
+        PassiveExo5::check_coords(&x.fixed_rows::<NQ>(0).into_owned())?;
+        if x.iter().any(|v| !v.is_finite()) {
+            return Err(ModelError::NonFinite {
+                what: "start values of the states",
+            });
+        }
+        let (choice, settings) = self.settings(values, tolerance);
+        if let Some(tol) = tolerance {
+            if !(tol.is_finite() && tol > 0.0) {
+                return Err(ModelError::InvalidParameter {
+                    name: "tolerance",
+                    value: tol,
+                    reason: "must be positive and finite",
+                });
+            }
+        }
+        let bad = |_| ModelError::InvalidParameter {
+            name: "solver settings",
+            value: f64::NAN,
+            reason: "invalid",
+        };
+        self.integrator = Some(match choice {
+            SolverChoice::Rk4 => {
+                Integrator::Rk4(Rk4Stepper::new(settings.max_step, t0, x).map_err(bad)?)
+            }
+            SolverChoice::Dopri5 => {
+                Integrator::Adaptive(AdaptiveStepper::new(&DOPRI5, settings, t0, x).map_err(bad)?)
+            }
+            SolverChoice::Bs32 => {
+                Integrator::Adaptive(AdaptiveStepper::new(&BS32, settings, t0, x).map_err(bad)?)
+            }
+            SolverChoice::Auto => {
+                let tab = if settings.rtol >= 1e-7 {
+                    &BS32
+                } else {
+                    &DOPRI5
+                };
+                Integrator::Adaptive(AdaptiveStepper::new(tab, settings, t0, x).map_err(bad)?)
+            }
+        });
+        self.fsal_inputs = None;
+        self.compute_outputs(values)
+    }
+
+    fn do_step(
+        &mut self,
+        values: &mut [f64],
+        t_end: f64,
+        input_derivatives: &[f64],
+    ) -> Result<(), IntegratorError> {
+        let t0 = self.time();
+        let inputs = inputs_from_values(values, input_derivatives, t0);
+        let mut sys = System {
+            model: &self.model,
+            inputs,
+        };
+        // The cached FSAL stage is f(t0, x) with the old inputs: still valid only if the input
+        // function over the new step is the same one.
+        let same_inputs = match self.fsal_inputs {
+            Some(old) => {
+                let (a, b) = (old.at(t0), inputs.at(t0));
+                a == b && old.du == inputs.du && old.du.iter().all(|d| *d == 0.0)
+            }
+            None => false,
+        };
+        let integ = self
+            .integrator
+            .as_mut()
+            .ok_or(IntegratorError::InvalidSettings {
+                reason: "not initialized",
+            })?;
+        let result = match integ {
+            Integrator::Adaptive(st) => {
+                if !same_inputs {
+                    st.invalidate_rhs_cache();
+                }
+                let r = st.advance_to(&mut sys, t_end);
+                write_state(values, st.x());
+                r
+            }
+            Integrator::Rk4(st) => {
+                let r = st.advance_to(&mut sys, t_end);
+                write_state(values, st.x());
+                r
+            }
+        };
+        self.fsal_inputs = Some(inputs);
+        let t_now = self.time();
+        let (tau, f) = inputs.at(t_now);
+        let x = state_from_values(values);
+        result?;
+        self.outputs_at(values, &x, &tau, &f)
+            .map_err(|source| IntegratorError::Model { t: t_now, source })
+    }
+
+    fn time(&self) -> f64 {
+        match &self.integrator {
+            Some(Integrator::Adaptive(st)) => st.t(),
+            Some(Integrator::Rk4(st)) => st.t(),
+            None => 0.0,
+        }
+    }
+
+    fn output_derivatives(
+        &mut self,
+        values: &[f64],
+        input_derivatives: &[f64],
+        out: &mut [f64],
+    ) -> Result<(), ModelError> {
+        for o in out.iter_mut() {
+            *o = 0.0;
+        }
+        let t = self.time();
+        let inputs = inputs_from_values(values, input_derivatives, t);
+        let (tau, f) = inputs.at(t);
+        let x = state_from_values(values);
+        let mut sys = System {
+            model: &self.model,
+            inputs,
+        };
+        let mut dx = State::zeros();
+        sys.rhs(t, &x, &mut dx)?;
+        for i in 0..2 * NQ {
+            out[vr::PHI as usize + i] = dx[i];
+        }
+        out[vr::W_IN as usize] = dx[2 * NQ];
+        out[vr::W_DISS as usize] = dx[2 * NQ + 1];
+        for i in 0..2 * NL {
+            out[vr::TAU as usize + i] = inputs.du[i];
+        }
+        // The remaining outputs by central differences along the trajectory: y(x ± ε ẋ, u ± ε u̇).
+        let eps = 1e-6;
+        let mut plus = [0.0; vr::COUNT as usize];
+        let mut minus = [0.0; vr::COUNT as usize];
+        let (tp, fp) = inputs.at(t + eps);
+        let (tm, fm) = inputs.at(t - eps);
+        self.outputs_at(&mut plus, &(x + dx * eps), &tp, &fp)?;
+        self.outputs_at(&mut minus, &(x - dx * eps), &tm, &fm)?;
+        let _ = (tau, f);
+        for k in vr::DDPHI as usize..vr::COUNT as usize {
+            if k == vr::W_IN as usize || k == vr::W_DISS as usize {
+                continue;
+            }
+            out[k] = (plus[k] - minus[k]) / (2.0 * eps);
+        }
+        Ok(())
+    }
+
+    fn save_state(&self, out: &mut Vec<f64>) {
+        let start = out.len();
+        match &self.integrator {
+            None => {
+                out.push(0.0);
+                out.resize(start + SAVE_WORDS, 0.0);
+                return;
+            }
+            Some(Integrator::Adaptive(st)) => {
+                let s = st.save();
+                out.push(if std::ptr::eq(st.method(), &DOPRI5) {
+                    1.0
+                } else {
+                    2.0
+                });
+                out.push(s.t);
+                out.extend(s.x.iter());
+                out.push(s.h_next);
+                out.push(if s.fsal.is_some() { 1.0 } else { 0.0 });
+                out.extend(s.fsal.unwrap_or_else(State::zeros).iter());
+                out.extend([
+                    s.stats.accepted as f64,
+                    s.stats.rejected as f64,
+                    s.stats.rhs_evals as f64,
+                ]);
+                let c = st.settings();
+                out.extend([c.rtol, c.atol, c.max_step, c.max_steps as f64]);
+            }
+            Some(Integrator::Rk4(st)) => {
+                out.push(3.0);
+                out.push(st.t());
+                out.extend(st.x().iter());
+                out.push(st.h());
+                out.push(0.0);
+                out.extend(State::zeros().iter());
+                let s = st.stats();
+                out.extend([s.accepted as f64, s.rejected as f64, s.rhs_evals as f64]);
+                out.extend([0.0, 0.0, st.h(), 1.0]);
+            }
+        }
+        match &self.fsal_inputs {
+            Some(inp) => {
+                out.push(1.0);
+                out.extend(inp.u0.iter());
+                out.extend(inp.du.iter());
+                out.push(inp.t0);
+            }
+            None => {
+                out.push(0.0);
+                out.extend([0.0; 4 * NL + 1]);
+            }
+        }
+        debug_assert_eq!(out.len() - start, SAVE_WORDS);
+    }
+
+    fn restore_state(&mut self, w: &[f64]) -> Result<(), ModelError> {
+        let bad = ModelError::NonFinite {
+            what: "saved integrator state",
+        };
+        if w.len() != SAVE_WORDS || w.iter().any(|v| !v.is_finite()) {
+            return Err(bad);
+        }
+        let kind = w[0];
+        if kind == 0.0 {
+            self.integrator = None;
+            self.fsal_inputs = None;
+            return Ok(());
+        }
+        let t = w[1];
+        let x = State::from_column_slice(&w[2..2 + NX]);
+        let h = w[2 + NX];
+        let has_fsal = w[3 + NX] != 0.0;
+        let fsal = State::from_column_slice(&w[4 + NX..4 + 2 * NX]);
+        let st = &w[4 + 2 * NX..7 + 2 * NX];
+        if st.iter().any(|v| *v < 0.0 || v.fract() != 0.0) {
+            return Err(bad);
+        }
+        let stats = Stats {
+            accepted: st[0] as u64,
+            rejected: st[1] as u64,
+            rhs_evals: st[2] as u64,
+        };
+        let c = &w[7 + 2 * NX..11 + 2 * NX];
+        let settings = AdaptiveSettings {
+            rtol: c[0],
+            atol: c[1],
+            max_step: c[2],
+            max_steps: c[3] as u64,
+        };
+        let rest = &w[11 + 2 * NX..];
+        self.integrator = Some(match kind as i64 {
+            1 | 2 => {
+                let tab = if kind == 1.0 { &DOPRI5 } else { &BS32 };
+                let mut a = AdaptiveStepper::new(tab, settings, t, x).map_err(|_| bad)?;
+                a.restore(&crate::ode::AdaptiveSnapshot {
+                    t,
+                    x,
+                    h_next: h,
+                    fsal: has_fsal.then_some(fsal),
+                    stats,
+                });
+                Integrator::Adaptive(a)
+            }
+            3 => {
+                let mut r = Rk4Stepper::new(h, t, x).map_err(|_| bad)?;
+                *r.stats_mut() = stats;
+                Integrator::Rk4(r)
+            }
+            _ => return Err(bad),
+        });
+        self.fsal_inputs = if rest[0] != 0.0 {
+            let mut u0 = [0.0; 2 * NL];
+            let mut du = [0.0; 2 * NL];
+            u0.copy_from_slice(&rest[1..1 + 2 * NL]);
+            du.copy_from_slice(&rest[1 + 2 * NL..1 + 4 * NL]);
+            Some(Inputs {
+                u0,
+                du,
+                t0: rest[1 + 4 * NL],
+            })
+        } else {
+            None
+        };
+        Ok(())
+    }
+
+    fn clone_box(&self) -> Box<dyn Simulation> {
+        Box::new(self.clone())
+    }
+
+    fn stats(&self) -> Stats {
+        match &self.integrator {
+            Some(Integrator::Adaptive(st)) => *st.stats(),
+            Some(Integrator::Rk4(st)) => *st.stats(),
+            None => Stats::default(),
+        }
+    }
+
+    fn solver_summary(&self) -> String {
+        match &self.integrator {
+            Some(Integrator::Adaptive(st)) => {
+                let s = st.settings();
+                format!("{} with rtol {}, atol {}, max step {} s, at most {} steps per communication step", st.method().name, s.rtol, s.atol, s.max_step, s.max_steps)
+            }
+            Some(Integrator::Rk4(st)) => format!("fixed-step RK4 with h = {} s", st.h()),
+            None => "not initialized".into(),
+        }
+    }
+}
