@@ -1,0 +1,887 @@
+//! The C boundary: every fmi2* function of FMI 2.0 (Co-Simulation, plus the Model Exchange
+//! entry points answered with fmi2Error).
+//!
+//! Each body is one call of [`guard`], which catches panics, checks the component pointer, checks
+//! the state machine (one table, `state.rs`), runs the safe method, maps its result to an
+//! fmi2Status and logs every refusal through the importer's logger. Raw arrays become slices in
+//! one checked helper, [`slice`].
+
+#![allow(non_snake_case, clippy::missing_safety_doc)]
+
+use std::ffi::{c_char, c_int, c_void, CStr, CString};
+use std::panic::{catch_unwind, AssertUnwindSafe};
+use std::ptr;
+
+use fmi::*;
+use fmu_core::sim::VarType;
+
+use crate::description::model_description;
+use crate::instance::{FmiResult, Instance, Refusal, Snapshot, MAGIC};
+use crate::registry::models;
+use crate::serialize;
+use crate::state::{Call, MachineState};
+
+/// Turns a C array into a slice; a null pointer is refused unless the length is 0.
+unsafe fn slice<'a, T>(p: *const T, n: usize, what: &str) -> FmiResult<&'a [T]> {
+    if n == 0 {
+        return Ok(&[]);
+    }
+    if p.is_null() {
+        return Err(Refusal::error(format!(
+            "argument {what} is a null pointer but its length is {n}"
+        )));
+    }
+    if n > (isize::MAX as usize) / std::mem::size_of::<T>().max(1) {
+        return Err(Refusal::error(format!(
+            "length {n} of {what} is impossibly large"
+        )));
+    }
+    // SAFETY: non-null, and the caller promises n readable elements.
+    Ok(std::slice::from_raw_parts(p, n))
+}
+
+unsafe fn slice_mut<'a, T>(p: *mut T, n: usize, what: &str) -> FmiResult<&'a mut [T]> {
+    if n == 0 {
+        return Ok(&mut []);
+    }
+    if p.is_null() {
+        return Err(Refusal::error(format!(
+            "argument {what} is a null pointer but its length is {n}"
+        )));
+    }
+    if n > (isize::MAX as usize) / std::mem::size_of::<T>().max(1) {
+        return Err(Refusal::error(format!(
+            "length {n} of {what} is impossibly large"
+        )));
+    }
+    // SAFETY: non-null, and the caller promises n writable elements.
+    Ok(std::slice::from_raw_parts_mut(p, n))
+}
+
+fn panic_message(p: &Box<dyn std::any::Any + Send>) -> String {
+    if let Some(s) = p.downcast_ref::<&str>() {
+        (*s).to_string()
+    } else if let Some(s) = p.downcast_ref::<String>() {
+        s.clone()
+    } else {
+        "unknown panic".into()
+    }
+}
+
+/// The guard around every instance function.
+fn guard(
+    c: fmi2Component,
+    call: Call,
+    fname: &'static str,
+    f: impl FnOnce(&mut Instance) -> FmiResult<fmi2Status>,
+) -> fmi2Status {
+    if c.is_null() {
+        return fmi2Error;
+    }
+    // SAFETY: a non-null component is the pointer fmi2Instantiate returned (the importer's
+    // contract); the magic value catches the most common misuse (a freed or foreign pointer).
+    let inst = unsafe { &mut *(c as *mut Instance) };
+    if inst.magic != MAGIC {
+        return fmi2Error;
+    }
+    let outcome = catch_unwind(AssertUnwindSafe(|| {
+        inst.check_state(call, fname)?;
+        f(inst)
+    }));
+    match outcome {
+        Ok(Ok(status)) => status,
+        Ok(Err(refusal)) => {
+            inst.log_refusal(&refusal);
+            refusal.status.code()
+        }
+        Err(p) => {
+            let msg = format!("{fname}: internal error ({}); the instance is now in the error state: call fmi2Reset or fmi2FreeInstance", panic_message(&p));
+            inst.enter_error_state();
+            // The logger itself may have panicked; do not let that escape either.
+            let _ = catch_unwind(AssertUnwindSafe(|| inst.log_refusal(&Refusal::error(msg))));
+            fmi2Error
+        }
+    }
+}
+
+fn ok(_: ()) -> fmi2Status {
+    fmi2OK
+}
+
+// --- inquiry -------------------------------------------------------------------------------
+
+/// fmi2GetTypesPlatform.
+#[no_mangle]
+pub extern "C" fn fmi2GetTypesPlatform() -> *const c_char {
+    fmi2TypesPlatform.as_ptr()
+}
+
+/// fmi2GetVersion.
+#[no_mangle]
+pub extern "C" fn fmi2GetVersion() -> *const c_char {
+    fmi2Version.as_ptr()
+}
+
+// --- lifecycle -----------------------------------------------------------------------------
+
+/// Logs through the callbacks before an instance exists (fmi2Instantiate failures).
+unsafe fn log_without_instance(
+    functions: *const fmi2CallbackFunctions,
+    name: &CStr,
+    message: &str,
+) {
+    if functions.is_null() {
+        return;
+    }
+    let cb = &*functions;
+    if let Some(logger) = cb.logger {
+        let text = CString::new(message.replace('\0', " ")).unwrap_or_default();
+        logger(
+            cb.componentEnvironment,
+            name.as_ptr(),
+            fmi2Error,
+            c"logStatusError".as_ptr(),
+            c"%s".as_ptr(),
+            text.as_ptr(),
+        );
+    }
+}
+
+/// Decodes a `file:` URI to a path, percent escapes included (FMI-PITFALLS 6). Returns `None`
+/// for anything that is not a file URI.
+pub fn file_uri_to_path(uri: &str) -> Option<String> {
+    let rest = uri
+        .strip_prefix("file://")
+        .or_else(|| uri.strip_prefix("file:"))?;
+    // file:///path, file://localhost/path, file:/path
+    let rest = rest.strip_prefix("localhost").unwrap_or(rest);
+    let bytes = rest.as_bytes();
+    let mut out = Vec::with_capacity(bytes.len());
+    let mut i = 0;
+    while i < bytes.len() {
+        if bytes[i] == b'%' {
+            let hex = bytes.get(i + 1..i + 3)?;
+            let hex = std::str::from_utf8(hex).ok()?;
+            out.push(u8::from_str_radix(hex, 16).ok()?);
+            i += 3;
+        } else {
+            out.push(bytes[i]);
+            i += 1;
+        }
+    }
+    String::from_utf8(out).ok()
+}
+
+/// fmi2Instantiate: checks fmuType and GUID (which selects the model), tolerates a null or
+/// unusual resource location. Returns null and logs the reason on failure.
+#[no_mangle]
+pub unsafe extern "C" fn fmi2Instantiate(
+    instanceName: fmi2String,
+    fmuType: fmi2Type,
+    fmuGUID: fmi2String,
+    fmuResourceLocation: fmi2String,
+    functions: *const fmi2CallbackFunctions,
+    _visible: fmi2Boolean,
+    loggingOn: fmi2Boolean,
+) -> fmi2Component {
+    let r = catch_unwind(AssertUnwindSafe(|| {
+        let name: CString = if instanceName.is_null() {
+            c"".to_owned()
+        } else {
+            CStr::from_ptr(instanceName).to_owned()
+        };
+        let fail = |msg: String| {
+            log_without_instance(functions, &name, &format!("fmi2Instantiate: {msg}"));
+            ptr::null_mut::<c_void>()
+        };
+        if functions.is_null() {
+            return ptr::null_mut();
+        }
+        if instanceName.is_null() || name.as_bytes().is_empty() {
+            return fail("instanceName is null or empty; give the instance a name".into());
+        }
+        if fmuType != fmi2CoSimulation {
+            return fail(format!(
+                "fmuType {fmuType} is not supported: this FMU implements Co-Simulation (fmi2CoSimulation = 1) only"
+            ));
+        }
+        if fmuGUID.is_null() {
+            return fail("fmuGUID is null".into());
+        }
+        let guid = CStr::from_ptr(fmuGUID).to_string_lossy().into_owned();
+        let mut chosen = None;
+        let mut known = Vec::new();
+        for entry in models() {
+            let info = (entry.info)();
+            match model_description(&info) {
+                Ok(md) if md.guid == guid => {
+                    chosen = Some((entry, info));
+                    break;
+                }
+                Ok(md) => known.push(format!("{} {}", info.name, md.guid)),
+                Err(e) => known.push(format!("{} (description error: {e})", info.name)),
+            }
+        }
+        let Some((entry, info)) = chosen else {
+            return fail(format!(
+                "GUID {guid} matches no model of this library (known: {}); the modelDescription.xml and the binary come from different builds: repackage the FMU",
+                known.join(", ")
+            ));
+        };
+        let cb = *functions;
+        let inst = Box::new(Instance::new(
+            name,
+            guid,
+            info,
+            entry,
+            cb,
+            loggingOn != fmi2False,
+        ));
+        if !fmuResourceLocation.is_null() {
+            let loc = CStr::from_ptr(fmuResourceLocation).to_string_lossy();
+            let path = file_uri_to_path(&loc);
+            inst.log_call(|| format!("fmi2Instantiate: resource location {loc} (path {path:?}); this model needs no resources"));
+        }
+        Box::into_raw(inst) as fmi2Component
+    }));
+    r.unwrap_or(ptr::null_mut())
+}
+
+/// fmi2FreeInstance: tolerates null; frees the instance and every FMU state it still owns.
+#[no_mangle]
+pub unsafe extern "C" fn fmi2FreeInstance(c: fmi2Component) {
+    if c.is_null() {
+        return;
+    }
+    let inst = c as *mut Instance;
+    if (*inst).magic != MAGIC {
+        return;
+    }
+    let _ = catch_unwind(AssertUnwindSafe(|| drop(Box::from_raw(inst))));
+}
+
+/// fmi2SetDebugLogging.
+#[no_mangle]
+pub unsafe extern "C" fn fmi2SetDebugLogging(
+    c: fmi2Component,
+    loggingOn: fmi2Boolean,
+    n: usize,
+    categories: *const fmi2String,
+) -> fmi2Status {
+    guard(c, Call::SetDebugLogging, "fmi2SetDebugLogging", |i| {
+        let cats = slice(categories, n, "categories")?;
+        i.set_debug_logging(loggingOn != fmi2False, cats).map(ok)
+    })
+}
+
+/// fmi2SetupExperiment.
+#[no_mangle]
+pub extern "C" fn fmi2SetupExperiment(
+    c: fmi2Component,
+    toleranceDefined: fmi2Boolean,
+    tolerance: fmi2Real,
+    startTime: fmi2Real,
+    stopTimeDefined: fmi2Boolean,
+    stopTime: fmi2Real,
+) -> fmi2Status {
+    guard(c, Call::SetupExperiment, "fmi2SetupExperiment", |i| {
+        i.log_call(|| format!("fmi2SetupExperiment(toleranceDefined={toleranceDefined}, tolerance={tolerance}, startTime={startTime}, stopTimeDefined={stopTimeDefined}, stopTime={stopTime})"));
+        i.setup_experiment(
+            (toleranceDefined != fmi2False).then_some(tolerance),
+            startTime,
+            (stopTimeDefined != fmi2False).then_some(stopTime),
+        )
+        .map(ok)
+    })
+}
+
+/// fmi2EnterInitializationMode.
+#[no_mangle]
+pub extern "C" fn fmi2EnterInitializationMode(c: fmi2Component) -> fmi2Status {
+    guard(
+        c,
+        Call::EnterInitializationMode,
+        "fmi2EnterInitializationMode",
+        |i| i.enter_initialization_mode().map(ok),
+    )
+}
+
+/// fmi2ExitInitializationMode.
+#[no_mangle]
+pub extern "C" fn fmi2ExitInitializationMode(c: fmi2Component) -> fmi2Status {
+    guard(
+        c,
+        Call::ExitInitializationMode,
+        "fmi2ExitInitializationMode",
+        |i| i.exit_initialization_mode().map(ok),
+    )
+}
+
+/// fmi2Terminate.
+#[no_mangle]
+pub extern "C" fn fmi2Terminate(c: fmi2Component) -> fmi2Status {
+    guard(c, Call::Terminate, "fmi2Terminate", |i| {
+        i.terminate().map(ok)
+    })
+}
+
+/// fmi2Reset.
+#[no_mangle]
+pub extern "C" fn fmi2Reset(c: fmi2Component) -> fmi2Status {
+    guard(c, Call::Reset, "fmi2Reset", |i| i.reset().map(ok))
+}
+
+// --- get / set -----------------------------------------------------------------------------
+
+/// fmi2GetReal.
+#[no_mangle]
+pub unsafe extern "C" fn fmi2GetReal(
+    c: fmi2Component,
+    vr: *const fmi2ValueReference,
+    n: usize,
+    value: *mut fmi2Real,
+) -> fmi2Status {
+    guard(c, Call::GetVariable, "fmi2GetReal", |i| {
+        let vrs = slice(vr, n, "vr")?;
+        let out = slice_mut(value, n, "value")?;
+        i.get_values(vrs, VarType::Real, "fmi2GetReal", |k, x| out[k] = x)
+            .map(ok)
+    })
+}
+
+/// fmi2GetInteger.
+#[no_mangle]
+pub unsafe extern "C" fn fmi2GetInteger(
+    c: fmi2Component,
+    vr: *const fmi2ValueReference,
+    n: usize,
+    value: *mut fmi2Integer,
+) -> fmi2Status {
+    guard(c, Call::GetVariable, "fmi2GetInteger", |i| {
+        let vrs = slice(vr, n, "vr")?;
+        let out = slice_mut(value, n, "value")?;
+        i.get_values(vrs, VarType::Integer, "fmi2GetInteger", |k, x| {
+            out[k] = x as c_int
+        })
+        .map(ok)
+    })
+}
+
+/// fmi2GetBoolean.
+#[no_mangle]
+pub unsafe extern "C" fn fmi2GetBoolean(
+    c: fmi2Component,
+    vr: *const fmi2ValueReference,
+    n: usize,
+    value: *mut fmi2Boolean,
+) -> fmi2Status {
+    guard(c, Call::GetVariable, "fmi2GetBoolean", |i| {
+        let vrs = slice(vr, n, "vr")?;
+        let out = slice_mut(value, n, "value")?;
+        i.get_values(vrs, VarType::Boolean, "fmi2GetBoolean", |k, x| {
+            out[k] = if x != 0.0 { fmi2True } else { fmi2False }
+        })
+        .map(ok)
+    })
+}
+
+/// fmi2GetString: the models have no String variables.
+#[no_mangle]
+pub unsafe extern "C" fn fmi2GetString(
+    c: fmi2Component,
+    vr: *const fmi2ValueReference,
+    n: usize,
+    value: *mut fmi2String,
+) -> fmi2Status {
+    guard(c, Call::GetVariable, "fmi2GetString", |i| {
+        let vrs = slice(vr, n, "vr")?;
+        let _ = slice_mut(value, n, "value")?;
+        i.get_string(vrs, "fmi2GetString").map(ok)
+    })
+}
+
+/// fmi2SetReal: refuses NaN and Inf, fixed parameters after initialization, calculated outputs.
+#[no_mangle]
+pub unsafe extern "C" fn fmi2SetReal(
+    c: fmi2Component,
+    vr: *const fmi2ValueReference,
+    n: usize,
+    value: *const fmi2Real,
+) -> fmi2Status {
+    guard(c, Call::SetVariable, "fmi2SetReal", |i| {
+        let vrs = slice(vr, n, "vr")?;
+        let vals = slice(value, n, "value")?;
+        i.set_values(vrs, vals, VarType::Real, "fmi2SetReal")
+            .map(ok)
+    })
+}
+
+/// Small fixed buffer for Integer/Boolean sets, so that no allocation happens for short calls.
+fn with_f64s<T: Copy>(
+    vals: &[T],
+    conv: impl Fn(T) -> f64,
+    f: impl FnOnce(&[f64]) -> FmiResult,
+) -> FmiResult {
+    if vals.len() <= 64 {
+        let mut buf = [0.0f64; 64];
+        for (b, &v) in buf.iter_mut().zip(vals) {
+            *b = conv(v);
+        }
+        f(&buf[..vals.len()])
+    } else {
+        let v: Vec<f64> = vals.iter().map(|&x| conv(x)).collect();
+        f(&v)
+    }
+}
+
+/// fmi2SetInteger.
+#[no_mangle]
+pub unsafe extern "C" fn fmi2SetInteger(
+    c: fmi2Component,
+    vr: *const fmi2ValueReference,
+    n: usize,
+    value: *const fmi2Integer,
+) -> fmi2Status {
+    guard(c, Call::SetVariable, "fmi2SetInteger", |i| {
+        let vrs = slice(vr, n, "vr")?;
+        let vals = slice(value, n, "value")?;
+        with_f64s(
+            vals,
+            |x| x as f64,
+            |v| i.set_values(vrs, v, VarType::Integer, "fmi2SetInteger"),
+        )
+        .map(ok)
+    })
+}
+
+/// fmi2SetBoolean.
+#[no_mangle]
+pub unsafe extern "C" fn fmi2SetBoolean(
+    c: fmi2Component,
+    vr: *const fmi2ValueReference,
+    n: usize,
+    value: *const fmi2Boolean,
+) -> fmi2Status {
+    guard(c, Call::SetVariable, "fmi2SetBoolean", |i| {
+        let vrs = slice(vr, n, "vr")?;
+        let vals = slice(value, n, "value")?;
+        with_f64s(
+            vals,
+            |x| if x != fmi2False { 1.0 } else { 0.0 },
+            |v| i.set_values(vrs, v, VarType::Boolean, "fmi2SetBoolean"),
+        )
+        .map(ok)
+    })
+}
+
+/// fmi2SetString: the models have no String variables.
+#[no_mangle]
+pub unsafe extern "C" fn fmi2SetString(
+    c: fmi2Component,
+    vr: *const fmi2ValueReference,
+    n: usize,
+    value: *const fmi2String,
+) -> fmi2Status {
+    guard(c, Call::SetVariable, "fmi2SetString", |i| {
+        let vrs = slice(vr, n, "vr")?;
+        let _ = slice(value, n, "value")?;
+        i.get_string(vrs, "fmi2SetString").map(ok)
+    })
+}
+
+// --- FMU state -----------------------------------------------------------------------------
+
+/// fmi2GetFMUstate: a new state, or an update of `*state` if it is one of this instance's.
+#[no_mangle]
+pub unsafe extern "C" fn fmi2GetFMUstate(c: fmi2Component, state: *mut fmi2FMUstate) -> fmi2Status {
+    guard(c, Call::GetFmuState, "fmi2GetFMUstate", |i| {
+        if state.is_null() {
+            return Err(Refusal::error(
+                "fmi2GetFMUstate: FMUstate is a null pointer",
+            ));
+        }
+        let existing = *state as *mut Snapshot;
+        if !existing.is_null() {
+            if !i.snapshots.contains(&existing) {
+                return Err(Refusal::error("fmi2GetFMUstate: *FMUstate is neither null nor a state of this instance; pass a pointer to null to get a new state"));
+            }
+            i.snapshot_into(&mut *existing);
+            return Ok(fmi2OK);
+        }
+        let p = Box::into_raw(Box::new(i.snapshot()));
+        i.snapshots.push(p);
+        *state = p as fmi2FMUstate;
+        Ok(fmi2OK)
+    })
+}
+
+/// fmi2SetFMUstate.
+#[no_mangle]
+pub unsafe extern "C" fn fmi2SetFMUstate(c: fmi2Component, state: fmi2FMUstate) -> fmi2Status {
+    guard(c, Call::SetFmuState, "fmi2SetFMUstate", |i| {
+        let p = state as *mut Snapshot;
+        if !i.snapshots.contains(&p) {
+            return Err(Refusal::error("fmi2SetFMUstate: the FMUstate is not one made by fmi2GetFMUstate of this instance (or it was freed)"));
+        }
+        let snap: &Snapshot = &*p;
+        i.restore(snap);
+        Ok(fmi2OK)
+    })
+}
+
+/// fmi2FreeFMUstate: tolerates `*state == null`.
+#[no_mangle]
+pub unsafe extern "C" fn fmi2FreeFMUstate(
+    c: fmi2Component,
+    state: *mut fmi2FMUstate,
+) -> fmi2Status {
+    guard(c, Call::FreeFmuState, "fmi2FreeFMUstate", |i| {
+        if state.is_null() {
+            return Err(Refusal::error(
+                "fmi2FreeFMUstate: FMUstate is a null pointer",
+            ));
+        }
+        let p = *state as *mut Snapshot;
+        if p.is_null() {
+            return Ok(fmi2OK);
+        }
+        let Some(pos) = i.snapshots.iter().position(|&q| q == p) else {
+            return Err(Refusal::error("fmi2FreeFMUstate: the FMUstate is not one of this instance's (or it was freed already)"));
+        };
+        i.snapshots.swap_remove(pos);
+        drop(Box::from_raw(p));
+        *state = ptr::null_mut();
+        Ok(fmi2OK)
+    })
+}
+
+/// fmi2SerializedFMUstateSize.
+#[no_mangle]
+pub unsafe extern "C" fn fmi2SerializedFMUstateSize(
+    c: fmi2Component,
+    state: fmi2FMUstate,
+    size: *mut usize,
+) -> fmi2Status {
+    guard(
+        c,
+        Call::SerializedFmuStateSize,
+        "fmi2SerializedFMUstateSize",
+        |i| {
+            let p = state as *mut Snapshot;
+            if !i.snapshots.contains(&p) {
+                return Err(Refusal::error(
+                    "fmi2SerializedFMUstateSize: the FMUstate is not one of this instance's",
+                ));
+            }
+            if size.is_null() {
+                return Err(Refusal::error(
+                    "fmi2SerializedFMUstateSize: size is a null pointer",
+                ));
+            }
+            *size = serialize::size(i, &*p);
+            Ok(fmi2OK)
+        },
+    )
+}
+
+/// fmi2SerializeFMUstate.
+#[no_mangle]
+pub unsafe extern "C" fn fmi2SerializeFMUstate(
+    c: fmi2Component,
+    state: fmi2FMUstate,
+    bytes: *mut fmi2Byte,
+    size: usize,
+) -> fmi2Status {
+    guard(c, Call::SerializeFmuState, "fmi2SerializeFMUstate", |i| {
+        let p = state as *mut Snapshot;
+        if !i.snapshots.contains(&p) {
+            return Err(Refusal::error(
+                "fmi2SerializeFMUstate: the FMUstate is not one of this instance's",
+            ));
+        }
+        let data = serialize::to_bytes(i, &*p);
+        if size != data.len() {
+            return Err(Refusal::error(format!(
+                "fmi2SerializeFMUstate: buffer size {size} differs from fmi2SerializedFMUstateSize = {}",
+                data.len()
+            )));
+        }
+        let out = slice_mut(bytes as *mut u8, size, "serializedState")?;
+        out.copy_from_slice(&data);
+        Ok(fmi2OK)
+    })
+}
+
+/// fmi2DeSerializeFMUstate: refuses a truncated, corrupted or foreign buffer.
+#[no_mangle]
+pub unsafe extern "C" fn fmi2DeSerializeFMUstate(
+    c: fmi2Component,
+    bytes: *const fmi2Byte,
+    size: usize,
+    state: *mut fmi2FMUstate,
+) -> fmi2Status {
+    guard(
+        c,
+        Call::DeSerializeFmuState,
+        "fmi2DeSerializeFMUstate",
+        |i| {
+            if state.is_null() {
+                return Err(Refusal::error(
+                    "fmi2DeSerializeFMUstate: FMUstate is a null pointer",
+                ));
+            }
+            let data = slice(bytes as *const u8, size, "serializedState")?;
+            let snap = serialize::from_bytes(i, data)
+                .map_err(|e| Refusal::error(format!("fmi2DeSerializeFMUstate: {e}")))?;
+            let existing = *state as *mut Snapshot;
+            if !existing.is_null() && i.snapshots.contains(&existing) {
+                *existing = snap;
+            } else {
+                let p = Box::into_raw(Box::new(snap));
+                i.snapshots.push(p);
+                *state = p as fmi2FMUstate;
+            }
+            Ok(fmi2OK)
+        },
+    )
+}
+
+/// fmi2GetDirectionalDerivative (central finite differences; declared in the description).
+#[no_mangle]
+pub unsafe extern "C" fn fmi2GetDirectionalDerivative(
+    c: fmi2Component,
+    vUnknown_ref: *const fmi2ValueReference,
+    nUnknown: usize,
+    vKnown_ref: *const fmi2ValueReference,
+    nKnown: usize,
+    dvKnown: *const fmi2Real,
+    dvUnknown: *mut fmi2Real,
+) -> fmi2Status {
+    guard(
+        c,
+        Call::GetDirectionalDerivative,
+        "fmi2GetDirectionalDerivative",
+        |i| {
+            let u = slice(vUnknown_ref, nUnknown, "vUnknown_ref")?;
+            let k = slice(vKnown_ref, nKnown, "vKnown_ref")?;
+            let dv = slice(dvKnown, nKnown, "dvKnown")?;
+            let out = slice_mut(dvUnknown, nUnknown, "dvUnknown")?;
+            i.get_directional_derivative(u, k, dv, out).map(ok)
+        },
+    )
+}
+
+// --- Co-Simulation -------------------------------------------------------------------------
+
+/// fmi2SetRealInputDerivatives.
+#[no_mangle]
+pub unsafe extern "C" fn fmi2SetRealInputDerivatives(
+    c: fmi2Component,
+    vr: *const fmi2ValueReference,
+    n: usize,
+    order: *const fmi2Integer,
+    value: *const fmi2Real,
+) -> fmi2Status {
+    guard(
+        c,
+        Call::SetRealInputDerivatives,
+        "fmi2SetRealInputDerivatives",
+        |i| {
+            let vrs = slice(vr, n, "vr")?;
+            let ord = slice(order, n, "order")?;
+            let vals = slice(value, n, "value")?;
+            i.set_real_input_derivatives(vrs, ord, vals).map(ok)
+        },
+    )
+}
+
+/// fmi2GetRealOutputDerivatives.
+#[no_mangle]
+pub unsafe extern "C" fn fmi2GetRealOutputDerivatives(
+    c: fmi2Component,
+    vr: *const fmi2ValueReference,
+    n: usize,
+    order: *const fmi2Integer,
+    value: *mut fmi2Real,
+) -> fmi2Status {
+    guard(
+        c,
+        Call::GetRealOutputDerivatives,
+        "fmi2GetRealOutputDerivatives",
+        |i| {
+            let vrs = slice(vr, n, "vr")?;
+            let ord = slice(order, n, "order")?;
+            let out = slice_mut(value, n, "value")?;
+            i.get_real_output_derivatives(vrs, ord, out).map(ok)
+        },
+    )
+}
+
+/// fmi2DoStep: lands exactly on currentCommunicationPoint + communicationStepSize.
+#[no_mangle]
+pub extern "C" fn fmi2DoStep(
+    c: fmi2Component,
+    currentCommunicationPoint: fmi2Real,
+    communicationStepSize: fmi2Real,
+    _noSetFMUStatePriorToCurrentPoint: fmi2Boolean,
+) -> fmi2Status {
+    guard(c, Call::DoStep, "fmi2DoStep", |i| {
+        i.do_step(currentCommunicationPoint, communicationStepSize)
+            .map(ok)
+    })
+}
+
+/// fmi2CancelStep: this FMU is synchronous, so no step is ever in progress to cancel.
+#[no_mangle]
+pub extern "C" fn fmi2CancelStep(c: fmi2Component) -> fmi2Status {
+    guard(
+        c,
+        Call::CancelStep,
+        "fmi2CancelStep (no asynchronous step is in progress: this FMU is synchronous)",
+        |_| Ok(fmi2OK),
+    )
+}
+
+/// fmi2GetStatus: fmi2DoStepStatus gives the status of the last step.
+#[no_mangle]
+pub unsafe extern "C" fn fmi2GetStatus(
+    c: fmi2Component,
+    s: fmi2StatusKind,
+    value: *mut fmi2Status,
+) -> fmi2Status {
+    guard(c, Call::GetStatus, "fmi2GetStatus", |i| {
+        if value.is_null() {
+            return Err(Refusal::error("fmi2GetStatus: value is a null pointer"));
+        }
+        if s != fmi2DoStepStatus {
+            return Err(Refusal::error(format!("fmi2GetStatus: status kind {s} is not defined for fmi2GetStatus (only fmi2DoStepStatus = 0)")));
+        }
+        *value = i.do_step_status().code();
+        Ok(fmi2OK)
+    })
+}
+
+/// fmi2GetRealStatus: fmi2LastSuccessfulTime.
+#[no_mangle]
+pub unsafe extern "C" fn fmi2GetRealStatus(
+    c: fmi2Component,
+    s: fmi2StatusKind,
+    value: *mut fmi2Real,
+) -> fmi2Status {
+    guard(c, Call::GetStatus, "fmi2GetRealStatus", |i| {
+        if value.is_null() {
+            return Err(Refusal::error("fmi2GetRealStatus: value is a null pointer"));
+        }
+        if s != fmi2LastSuccessfulTime {
+            return Err(Refusal::error(format!("fmi2GetRealStatus: status kind {s} is not defined for Real (only fmi2LastSuccessfulTime = 2)")));
+        }
+        *value = i.last_successful_time();
+        Ok(fmi2OK)
+    })
+}
+
+/// fmi2GetIntegerStatus: no Integer status kind is defined by FMI 2.0.
+#[no_mangle]
+pub unsafe extern "C" fn fmi2GetIntegerStatus(
+    c: fmi2Component,
+    s: fmi2StatusKind,
+    _value: *mut fmi2Integer,
+) -> fmi2Status {
+    guard(c, Call::GetStatus, "fmi2GetIntegerStatus", |_| {
+        Err(Refusal::error(format!(
+            "fmi2GetIntegerStatus: status kind {s}: FMI 2.0 defines no Integer status"
+        )))
+    })
+}
+
+/// fmi2GetBooleanStatus: fmi2Terminated.
+#[no_mangle]
+pub unsafe extern "C" fn fmi2GetBooleanStatus(
+    c: fmi2Component,
+    s: fmi2StatusKind,
+    value: *mut fmi2Boolean,
+) -> fmi2Status {
+    guard(c, Call::GetStatus, "fmi2GetBooleanStatus", |i| {
+        if value.is_null() {
+            return Err(Refusal::error(
+                "fmi2GetBooleanStatus: value is a null pointer",
+            ));
+        }
+        if s != fmi2Terminated {
+            return Err(Refusal::error(format!("fmi2GetBooleanStatus: status kind {s} is not defined for Boolean (only fmi2Terminated = 3)")));
+        }
+        *value = if i.terminated() { fmi2True } else { fmi2False };
+        Ok(fmi2OK)
+    })
+}
+
+/// fmi2GetStringStatus: fmi2PendingStatus answers that nothing is pending.
+#[no_mangle]
+pub unsafe extern "C" fn fmi2GetStringStatus(
+    c: fmi2Component,
+    s: fmi2StatusKind,
+    value: *mut fmi2String,
+) -> fmi2Status {
+    guard(c, Call::GetStatus, "fmi2GetStringStatus", |_| {
+        if value.is_null() {
+            return Err(Refusal::error(
+                "fmi2GetStringStatus: value is a null pointer",
+            ));
+        }
+        if s != fmi2PendingStatus {
+            return Err(Refusal::error(format!("fmi2GetStringStatus: status kind {s} is not defined for String (only fmi2PendingStatus = 1)")));
+        }
+        *value = c"no asynchronous step is pending: this FMU is synchronous".as_ptr();
+        Ok(fmi2OK)
+    })
+}
+
+// --- Model Exchange: not provided ----------------------------------------------------------
+
+macro_rules! model_exchange_only {
+    ($($name:ident ( $($arg:ident : $ty:ty),* );)*) => {$(
+        /// Model Exchange function: this FMU is Co-Simulation only, so the call is refused.
+        #[no_mangle]
+        pub extern "C" fn $name(c: fmi2Component $(, $arg: $ty)*) -> fmi2Status {
+            $(let _ = $arg;)*
+            guard(c, Call::ModelExchangeOnly, concat!(stringify!($name), " (Model Exchange; this FMU is Co-Simulation only)"), |_| Ok(fmi2OK))
+        }
+    )*};
+}
+
+model_exchange_only! {
+    fmi2EnterEventMode();
+    fmi2NewDiscreteStates(info: *mut fmi2EventInfo);
+    fmi2EnterContinuousTimeMode();
+    fmi2CompletedIntegratorStep(noSet: fmi2Boolean, enter: *mut fmi2Boolean, terminate: *mut fmi2Boolean);
+    fmi2SetTime(time: fmi2Real);
+    fmi2SetContinuousStates(x: *const fmi2Real, nx: usize);
+    fmi2GetDerivatives(dx: *mut fmi2Real, nx: usize);
+    fmi2GetEventIndicators(z: *mut fmi2Real, ni: usize);
+    fmi2GetContinuousStates(x: *mut fmi2Real, nx: usize);
+    fmi2GetNominalsOfContinuousStates(x: *mut fmi2Real, nx: usize);
+}
+
+#[allow(dead_code)]
+fn _state_is_used(_: MachineState) {}
+
+#[cfg(test)]
+mod tests {
+    use super::file_uri_to_path;
+
+    #[test]
+    fn resource_uris_are_decoded() {
+        assert_eq!(
+            file_uri_to_path("file:///tmp/a%20b/resources").as_deref(),
+            Some("/tmp/a b/resources")
+        );
+        assert_eq!(file_uri_to_path("file:/tmp/x").as_deref(), Some("/tmp/x"));
+        assert_eq!(
+            file_uri_to_path("file://localhost/tmp/x").as_deref(),
+            Some("/tmp/x")
+        );
+        assert_eq!(file_uri_to_path("http://example/x"), None);
+        assert_eq!(file_uri_to_path("file:///bad%zz"), None);
+        assert_eq!(file_uri_to_path("file:///trunc%2"), None);
+    }
+}

@@ -1,0 +1,792 @@
+//! One FMU instance and its safe methods, named after the fmi2 calls. Raw pointers never reach
+//! this module: `ffi.rs` turns them into slices first.
+//!
+//! Every refused call returns a [`Refusal`] and changes nothing: arguments are checked before
+//! anything is written, so the instance stays usable (a stricter guarantee than the standard's,
+//! which allows an FMU to be unusable after fmi2Error).
+
+use std::ffi::CString;
+
+use fmi::{fmi2CallbackFunctions, fmi2String, Status};
+use fmu_core::sim::{ModelInfo, Role, Simulation, VarType};
+use fmu_core::IntegratorError;
+
+use crate::description::LOG_CATEGORIES;
+use crate::registry::ModelEntry;
+use crate::state::{Call, MachineState};
+
+/// Why a call was refused or failed: the status to return and the message to log.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Refusal {
+    /// fmi2Error, fmi2Discard, ...
+    pub status: Status,
+    /// Human-readable reason, logged through the importer's logger.
+    pub message: String,
+}
+
+impl Refusal {
+    /// A refusal with fmi2Error.
+    pub fn error(message: impl Into<String>) -> Self {
+        Refusal {
+            status: Status::Error,
+            message: message.into(),
+        }
+    }
+}
+
+/// Result of a safe method.
+pub type FmiResult<T = ()> = Result<T, Refusal>;
+
+/// Marker to recognise an instance pointer.
+pub const MAGIC: u64 = 0x4558_4f46_4d55_3230; // "EXOFMU20"
+
+/// A saved FMU state (fmi2GetFMUstate), owned by the instance that made it.
+pub struct Snapshot {
+    pub(crate) state: MachineState,
+    pub(crate) time: f64,
+    pub(crate) values: Vec<f64>,
+    pub(crate) input_derivs: Vec<f64>,
+    pub(crate) start_time: f64,
+    pub(crate) stop_time: Option<f64>,
+    pub(crate) tolerance: Option<f64>,
+    pub(crate) wants_terminate: bool,
+    pub(crate) sim: Box<dyn Simulation>,
+}
+
+/// One instance of a model.
+pub struct Instance {
+    pub(crate) magic: u64,
+    pub(crate) name: CString,
+    pub(crate) guid: String,
+    pub(crate) info: ModelInfo,
+    entry: ModelEntry,
+    callbacks: fmi2CallbackFunctions,
+    logging_on_at_instantiate: bool,
+    logging_on: bool,
+    categories: [bool; LOG_CATEGORIES.len()],
+    pub(crate) state: MachineState,
+    pub(crate) time: f64,
+    start_time: f64,
+    stop_time: Option<f64>,
+    tolerance: Option<f64>,
+    pub(crate) values: Vec<f64>,
+    input_derivs: Vec<f64>,
+    scratch: Vec<f64>,
+    scratch2: Vec<f64>,
+    sim: Box<dyn Simulation>,
+    outputs_valid: bool,
+    last_step_status: Status,
+    wants_terminate: bool,
+    /// FMU states made by this instance and not yet freed; checked before any pointer the
+    /// importer hands back is dereferenced.
+    pub(crate) snapshots: Vec<*mut Snapshot>,
+}
+
+// The raw snapshot pointers are owned by the instance; nothing is shared between instances.
+unsafe impl Send for Instance {}
+
+const fn category_index(name: &str) -> usize {
+    let mut i = 0;
+    while i < LOG_CATEGORIES.len() {
+        if const_str_eq(LOG_CATEGORIES[i].0, name) {
+            return i;
+        }
+        i += 1;
+    }
+    panic!("unknown category")
+}
+
+const fn const_str_eq(a: &str, b: &str) -> bool {
+    let (a, b) = (a.as_bytes(), b.as_bytes());
+    if a.len() != b.len() {
+        return false;
+    }
+    let mut i = 0;
+    while i < a.len() {
+        if a[i] != b[i] {
+            return false;
+        }
+        i += 1;
+    }
+    true
+}
+
+/// Log category indices.
+pub mod cat {
+    use super::category_index;
+    /// logStatusWarning.
+    pub const WARNING: usize = category_index("logStatusWarning");
+    /// logStatusDiscard.
+    pub const DISCARD: usize = category_index("logStatusDiscard");
+    /// logStatusError.
+    pub const ERROR: usize = category_index("logStatusError");
+    /// logStatusFatal.
+    pub const FATAL: usize = category_index("logStatusFatal");
+    /// logCalls.
+    pub const CALLS: usize = category_index("logCalls");
+    /// logSolver.
+    pub const SOLVER: usize = category_index("logSolver");
+}
+
+const CATEGORY_CSTR: [&std::ffi::CStr; 6] = [
+    c"logStatusWarning",
+    c"logStatusDiscard",
+    c"logStatusError",
+    c"logStatusFatal",
+    c"logCalls",
+    c"logSolver",
+];
+
+/// Relative closeness used for communication points and the stop time (FMI-PITFALLS 12).
+fn is_close(a: f64, b: f64) -> bool {
+    (a - b).abs() <= 1e-9 * a.abs().max(b.abs()).max(1.0)
+}
+
+impl Instance {
+    /// A new instance in state Instantiated.
+    pub fn new(
+        name: CString,
+        guid: String,
+        info: ModelInfo,
+        entry: ModelEntry,
+        callbacks: fmi2CallbackFunctions,
+        logging_on: bool,
+    ) -> Self {
+        let values = info.start_values();
+        let n = values.len();
+        Instance {
+            magic: MAGIC,
+            name,
+            guid,
+            entry,
+            callbacks,
+            logging_on_at_instantiate: logging_on,
+            logging_on,
+            categories: [true; LOG_CATEGORIES.len()],
+            state: MachineState::Instantiated,
+            time: 0.0,
+            start_time: 0.0,
+            stop_time: None,
+            tolerance: None,
+            input_derivs: vec![0.0; n],
+            scratch: vec![0.0; n],
+            scratch2: vec![0.0; n],
+            values,
+            sim: (entry.create)(),
+            outputs_valid: false,
+            last_step_status: Status::Ok,
+            wants_terminate: false,
+            snapshots: Vec::new(),
+            info,
+        }
+    }
+
+    /// Sends a message to the importer's logger. Refusals (Error, Discard, Warning, Fatal) are
+    /// always sent, also with logging off; chatter categories only when logging is on and the
+    /// category is enabled. A null logger is tolerated.
+    pub fn log(&self, status: Status, category: usize, message: &str) {
+        let always = matches!(
+            status,
+            Status::Warning | Status::Discard | Status::Error | Status::Fatal
+        );
+        if !always && !(self.logging_on && self.categories[category]) {
+            return;
+        }
+        let Some(logger) = self.callbacks.logger else {
+            return;
+        };
+        let text = CString::new(message.replace('\0', " ")).unwrap_or_default();
+        // SAFETY: the logger is the importer's callback from fmi2Instantiate; every string passed
+        // is NUL-terminated and lives across the call; the text goes through "%s", so a '%' in it
+        // is harmless.
+        unsafe {
+            logger(
+                self.callbacks.componentEnvironment,
+                self.name.as_ptr(),
+                status.code(),
+                CATEGORY_CSTR[category].as_ptr(),
+                c"%s".as_ptr(),
+                text.as_ptr(),
+            );
+        }
+    }
+
+    /// Logs a refusal in the category of its status.
+    pub fn log_refusal(&self, r: &Refusal) {
+        let c = match r.status {
+            Status::Discard => cat::DISCARD,
+            Status::Warning => cat::WARNING,
+            Status::Fatal => cat::FATAL,
+            _ => cat::ERROR,
+        };
+        self.log(r.status, c, &r.message);
+    }
+
+    /// Logs a call in category logCalls, formatting only when it will be sent.
+    pub fn log_call(&self, f: impl FnOnce() -> String) {
+        if self.logging_on && self.categories[cat::CALLS] && self.callbacks.logger.is_some() {
+            self.log(Status::Ok, cat::CALLS, &f());
+        }
+    }
+
+    /// Checks the state machine for `call` (named `fname` in the message).
+    pub fn check_state(&self, call: Call, fname: &str) -> FmiResult {
+        if call.allowed_in(self.state) {
+            Ok(())
+        } else {
+            Err(Refusal::error(format!(
+                "{fname}: not allowed in state {}",
+                self.state.name()
+            )))
+        }
+    }
+
+    /// Moves to the error state (after an internal failure).
+    pub fn enter_error_state(&mut self) {
+        self.state = MachineState::Error;
+    }
+
+    // --- lifecycle ------------------------------------------------------------------------
+
+    /// fmi2SetDebugLogging.
+    pub fn set_debug_logging(&mut self, on: bool, categories: &[fmi2String]) -> FmiResult {
+        let mut names = Vec::with_capacity(categories.len());
+        for &c in categories {
+            if c.is_null() {
+                return Err(Refusal::error(
+                    "fmi2SetDebugLogging: a category name is a null pointer",
+                ));
+            }
+            // SAFETY: non-null, NUL-terminated by the caller's contract.
+            let s = unsafe { std::ffi::CStr::from_ptr(c) }
+                .to_string_lossy()
+                .into_owned();
+            match LOG_CATEGORIES.iter().position(|(n, _)| *n == s) {
+                Some(i) => names.push(i),
+                None => {
+                    let known: Vec<&str> = LOG_CATEGORIES.iter().map(|(n, _)| *n).collect();
+                    return Err(Refusal::error(format!(
+                        "fmi2SetDebugLogging: unknown log category {s:?}; the categories are {}",
+                        known.join(", ")
+                    )));
+                }
+            }
+        }
+        self.logging_on = on;
+        if names.is_empty() {
+            self.categories = [on; LOG_CATEGORIES.len()];
+        } else {
+            for i in names {
+                self.categories[i] = on;
+            }
+        }
+        Ok(())
+    }
+
+    /// fmi2SetupExperiment.
+    pub fn setup_experiment(
+        &mut self,
+        tolerance: Option<f64>,
+        start: f64,
+        stop: Option<f64>,
+    ) -> FmiResult {
+        if let Some(t) = tolerance {
+            if !(t.is_finite() && t > 0.0) {
+                return Err(Refusal::error(format!(
+                    "fmi2SetupExperiment: tolerance {t} must be positive and finite"
+                )));
+            }
+        }
+        if !start.is_finite() {
+            return Err(Refusal::error(format!(
+                "fmi2SetupExperiment: startTime {start} is not finite"
+            )));
+        }
+        if let Some(s) = stop {
+            if !(s.is_finite() && s >= start) {
+                return Err(Refusal::error(format!(
+                    "fmi2SetupExperiment: stopTime {s} must be finite and not before startTime {start}"
+                )));
+            }
+        }
+        self.tolerance = tolerance;
+        self.start_time = start;
+        self.stop_time = stop;
+        self.time = start;
+        Ok(())
+    }
+
+    /// fmi2EnterInitializationMode.
+    pub fn enter_initialization_mode(&mut self) -> FmiResult {
+        self.sim
+            .load_parameters(&self.values)
+            .map_err(|e| Refusal::error(format!("fmi2EnterInitializationMode: {e}")))?;
+        self.state = MachineState::InitializationMode;
+        self.outputs_valid = false;
+        Ok(())
+    }
+
+    /// fmi2ExitInitializationMode: sets up the integrator from the start values.
+    pub fn exit_initialization_mode(&mut self) -> FmiResult {
+        // Work on a copy so that a failure leaves the values as the importer set them.
+        self.scratch.copy_from_slice(&self.values);
+        self.sim
+            .initialize(&mut self.scratch, self.start_time, self.tolerance)
+            .map_err(|e| Refusal::error(format!("fmi2ExitInitializationMode: {e}")))?;
+        self.values.copy_from_slice(&self.scratch);
+        self.time = self.start_time;
+        self.state = MachineState::StepComplete;
+        self.outputs_valid = true;
+        self.last_step_status = Status::Ok;
+        self.wants_terminate = false;
+        let summary = self.sim.solver_summary();
+        self.log(
+            Status::Ok,
+            cat::SOLVER,
+            &format!("initialized at t = {} s; integrator: {summary}", self.time),
+        );
+        Ok(())
+    }
+
+    /// fmi2Terminate.
+    pub fn terminate(&mut self) -> FmiResult {
+        let s = self.sim.stats();
+        self.log(
+            Status::Ok,
+            cat::SOLVER,
+            &format!(
+                "terminated at t = {} s: {} accepted and {} rejected steps, {} right-hand-side evaluations",
+                self.time, s.accepted, s.rejected, s.rhs_evals
+            ),
+        );
+        self.state = MachineState::Terminated;
+        Ok(())
+    }
+
+    /// fmi2Reset: back to the state right after fmi2Instantiate, time included. FMU states made
+    /// before stay valid (they are owned by the instance until freed).
+    pub fn reset(&mut self) -> FmiResult {
+        self.values = self.info.start_values();
+        self.input_derivs.iter_mut().for_each(|d| *d = 0.0);
+        self.sim = (self.entry.create)();
+        self.state = MachineState::Instantiated;
+        self.time = 0.0;
+        self.start_time = 0.0;
+        self.stop_time = None;
+        self.tolerance = None;
+        self.outputs_valid = false;
+        self.last_step_status = Status::Ok;
+        self.wants_terminate = false;
+        self.logging_on = self.logging_on_at_instantiate;
+        self.categories = [true; LOG_CATEGORIES.len()];
+        Ok(())
+    }
+
+    // --- get / set ------------------------------------------------------------------------
+
+    fn variable(&self, vr: u32, ty: VarType, fname: &str) -> FmiResult<&fmu_core::sim::Variable> {
+        let v = self.info.variables.get(vr as usize).ok_or_else(|| {
+            Refusal::error(format!(
+                "{fname}: unknown value reference {vr} (the model {} has value references 0..{})",
+                self.info.name,
+                self.info.variables.len() - 1
+            ))
+        })?;
+        if v.ty != ty {
+            return Err(Refusal::error(format!(
+                "{fname}: value reference {vr} ({}) is a {:?} variable, not {ty:?}",
+                v.name, v.ty
+            )));
+        }
+        Ok(v)
+    }
+
+    /// Recomputes the outputs in initialization mode, where parameters and start values may have
+    /// changed since the last computation.
+    fn refresh_outputs(&mut self) -> FmiResult {
+        if self.outputs_valid {
+            return Ok(());
+        }
+        let r = self
+            .sim
+            .load_parameters(&self.values)
+            .and_then(|_| self.sim.compute_outputs(&mut self.values));
+        match r {
+            Ok(()) => {
+                self.outputs_valid = true;
+                Ok(())
+            }
+            Err(e) => Err(Refusal::error(format!(
+                "cannot compute the outputs from the current parameters and start values: {e}"
+            ))),
+        }
+    }
+
+    /// Values of `vrs` of base type `ty` (as f64), written through `put`.
+    pub fn get_values(
+        &mut self,
+        vrs: &[u32],
+        ty: VarType,
+        fname: &str,
+        mut put: impl FnMut(usize, f64),
+    ) -> FmiResult {
+        let mut needs_outputs = false;
+        for &vr in vrs {
+            let v = self.variable(vr, ty, fname)?;
+            needs_outputs |= matches!(v.role, Role::Output { .. });
+        }
+        if needs_outputs && self.state == MachineState::InitializationMode {
+            self.refresh_outputs()
+                .map_err(|r| Refusal::error(format!("{fname}: {}", r.message)))?;
+        }
+        for (i, &vr) in vrs.iter().enumerate() {
+            put(i, self.values[vr as usize]);
+        }
+        Ok(())
+    }
+
+    /// Sets `vrs` of base type `ty` to `vals` (already as f64), applying the causality and
+    /// variability rules. All-or-nothing: the values are checked before any is written.
+    pub fn set_values(&mut self, vrs: &[u32], vals: &[f64], ty: VarType, fname: &str) -> FmiResult {
+        for (&vr, &x) in vrs.iter().zip(vals) {
+            let v = self.variable(vr, ty, fname)?;
+            let before_init_end = matches!(
+                self.state,
+                MachineState::Instantiated | MachineState::InitializationMode
+            );
+            match v.role {
+                Role::Parameter if !before_init_end => {
+                    return Err(Refusal::error(format!(
+                        "{fname}: {} is a fixed parameter; it can be set only before fmi2ExitInitializationMode (state is {})",
+                        v.name,
+                        self.state.name()
+                    )))
+                }
+                Role::State { .. } if !before_init_end => {
+                    return Err(Refusal::error(format!(
+                        "{fname}: {} is a state with initial=\"exact\"; it can be set only before fmi2ExitInitializationMode (use fmi2SetFMUstate to change the state later)",
+                        v.name
+                    )))
+                }
+                Role::Output { .. } => {
+                    return Err(Refusal::error(format!("{fname}: {} is a calculated output and cannot be set", v.name)))
+                }
+                _ => {}
+            }
+            if !x.is_finite() {
+                return Err(Refusal::error(format!(
+                    "{fname}: refusing {x} for {}: values must be finite",
+                    v.name
+                )));
+            }
+            if v.ty == VarType::Real {
+                if let Some(min) = v.min {
+                    if x < min {
+                        return Err(Refusal::error(format!(
+                            "{fname}: {} = {x} is below its minimum {min}",
+                            v.name
+                        )));
+                    }
+                }
+            }
+        }
+        for (&vr, &x) in vrs.iter().zip(vals) {
+            self.values[vr as usize] = x;
+        }
+        if self.state != MachineState::StepComplete {
+            self.outputs_valid = false;
+        }
+        Ok(())
+    }
+
+    /// fmi2GetString: this library's models have no String variables.
+    pub fn get_string(&mut self, vrs: &[u32], fname: &str) -> FmiResult {
+        match vrs.first() {
+            None => Ok(()),
+            Some(&vr) => match self.info.variables.get(vr as usize) {
+                Some(v) => Err(Refusal::error(format!(
+                    "{fname}: value reference {vr} ({}) is a {:?} variable, not String",
+                    v.name, v.ty
+                ))),
+                None => Err(Refusal::error(format!(
+                    "{fname}: unknown value reference {vr}"
+                ))),
+            },
+        }
+    }
+
+    // --- stepping -------------------------------------------------------------------------
+
+    /// fmi2DoStep.
+    pub fn do_step(&mut self, t: f64, h: f64) -> FmiResult {
+        if !(h.is_finite() && h > 0.0) {
+            return Err(Refusal::error(format!(
+                "fmi2DoStep: communicationStepSize {h} must be positive and finite"
+            )));
+        }
+        if !t.is_finite() || !is_close(t, self.time) {
+            return Err(Refusal::error(format!(
+                "fmi2DoStep: currentCommunicationPoint {t} is not the current time {} of the FMU",
+                self.time
+            )));
+        }
+        let mut t_end = t + h;
+        if let Some(stop) = self.stop_time {
+            if t_end > stop && !is_close(t_end, stop) {
+                return Err(Refusal::error(format!(
+                    "fmi2DoStep: a step from {t} by {h} ends at {t_end}, past the stopTime {stop} of fmi2SetupExperiment"
+                )));
+            }
+            if t_end > stop {
+                t_end = stop;
+            }
+        }
+        if !(t_end > self.time) {
+            return Err(Refusal::error(format!(
+                "fmi2DoStep: step size {h} is too small to advance the time {t}"
+            )));
+        }
+        let result = self
+            .sim
+            .do_step(&mut self.values, t_end, &self.input_derivs);
+        self.input_derivs.iter_mut().for_each(|d| *d = 0.0);
+        match result {
+            Ok(()) => {
+                self.time = t_end;
+                self.last_step_status = Status::Ok;
+                Ok(())
+            }
+            Err(e) => {
+                self.time = e.last_successful_time().unwrap_or_else(|| self.sim.time());
+                self.state = MachineState::StepFailed;
+                self.last_step_status = Status::Discard;
+                self.wants_terminate = true;
+                Err(Refusal {
+                    status: Status::Discard,
+                    message: discard_message(&e, t, t_end, self.time),
+                })
+            }
+        }
+    }
+
+    /// fmi2SetRealInputDerivatives (order 1 only: inputs are extrapolated linearly over the next
+    /// communication step).
+    pub fn set_real_input_derivatives(
+        &mut self,
+        vrs: &[u32],
+        orders: &[i32],
+        vals: &[f64],
+    ) -> FmiResult {
+        const F: &str = "fmi2SetRealInputDerivatives";
+        for ((&vr, &order), &x) in vrs.iter().zip(orders).zip(vals) {
+            let v = self.variable(vr, VarType::Real, F)?;
+            if v.role != Role::Input {
+                return Err(Refusal::error(format!("{F}: {} is not an input", v.name)));
+            }
+            if order != 1 {
+                return Err(Refusal::error(format!(
+                    "{F}: derivative order {order} for {}: only order 1 is supported",
+                    v.name
+                )));
+            }
+            if !x.is_finite() {
+                return Err(Refusal::error(format!(
+                    "{F}: refusing {x} for the derivative of {}: values must be finite",
+                    v.name
+                )));
+            }
+        }
+        for (&vr, &x) in vrs.iter().zip(vals) {
+            self.input_derivs[vr as usize] = x;
+        }
+        Ok(())
+    }
+
+    /// fmi2GetRealOutputDerivatives (order 1).
+    pub fn get_real_output_derivatives(
+        &mut self,
+        vrs: &[u32],
+        orders: &[i32],
+        out: &mut [f64],
+    ) -> FmiResult {
+        const F: &str = "fmi2GetRealOutputDerivatives";
+        for (&vr, &order) in vrs.iter().zip(orders) {
+            let v = self.variable(vr, VarType::Real, F)?;
+            if !matches!(v.role, Role::Output { .. } | Role::State { .. }) {
+                return Err(Refusal::error(format!("{F}: {} is not an output", v.name)));
+            }
+            if order != 1 {
+                return Err(Refusal::error(format!(
+                    "{F}: derivative order {order} for {}: maxOutputDerivativeOrder is 1",
+                    v.name
+                )));
+            }
+        }
+        self.sim
+            .output_derivatives(&self.values, &self.input_derivs, &mut self.scratch)
+            .map_err(|e| Refusal::error(format!("{F}: {e}")))?;
+        for (i, &vr) in vrs.iter().enumerate() {
+            out[i] = self.scratch[vr as usize];
+        }
+        Ok(())
+    }
+
+    /// fmi2GetDirectionalDerivative: Σ_j ∂unknown_i/∂known_j · dv_j by central differences of the
+    /// output function (outputs as functions of states and inputs at the current instant).
+    pub fn get_directional_derivative(
+        &mut self,
+        unknowns: &[u32],
+        knowns: &[u32],
+        dv: &[f64],
+        out: &mut [f64],
+    ) -> FmiResult {
+        const F: &str = "fmi2GetDirectionalDerivative";
+        for &vr in unknowns {
+            let v = self.variable(vr, VarType::Real, F)?;
+            if !matches!(v.role, Role::Output { .. } | Role::State { .. }) {
+                return Err(Refusal::error(format!(
+                    "{F}: unknown {} is not an output or state",
+                    v.name
+                )));
+            }
+        }
+        for (&vr, &d) in knowns.iter().zip(dv) {
+            let v = self.variable(vr, VarType::Real, F)?;
+            if !matches!(v.role, Role::Input | Role::State { .. }) {
+                return Err(Refusal::error(format!(
+                    "{F}: known {} is not an input or state",
+                    v.name
+                )));
+            }
+            if !d.is_finite() {
+                return Err(Refusal::error(format!(
+                    "{F}: seed {d} for {} is not finite",
+                    v.name
+                )));
+            }
+        }
+        self.sim
+            .load_parameters(&self.values)
+            .map_err(|e| Refusal::error(format!("{F}: {e}")))?;
+        let norm = dv.iter().fold(0.0f64, |a, d| a.max(d.abs()));
+        if norm == 0.0 {
+            out.iter_mut().for_each(|o| *o = 0.0);
+            return Ok(());
+        }
+        let scale = knowns
+            .iter()
+            .fold(1.0f64, |a, &vr| a.max(self.values[vr as usize].abs()));
+        let eps = 1e-6 * scale / norm;
+        self.scratch.copy_from_slice(&self.values);
+        self.scratch2.copy_from_slice(&self.values);
+        for (&vr, &d) in knowns.iter().zip(dv) {
+            self.scratch[vr as usize] += eps * d;
+            self.scratch2[vr as usize] -= eps * d;
+        }
+        self.sim
+            .compute_outputs(&mut self.scratch)
+            .map_err(|e| Refusal::error(format!("{F}: {e}")))?;
+        self.sim
+            .compute_outputs(&mut self.scratch2)
+            .map_err(|e| Refusal::error(format!("{F}: {e}")))?;
+        for (i, &vr) in unknowns.iter().enumerate() {
+            out[i] = (self.scratch[vr as usize] - self.scratch2[vr as usize]) / (2.0 * eps);
+        }
+        Ok(())
+    }
+
+    // --- status ---------------------------------------------------------------------------
+
+    /// fmi2GetStatus(fmi2DoStepStatus): the status of the last fmi2DoStep.
+    pub fn do_step_status(&self) -> Status {
+        self.last_step_status
+    }
+
+    /// fmi2GetRealStatus(fmi2LastSuccessfulTime).
+    pub fn last_successful_time(&self) -> f64 {
+        self.time
+    }
+
+    /// fmi2GetBooleanStatus(fmi2Terminated): true after a discarded step (the slave cannot go on
+    /// from its current state; fmi2SetFMUstate or fmi2Reset can bring it back).
+    pub fn terminated(&self) -> bool {
+        self.wants_terminate
+    }
+
+    // --- FMU states -----------------------------------------------------------------------
+
+    /// A copy of everything that evolves.
+    pub fn snapshot(&self) -> Snapshot {
+        Snapshot {
+            state: self.state,
+            time: self.time,
+            values: self.values.clone(),
+            input_derivs: self.input_derivs.clone(),
+            start_time: self.start_time,
+            stop_time: self.stop_time,
+            tolerance: self.tolerance,
+            wants_terminate: self.wants_terminate,
+            sim: self.sim.clone_box(),
+        }
+    }
+
+    /// Copies `s` into `dst`, reusing its buffers.
+    pub fn snapshot_into(&self, dst: &mut Snapshot) {
+        dst.state = self.state;
+        dst.time = self.time;
+        dst.values.clone_from(&self.values);
+        dst.input_derivs.clone_from(&self.input_derivs);
+        dst.start_time = self.start_time;
+        dst.stop_time = self.stop_time;
+        dst.tolerance = self.tolerance;
+        dst.wants_terminate = self.wants_terminate;
+        dst.sim = self.sim.clone_box();
+    }
+
+    /// Restores a snapshot (fmi2SetFMUstate).
+    pub fn restore(&mut self, s: &Snapshot) {
+        self.state = match s.state {
+            // A state saved in the error state restores to the last consistent one it had.
+            MachineState::Error => MachineState::StepFailed,
+            st => st,
+        };
+        self.time = s.time;
+        self.values.clone_from(&s.values);
+        self.input_derivs.clone_from(&s.input_derivs);
+        self.start_time = s.start_time;
+        self.stop_time = s.stop_time;
+        self.tolerance = s.tolerance;
+        self.wants_terminate = s.wants_terminate;
+        self.sim = s.sim.clone_box();
+        self.outputs_valid = self.state != MachineState::Instantiated
+            && self.state != MachineState::InitializationMode;
+        self.last_step_status = if self.state == MachineState::StepFailed {
+            Status::Discard
+        } else {
+            Status::Ok
+        };
+    }
+
+    /// A fresh simulation object of this model (for deserialization).
+    pub fn new_simulation(&self) -> Box<dyn Simulation> {
+        (self.entry.create)()
+    }
+}
+
+fn discard_message(e: &IntegratorError, t: f64, t_end: f64, t_ok: f64) -> String {
+    format!(
+        "fmi2DoStep from {t} s to {t_end} s failed: {e}. The state is kept at the last successful time {t_ok} s \
+         (fmi2GetRealStatus(fmi2LastSuccessfulTime)); restore a saved FMU state or reset the instance to go on"
+    )
+}
+
+impl Drop for Instance {
+    fn drop(&mut self) {
+        for p in self.snapshots.drain(..) {
+            // SAFETY: every pointer in `snapshots` came from Box::into_raw and is freed only here
+            // or in fmi2FreeFMUstate, which removes it from the list first.
+            drop(unsafe { Box::from_raw(p) });
+        }
+        self.magic = 0;
+    }
+}

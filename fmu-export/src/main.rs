@@ -1,0 +1,220 @@
+//! The packager: writes one .fmu per model of the library.
+//!
+//! ```text
+//! cargo run --release -p fmu-export -- build --out dist
+//! ```
+//! Each FMU holds modelDescription.xml (generated from the model's variable table, the same table
+//! the library dispatches through), `binaries/linux64/<Model>.so` (this crate's cdylib), and
+//! `documentation/index.html`. Needs only cargo: no Python, no network.
+
+mod docs;
+
+use std::fs;
+use std::io::Write;
+use std::path::{Path, PathBuf};
+use std::process::ExitCode;
+
+use clap::{Parser, Subcommand};
+use fmu_export::description::model_description;
+use fmu_export::registry::models;
+
+#[derive(Parser)]
+#[command(
+    name = "fmu-export",
+    version,
+    about = "Packages the exoskeleton models of this library as FMI 2.0 Co-Simulation FMUs"
+)]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// Write <OUT>/<Model>.fmu for every model (or the ones named with --model).
+    Build {
+        /// Output directory; created if missing, other files in it are left alone.
+        #[arg(long, value_name = "DIR")]
+        out: PathBuf,
+        /// The FMU library to package (default: libfmu_export.so next to this executable, which
+        /// `cargo build --release -p fmu-export` produces).
+        #[arg(long, value_name = "PATH")]
+        lib: Option<PathBuf>,
+        /// Package only this model (repeatable). Default: every model.
+        #[arg(long = "model", value_name = "NAME")]
+        models: Vec<String>,
+    },
+    /// List the models of the library with their GUIDs.
+    List,
+}
+
+fn default_lib() -> Result<PathBuf, String> {
+    let exe = std::env::current_exe()
+        .map_err(|e| format!("cannot locate the packager executable: {e}; pass --lib PATH"))?;
+    let dir = exe
+        .parent()
+        .ok_or("the packager executable has no parent directory; pass --lib PATH")?;
+    Ok(dir.join("libfmu_export.so"))
+}
+
+/// xs:dateTime in UTC for a Unix time (SOURCE_DATE_EPOCH is honoured for reproducible builds).
+fn date_time_utc(secs: u64) -> String {
+    let days = (secs / 86_400) as i64;
+    let rem = secs % 86_400;
+    // Civil date from days since 1970-01-01 (H. Hinnant's algorithm).
+    let z = days + 719_468;
+    let era = z.div_euclid(146_097);
+    let doe = z - era * 146_097;
+    let yoe = (doe - doe / 1460 + doe / 36_524 - doe / 146_096) / 365;
+    let y = yoe + era * 400;
+    let doy = doe - (365 * yoe + yoe / 4 - yoe / 100);
+    let mp = (5 * doy + 2) / 153;
+    let d = doy - (153 * mp + 2) / 5 + 1;
+    let m = if mp < 10 { mp + 3 } else { mp - 9 };
+    let y = if m <= 2 { y + 1 } else { y };
+    format!(
+        "{y:04}-{m:02}-{d:02}T{:02}:{:02}:{:02}Z",
+        rem / 3600,
+        (rem / 60) % 60,
+        rem % 60
+    )
+}
+
+fn now_secs() -> u64 {
+    if let Some(s) = std::env::var("SOURCE_DATE_EPOCH")
+        .ok()
+        .and_then(|v| v.parse().ok())
+    {
+        return s;
+    }
+    std::time::SystemTime::now()
+        .duration_since(std::time::UNIX_EPOCH)
+        .map(|d| d.as_secs())
+        .unwrap_or(0)
+}
+
+fn write_fmu(path: &Path, xml: &str, lib: &[u8], model: &str, doc: &str) -> Result<(), String> {
+    let tmp = path.with_extension("fmu.partial");
+    let file = fs::File::create(&tmp).map_err(|e| {
+        format!(
+            "cannot create {}: {e}; check that the directory is writable",
+            tmp.display()
+        )
+    })?;
+    let mut zip = zip::ZipWriter::new(file);
+    let opts = zip::write::SimpleFileOptions::default()
+        .compression_method(zip::CompressionMethod::Deflated);
+    let entries: [(String, &[u8], u32); 3] = [
+        ("modelDescription.xml".into(), xml.as_bytes(), 0o644),
+        (format!("binaries/linux64/{model}.so"), lib, 0o755),
+        ("documentation/index.html".into(), doc.as_bytes(), 0o644),
+    ];
+    let err = |e: &dyn std::fmt::Display| format!("cannot write {}: {e}", tmp.display());
+    for (name, data, mode) in entries {
+        zip.start_file(name, opts.unix_permissions(mode))
+            .map_err(|e| err(&e))?;
+        zip.write_all(data).map_err(|e| err(&e))?;
+    }
+    zip.finish().map_err(|e| err(&e))?;
+    fs::rename(&tmp, path)
+        .map_err(|e| format!("cannot move {} to {}: {e}", tmp.display(), path.display()))?;
+    Ok(())
+}
+
+fn build(out: &Path, lib: Option<PathBuf>, only: &[String]) -> Result<(), String> {
+    let lib_path = match lib {
+        Some(p) => p,
+        None => default_lib()?,
+    };
+    let lib_bytes = fs::read(&lib_path).map_err(|e| {
+        format!(
+            "cannot read the FMU library {}: {e}. Build it first with `cargo build --release -p fmu-export` \
+             (`cargo run --release -p fmu-export -- build` does both), or pass --lib PATH",
+            lib_path.display()
+        )
+    })?;
+    if !lib_bytes.starts_with(b"\x7fELF") {
+        return Err(format!(
+            "{} is not an ELF shared library; pass the libfmu_export.so built by cargo with --lib",
+            lib_path.display()
+        ));
+    }
+    let all = models();
+    let names: Vec<&str> = all.iter().map(|m| (m.info)().name).collect();
+    for n in only {
+        if !names.contains(&n.as_str()) {
+            return Err(format!(
+                "unknown model {n:?} in --model; the models are {}",
+                names.join(", ")
+            ));
+        }
+    }
+    fs::create_dir_all(out)
+        .map_err(|e| format!("cannot create the output directory {}: {e}", out.display()))?;
+    let date = date_time_utc(now_secs());
+    for entry in all {
+        let info = (entry.info)();
+        if !only.is_empty() && !only.iter().any(|n| n == info.name) {
+            continue;
+        }
+        let mut md = model_description(&info).map_err(|e| e.to_string())?;
+        let problems = md.validate();
+        if !problems.is_empty() {
+            return Err(format!(
+                "the model description of {} is invalid:\n  {}",
+                info.name,
+                problems.join("\n  ")
+            ));
+        }
+        md.generation_date_and_time = Some(date.clone());
+        let xml = md
+            .to_xml()
+            .map_err(|e| format!("cannot write the model description of {}: {e}", info.name))?;
+        let doc = docs::index_html(&info, &md, entry.create);
+        let path = out.join(format!("{}.fmu", info.name));
+        write_fmu(&path, &xml, &lib_bytes, info.name, &doc)?;
+        println!("wrote {} (GUID {})", path.display(), md.guid);
+    }
+    Ok(())
+}
+
+fn main() -> ExitCode {
+    let cli = Cli::parse();
+    let result = match cli.command {
+        Command::Build { out, lib, models } => build(&out, lib, &models),
+        Command::List => {
+            for entry in models() {
+                let info = (entry.info)();
+                match model_description(&info) {
+                    Ok(md) => println!(
+                        "{} {} ({} variables)",
+                        info.name,
+                        md.guid,
+                        info.variables.len()
+                    ),
+                    Err(e) => println!("{} error: {e}", info.name),
+                }
+            }
+            Ok(())
+        }
+    };
+    match result {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("fmu-export: error: {e}");
+            ExitCode::FAILURE
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::date_time_utc;
+
+    #[test]
+    fn dates_are_xs_datetime() {
+        assert_eq!(date_time_utc(0), "1970-01-01T00:00:00Z");
+        assert_eq!(date_time_utc(951_782_400), "2000-02-29T00:00:00Z");
+        assert_eq!(date_time_utc(1_796_000_000), "2026-11-30T00:53:20Z");
+    }
+}
