@@ -10,6 +10,8 @@
 //! so this reads the text an FMU passes as `logger(..., "%s", text)`. Other formats are recorded
 //! verbatim.
 
+pub mod control;
+
 use std::ffi::{c_char, c_void, CStr, CString};
 use std::path::{Component, Path, PathBuf};
 use std::sync::{Arc, Mutex};
@@ -95,7 +97,8 @@ impl Drop for UnpackDir {
 }
 
 fn safe_entry_path(name: &str) -> Option<PathBuf> {
-    if name.starts_with('/') || name.starts_with('\\') || name.contains('\\') || name.contains('\0') {
+    if name.starts_with('/') || name.starts_with('\\') || name.contains('\\') || name.contains('\0')
+    {
         return None;
     }
     let p = Path::new(name);
@@ -117,13 +120,28 @@ pub fn unpack(fmu: &Path) -> Result<UnpackDir, ImportError> {
         move |source| ImportError::Io { path, source }
     };
     let file = std::fs::File::open(fmu).map_err(io(fmu))?;
-    let mut archive = zip::ZipArchive::new(file).map_err(|source| ImportError::Zip { path: fmu.into(), source })?;
+    let mut archive = zip::ZipArchive::new(file).map_err(|source| ImportError::Zip {
+        path: fmu.into(),
+        source,
+    })?;
     // Check every name before writing anything.
     for i in 0..archive.len() {
-        let entry = archive.by_index(i).map_err(|source| ImportError::Zip { path: fmu.into(), source })?;
-        let name = entry.name().map_err(|source| ImportError::Zip { path: fmu.into(), source })?.into_owned();
+        let entry = archive.by_index(i).map_err(|source| ImportError::Zip {
+            path: fmu.into(),
+            source,
+        })?;
+        let name = entry
+            .name()
+            .map_err(|source| ImportError::Zip {
+                path: fmu.into(),
+                source,
+            })?
+            .into_owned();
         if safe_entry_path(&name).is_none() {
-            return Err(ImportError::UnsafeEntry { path: fmu.into(), entry: name });
+            return Err(ImportError::UnsafeEntry {
+                path: fmu.into(),
+                entry: name,
+            });
         }
     }
     static COUNTER: std::sync::atomic::AtomicU64 = std::sync::atomic::AtomicU64::new(0);
@@ -132,8 +150,17 @@ pub fn unpack(fmu: &Path) -> Result<UnpackDir, ImportError> {
     std::fs::create_dir_all(&dir).map_err(io(&dir))?;
     let out = UnpackDir { path: dir.clone() };
     for i in 0..archive.len() {
-        let mut entry = archive.by_index(i).map_err(|source| ImportError::Zip { path: fmu.into(), source })?;
-        let name = entry.name().map_err(|source| ImportError::Zip { path: fmu.into(), source })?.into_owned();
+        let mut entry = archive.by_index(i).map_err(|source| ImportError::Zip {
+            path: fmu.into(),
+            source,
+        })?;
+        let name = entry
+            .name()
+            .map_err(|source| ImportError::Zip {
+                path: fmu.into(),
+                source,
+            })?
+            .into_owned();
         let rel = safe_entry_path(&name).expect("checked above");
         let target = dir.join(rel);
         if entry.is_dir() {
@@ -188,7 +215,12 @@ unsafe extern "C" fn logger6(
     let fmt = cstr(message);
     let text = if fmt == "%s" { cstr(arg) } else { fmt };
     if let Ok(mut l) = log.lock() {
-        l.push(LogRecord { instance: cstr(instance), status, category: cstr(category), message: text });
+        l.push(LogRecord {
+            instance: cstr(instance),
+            status,
+            category: cstr(category),
+            message: text,
+        });
     }
 }
 
@@ -197,7 +229,14 @@ pub fn logger() -> fmi2CallbackLogger {
     // SAFETY: same ABI for the first six integer-class arguments on x86_64 System V.
     unsafe {
         std::mem::transmute::<
-            unsafe extern "C" fn(fmi2ComponentEnvironment, fmi2String, fmi2Status, fmi2String, fmi2String, *const c_char),
+            unsafe extern "C" fn(
+                fmi2ComponentEnvironment,
+                fmi2String,
+                fmi2Status,
+                fmi2String,
+                fmi2String,
+                *const c_char,
+            ),
             fmi2CallbackLogger,
         >(logger6)
     }
@@ -270,18 +309,38 @@ impl Fmu {
     pub fn load(fmu: &Path) -> Result<Fmu, ImportError> {
         let dir = unpack(fmu)?;
         let md_path = dir.path.join("modelDescription.xml");
-        let xml = std::fs::read_to_string(&md_path).map_err(|e| ImportError::ModelDescription { path: fmu.into(), message: format!("cannot read it: {e}") })?;
-        let md = ModelDescription::from_xml(&xml).map_err(|e| ImportError::ModelDescription { path: fmu.into(), message: e.to_string() })?;
-        let cs = md.co_simulation.as_ref().ok_or_else(|| ImportError::NotCoSimulation { path: fmu.into() })?;
+        let xml = std::fs::read_to_string(&md_path).map_err(|e| ImportError::ModelDescription {
+            path: fmu.into(),
+            message: format!("cannot read it: {e}"),
+        })?;
+        let md = ModelDescription::from_xml(&xml).map_err(|e| ImportError::ModelDescription {
+            path: fmu.into(),
+            message: e.to_string(),
+        })?;
+        let cs = md
+            .co_simulation
+            .as_ref()
+            .ok_or_else(|| ImportError::NotCoSimulation { path: fmu.into() })?;
         let rel = format!("binaries/linux64/{}.so", cs.model_identifier);
         let bin = dir.path.join(&rel);
         if !bin.is_file() {
-            return Err(ImportError::MissingBinary { path: fmu.into(), expected: rel });
+            return Err(ImportError::MissingBinary {
+                path: fmu.into(),
+                expected: rel,
+            });
         }
         // SAFETY: loading a library runs its initializers; the FMU is the code under test.
-        let lib = unsafe { libloading::Library::new(&bin) }.map_err(|e| ImportError::Load { path: bin.clone(), message: e.to_string() })?;
+        let lib = unsafe { libloading::Library::new(&bin) }.map_err(|e| ImportError::Load {
+            path: bin.clone(),
+            message: e.to_string(),
+        })?;
         let api = unsafe { Api::load(&lib, &bin)? };
-        Ok(Fmu { md, api, _lib: lib, dir })
+        Ok(Fmu {
+            md,
+            api,
+            _lib: lib,
+            dir,
+        })
     }
 
     /// The folder the FMU was unpacked into.
@@ -291,7 +350,12 @@ impl Fmu {
 
     /// The value reference of a variable by name.
     pub fn vr(&self, name: &str) -> u32 {
-        self.md.model_variables.iter().find(|v| v.name == name).unwrap_or_else(|| panic!("no variable {name}")).value_reference
+        self.md
+            .model_variables
+            .iter()
+            .find(|v| v.name == name)
+            .unwrap_or_else(|| panic!("no variable {name}"))
+            .value_reference
     }
 
     /// A `file:` URI of the unpacked resources folder.
@@ -306,7 +370,13 @@ impl Fmu {
     }
 
     /// Instantiates with explicit arguments (for misuse tests).
-    pub fn instantiate_with(&self, name: &str, guid: &str, kind: fmi2Type, resources: Option<&str>) -> Result<Instance<'_>, ImportError> {
+    pub fn instantiate_with(
+        &self,
+        name: &str,
+        guid: &str,
+        kind: fmi2Type,
+        resources: Option<&str>,
+    ) -> Result<Instance<'_>, ImportError> {
         let log: Log = Arc::new(Mutex::new(Vec::new()));
         let callbacks = Box::new(fmi2CallbackFunctions {
             logger: Some(logger()),
@@ -330,10 +400,23 @@ impl Fmu {
             )
         };
         if c.is_null() {
-            let text = log.lock().map(|l| l.iter().map(|r| r.message.clone()).collect::<Vec<_>>().join("; ")).unwrap_or_default();
+            let text = log
+                .lock()
+                .map(|l| {
+                    l.iter()
+                        .map(|r| r.message.clone())
+                        .collect::<Vec<_>>()
+                        .join("; ")
+                })
+                .unwrap_or_default();
             return Err(ImportError::Instantiate { log: text });
         }
-        Ok(Instance { fmu: self, c, log, _callbacks: callbacks })
+        Ok(Instance {
+            fmu: self,
+            c,
+            log,
+            _callbacks: callbacks,
+        })
     }
 }
 
@@ -377,19 +460,35 @@ fn check(call: &'static str, status: fmi2Status) -> Result<(), CallError> {
 
 impl Instance<'_> {
     /// fmi2SetupExperiment.
-    pub fn setup_experiment(&self, tolerance: Option<f64>, start: f64, stop: Option<f64>) -> Result<(), CallError> {
+    pub fn setup_experiment(
+        &self,
+        tolerance: Option<f64>,
+        start: f64,
+        stop: Option<f64>,
+    ) -> Result<(), CallError> {
         let s = unsafe {
-            (self.fmu.api.setup_experiment)(self.c, tolerance.is_some() as i32, tolerance.unwrap_or(0.0), start, stop.is_some() as i32, stop.unwrap_or(0.0))
+            (self.fmu.api.setup_experiment)(
+                self.c,
+                tolerance.is_some() as i32,
+                tolerance.unwrap_or(0.0),
+                start,
+                stop.is_some() as i32,
+                stop.unwrap_or(0.0),
+            )
         };
         check("fmi2SetupExperiment", s)
     }
     /// fmi2EnterInitializationMode.
     pub fn enter_initialization_mode(&self) -> Result<(), CallError> {
-        check("fmi2EnterInitializationMode", unsafe { (self.fmu.api.enter_initialization_mode)(self.c) })
+        check("fmi2EnterInitializationMode", unsafe {
+            (self.fmu.api.enter_initialization_mode)(self.c)
+        })
     }
     /// fmi2ExitInitializationMode.
     pub fn exit_initialization_mode(&self) -> Result<(), CallError> {
-        check("fmi2ExitInitializationMode", unsafe { (self.fmu.api.exit_initialization_mode)(self.c) })
+        check("fmi2ExitInitializationMode", unsafe {
+            (self.fmu.api.exit_initialization_mode)(self.c)
+        })
     }
     /// fmi2Terminate.
     pub fn terminate(&self) -> Result<(), CallError> {
@@ -402,25 +501,35 @@ impl Instance<'_> {
     /// fmi2SetReal.
     pub fn set_real(&self, vrs: &[u32], values: &[f64]) -> Result<(), CallError> {
         assert_eq!(vrs.len(), values.len());
-        check("fmi2SetReal", unsafe { (self.fmu.api.set_real)(self.c, vrs.as_ptr(), vrs.len(), values.as_ptr()) })
+        check("fmi2SetReal", unsafe {
+            (self.fmu.api.set_real)(self.c, vrs.as_ptr(), vrs.len(), values.as_ptr())
+        })
     }
     /// fmi2GetReal.
     pub fn get_real(&self, vrs: &[u32], values: &mut [f64]) -> Result<(), CallError> {
         assert_eq!(vrs.len(), values.len());
-        check("fmi2GetReal", unsafe { (self.fmu.api.get_real)(self.c, vrs.as_ptr(), vrs.len(), values.as_mut_ptr()) })
+        check("fmi2GetReal", unsafe {
+            (self.fmu.api.get_real)(self.c, vrs.as_ptr(), vrs.len(), values.as_mut_ptr())
+        })
     }
     /// fmi2SetInteger.
     pub fn set_integer(&self, vrs: &[u32], values: &[i32]) -> Result<(), CallError> {
-        check("fmi2SetInteger", unsafe { (self.fmu.api.set_integer)(self.c, vrs.as_ptr(), vrs.len(), values.as_ptr()) })
+        check("fmi2SetInteger", unsafe {
+            (self.fmu.api.set_integer)(self.c, vrs.as_ptr(), vrs.len(), values.as_ptr())
+        })
     }
     /// fmi2SetBoolean.
     pub fn set_boolean(&self, vrs: &[u32], values: &[bool]) -> Result<(), CallError> {
         let v: Vec<i32> = values.iter().map(|&b| b as i32).collect();
-        check("fmi2SetBoolean", unsafe { (self.fmu.api.set_boolean)(self.c, vrs.as_ptr(), vrs.len(), v.as_ptr()) })
+        check("fmi2SetBoolean", unsafe {
+            (self.fmu.api.set_boolean)(self.c, vrs.as_ptr(), vrs.len(), v.as_ptr())
+        })
     }
     /// fmi2DoStep.
     pub fn do_step(&self, t: f64, h: f64) -> Result<(), CallError> {
-        check("fmi2DoStep", unsafe { (self.fmu.api.do_step)(self.c, t, h, fmi2True) })
+        check("fmi2DoStep", unsafe {
+            (self.fmu.api.do_step)(self.c, t, h, fmi2True)
+        })
     }
     /// fmi2DoStep returning the raw status.
     pub fn do_step_status(&self, t: f64, h: f64) -> fmi2Status {
@@ -429,41 +538,62 @@ impl Instance<'_> {
     /// fmi2GetRealStatus(fmi2LastSuccessfulTime).
     pub fn last_successful_time(&self) -> Result<f64, CallError> {
         let mut t = f64::NAN;
-        check("fmi2GetRealStatus", unsafe { (self.fmu.api.get_real_status)(self.c, fmi2LastSuccessfulTime, &mut t) })?;
+        check("fmi2GetRealStatus", unsafe {
+            (self.fmu.api.get_real_status)(self.c, fmi2LastSuccessfulTime, &mut t)
+        })?;
         Ok(t)
     }
     /// fmi2GetBooleanStatus(fmi2Terminated).
     pub fn terminated(&self) -> Result<bool, CallError> {
         let mut b = fmi2False;
-        check("fmi2GetBooleanStatus", unsafe { (self.fmu.api.get_boolean_status)(self.c, fmi2Terminated, &mut b) })?;
+        check("fmi2GetBooleanStatus", unsafe {
+            (self.fmu.api.get_boolean_status)(self.c, fmi2Terminated, &mut b)
+        })?;
         Ok(b != fmi2False)
     }
     /// fmi2GetFMUstate (a new state).
     pub fn get_state(&self) -> Result<fmi2FMUstate, CallError> {
         let mut s: fmi2FMUstate = std::ptr::null_mut();
-        check("fmi2GetFMUstate", unsafe { (self.fmu.api.get_fmu_state)(self.c, &mut s) })?;
+        check("fmi2GetFMUstate", unsafe {
+            (self.fmu.api.get_fmu_state)(self.c, &mut s)
+        })?;
         Ok(s)
     }
     /// fmi2SetFMUstate.
     pub fn set_state(&self, s: fmi2FMUstate) -> Result<(), CallError> {
-        check("fmi2SetFMUstate", unsafe { (self.fmu.api.set_fmu_state)(self.c, s) })
+        check("fmi2SetFMUstate", unsafe {
+            (self.fmu.api.set_fmu_state)(self.c, s)
+        })
     }
     /// fmi2FreeFMUstate.
     pub fn free_state(&self, mut s: fmi2FMUstate) -> Result<(), CallError> {
-        check("fmi2FreeFMUstate", unsafe { (self.fmu.api.free_fmu_state)(self.c, &mut s) })
+        check("fmi2FreeFMUstate", unsafe {
+            (self.fmu.api.free_fmu_state)(self.c, &mut s)
+        })
     }
     /// fmi2SerializedFMUstateSize + fmi2SerializeFMUstate.
     pub fn serialize(&self, s: fmi2FMUstate) -> Result<Vec<u8>, CallError> {
         let mut n = 0usize;
-        check("fmi2SerializedFMUstateSize", unsafe { (self.fmu.api.serialized_fmu_state_size)(self.c, s, &mut n) })?;
+        check("fmi2SerializedFMUstateSize", unsafe {
+            (self.fmu.api.serialized_fmu_state_size)(self.c, s, &mut n)
+        })?;
         let mut buf = vec![0u8; n];
-        check("fmi2SerializeFMUstate", unsafe { (self.fmu.api.serialize_fmu_state)(self.c, s, buf.as_mut_ptr() as *mut fmi2Byte, n) })?;
+        check("fmi2SerializeFMUstate", unsafe {
+            (self.fmu.api.serialize_fmu_state)(self.c, s, buf.as_mut_ptr() as *mut fmi2Byte, n)
+        })?;
         Ok(buf)
     }
     /// fmi2DeSerializeFMUstate (a new state).
     pub fn deserialize(&self, bytes: &[u8]) -> Result<fmi2FMUstate, CallError> {
         let mut s: fmi2FMUstate = std::ptr::null_mut();
-        check("fmi2DeSerializeFMUstate", unsafe { (self.fmu.api.de_serialize_fmu_state)(self.c, bytes.as_ptr() as *const fmi2Byte, bytes.len(), &mut s) })?;
+        check("fmi2DeSerializeFMUstate", unsafe {
+            (self.fmu.api.de_serialize_fmu_state)(
+                self.c,
+                bytes.as_ptr() as *const fmi2Byte,
+                bytes.len(),
+                &mut s,
+            )
+        })?;
         Ok(s)
     }
     /// The messages logged so far.
@@ -477,10 +607,22 @@ impl Instance<'_> {
 pub fn built_fmu(model: &str) -> PathBuf {
     static BUILT: std::sync::OnceLock<PathBuf> = std::sync::OnceLock::new();
     let dir = BUILT.get_or_init(|| {
-        let root = Path::new(env!("CARGO_MANIFEST_DIR")).parent().expect("workspace root").to_path_buf();
+        let root = Path::new(env!("CARGO_MANIFEST_DIR"))
+            .parent()
+            .expect("workspace root")
+            .to_path_buf();
         let out = root.join("target").join("fmu-test");
         let status = std::process::Command::new(env!("CARGO"))
-            .args(["run", "--release", "-q", "-p", "fmu-export", "--", "build", "--out"])
+            .args([
+                "run",
+                "--release",
+                "-q",
+                "-p",
+                "fmu-export",
+                "--",
+                "build",
+                "--out",
+            ])
             .arg(&out)
             .current_dir(&root)
             .status()

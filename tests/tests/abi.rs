@@ -28,29 +28,64 @@ fn initialized(f: &Fmu) -> Instance<'_> {
 fn version_and_platform() {
     let f = fmu();
     unsafe {
-        assert_eq!(std::ffi::CStr::from_ptr((f.api.get_version)()).to_str().unwrap(), "2.0");
-        assert_eq!(std::ffi::CStr::from_ptr((f.api.get_types_platform)()).to_str().unwrap(), "default");
+        assert_eq!(
+            std::ffi::CStr::from_ptr((f.api.get_version)())
+                .to_str()
+                .unwrap(),
+            "2.0"
+        );
+        assert_eq!(
+            std::ffi::CStr::from_ptr((f.api.get_types_platform)())
+                .to_str()
+                .unwrap(),
+            "default"
+        );
     }
 }
 
 #[test]
 fn wrong_guid_and_type_are_refused_with_a_reason() {
     let f = fmu();
-    let e = f.instantiate_with("x", "{00000000-0000-0000-0000-000000000000}", fmi2CoSimulation, None).err().expect("refused");
+    let e = f
+        .instantiate_with(
+            "x",
+            "{00000000-0000-0000-0000-000000000000}",
+            fmi2CoSimulation,
+            None,
+        )
+        .err()
+        .expect("refused");
     assert!(e.to_string().contains("GUID"), "{e}");
-    let e = f.instantiate_with("x", &f.md.guid.clone(), fmi2ModelExchange, None).err().expect("refused");
+    let e = f
+        .instantiate_with("x", &f.md.guid.clone(), fmi2ModelExchange, None)
+        .err()
+        .expect("refused");
     assert!(e.to_string().contains("Co-Simulation"), "{e}");
     // A null or odd resource location is fine.
-    assert!(f.instantiate_with("x", &f.md.guid.clone(), fmi2CoSimulation, None).is_ok());
-    assert!(f.instantiate_with("x", &f.md.guid.clone(), fmi2CoSimulation, Some("file:///tmp/a%20b/")).is_ok());
-    assert!(f.instantiate_with("x", &f.md.guid.clone(), fmi2CoSimulation, Some("not a uri")).is_ok());
+    assert!(f
+        .instantiate_with("x", &f.md.guid.clone(), fmi2CoSimulation, None)
+        .is_ok());
+    assert!(f
+        .instantiate_with(
+            "x",
+            &f.md.guid.clone(),
+            fmi2CoSimulation,
+            Some("file:///tmp/a%20b/")
+        )
+        .is_ok());
+    assert!(f
+        .instantiate_with("x", &f.md.guid.clone(), fmi2CoSimulation, Some("not a uri"))
+        .is_ok());
 }
 
 #[test]
 fn null_component_and_null_arrays_are_refused() {
     let f = fmu();
     unsafe {
-        assert_eq!((f.api.do_step)(std::ptr::null_mut(), 0.0, 1e-3, 1), fmi2Error);
+        assert_eq!(
+            (f.api.do_step)(std::ptr::null_mut(), 0.0, 1e-3, 1),
+            fmi2Error
+        );
         (f.api.free_instance)(std::ptr::null_mut());
     }
     let i = initialized(&f);
@@ -58,7 +93,10 @@ fn null_component_and_null_arrays_are_refused() {
     assert_eq!(s, fmi2Error);
     assert!(last_error(&i).contains("null"));
     // Zero-length calls with null pointers are fine.
-    assert_eq!(unsafe { (f.api.get_real)(i.c, std::ptr::null(), 0, std::ptr::null_mut()) }, fmi2OK);
+    assert_eq!(
+        unsafe { (f.api.get_real)(i.c, std::ptr::null(), 0, std::ptr::null_mut()) },
+        fmi2OK
+    );
 }
 
 #[test]
@@ -96,7 +134,9 @@ fn bad_values_and_references_are_refused_with_the_variable_named() {
     // All-or-nothing: a batch with one bad value changes nothing.
     let mut before = [0.0; 2];
     i.get_real(&[tau1, f.vr("tau[2]")], &mut before).unwrap();
-    assert!(i.set_real(&[tau1, f.vr("tau[2]")], &[5.0, f64::NAN]).is_err());
+    assert!(i
+        .set_real(&[tau1, f.vr("tau[2]")], &[5.0, f64::NAN])
+        .is_err());
     let mut after = [0.0; 2];
     i.get_real(&[tau1, f.vr("tau[2]")], &mut after).unwrap();
     assert_eq!(before, after);
@@ -138,7 +178,10 @@ fn run(i: &Instance, from: f64, steps: usize, names: &[u32]) -> Vec<f64> {
 fn states_round_trip_bit_identically_in_memory_and_serialized() {
     let f = fmu();
     let i = initialized(&f);
-    let names: Vec<u32> = ["phi[1]", "phi[3]", "xi[1]", "dphi[4]", "E_total", "W_in"].iter().map(|n| f.vr(n)).collect();
+    let names: Vec<u32> = ["phi[1]", "phi[3]", "xi[1]", "dphi[4]", "E_total", "W_in"]
+        .iter()
+        .map(|n| f.vr(n))
+        .collect();
     i.set_real(&[f.vr("tau[3]")], &[2.0]).unwrap();
     run(&i, 0.0, 50, &names);
     let s = i.get_state().unwrap();
@@ -175,7 +218,10 @@ fn states_round_trip_bit_identically_in_memory_and_serialized() {
 fn reset_returns_to_the_instantiated_state_time_included() {
     let f = fmu();
     let i = initialized(&f);
-    let names: Vec<u32> = ["phi[2]", "xi[5]", "E_total"].iter().map(|n| f.vr(n)).collect();
+    let names: Vec<u32> = ["phi[2]", "xi[5]", "E_total"]
+        .iter()
+        .map(|n| f.vr(n))
+        .collect();
     i.set_real(&[f.vr("tau[2]")], &[3.0]).unwrap();
     let first = run(&i, 0.0, 100, &names);
     i.reset().unwrap();
@@ -213,7 +259,11 @@ fn a_collapsing_spring_is_a_discard_with_last_successful_time_and_recovery() {
     assert_eq!(r.status, fmi2Discard);
     assert!(r.message.contains("xi[1]"), "{}", r.message);
     // The instance is not corrupt: restore and continue.
-    assert_eq!(i.do_step_status(last, 1e-3), fmi2Error, "no stepping from a failed state");
+    assert_eq!(
+        i.do_step_status(last, 1e-3),
+        fmi2Error,
+        "no stepping from a failed state"
+    );
     i.set_state(saved).unwrap();
     assert!(!i.terminated().unwrap());
     i.set_real(&[f.vr("F[1]")], &[0.0]).unwrap();

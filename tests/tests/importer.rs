@@ -7,10 +7,12 @@ use std::path::PathBuf;
 use exo_tests::{built_fmu, Fmu, ImportError};
 
 fn zip_with(name: &str, entries: &[(&str, &[u8])]) -> PathBuf {
-    let path = std::env::temp_dir().join(format!("exo-import-test-{}-{name}.fmu", std::process::id()));
+    let path =
+        std::env::temp_dir().join(format!("exo-import-test-{}-{name}.fmu", std::process::id()));
     let mut z = zip::ZipWriter::new(std::fs::File::create(&path).unwrap());
     for (n, data) in entries {
-        z.start_file(*n, zip::write::SimpleFileOptions::default()).unwrap();
+        z.start_file(*n, zip::write::SimpleFileOptions::default())
+            .unwrap();
         z.write_all(data).unwrap();
     }
     z.finish().unwrap();
@@ -27,7 +29,10 @@ fn model_description_xml() -> Vec<u8> {
 #[test]
 fn entries_with_absolute_paths_or_parent_components_are_refused() {
     for bad in ["/etc/evil", "../evil", "binaries/../../evil", "a\\..\\evil"] {
-        let p = zip_with("escape", &[("modelDescription.xml", b"<x/>"), (bad, b"boom")]);
+        let p = zip_with(
+            "escape",
+            &[("modelDescription.xml", b"<x/>"), (bad, b"boom")],
+        );
         match Fmu::load(&p) {
             Err(ImportError::UnsafeEntry { entry, .. }) => assert_eq!(entry, bad),
             Err(e) => panic!("{bad}: wrong error {e}"),
@@ -40,11 +45,20 @@ fn entries_with_absolute_paths_or_parent_components_are_refused() {
 
 #[test]
 fn a_model_description_that_does_not_parse_is_refused() {
-    let p = zip_with("badxml", &[("modelDescription.xml", b"<fmiModelDescription fmiVersion=\"2.0\"")]);
+    let p = zip_with(
+        "badxml",
+        &[(
+            "modelDescription.xml",
+            b"<fmiModelDescription fmiVersion=\"2.0\"",
+        )],
+    );
     let e = Fmu::load(&p).err().expect("refused");
     assert!(matches!(e, ImportError::ModelDescription { .. }), "{e}");
     let p = zip_with("noxml", &[("documentation/index.html", b"hi")]);
-    assert!(matches!(Fmu::load(&p).err().unwrap(), ImportError::ModelDescription { .. }));
+    assert!(matches!(
+        Fmu::load(&p).err().unwrap(),
+        ImportError::ModelDescription { .. }
+    ));
 }
 
 #[test]
@@ -52,7 +66,10 @@ fn a_missing_binary_is_refused_naming_the_expected_path() {
     let xml = model_description_xml();
     let p = zip_with("nobin", &[("modelDescription.xml", &xml)]);
     let e = Fmu::load(&p).err().expect("refused");
-    assert!(e.to_string().contains("binaries/linux64/PassiveExo5.so"), "{e}");
+    assert!(
+        e.to_string().contains("binaries/linux64/PassiveExo5.so"),
+        "{e}"
+    );
 }
 
 #[test]

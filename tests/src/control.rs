@@ -1,0 +1,87 @@
+//! The reference controller of the co-simulation examples and tests, shared by the Rust master
+//! (`examples/examples/pi_control.rs`) and tests/tests/pi_control.rs. The Python master (examples/python/pi_control.py)
+//! implements the same algorithm; the tests require the two to agree to 1e-9.
+//!
+//! # The loop (seed 001's form, one PI per hinge on the angular velocity)
+//! At each communication point t_k = k·h (h = 1 ms, k = 0..359):
+//! e_i = ω_ref,i(t_k) − ω_i(t_k); I_i += e_i·h; τ_i = τ_ff,i(t_k) + Kp_i e_i + Ki_i I_i,
+//! held over [t_k, t_k + h]. τ_ff is the inverse-dynamics feed-forward table shipped in
+//! `examples/data/passive_exo5_feedforward.csv` (fmu-core's `feedforward_table` example writes it).
+//!
+//! # Gains
+//! Kp = (120, 75, 20, 6, 35) N·m·s/rad, Ki = 10·Kp N·m/rad (MODEL.md, checked there by an
+//! independent simulation). Kp scales with the inertia each hinge drives: the ankle moves the
+//! whole body, the stance knee everything above it, the hip the swing leg or the torso, the swing
+//! knee only the shank. Ki = 10 Kp puts the integral corner at 10 rad/s (time constant 0.1 s),
+//! well inside the 0.36 s phase, so the integral removes the drift the feed-forward leaves
+//! (springs not exactly at equilibrium, model mismatch) without making the loop oscillate.
+
+use std::path::Path;
+
+/// Proportional gains in N·m·s/rad, hinges 1..5.
+pub const KP: [f64; 5] = [120.0, 75.0, 20.0, 6.0, 35.0];
+/// Integral gains in N·m/rad (10 Kp).
+pub const KI: [f64; 5] = [1200.0, 750.0, 200.0, 60.0, 350.0];
+
+/// One row of the feed-forward table.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct FeedForward {
+    /// Time in s.
+    pub t: f64,
+    /// Reference angles in rad.
+    pub phi_ref: [f64; 5],
+    /// Reference angular velocities in rad/s.
+    pub dphi_ref: [f64; 5],
+    /// Link spring lengths at static equilibrium in m.
+    pub xi_eq: [f64; 5],
+    /// Feed-forward torques in N·m.
+    pub tau_ff: [f64; 5],
+}
+
+/// Reads the feed-forward CSV; the error names the file and the fix.
+pub fn read_feedforward(path: &Path) -> Result<Vec<FeedForward>, String> {
+    let text = std::fs::read_to_string(path).map_err(|e| {
+        format!("cannot read the feed-forward table {}: {e}; regenerate it with `cargo run --release -p fmu-core --example feedforward_table {}`", path.display(), path.display())
+    })?;
+    let mut rows = Vec::new();
+    for (n, line) in text.lines().enumerate().skip(1) {
+        let v: Result<Vec<f64>, _> = line.split(',').map(|s| s.trim().parse::<f64>()).collect();
+        let v = v.map_err(|e| format!("{}:{}: {e}", path.display(), n + 1))?;
+        if v.len() != 21 {
+            return Err(format!(
+                "{}:{}: expected 21 columns, found {}",
+                path.display(),
+                n + 1,
+                v.len()
+            ));
+        }
+        let a = |k: usize| [v[k], v[k + 1], v[k + 2], v[k + 3], v[k + 4]];
+        rows.push(FeedForward {
+            t: v[0],
+            phi_ref: a(1),
+            dphi_ref: a(6),
+            xi_eq: a(11),
+            tau_ff: a(16),
+        });
+    }
+    Ok(rows)
+}
+
+/// The PI + feed-forward controller state.
+#[derive(Debug, Clone, Default)]
+pub struct Controller {
+    integral: [f64; 5],
+}
+
+impl Controller {
+    /// Torques for the measured angular velocities `dphi` at row `ff` (step `h` in s).
+    pub fn torques(&mut self, ff: &FeedForward, dphi: &[f64; 5], h: f64) -> [f64; 5] {
+        let mut tau = [0.0; 5];
+        for i in 0..5 {
+            let e = ff.dphi_ref[i] - dphi[i];
+            self.integral[i] += e * h;
+            tau[i] = ff.tau_ff[i] + KP[i] * e + KI[i] * self.integral[i];
+        }
+        tau
+    }
+}

@@ -1,0 +1,161 @@
+//! The Rust master of the co-simulation: the reference PI + feed-forward controller steps the
+//! packaged PassiveExo5.fmu through libloading and tracks the reference motion; with the
+//! controller off the error grows, so the tracking test cannot pass by accident.
+
+use std::path::Path;
+
+use exo_tests::control::{read_feedforward, Controller, FeedForward};
+use exo_tests::{built_fmu, Fmu};
+
+struct Run {
+    phi: Vec<[f64; 5]>,
+    tau: Vec<[f64; 5]>,
+    energy_balance: Vec<f64>,
+    energy_scale: f64,
+}
+
+fn feedforward() -> Vec<FeedForward> {
+    read_feedforward(
+        &Path::new(env!("CARGO_MANIFEST_DIR"))
+            .join("../examples/data/passive_exo5_feedforward.csv"),
+    )
+    .unwrap()
+}
+
+fn run(controller_on: bool) -> Run {
+    let ff = feedforward();
+    let fmu = Fmu::load(&built_fmu("PassiveExo5")).unwrap();
+    let i = fmu.instantiate("pi").unwrap();
+    let vrs = |p: &str| {
+        (1..=5)
+            .map(|k| fmu.vr(&format!("{p}[{k}]")))
+            .collect::<Vec<u32>>()
+    };
+    i.setup_experiment(Some(1e-6), 0.0, Some(0.36)).unwrap();
+    i.set_real(&vrs("phi"), &ff[0].phi_ref).unwrap();
+    i.set_real(&vrs("dphi"), &ff[0].dphi_ref).unwrap();
+    i.set_real(&vrs("xi"), &ff[0].xi_eq).unwrap();
+    i.set_boolean(&[fmu.vr("init_equilibrium")], &[true])
+        .unwrap();
+    i.enter_initialization_mode().unwrap();
+    i.exit_initialization_mode().unwrap();
+    let (phi_v, dphi_v, tau_v) = (vrs("phi"), vrs("dphi"), vrs("tau"));
+    let e_v = [
+        fmu.vr("E_total"),
+        fmu.vr("W_in"),
+        fmu.vr("W_diss"),
+        fmu.vr("E_kin"),
+    ];
+    let mut ctl = Controller::default();
+    let mut out = Run {
+        phi: vec![],
+        tau: vec![],
+        energy_balance: vec![],
+        energy_scale: 0.0,
+    };
+    let mut e0 = None;
+    for k in 0..=360 {
+        let mut phi = [0.0; 5];
+        let mut dphi = [0.0; 5];
+        let mut e = [0.0; 4];
+        i.get_real(&phi_v, &mut phi).unwrap();
+        i.get_real(&dphi_v, &mut dphi).unwrap();
+        i.get_real(&e_v, &mut e).unwrap();
+        let e_start = *e0.get_or_insert(e[0]);
+        out.energy_balance.push(e[0] - e_start - (e[1] - e[2]));
+        out.energy_scale = out.energy_scale.max(e[0].abs()).max(e[1].abs()).max(e[3]);
+        out.phi.push(phi);
+        if k == 360 {
+            break;
+        }
+        let tau = if controller_on {
+            ctl.torques(&ff[k], &dphi, 1e-3)
+        } else {
+            ff[0].tau_ff
+        };
+        out.tau.push(tau);
+        i.set_real(&tau_v, &tau).unwrap();
+        i.do_step(k as f64 * 1e-3, 1e-3).unwrap();
+    }
+    out
+}
+
+fn errors_deg(r: &Run, ff: &[FeedForward]) -> ([f64; 5], [f64; 5]) {
+    let mut rms = [0.0; 5];
+    let mut max = [0.0f64; 5];
+    for (phi, f) in r.phi.iter().zip(ff) {
+        for j in 0..5 {
+            let e = (phi[j] - f.phi_ref[j]).to_degrees();
+            rms[j] += e * e;
+            max[j] = max[j].max(e.abs());
+        }
+    }
+    for v in rms.iter_mut() {
+        *v = (*v / r.phi.len() as f64).sqrt();
+    }
+    (rms, max)
+}
+
+#[test]
+fn the_rust_master_tracks_the_reference_motion() {
+    let ff = feedforward();
+    let r = run(true);
+    let (rms, max) = errors_deg(&r, &ff);
+    for j in 0..5 {
+        assert!(
+            rms[j] < 1.0 && max[j] < 3.0,
+            "hinge {}: rms {} deg, max {} deg",
+            j + 1,
+            rms[j],
+            max[j]
+        );
+    }
+    // Torques stay finite and within the documented bound: 1.5 × the largest feed-forward
+    // torque of the hinge plus 20 N·m.
+    for j in 0..5 {
+        let ff_max = ff.iter().map(|f| f.tau_ff[j].abs()).fold(0.0, f64::max);
+        for t in &r.tau {
+            assert!(
+                t[j].is_finite() && t[j].abs() <= 1.5 * ff_max + 20.0,
+                "hinge {}: {} N.m",
+                j + 1,
+                t[j]
+            );
+        }
+    }
+    // Energy balance of the closed loop: E_total(t) - E_total(0) = W_in - W_diss.
+    let worst = r.energy_balance.iter().fold(0.0f64, |a, b| a.max(b.abs()));
+    assert!(
+        worst < 1e-6 * r.energy_scale,
+        "energy balance off by {worst} J (scale {} J)",
+        r.energy_scale
+    );
+}
+
+#[test]
+fn without_feedback_the_error_grows_past_ten_degrees() {
+    let ff = feedforward();
+    let (_, max) = errors_deg(&run(false), &ff);
+    let worst = max.iter().fold(0.0f64, |a, b| a.max(*b));
+    assert!(worst > 10.0, "max error only {worst} deg without feedback");
+}
+
+#[test]
+fn the_shipped_feedforward_table_is_what_fmu_core_generates() {
+    let model = fmu_core::passive_exo5::PassiveExo5::default();
+    let rows = fmu_core::passive_exo5::reference::feedforward_table(&model, 0.36, 1e-3).unwrap();
+    let shipped = feedforward();
+    assert_eq!(rows.len(), shipped.len());
+    for (a, b) in rows.iter().zip(&shipped) {
+        for j in 0..5 {
+            assert!(
+                (a.tau[j] - b.tau_ff[j]).abs() <= 1e-12 * a.tau[j].abs().max(1.0),
+                "t {}: {} vs {}",
+                a.t,
+                a.tau[j],
+                b.tau_ff[j]
+            );
+            assert!((a.phi[j] - b.phi_ref[j]).abs() <= 1e-15);
+        }
+    }
+}
