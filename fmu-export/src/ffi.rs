@@ -15,7 +15,6 @@ use std::ptr;
 use fmi::*;
 use fmu_core::sim::VarType;
 
-use crate::description::model_description;
 use crate::instance::{FmiResult, Instance, Refusal, Snapshot, MAGIC};
 use crate::registry::models;
 use crate::serialize;
@@ -209,25 +208,20 @@ pub unsafe extern "C" fn fmi2Instantiate(
             return fail("fmuGUID is null".into());
         }
         let guid = CStr::from_ptr(fmuGUID).to_string_lossy().into_owned();
-        let mut chosen = None;
-        let mut known = Vec::new();
-        for entry in models() {
-            let info = (entry.info)();
-            match model_description(&info) {
-                Ok(md) if md.guid == guid => {
-                    chosen = Some((entry, info));
-                    break;
-                }
-                Ok(md) => known.push(format!("{} {}", info.name, md.guid)),
-                Err(e) => known.push(format!("{} (description error: {e})", info.name)),
-            }
-        }
-        let Some((entry, info)) = chosen else {
+        let all = models();
+        let Some(k) = crate::guids::GUIDS.iter().position(|g| *g == guid) else {
+            let known: Vec<String> = all
+                .iter()
+                .zip(crate::guids::GUIDS)
+                .map(|(e, g)| format!("{} {g}", (e.info)().name))
+                .collect();
             return fail(format!(
                 "GUID {guid} matches no model of this library (known: {}); the modelDescription.xml and the binary come from different builds: repackage the FMU",
                 known.join(", ")
             ));
         };
+        let entry = all[k];
+        let info = (entry.info)();
         let cb = *functions;
         let inst = Box::new(Instance::new(
             name,

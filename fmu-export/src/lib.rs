@@ -19,3 +19,21 @@ pub mod instance;
 pub mod registry;
 pub mod serialize;
 pub mod state;
+
+/// Build-time GUIDs of the models (see build.rs).
+pub mod guids {
+    include!(concat!(env!("OUT_DIR"), "/guids.rs"));
+}
+
+#[cfg(test)]
+mod tests {
+    #[test]
+    fn build_time_guids_equal_the_run_time_ones() {
+        let models = crate::registry::models();
+        assert_eq!(models.len(), crate::guids::GUIDS.len());
+        for (entry, guid) in models.iter().zip(crate::guids::GUIDS) {
+            let md = crate::description::model_description(&(entry.info)()).unwrap();
+            assert_eq!(&md.guid, guid);
+        }
+    }
+}

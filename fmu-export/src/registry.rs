@@ -12,7 +12,7 @@ pub struct ModelEntry {
     pub create: fn() -> Box<dyn Simulation>,
 }
 
-/// Every model of the library.
+/// Every model of the library, in the order of the build-time GUID table.
 pub fn models() -> [ModelEntry; 1] {
     [ModelEntry {
         info: fmu_core::passive_exo5::info,

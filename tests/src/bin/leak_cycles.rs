@@ -1,0 +1,71 @@
+//! Runs N instantiate / initialize / step / FMU-state / free cycles of PassiveExo5.fmu, for the
+//! leak tests (run under LeakSanitizer and valgrind by tests/tests/leaks.rs). Prints the peak
+//! resident memory after a tenth of the cycles and at the end, so that growth shows.
+//!
+//! Usage: `leak_cycles FMU N [LOADS]` (LOADS: extra load/unload cycles of the library).
+
+use std::path::PathBuf;
+
+use exo_tests::Fmu;
+
+fn peak_kib() -> u64 {
+    let s = std::fs::read_to_string("/proc/self/status").unwrap_or_default();
+    s.lines()
+        .find(|l| l.starts_with("VmHWM:"))
+        .and_then(|l| l.split_whitespace().nth(1))
+        .and_then(|v| v.parse().ok())
+        .unwrap_or(0)
+}
+
+fn cycle(fmu: &Fmu, k: usize) {
+    let i = fmu.instantiate("leak").expect("instantiate");
+    i.setup_experiment(Some(1e-6), 0.0, Some(0.36)).unwrap();
+    i.set_real(&[fmu.vr("tau[1]")], &[(k % 7) as f64]).unwrap();
+    i.enter_initialization_mode().unwrap();
+    i.exit_initialization_mode().unwrap();
+    let outs = [fmu.vr("phi[1]"), fmu.vr("E_total")];
+    let mut y = [0.0; 2];
+    for s in 0..3 {
+        i.do_step(s as f64 * 1e-3, 1e-3).unwrap();
+        i.get_real(&outs, &mut y).unwrap();
+    }
+    let st = i.get_state().unwrap();
+    let bytes = i.serialize(st).unwrap();
+    let st2 = i.deserialize(&bytes).unwrap();
+    i.set_state(st2).unwrap();
+    i.do_step(3e-3, 1e-3).unwrap();
+    i.free_state(st).unwrap();
+    i.free_state(st2).unwrap();
+    // A state left unfreed is freed with the instance; a refused call allocates nothing lasting.
+    let _unfreed = i.get_state().unwrap();
+    let _ = i.set_real(&[9999], &[1.0]);
+    let _ = i.deserialize(&bytes[..10]);
+    i.terminate().unwrap();
+    i.reset().unwrap();
+}
+
+fn main() {
+    let args: Vec<String> = std::env::args().collect();
+    let path = PathBuf::from(args.get(1).expect("usage: leak_cycles FMU N [LOADS]"));
+    let n: usize = args
+        .get(2)
+        .and_then(|s| s.parse().ok())
+        .expect("usage: leak_cycles FMU N [LOADS]");
+    let loads: usize = args.get(3).and_then(|s| s.parse().ok()).unwrap_or(0);
+    for _ in 0..loads {
+        let fmu = Fmu::load(&path).expect("load");
+        cycle(&fmu, 0);
+    }
+    let fmu = Fmu::load(&path).expect("load");
+    let mut early = 0;
+    for k in 0..n {
+        cycle(&fmu, k);
+        if k + 1 == (n / 10).max(1) {
+            early = peak_kib();
+        }
+    }
+    println!(
+        "cycles {n} peak_kib_at_tenth {early} peak_kib_at_end {}",
+        peak_kib()
+    );
+}

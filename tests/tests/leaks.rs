@@ -1,0 +1,76 @@
+//! Leak checks: 10,000 instantiate/initialize/step/free cycles with every FMU-state function, plus
+//! 20 load/unload cycles of the library, under valgrind memcheck: zero bytes definitely lost. And
+//! the peak resident memory of a native run does not grow with the number of cycles.
+
+use std::process::Command;
+
+use exo_tests::built_fmu;
+
+fn peaks(stdout: &str) -> (u64, u64) {
+    let w: Vec<&str> = stdout.split_whitespace().collect();
+    let get = |key: &str| {
+        w.iter()
+            .position(|x| *x == key)
+            .and_then(|i| w.get(i + 1))
+            .and_then(|v| v.parse().ok())
+            .unwrap()
+    };
+    (get("peak_kib_at_tenth"), get("peak_kib_at_end"))
+}
+
+#[test]
+fn ten_thousand_cycles_under_valgrind_lose_no_byte() {
+    let cycles = std::env::var("EXO_LEAK_CYCLES").unwrap_or_else(|_| "10000".into());
+    let out = Command::new("valgrind")
+        .args([
+            "--leak-check=full",
+            "--errors-for-leak-kinds=definite",
+            "--error-exitcode=33",
+        ])
+        .arg(env!("CARGO_BIN_EXE_leak_cycles"))
+        .arg(built_fmu("PassiveExo5"))
+        .arg(&cycles)
+        .arg("20")
+        .output()
+        .expect("valgrind runs (Debian's valgrind package; scripts/setup.sh installs it)");
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        out.status.success(),
+        "valgrind reported errors ({:?}):\n{stderr}",
+        out.status
+    );
+    let lost = stderr
+        .lines()
+        .find(|l| l.contains("definitely lost:"))
+        .unwrap_or("");
+    assert!(
+        lost.is_empty() || lost.contains("definitely lost: 0 bytes"),
+        "{stderr}"
+    );
+    assert!(
+        stderr.contains("All heap blocks were freed")
+            || stderr.contains("definitely lost: 0 bytes"),
+        "{stderr}"
+    );
+}
+
+#[test]
+fn peak_memory_does_not_grow_with_the_number_of_cycles() {
+    let out = Command::new(env!("CARGO_BIN_EXE_leak_cycles"))
+        .arg(built_fmu("PassiveExo5"))
+        .arg("10000")
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let (tenth, end) = peaks(&String::from_utf8_lossy(&out.stdout));
+    assert!(tenth > 0, "no memory figure read");
+    // Peak after 1,000 cycles and after 10,000: the same, up to allocator noise (64 KiB).
+    assert!(
+        end <= tenth + 64,
+        "peak memory grew from {tenth} KiB to {end} KiB over 9,000 cycles"
+    );
+}
