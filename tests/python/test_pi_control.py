@@ -1,0 +1,239 @@
+"""The fmpy co-simulation master of examples/python/pi_control.py: velocity-PI + feed-forward control of
+PassiveExo5.fmu along the reference single-support motion (MODEL.md §1), and its agreement with the Rust
+master (examples/examples/pi_control.rs).
+
+Run from the repository root:  .venv/bin/python -m pytest tests/python/test_pi_control.py
+
+The FMU comes from the session fixture `fmu_path` of conftest.py when there is one; otherwise this module
+builds it itself with `cargo run --release -q -p fmu-export -- build --out <tmpdir>`.
+The limits are the documented ones of pi_control.py (RMS_LIMIT_DEG, MAX_LIMIT_DEG, torque_bounds,
+FEEDBACK_BOUND, OFF_MIN_ERROR_DEG, ENERGY_REL_LIMIT).
+"""
+
+from __future__ import annotations
+
+import math
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+HERE = Path(__file__).resolve().parent
+REPO = HERE.parent.parent
+sys.path.insert(0, str(REPO / "examples" / "python"))
+
+import pi_control as pc  # noqa: E402
+
+RUST_EXAMPLE = REPO / "examples" / "examples" / "pi_control.rs"
+AGREE_ABS = 1e-9
+COMPARED = ["phi", "xi", "dphi", "dxi", "tau"]
+
+
+@pytest.fixture(scope="module")
+def fmu(request, tmp_path_factory) -> Path:
+    """PassiveExo5.fmu: conftest's `fmu_path` if it exists, else built here."""
+    try:
+        return Path(request.getfixturevalue("fmu_path"))
+    except pytest.FixtureLookupError:
+        pass
+    out = tmp_path_factory.mktemp("fmu_pi")
+    r = subprocess.run(["cargo", "run", "--release", "-q", "-p", "fmu-export", "--", "build", "--out", str(out)],
+                       cwd=REPO, capture_output=True, text=True, timeout=1800)
+    assert r.returncode == 0, f"building the FMU failed:\n{r.stdout}\n{r.stderr}"
+    path = out / "PassiveExo5.fmu"
+    assert path.is_file(), f"fmu-export did not write {path}:\n{r.stdout}"
+    return path
+
+
+@pytest.fixture(scope="module")
+def table():
+    return pc.load_feedforward(pc.DEFAULT_FEEDFORWARD)
+
+
+@pytest.fixture(scope="module")
+def result_on(fmu):
+    return pc.run(fmu, controller_on=True)
+
+
+@pytest.fixture(scope="module")
+def result_off(fmu):
+    return pc.run(fmu, controller_on=False)
+
+
+def _n(base):
+    return [f"{base}[{i}]" for i in range(1, 6)]
+
+
+# ----------------------------------------------------------------------------------------------------------
+
+
+def test_record_layout(result_on, table):
+    r = result_on
+    assert r.dtype.names[0] == "time"
+    for n in _n("phi") + _n("xi") + _n("dphi") + _n("dxi") + _n("tau") + _n("phi_ref") + [
+            "E_kin", "E_pot", "E_total", "W_in", "W_diss"]:
+        assert n in r.dtype.names, n
+    assert len(r) == pc.N_STEPS + 1
+    np.testing.assert_array_equal(r["time"], np.arange(pc.N_STEPS + 1) * pc.H)
+    for n in _n("phi_ref") + _n("dphi_ref") + _n("tau_ff"):
+        np.testing.assert_array_equal(r[n], table[n], err_msg=n)
+
+
+def test_start_state(result_on, table):
+    """Start on the reference, link springs in static equilibrium (stance shin about 19 mm compressed)."""
+    r0 = result_on[0]
+    for i in range(1, 6):
+        assert r0[f"phi[{i}]"] == table[f"phi_ref[{i}]"][0]
+        assert r0[f"dphi[{i}]"] == table[f"dphi_ref[{i}]"][0]
+        assert r0[f"dxi[{i}]"] == 0.0
+        assert abs(r0[f"xi[{i}]"] - table[f"xi_eq[{i}]"][0]) < 1e-9, i
+    shin = pc.XI_REST[0] - r0["xi[1]"]
+    assert 0.015 < shin < 0.023, f"stance shin compression {shin * 1e3:.1f} mm, MODEL.md says about 19 mm"
+
+
+def test_tracking(result_on):
+    rms, mx = pc.tracking_errors(result_on)
+    report = ", ".join(f"{pc.HINGE_NAMES[i]}: RMS {rms[i]:.3f} max {mx[i]:.3f}" for i in range(5))
+    bad = [pc.HINGE_NAMES[i] for i in range(5) if not (rms[i] < pc.RMS_LIMIT_DEG and mx[i] < pc.MAX_LIMIT_DEG)]
+    assert not bad, f"tracking fails at {bad} (deg; limits RMS {pc.RMS_LIMIT_DEG}, max {pc.MAX_LIMIT_DEG}): {report}"
+
+
+def test_velocity_tracking(result_on):
+    """The controlled quantity itself: velocity errors stay small against the reference speeds."""
+    for i in range(1, 6):
+        e = result_on[f"dphi[{i}]"] - result_on[f"dphi_ref[{i}]"]
+        scale = np.max(np.abs(result_on[f"dphi_ref[{i}]"]))
+        assert np.max(np.abs(e)) < 0.1 * scale, (i, np.max(np.abs(e)), scale)
+
+
+def test_torques_finite_and_bounded(result_on, table):
+    bounds = pc.torque_bounds(table)
+    fb = pc.feedback_share(result_on)
+    for i in range(5):
+        tau = result_on[f"tau[{i + 1}]"]
+        assert np.all(np.isfinite(tau)), i + 1
+        assert np.max(np.abs(tau)) <= bounds[i], (
+            f"tau[{i + 1}] ({pc.HINGE_NAMES[i]}) reaches {np.max(np.abs(tau)):.1f} N.m > {bounds[i]:.1f} N.m")
+        assert fb[i] <= pc.FEEDBACK_BOUND[i], (
+            f"feedback share of tau[{i + 1}] ({pc.HINGE_NAMES[i]}) {fb[i]:.2f} N.m > {pc.FEEDBACK_BOUND[i]} N.m")
+    # row 360 repeats the last applied torque
+    for n in _n("tau"):
+        assert result_on[n][-1] == result_on[n][-2]
+
+
+def test_controller_implementation(result_on):
+    """Recompute the torques from the recorded velocities with the documented formula, bit for bit."""
+    r = result_on
+    integ = [0.0] * 5
+    for k in range(pc.N_STEPS):
+        for i in range(5):
+            e = r[f"dphi_ref[{i + 1}]"][k] - r[f"dphi[{i + 1}]"][k]
+            integ[i] = integ[i] + e * pc.H
+            tau = (r[f"tau_ff[{i + 1}]"][k] + pc.KP[i] * e) + pc.KI[i] * integ[i]
+            assert tau == r[f"tau[{i + 1}]"][k], (k, i + 1)
+
+
+def test_controller_off_diverges(result_off, table):
+    _, mx = pc.tracking_errors(result_off)
+    assert np.max(mx) > pc.OFF_MIN_ERROR_DEG, f"without feedback the max error is only {mx} deg"
+    for i in range(1, 6):
+        assert np.all(result_off[f"tau[{i}]"] == table[f"tau_ff[{i}]"][0])
+
+
+@pytest.mark.parametrize("which", ["on", "off"])
+def test_energy_balance(which, result_on, result_off):
+    r = result_on if which == "on" else result_off
+    res = pc.energy_residual(r)
+    scale = pc.energy_scale(r)
+    assert scale > 10.0
+    assert np.max(np.abs(res)) < pc.ENERGY_REL_LIMIT * scale, (
+        f"max |E_total - E_total(0) - (W_in - W_diss)| = {np.max(np.abs(res)):.3e} J, "
+        f"energy scale {scale:.1f} J")
+
+
+def test_csv_round_trip(result_on, tmp_path):
+    p = pc.write_csv(result_on, tmp_path / pc.CSV_NAME)
+    first = p.read_text().splitlines()[0]
+    assert first.startswith('"time","phi[1]"'), first  # fmpy's conventions: quoted header, time first
+    back = pc.read_csv(p)
+    assert back.dtype.names == result_on.dtype.names
+    for n in result_on.dtype.names:
+        np.testing.assert_array_equal(back[n], result_on[n], err_msg=n)
+
+
+def test_figures_and_animation(result_on, tmp_path):
+    paths = pc.plot(result_on, tmp_path)
+    paths.append(pc.frames_png(result_on, tmp_path / "frames.png"))
+    gif = pc.animate(result_on, tmp_path / "anim.gif", frame_png=tmp_path / "mid.png")
+    for p in paths + [gif, tmp_path / "mid.png"]:
+        assert p.is_file() and p.stat().st_size > 10_000, p
+    assert gif.stat().st_size < 3_000_000, f"GIF {gif.stat().st_size} bytes"
+    from PIL import Image
+
+    with Image.open(gif) as im:
+        assert im.n_frames >= 50
+
+
+def test_drawing_kinematics_match_fmu(result_on):
+    """pi_control.posture (used for the reference ghost) reproduces the FMU's drawing outputs."""
+    for k in (0, 123, 360):
+        row = result_on[k]
+        p = pc.posture([row[f"phi[{i}]"] for i in range(1, 6)], [row[f"xi[{i}]"] for i in range(1, 6)])
+        for i in range(1, 7):
+            assert abs(p["A"][i - 1][0] - row[f"A_x[{i}]"]) < 1e-12
+            assert abs(p["A"][i - 1][1] - row[f"A_y[{i}]"]) < 1e-12
+        for i in range(1, 6):
+            assert abs(p["B"][i - 1][1] - row[f"B_y[{i}]"]) < 1e-12
+            assert abs(p["C"][i - 1][0] - row[f"C_x[{i}]"]) < 1e-12
+    # the figure: stance ankle at the origin, torso upright, hip above the stance foot region
+    r = result_on
+    assert np.all(r["A_x[1]"] == 0.0) and np.all(r["A_y[1]"] == 0.0)
+    torso = np.degrees(np.arctan2(r["A_y[6]"] - r["A_y[3]"], r["A_x[6]"] - r["A_x[3]"]))
+    assert np.max(np.abs(torso - 90.0)) < 3.0
+    assert r["A_x[5]"][-1] > r["A_x[5]"][0] + 0.8  # the swing ankle moves forward
+
+
+# ----------------------------------------------------------------------------------------------------------
+# the Rust master
+
+
+@pytest.mark.parametrize("which", ["on", "off"])
+def test_rust_master_agrees(which, fmu, result_on, result_off, tmp_path):
+    """The Rust master (cargo example pi_control) and this fmpy master agree to 1e-9 absolute.
+
+    Skipped only while examples/examples/pi_control.rs does not exist; once it exists, any failure to
+    build or run it fails this test.
+    """
+    if not RUST_EXAMPLE.is_file():
+        pytest.skip(f"Rust master not written yet: {RUST_EXAMPLE} does not exist")
+    out = tmp_path / f"passive_exo5_pi_rust_{which}.csv"
+    cmd = ["cargo", "run", "--release", "-q", "-p", "exo-examples", "--example", "pi_control", "--",
+           "--fmu", str(fmu), "--out", str(out)]
+    if which == "off":
+        cmd.append("--controller-off")
+    r = subprocess.run(cmd, cwd=REPO, capture_output=True, text=True, timeout=1800)
+    assert r.returncode == 0, f"the Rust master failed ({' '.join(cmd)}):\n{r.stdout}\n{r.stderr}"
+    assert out.is_file(), f"the Rust master did not write {out}:\n{r.stdout}\n{r.stderr}"
+    rust = pc.read_csv(out)
+    py = result_on if which == "on" else result_off
+    assert rust.dtype.names[0] == "time", rust.dtype.names[:3]
+    assert len(rust) == len(py), f"{len(rust)} rows from Rust, {len(py)} from fmpy"
+    np.testing.assert_allclose(rust["time"], py["time"], rtol=0, atol=1e-12)
+    worst = []
+    missing = []
+    for base in COMPARED:
+        for n in _n(base):
+            if n not in rust.dtype.names:
+                missing.append(n)
+                continue
+            d = np.abs(rust[n] - py[n])
+            k = int(np.argmax(d))
+            worst.append((float(d[k]), n, k))
+    assert not missing, f"the Rust CSV lacks the columns {missing}"
+    worst.sort(reverse=True)
+    d, n, k = worst[0]
+    assert d <= AGREE_ABS and all(math.isfinite(w[0]) for w in worst), (
+        f"Rust and fmpy masters differ by {d:.3e} in {n} at row {k} (t = {k * pc.H:.3f} s); "
+        f"next: {worst[1:4]}")
