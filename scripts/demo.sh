@@ -1,0 +1,16 @@
+#!/usr/bin/env bash
+# The main job: builds the FMUs into dist/ and runs the demonstration co-simulation of
+# PassiveExo5 under the reference PI + feed-forward controller, from Rust and from Python, with
+# CSV results, plots and an animation in out/.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+scripts/setup.sh
+cargo run --release -q -p fmu-export -- build --out dist
+.venv/bin/fmpy validate dist/PassiveExo5.fmu
+cargo run --release -q -p exo-examples --example pi_control -- --fmu dist/PassiveExo5.fmu --out out/passive_exo5_pi_rust.csv
+.venv/bin/python examples/python/pi_control.py --fmu dist/PassiveExo5.fmu --out out
+echo
+echo "FMUs:        $(ls dist/*.fmu | tr '\n' ' ')"
+echo "Results:     out/passive_exo5_pi_rust.csv (Rust master), out/passive_exo5_pi_fmpy.csv (fmpy master)"
+echo "Plots:       $(ls out/*.png 2>/dev/null | tr '\n' ' ')"
+echo "Animation:   $(ls out/*.gif out/*.html 2>/dev/null | tr '\n' ' ')"
