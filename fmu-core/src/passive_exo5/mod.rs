@@ -1120,3 +1120,161 @@ impl Simulation for PassiveExo5Sim {
         }
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn sim_with(edit: impl FnOnce(&mut Vec<f64>)) -> (PassiveExo5Sim, Vec<f64>) {
+        let info = info();
+        let mut values = info.start_values();
+        // A moving start: the reference posture of t = 0 with some velocity everywhere.
+        let (phi, dphi, _) = reference::ReferenceMotion::new().at(0.0);
+        for i in 0..NL {
+            values[(vr::PHI as usize) + i] = phi[i];
+            values[(vr::DPHI as usize) + i] = dphi[i];
+            values[(vr::DXI as usize) + i] = 0.05 * (i as f64 - 2.0);
+        }
+        edit(&mut values);
+        let mut sim = PassiveExo5Sim::new();
+        sim.initialize(&mut values, 0.0, None).unwrap();
+        (sim, values)
+    }
+
+    fn energy_residual(values: &[f64], e0: f64) -> f64 {
+        values[vr::E_TOTAL as usize]
+            - e0
+            - (values[vr::W_IN as usize] - values[vr::W_DISS as usize])
+    }
+
+    #[test]
+    fn without_inputs_or_damping_total_energy_is_conserved() {
+        let (mut sim, mut values) = sim_with(|v| {
+            v[vr::SOLVER_RTOL as usize] = 1e-12;
+            v[vr::SOLVER_ATOL as usize] = 1e-12;
+            v[vr::SOLVER as usize] = 1.0;
+        });
+        let e0 = values[vr::E_TOTAL as usize];
+        let derivs = vec![0.0; values.len()];
+        let mut worst: f64 = 0.0;
+        for k in 1..=360 {
+            sim.do_step(&mut values, k as f64 * 1e-3, &derivs).unwrap();
+            worst = worst.max((values[vr::E_TOTAL as usize] - e0).abs());
+        }
+        assert!(
+            values[vr::E_KIN as usize] > 1.0,
+            "the test must move the model"
+        );
+        assert!(
+            worst / e0.abs() < 1e-9,
+            "relative energy drift {}",
+            worst / e0.abs()
+        );
+        assert_eq!(values[vr::W_IN as usize], 0.0);
+    }
+
+    #[test]
+    fn with_damping_and_time_varying_inputs_the_energy_balance_holds() {
+        let (mut sim, mut values) = sim_with(|v| {
+            v[vr::SOLVER_RTOL as usize] = 1e-12;
+            v[vr::SOLVER_ATOL as usize] = 1e-12;
+            v[vr::SOLVER as usize] = 1.0;
+            for i in 0..NL {
+                v[(vr::D_HINGE as usize) + i] = 0.5 + i as f64;
+                v[(vr::B_LINK as usize) + i] = 200.0;
+            }
+        });
+        let e0 = values[vr::E_TOTAL as usize];
+        let mut derivs = vec![0.0; values.len()];
+        let mut worst: f64 = 0.0;
+        for k in 0..360 {
+            let t = k as f64 * 1e-3;
+            for i in 0..NL {
+                values[(vr::TAU as usize) + i] = 10.0 * (20.0 * t + i as f64).sin();
+                values[(vr::F as usize) + i] = 50.0 * (15.0 * t).cos();
+                // Inputs ramp within the step too (linear extrapolation).
+                derivs[(vr::TAU as usize) + i] = 200.0 * (20.0 * t + i as f64).cos();
+            }
+            sim.do_step(&mut values, (k + 1) as f64 * 1e-3, &derivs)
+                .unwrap();
+            worst = worst.max(energy_residual(&values, e0).abs());
+        }
+        let scale = e0
+            .abs()
+            .max(values[vr::W_IN as usize].abs())
+            .max(values[vr::W_DISS as usize]);
+        assert!(
+            values[vr::W_DISS as usize] > 0.1 && values[vr::W_IN as usize].abs() > 0.1,
+            "inputs and damping must do work"
+        );
+        assert!(
+            worst / scale < 1e-9,
+            "relative energy-balance error {}",
+            worst / scale
+        );
+    }
+
+    #[test]
+    fn the_energy_balance_test_would_catch_a_wrong_power() {
+        // Remove the damping power from W_diss by hand: the residual must become visible.
+        let (mut sim, mut values) = sim_with(|v| {
+            for i in 0..NL {
+                v[(vr::D_HINGE as usize) + i] = 2.0;
+            }
+        });
+        let e0 = values[vr::E_TOTAL as usize];
+        let derivs = vec![0.0; values.len()];
+        for k in 1..=100 {
+            sim.do_step(&mut values, k as f64 * 1e-3, &derivs).unwrap();
+        }
+        let honest = energy_residual(&values, e0).abs();
+        values[vr::W_DISS as usize] = 0.0;
+        let broken = energy_residual(&values, e0).abs();
+        assert!(broken > 1e3 * honest.max(1e-12), "{honest} vs {broken}");
+    }
+
+    #[test]
+    fn value_references_match_the_table() {
+        let v = variables();
+        assert_eq!(v.len(), vr::COUNT as usize);
+        for (i, x) in v.iter().enumerate() {
+            assert_eq!(x.vr as usize, i);
+        }
+        let at = |k: u32| v[k as usize].name.as_str();
+        assert_eq!(at(vr::G), "g");
+        assert_eq!(at(vr::D_HINGE + 4), "d_hinge[5]");
+        assert_eq!(at(vr::SOLVER), "solver");
+        assert_eq!(at(vr::INIT_EQUILIBRIUM), "init_equilibrium");
+        assert_eq!(at(vr::TAU), "tau[1]");
+        assert_eq!(at(vr::PHI), "phi[1]");
+        assert_eq!(at(vr::DXI + 4), "dxi[5]");
+        assert_eq!(at(vr::E_TOTAL), "E_total");
+        assert_eq!(at(vr::A_Y + 5), "A_y[6]");
+        assert_eq!(at(vr::C_Y + 4), "C_y[5]");
+    }
+
+    #[test]
+    fn init_equilibrium_starts_the_link_springs_at_rest() {
+        let (mut sim, mut values) = sim_with(|v| {
+            v[vr::INIT_EQUILIBRIUM as usize] = 1.0;
+            for i in 0..NL {
+                v[(vr::DPHI as usize) + i] = 0.0;
+                v[(vr::DXI as usize) + i] = 0.0;
+            }
+        });
+        // Equilibrium of the springs for the start angles: dV/dxi = 0 (the springs carry the
+        // weight above them; the angles themselves are free to accelerate).
+        let x = state_from_values(&values);
+        let q: Coords = x.fixed_rows::<NQ>(0).into_owned();
+        let g = sim.model().terms(&q, &Coords::zeros()).grad_v;
+        for i in 0..NL {
+            assert!(g[NL + i].abs() < 1e-9, "dV/dxi[{}] = {}", i + 1, g[NL + i]);
+        }
+        assert!(
+            values[vr::XI as usize] < 0.085 - 0.015,
+            "the stance shin spring is compressed"
+        );
+        let derivs = vec![0.0; values.len()];
+        sim.do_step(&mut values, 1e-3, &derivs).unwrap();
+    }
+}
