@@ -18,7 +18,7 @@ use fmu_core::sim::VarType;
 use crate::instance::{FmiResult, Instance, Refusal, Snapshot, MAGIC};
 use crate::registry::models;
 use crate::serialize;
-use crate::state::{Call, MachineState};
+use crate::state::Call;
 
 /// Turns a C array into a slice; a null pointer is refused unless the length is 0.
 unsafe fn slice<'a, T>(p: *const T, n: usize, what: &str) -> FmiResult<&'a [T]> {
@@ -855,9 +855,6 @@ model_exchange_only! {
     fmi2GetContinuousStates(x: *mut fmi2Real, nx: usize);
     fmi2GetNominalsOfContinuousStates(x: *mut fmi2Real, nx: usize);
 }
-
-#[allow(dead_code)]
-fn _state_is_used(_: MachineState) {}
 
 #[cfg(test)]
 mod tests {

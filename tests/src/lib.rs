@@ -458,6 +458,9 @@ fn check(call: &'static str, status: fmi2Status) -> Result<(), CallError> {
     }
 }
 
+// FMU-state handles are opaque: the FMU, not this wrapper, dereferences them (and ours checks
+// them against its own list before it does).
+#[allow(clippy::not_unsafe_ptr_arg_deref)]
 impl Instance<'_> {
     /// fmi2SetupExperiment.
     pub fn setup_experiment(

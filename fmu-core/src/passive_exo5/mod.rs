@@ -529,9 +529,8 @@ pub fn variables() -> Vec<Variable> {
         None,
         "energy dissipated by the hinge and link damping since the start".into(),
     );
-    for (axis, off) in [("x", vr::A_X), ("y", vr::A_Y)] {
+    for axis in ["x", "y"] {
         for i in 0..6 {
-            debug_assert_eq!(off + i as u32, off + i as u32);
             push(
                 format!("A_{axis}[{}]", i + 1),
                 VarType::Real,
@@ -775,13 +774,15 @@ impl PassiveExo5Sim {
 impl Simulation for PassiveExo5Sim {
     fn load_parameters(&mut self, values: &[f64]) -> Result<(), ModelError> {
         self.model = PassiveExo5::new(params_from_values(values))?;
-        let (choice, s) = self.settings(values, None);
-        if SolverChoice::from_code(values[vr::SOLVER as usize]).is_none()
-            || values[vr::SOLVER as usize].fract() != 0.0
-        {
-            return Err(ModelError::InvalidParameter { name: "solver", value: values[vr::SOLVER as usize], reason: "must be 0 (auto), 1 (Dormand-Prince 5(4)), 2 (Bogacki-Shampine 3(2)) or 3 (RK4)" });
+        let code = values[vr::SOLVER as usize];
+        if SolverChoice::from_code(code).is_none() || code.fract() != 0.0 {
+            return Err(ModelError::InvalidParameter {
+                name: "solver",
+                value: code,
+                reason: "must be 0 (auto), 1 (Dormand-Prince 5(4)), 2 (Bogacki-Shampine 3(2)) or 3 (RK4)",
+            });
         }
-        let _ = choice;
+        let (_, s) = self.settings(values, None);
         s.validate().map_err(|_| ModelError::InvalidParameter {
             name: "solver_rtol/solver_atol/solver_max_step/solver_max_steps",
             value: f64::NAN,
@@ -937,7 +938,6 @@ impl Simulation for PassiveExo5Sim {
         }
         let t = self.time();
         let inputs = inputs_from_values(values, input_derivatives, t);
-        let (tau, f) = inputs.at(t);
         let x = state_from_values(values);
         let mut sys = System {
             model: &self.model,
@@ -961,7 +961,6 @@ impl Simulation for PassiveExo5Sim {
         let (tm, fm) = inputs.at(t - eps);
         self.outputs_at(&mut plus, &(x + dx * eps), &tp, &fp)?;
         self.outputs_at(&mut minus, &(x - dx * eps), &tm, &fm)?;
-        let _ = (tau, f);
         for k in vr::DDPHI as usize..vr::COUNT as usize {
             if k == vr::W_IN as usize || k == vr::W_DISS as usize {
                 continue;
