@@ -31,7 +31,10 @@ pub const LOG_CATEGORIES: [(&str, &str); 6] = [
         "calls that returned fmi2Error (refused calls: wrong state, bad arguments)",
     ),
     ("logStatusFatal", "calls that returned fmi2Fatal"),
-    ("logCalls", "every fmi2 call with its arguments"),
+    (
+        "logCalls",
+        "every fmi2 call by name (fmi2Instantiate and fmi2SetupExperiment with their arguments)",
+    ),
     ("logSolver", "integrator choice and step statistics"),
 ];
 

@@ -84,6 +84,7 @@ fn guard(
         return fmi2Error;
     }
     let outcome = catch_unwind(AssertUnwindSafe(|| {
+        inst.log_call(|| fname.to_string());
         inst.check_state(call, fname)?;
         f(inst)
     }));

@@ -272,12 +272,20 @@ impl Instance {
                 }
             }
         }
-        self.logging_on = on;
+        // No categories: all of them on or off. Categories with loggingOn: exactly those are
+        // logged. Categories with loggingOff: those are switched off, the others stay.
         if names.is_empty() {
+            self.logging_on = on;
             self.categories = [on; LOG_CATEGORIES.len()];
+        } else if on {
+            self.logging_on = true;
+            self.categories = [false; LOG_CATEGORIES.len()];
+            for i in names {
+                self.categories[i] = true;
+            }
         } else {
             for i in names {
-                self.categories[i] = on;
+                self.categories[i] = false;
             }
         }
         Ok(())
@@ -407,10 +415,17 @@ impl Instance {
         if self.outputs_valid {
             return Ok(());
         }
-        let r = self
-            .sim
-            .load_parameters(&self.values)
-            .and_then(|_| self.sim.compute_outputs(&mut self.values));
+        // Parameters are fixed after initialization; before, they may have changed.
+        let before_init_end = matches!(
+            self.state,
+            MachineState::Instantiated | MachineState::InitializationMode
+        );
+        let r = if before_init_end {
+            self.sim.load_parameters(&self.values)
+        } else {
+            Ok(())
+        }
+        .and_then(|_| self.sim.compute_outputs(&mut self.values));
         match r {
             Ok(()) => {
                 self.outputs_valid = true;
@@ -435,7 +450,7 @@ impl Instance {
             let v = self.variable(vr, ty, fname)?;
             needs_outputs |= matches!(v.role, Role::Output { .. });
         }
-        if needs_outputs && self.state == MachineState::InitializationMode {
+        if needs_outputs && self.state != MachineState::Instantiated {
             self.refresh_outputs()
                 .map_err(|r| Refusal::error(format!("{fname}: {}", r.message)))?;
         }
@@ -493,9 +508,9 @@ impl Instance {
         for (&vr, &x) in vrs.iter().zip(vals) {
             self.values[vr as usize] = x;
         }
-        if self.state != MachineState::StepComplete {
-            self.outputs_valid = false;
-        }
+        // Outputs with direct feedthrough (the accelerations) follow new inputs at the next get;
+        // computed lazily, so a master that sets inputs and steps pays nothing for it.
+        self.outputs_valid = false;
         Ok(())
     }
 
@@ -554,12 +569,14 @@ impl Instance {
             Ok(()) => {
                 self.time = t_end;
                 self.last_step_status = Status::Ok;
+                self.outputs_valid = true;
                 Ok(())
             }
             Err(e) => {
                 self.time = e.last_successful_time().unwrap_or_else(|| self.sim.time());
                 self.state = MachineState::StepFailed;
                 self.last_step_status = Status::Discard;
+                self.outputs_valid = true;
                 self.wants_terminate = true;
                 Err(Refusal {
                     status: Status::Discard,

@@ -761,9 +761,11 @@ impl PassiveExo5Sim {
         let rtol = tolerance.unwrap_or(values[vr::SOLVER_RTOL as usize]);
         let choice =
             SolverChoice::from_code(values[vr::SOLVER as usize]).unwrap_or(SolverChoice::Auto);
+        // atol never exceeds rtol: otherwise a tight tolerance from the importer would be capped
+        // by the default atol and have no effect.
         let settings = AdaptiveSettings {
             rtol,
-            atol: values[vr::SOLVER_ATOL as usize],
+            atol: values[vr::SOLVER_ATOL as usize].min(rtol),
             max_step: values[vr::SOLVER_MAX_STEP as usize],
             max_steps: values[vr::SOLVER_MAX_STEPS as usize].max(0.0) as u64,
         };
@@ -914,9 +916,11 @@ impl Simulation for PassiveExo5Sim {
         let t_now = self.time();
         let (tau, f) = inputs.at(t_now);
         let x = state_from_values(values);
+        // The outputs belong to the state in `values`: the new one, or after a failure the last
+        // successful one (importers record a row at the last successful time).
+        let outputs = self.outputs_at(values, &x, &tau, &f);
         result?;
-        self.outputs_at(values, &x, &tau, &f)
-            .map_err(|source| IntegratorError::Model { t: t_now, source })
+        outputs.map_err(|source| IntegratorError::Model { t: t_now, source })
     }
 
     fn time(&self) -> f64 {
