@@ -93,6 +93,18 @@ pub struct ModelInfo {
     pub variables: Vec<Variable>,
     /// Default experiment.
     pub experiment: Experiment,
+    /// A scenario for the documentation plot: start-value overrides (by name) and a caption.
+    /// `None`: the plot shows the default experiment.
+    pub example: Option<Example>,
+}
+
+/// A documented scenario of a model (start values that show its behaviour).
+#[derive(Debug, Clone, PartialEq)]
+pub struct Example {
+    /// What the scenario shows.
+    pub caption: &'static str,
+    /// Start values to override, by variable name.
+    pub start_values: Vec<(String, f64)>,
 }
 
 impl ModelInfo {

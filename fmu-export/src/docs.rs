@@ -20,6 +20,14 @@ fn default_run(
 ) -> Result<(Vec<f64>, Vec<(String, Vec<f64>)>), String> {
     let mut sim = create();
     let mut values = info.start_values();
+    if let Some(ex) = &info.example {
+        for (name, v) in &ex.start_values {
+            let var = info
+                .by_name(name)
+                .ok_or_else(|| format!("the example sets {name}, which the model does not have"))?;
+            values[var.vr as usize] = *v;
+        }
+    }
     let derivs = vec![0.0; values.len()];
     sim.initialize(
         &mut values,
@@ -97,7 +105,7 @@ fn svg_plot(t: &[f64], series: &[(String, Vec<f64>)], ylabel: &str, scale: f64) 
             r#"<text x="{}" y="{}" text-anchor="end">{:.1}</text>"#,
             ml - 4.0,
             py(y) + 4.0,
-            y
+            y + 0.0
         );
         let x = t0 + (t1 - t0) * k as f64 / 4.0;
         s += &format!(
@@ -151,7 +159,11 @@ pub fn index_html(
     h += "<h2>Conventions</h2>\n<ul><li>Planar sagittal frame: x forward, y up, gravity along -y; SI units; angles in rad (display unit deg).</li>\n<li>Parameters are fixed: set them before fmi2ExitInitializationMode. States (initial=\"exact\") take their start values as the initial condition.</li>\n<li>A tolerance given to fmi2SetupExperiment replaces the parameter solver_rtol. Every fmi2DoStep lands exactly on t + h.</li>\n<li>Every refused call returns fmi2Error (or fmi2Discard for a step the integrator cannot complete) and logs the reason through the importer's logger.</li></ul>\n";
     match default_run(info, create, 6) {
         Ok((t, series)) => {
-            h += "<h2>Default experiment</h2>\n<p>The start values (upright, springs relaxed, inputs zero), integrated by the FMU's own integrator: the angles in degrees.</p>\n";
+            let caption = match &info.example {
+                Some(ex) => ex.caption.to_string(),
+                None => "The default experiment with the start values.".to_string(),
+            };
+            h += &format!("<h2>Example</h2>\n<p>{} Integrated by the FMU's own integrator over the default experiment; angles in degrees.</p>\n", esc(&caption));
             h += &svg_plot(&t, &series, "angle (deg)", 180.0 / std::f64::consts::PI);
             h += "\n";
         }

@@ -33,7 +33,7 @@ use crate::error::{IntegratorError, ModelError};
 use crate::ode::{
     AdaptiveSettings, AdaptiveStepper, OdeSystem, Rk4Stepper, Stats, Stepper, BS32, DOPRI5,
 };
-use crate::sim::{Experiment, ModelInfo, Role, Simulation, VarType, Variable};
+use crate::sim::{Example, Experiment, ModelInfo, Role, Simulation, VarType, Variable};
 
 /// Size of the integrated state (φ, ξ, φ̇, ξ̇, W_in, W_diss).
 pub const NX: usize = 22;
@@ -575,8 +575,24 @@ pub fn info() -> ModelInfo {
         documentation: DOC,
         variables: variables(),
         experiment: Experiment { start: 0.0, stop: Params::default().t_step, step: 1e-3, tolerance: 1e-6 },
+        example: Some(example()),
     }
 }
+
+/// The documentation scenario: free motion from the reference start posture.
+fn example() -> Example {
+    let (phi, dphi, _) = reference::ReferenceMotion::new().at(0.0);
+    let mut start_values = vec![("init_equilibrium".to_string(), 1.0)];
+    for i in 0..NL {
+        start_values.push((format!("phi[{}]", i + 1), phi[i]));
+        start_values.push((format!("dphi[{}]", i + 1), dphi[i]));
+    }
+    Example {
+        caption: "Free motion (tau = F = 0) from the first posture and velocities of the reference single-support motion,                   link springs in static equilibrium: the hinge springs alone bring the swing leg forward but let the                   stance leg and the torso fall; a controller supplies the torques of the reference motion.",
+        start_values,
+    }
+}
+
 
 const DOC: &str = "Single-support phase of a person in a passive exoskeleton (seed 000): the stance ankle A1 \
 is a hinge at the origin; links 1 stance shin, 2 stance thigh, 3 swing thigh, 4 swing shin, 5 torso. \
