@@ -588,7 +588,7 @@ fn example() -> Example {
         start_values.push((format!("dphi[{}]", i + 1), dphi[i]));
     }
     Example {
-        caption: "Free motion (tau = F = 0) from the first posture and velocities of the reference single-support motion,                   link springs in static equilibrium: the hinge springs alone bring the swing leg forward but let the                   stance leg and the torso fall; a controller supplies the torques of the reference motion.",
+        caption: "Free motion (tau = F = 0) from the first posture and velocities of the reference single-support motion, link springs in static equilibrium: the swing leg swings forward while the stance leg falls forward and its knee buckles; a controller must supply the torques of the reference motion.",
         start_values,
     }
 }
