@@ -15,6 +15,7 @@
 #![warn(missing_docs)]
 
 pub mod error;
+pub mod knee_exo4bar;
 pub mod ode;
 pub mod passive_exo5;
 pub mod sim;

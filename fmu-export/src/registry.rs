@@ -13,9 +13,15 @@ pub struct ModelEntry {
 }
 
 /// Every model of the library, in the order of the build-time GUID table.
-pub fn models() -> [ModelEntry; 1] {
-    [ModelEntry {
-        info: fmu_core::passive_exo5::info,
-        create: || Box::new(fmu_core::passive_exo5::PassiveExo5Sim::new()),
-    }]
+pub fn models() -> [ModelEntry; 2] {
+    [
+        ModelEntry {
+            info: fmu_core::passive_exo5::info,
+            create: || Box::new(fmu_core::passive_exo5::PassiveExo5Sim::new()),
+        },
+        ModelEntry {
+            info: fmu_core::knee_exo4bar::info,
+            create: || Box::new(fmu_core::knee_exo4bar::KneeExo4BarSim::new()),
+        },
+    ]
 }

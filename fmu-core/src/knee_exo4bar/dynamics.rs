@@ -1,0 +1,1532 @@
+//! Equations of motion of KneeExo4Bar (MODEL.md §2; the design is in docs/KNEE_EXO4BAR.md).
+//!
+//! # Conventions
+//! - Planar (sagittal) frame: x forward, y up, gravity `g` along −y, the floor is y = 0. All
+//!   angles counter-clockwise positive (seen from the model's right side, walking towards +x).
+//! - Generalized coordinates `q = (x_hip, y_hip, θ_torso, θ_thigh, φ)`, 5 DOF:
+//!   - `x_hip`, `y_hip` (m): the hip axis, where torso, thigh and crank meet;
+//!   - `θ_torso` (rad): torso pitch from the upward vertical (0 upright; positive leans back),
+//!     together with the hip position the planar joint of the torso;
+//!   - `θ_thigh` (rad): thigh direction (hip → knee) from the downward vertical (positive swings
+//!     the thigh forward); the hip flexion angle is θ_thigh − θ_torso;
+//!   - `φ` (rad): crank angle relative to the thigh (the four-bar's frame link), measured from
+//!     the hip → knee direction. The rocker angle ψ(φ) and coupler angle χ(φ) follow from the
+//!     exact closure ([`super::fourbar`]); the shank is fixed to the rocker, so the knee flexion
+//!     is κ = ψ_max − ψ(φ) + knee_at_limit.
+//! - Bodies: torso (HAT and the lumped contralateral leg), thigh (human thigh + the exoskeleton's
+//!   thigh bar, the four-bar's frame), crank, coupler, shank (human shank + locked foot +
+//!   exoskeleton shank bar + rocker). Each body's centre of mass is the hip plus a sum of
+//!   `length·e(angle)` terms whose angles are affine in (θ_torso, θ_thigh) plus ψ(φ), χ(φ) or φ.
+//!
+//! # Method (Lagrange with the closure substituted)
+//! For each body centre, `J = ∂p/∂q` (2×5) and the velocity-product acceleration `a_b = J̇ q̇`
+//! follow term by term from the closure's ψ′, χ′, ψ″, χ″; each body's angular velocity is
+//! `w·q̇` with `ẇ q̇ = α″ φ̇²`. Then `M = Σ m JᵀJ + I wᵀw`, `h = Σ m Jᵀ a_b + I wᵀ α″ φ̇²`, the
+//! potential gradient is gravity plus the balance spring, and the forward dynamics solve
+//! `M q̈ = Q − h − ∂V/∂q` by Cholesky, where Q holds the two input torques, joint damping and
+//! the contact forces mapped through the contact points' Jacobians.
+
+use std::f64::consts::PI;
+
+use nalgebra::{Cholesky, SMatrix, SVector, Vector2};
+
+use super::adams::{step, step_dx, ContactForce, ContactLaw};
+use super::fourbar::{e, e_perp, Closure, FourBar, GrashofClass};
+use crate::error::ModelError;
+
+/// Number of generalized coordinates.
+pub const NQ: usize = 5;
+/// Generalized coordinates or velocities.
+pub type Coords = SVector<f64, NQ>;
+/// The 5×5 mass matrix.
+pub type MassMatrix = SMatrix<f64, NQ, NQ>;
+type Jac = SMatrix<f64, 2, NQ>;
+
+/// Index of x_hip in q.
+pub const QX: usize = 0;
+/// Index of y_hip in q.
+pub const QY: usize = 1;
+/// Index of θ_torso in q.
+pub const QT: usize = 2;
+/// Index of θ_thigh in q.
+pub const QB: usize = 3;
+/// Index of the crank angle φ in q.
+pub const QP: usize = 4;
+
+/// Winter's anthropometric ratios (Biomechanics and Motor Control of Human Movement, 4th ed.,
+/// Table 4.1): centre of mass from the proximal end and radius of gyration about the centre, as
+/// fractions of the segment length.
+pub mod winter {
+    /// Thigh: centre of mass from the hip.
+    pub const THIGH_COM: f64 = 0.433;
+    /// Thigh: radius of gyration about the centre of mass.
+    pub const THIGH_GYR: f64 = 0.323;
+    /// Leg (shank): centre of mass from the knee.
+    pub const SHANK_COM: f64 = 0.433;
+    /// Leg (shank): radius of gyration about the centre of mass.
+    pub const SHANK_GYR: f64 = 0.302;
+    /// Foot: radius of gyration about the centre of mass (ankle to head of metatarsal II).
+    pub const FOOT_GYR: f64 = 0.475;
+    /// HAT (head, arms, trunk): centre of mass from the greater trochanter (hip).
+    pub const HAT_COM: f64 = 0.626;
+    /// HAT: radius of gyration about the centre of mass.
+    pub const HAT_GYR: f64 = 0.496;
+    /// Thigh length / body height.
+    pub const THIGH_PER_HEIGHT: f64 = 0.245;
+    /// Hip (greater trochanter) to shoulder (glenohumeral joint) / body height.
+    pub const HAT_PER_HEIGHT: f64 = 0.288;
+    /// Ankle height / body height.
+    pub const ANKLE_PER_HEIGHT: f64 = 0.039;
+}
+
+/// The physical parameters of KneeExo4Bar with their defaults. SI units; angles in rad.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Params {
+    /// Gravitational acceleration in m/s², along −y.
+    pub g: f64,
+    /// Hip–knee length in m (seed Table 1); also the four-bar's frame link.
+    pub l_thigh: f64,
+    /// Knee–ankle length in m (seed Table 1).
+    pub l_shank: f64,
+    /// Human thigh mass in kg (seed Table 2).
+    pub m_thigh: f64,
+    /// Human shank mass in kg (seed Table 2).
+    pub m_shank: f64,
+    /// Human foot mass in kg (seed Table 2).
+    pub m_foot: f64,
+    /// Torso mass in kg (seed Table 2: head, arms, trunk and the contralateral leg).
+    pub m_torso: f64,
+    /// Thigh centre of mass from the hip along the thigh, m.
+    pub s_thigh: f64,
+    /// Shank centre of mass from the knee along the shank, m.
+    pub s_shank: f64,
+    /// Torso centre of mass above the hip along the torso axis, m.
+    pub s_torso: f64,
+    /// Thigh inertia about its centre of mass, kg·m².
+    pub i_thigh: f64,
+    /// Shank inertia about its centre of mass, kg·m².
+    pub i_shank: f64,
+    /// Foot inertia about its centre of mass, kg·m².
+    pub i_foot: f64,
+    /// Torso inertia about its centre of mass, kg·m².
+    pub i_torso: f64,
+    /// Hip to shoulder along the torso axis, m (drawing only).
+    pub l_torso: f64,
+    /// Ankle height above the sole, m.
+    pub foot_height: f64,
+    /// Heel contact point behind the ankle, m.
+    pub foot_heel: f64,
+    /// Toe contact point (metatarsal heads) ahead of the ankle, m.
+    pub foot_toe: f64,
+    /// Foot centre of mass ahead of the ankle, m (foot frame).
+    pub foot_com_x: f64,
+    /// Foot centre of mass from the ankle along the foot's up axis, m (negative: below the
+    /// ankle).
+    pub foot_com_y: f64,
+    /// Dorsiflexion of the locked ankle, rad: the foot frame is the shank frame turned by this
+    /// angle counter-clockwise (0: sole perpendicular to the shank).
+    pub ankle_angle: f64,
+    /// Hip to the sole of the contralateral (healthy) foot along the torso axis, m: a contact
+    /// point of the torso body.
+    pub l_contra: f64,
+    /// Crank length a, m.
+    pub l_crank: f64,
+    /// Coupler length b, m.
+    pub l_coupler: f64,
+    /// Rocker length c, m.
+    pub l_rocker: f64,
+    /// Assembly branch of the four-bar, +1 or −1.
+    pub branch: f64,
+    /// Knee flexion at the linkage's extension limit (largest rocker angle), rad.
+    pub knee_at_limit: f64,
+    /// Crank mass in kg (uniform bar).
+    pub m_crank: f64,
+    /// Coupler mass in kg (uniform bar).
+    pub m_coupler: f64,
+    /// Rocker mass in kg (uniform bar, fixed to the shank).
+    pub m_rocker: f64,
+    /// Exoskeleton thigh bar (four-bar frame, hip to knee) mass in kg (uniform bar).
+    pub m_exo_thigh: f64,
+    /// Exoskeleton shank bar (knee to ankle) mass in kg (uniform bar).
+    pub m_exo_shank: f64,
+    /// Motor rotor and gearbox inertia reflected to the crank axis, kg·m²: it turns with the
+    /// crank relative to the hip belt (kinetic energy ½ I (ω_crank − ω_torso)²).
+    pub i_motor: f64,
+    /// Balance spring anchor on the hip belt, above the hip along the torso axis, m (seed's a).
+    pub spring_a: f64,
+    /// Balance spring anchor on the thigh, from the hip along the thigh, m (seed's r).
+    pub spring_r: f64,
+    /// Compensation fraction f (1): with `spring_auto`, k = f m g s / (a r).
+    pub spring_fraction: f64,
+    /// Size the spring by the seed's eq. 8 (true) or take `k_spring` as given (false).
+    pub spring_auto: bool,
+    /// Spring stiffness in N/m used when `spring_auto` is false.
+    pub k_spring: f64,
+    /// Viscous damping of the hip (torso–thigh), N·m·s/rad.
+    pub d_hip: f64,
+    /// Viscous damping of the knee (thigh–shank), N·m·s/rad.
+    pub d_knee: f64,
+    /// Foot–floor contact law (also for the contralateral foot).
+    pub contact: ContactLaw,
+    /// Duration of the seed's co-simulation, s (the default stop time; the dynamics do not use it).
+    pub t_end: f64,
+    /// Extension of the contralateral leg during the weight shift, m: the healthy leg takes the
+    /// body's weight so that the exoskeleton leg can swing (0: no weight shift).
+    pub contra_extension: f64,
+    /// Start of the weight shift onto the contralateral leg, s.
+    pub shift_time: f64,
+    /// Start of the weight return onto the exoskeleton leg, s.
+    pub return_time: f64,
+    /// Duration of each of the two transfers (an Adams STEP), s.
+    pub shift_duration: f64,
+}
+
+impl Default for Params {
+    fn default() -> Self {
+        use winter::*;
+        let l_thigh = 0.4008;
+        let l_shank = 0.3959;
+        let (m_thigh, m_shank, m_foot, m_torso) = (7.41, 3.49, 1.09, 63.01);
+        let height = l_thigh / THIGH_PER_HEIGHT;
+        let foot_height = ANKLE_PER_HEIGHT * height;
+        let (foot_com_x, foot_com_y) = (0.06, -0.03);
+        let foot_segment = (0.15f64.powi(2) + foot_height.powi(2)).sqrt();
+        let i_thigh = m_thigh * (THIGH_GYR * l_thigh).powi(2);
+        let i_shank = m_shank * (SHANK_GYR * l_shank).powi(2);
+        let i_foot = m_foot * (FOOT_GYR * foot_segment).powi(2);
+        let s_thigh = THIGH_COM * l_thigh;
+        let s_shank = SHANK_COM * l_shank;
+        // Torso = HAT + the contralateral leg hanging straight under the hip (seed Table 2 lumps
+        // it into the torso: 84.02 % = 100 % − thigh − shank − foot).
+        let l_hat = HAT_PER_HEIGHT * height;
+        let m_leg = m_thigh + m_shank + m_foot;
+        let m_hat = m_torso - m_leg;
+        let y_hat = HAT_COM * l_hat;
+        let i_hat = m_hat * (HAT_GYR * l_hat).powi(2);
+        let parts = [
+            (m_thigh, -s_thigh, i_thigh),
+            (m_shank, -(l_thigh + s_shank), i_shank),
+            (m_foot, -(l_thigh + l_shank - foot_com_y), i_foot),
+        ];
+        let y_leg = parts.iter().map(|p| p.0 * p.1).sum::<f64>() / m_leg;
+        let i_leg: f64 = parts
+            .iter()
+            .map(|p| p.2 + p.0 * (p.1 - y_leg).powi(2))
+            .sum();
+        let s_torso = (m_hat * y_hat + m_leg * y_leg) / m_torso;
+        let i_torso =
+            i_hat + m_hat * (y_hat - s_torso).powi(2) + i_leg + m_leg * (y_leg - s_torso).powi(2);
+        Params {
+            g: 9.81,
+            l_thigh,
+            l_shank,
+            m_thigh,
+            m_shank,
+            m_foot,
+            m_torso,
+            s_thigh,
+            s_shank,
+            s_torso,
+            i_thigh,
+            i_shank,
+            i_foot,
+            i_torso,
+            l_torso: l_hat,
+            foot_height,
+            foot_heel: 0.05,
+            foot_toe: 0.15,
+            foot_com_x,
+            foot_com_y,
+            ankle_angle: DEFAULT_KNEE_STANDING / 2.0,
+            l_contra: 0.851,
+            l_crank: 0.06,
+            l_coupler: 0.40,
+            l_rocker: 0.10,
+            branch: 1.0,
+            knee_at_limit: 0.0,
+            m_crank: 0.15,
+            m_coupler: 0.25,
+            m_rocker: 0.10,
+            m_exo_thigh: 0.60,
+            m_exo_shank: 0.40,
+            i_motor: 0.01,
+            spring_a: 0.10,
+            spring_r: 0.20,
+            spring_fraction: 0.5,
+            spring_auto: true,
+            k_spring: 0.0,
+            d_hip: 0.0,
+            d_knee: 0.0,
+            contact: ContactLaw {
+                stiffness: 1.0e5,
+                exponent: 1.5,
+                damping: 2000.0,
+                depth: 0.002,
+                mu_static: 0.6,
+                mu_dynamic: 0.5,
+                v_stiction: 0.01,
+                v_friction: 0.1,
+            },
+            t_end: 1.5,
+            contra_extension: 0.0,
+            shift_time: 0.25,
+            return_time: 1.25,
+            shift_duration: 0.2,
+        }
+    }
+}
+
+/// Knee flexion of the default standing posture, rad (5°).
+pub const DEFAULT_KNEE_STANDING: f64 = 5.0 * PI / 180.0;
+
+/// A rigid body of the model, lumped and expressed in its own frame.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Body {
+    /// Mass in kg.
+    pub mass: f64,
+    /// Distance of the centre of mass from the body's reference point (hip or knee), m.
+    pub com_len: f64,
+    /// Direction of the centre of mass relative to the body's axis, rad.
+    pub com_off: f64,
+    /// Inertia about the centre of mass, kg·m².
+    pub inertia: f64,
+}
+
+/// A point fixed in a body: `len·e(axis + off)` from the body's reference point.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct BodyPoint {
+    /// Distance in m.
+    pub len: f64,
+    /// Direction relative to the body axis, rad.
+    pub off: f64,
+}
+
+/// Points of the model in the ground frame, m.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Points {
+    /// Hip axis (crank pivot O2).
+    pub hip: Vector2<f64>,
+    /// Knee axis (rocker pivot O4).
+    pub knee: Vector2<f64>,
+    /// Ankle.
+    pub ankle: Vector2<f64>,
+    /// Heel contact point.
+    pub heel: Vector2<f64>,
+    /// Toe contact point.
+    pub toe: Vector2<f64>,
+    /// Crank tip A (crank–coupler joint).
+    pub crank: Vector2<f64>,
+    /// Rocker tip B (coupler–rocker joint).
+    pub rocker: Vector2<f64>,
+    /// Shoulder (top of the torso).
+    pub shoulder: Vector2<f64>,
+    /// Contralateral foot contact point.
+    pub contra: Vector2<f64>,
+    /// Balance spring anchor on the torso.
+    pub spring_torso: Vector2<f64>,
+    /// Balance spring anchor on the thigh.
+    pub spring_thigh: Vector2<f64>,
+}
+
+/// Everything the model computes at one state (q, q̇) with given inputs.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Eval {
+    /// Generalized accelerations q̈.
+    pub qdd: Coords,
+    /// The four-bar closure at the current crank angle.
+    pub closure: Closure,
+    /// Mass matrix M(q).
+    pub mass: MassMatrix,
+    /// Contact force at the heel.
+    pub heel: ContactForce,
+    /// Contact force at the toe.
+    pub toe: ContactForce,
+    /// Contact force at the contralateral foot.
+    pub contra: ContactForce,
+    /// Kinetic energy, J.
+    pub e_kin: f64,
+    /// Potential energy (gravity with y = 0 at the floor, balance spring, contact springs), J.
+    pub e_pot: f64,
+    /// Power of the inputs and of the prescribed contralateral leg extension, W.
+    pub p_in: f64,
+    /// Power dissipated by joint damping and the contacts, W (≥ 0).
+    pub p_diss: f64,
+    /// Knee flexion κ, rad.
+    pub knee: f64,
+    /// Hip flexion θ_thigh − θ_torso, rad.
+    pub hip: f64,
+    /// Absolute crank angular velocity, rad/s.
+    pub w_crank: f64,
+    /// Absolute shank angular velocity, rad/s.
+    pub w_shank: f64,
+    /// Balance spring torque on the thigh about the hip, N·m (counter-clockwise positive).
+    pub spring_torque: f64,
+    /// Generalized force balance Q − h − ∂V/∂q = M q̈ (zero at a static equilibrium).
+    pub residual: Coords,
+}
+
+/// M(q), h(q, q̇) and the conservative forces of gravity and the balance spring at one state.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Terms {
+    /// Mass matrix.
+    pub mass: MassMatrix,
+    /// Velocity-product terms h(q, q̇) (N and N·m rows).
+    pub h: Coords,
+    /// ∂V/∂q of gravity and the balance spring.
+    pub grad_v: Coords,
+    /// Kinetic energy ½ q̇ᵀ M q̇, J.
+    pub e_kin: f64,
+    /// Gravitational potential energy (y = 0 at the floor), J.
+    pub e_grav: f64,
+    /// Balance spring energy, J.
+    pub e_spring: f64,
+    /// Balance spring torque on the thigh about the hip, N·m.
+    pub spring_torque: f64,
+}
+
+/// An angle of the model as a function of q: value, gradient and ∂²/∂φ².
+#[derive(Debug, Clone, Copy)]
+struct Ang {
+    a: f64,
+    j: [f64; NQ],
+    dd: f64,
+}
+
+impl Ang {
+    fn rate(&self, qd: &Coords) -> f64 {
+        let mut w = 0.0;
+        for k in 0..NQ {
+            w += self.j[k] * qd[k];
+        }
+        w
+    }
+}
+
+/// The model's angles at one configuration.
+#[derive(Debug, Clone, Copy)]
+struct Angles {
+    torso: Ang,
+    thigh: Ang,
+    crank: Ang,
+    coupler: Ang,
+    rocker: Ang,
+    shank: Ang,
+}
+
+/// Position, Jacobian and velocity-product acceleration of a point, accumulated term by term.
+#[derive(Debug, Clone, Copy)]
+struct Pt {
+    p: Vector2<f64>,
+    j: Jac,
+    acc: Vector2<f64>,
+}
+
+impl Pt {
+    fn hip(q: &Coords) -> Pt {
+        let mut j = Jac::zeros();
+        j[(0, QX)] = 1.0;
+        j[(1, QY)] = 1.0;
+        Pt {
+            p: Vector2::new(q[QX], q[QY]),
+            j,
+            acc: Vector2::zeros(),
+        }
+    }
+
+    fn add(mut self, len: f64, ang: &Ang, off: f64, qd: &Coords) -> Pt {
+        let al = ang.a + off;
+        let (eu, en) = (e(al), e_perp(al));
+        self.p += eu * len;
+        for k in 0..NQ {
+            if ang.j[k] != 0.0 {
+                let c = en * (len * ang.j[k]);
+                self.j[(0, k)] += c.x;
+                self.j[(1, k)] += c.y;
+            }
+        }
+        let w = ang.rate(qd);
+        let dphi = qd[QP];
+        self.acc += en * (len * ang.dd * dphi * dphi) - eu * (len * w * w);
+        self
+    }
+
+    fn velocity(&self, qd: &Coords) -> Vector2<f64> {
+        self.j * qd
+    }
+}
+
+/// KneeExo4Bar with validated parameters and the lumped bodies.
+#[derive(Debug, Clone, PartialEq)]
+pub struct KneeExo4Bar {
+    params: Params,
+    fourbar: FourBar,
+    /// Rocker mount γ: shank angle = rocker angle + γ, rad.
+    gamma: f64,
+    /// Largest rocker angle ψ_max, rad.
+    psi_max: f64,
+    torso: Body,
+    thigh: Body,
+    crank: Body,
+    coupler: Body,
+    shank: Body,
+    heel: BodyPoint,
+    toe: BodyPoint,
+    ankle: BodyPoint,
+    /// Spring stiffness in use, N/m.
+    k_spring: f64,
+}
+
+impl Default for KneeExo4Bar {
+    fn default() -> Self {
+        Self::new(Params::default()).expect("default parameters are valid")
+    }
+}
+
+fn positive(name: &'static str, v: f64) -> Result<(), ModelError> {
+    if v.is_finite() && v > 0.0 {
+        Ok(())
+    } else {
+        Err(ModelError::InvalidParameter {
+            name,
+            value: v,
+            reason: "must be positive and finite",
+        })
+    }
+}
+
+fn non_negative(name: &'static str, v: f64) -> Result<(), ModelError> {
+    if v.is_finite() && v >= 0.0 {
+        Ok(())
+    } else {
+        Err(ModelError::InvalidParameter {
+            name,
+            value: v,
+            reason: "must be finite and not negative",
+        })
+    }
+}
+
+fn finite(name: &'static str, v: f64) -> Result<(), ModelError> {
+    if v.is_finite() {
+        Ok(())
+    } else {
+        Err(ModelError::InvalidParameter {
+            name,
+            value: v,
+            reason: "must be finite",
+        })
+    }
+}
+
+/// Lumps point-like parts (mass, position (u, v) in a body frame, own centroidal inertia) into
+/// one body.
+fn lump(parts: &[(f64, f64, f64, f64)]) -> Body {
+    let m: f64 = parts.iter().map(|p| p.0).sum();
+    let (mut cu, mut cv) = (0.0, 0.0);
+    for p in parts {
+        cu += p.0 * p.1;
+        cv += p.0 * p.2;
+    }
+    cu /= m;
+    cv /= m;
+    let i: f64 = parts
+        .iter()
+        .map(|p| p.3 + p.0 * ((p.1 - cu).powi(2) + (p.2 - cv).powi(2)))
+        .sum();
+    Body {
+        mass: m,
+        com_len: (cu * cu + cv * cv).sqrt(),
+        com_off: cv.atan2(cu),
+        inertia: i,
+    }
+}
+
+fn body_point(u: f64, v: f64) -> BodyPoint {
+    BodyPoint {
+        len: (u * u + v * v).sqrt(),
+        off: v.atan2(u),
+    }
+}
+
+impl KneeExo4Bar {
+    /// Validates the parameters and lumps the bodies.
+    ///
+    /// Refuses non-finite values, non-positive masses, lengths and inertias, negative damping,
+    /// friction or stiffness, μ_dynamic > μ_static, a contact exponent below 1, transition
+    /// velocities out of order, and a four-bar that is not a Grashof crank-rocker (its crank
+    /// would not turn fully, or the closure could lose its branch).
+    pub fn new(params: Params) -> Result<Self, ModelError> {
+        let p = &params;
+        non_negative("g", p.g)?;
+        for (n, v) in [
+            ("l_thigh", p.l_thigh),
+            ("l_shank", p.l_shank),
+            ("m_thigh", p.m_thigh),
+            ("m_shank", p.m_shank),
+            ("m_foot", p.m_foot),
+            ("m_torso", p.m_torso),
+            ("i_thigh", p.i_thigh),
+            ("i_shank", p.i_shank),
+            ("i_foot", p.i_foot),
+            ("i_torso", p.i_torso),
+            ("l_torso", p.l_torso),
+            ("foot_height", p.foot_height),
+            ("l_crank", p.l_crank),
+            ("l_coupler", p.l_coupler),
+            ("l_rocker", p.l_rocker),
+            ("spring_a", p.spring_a),
+            ("spring_r", p.spring_r),
+            ("contact_stiffness", p.contact.stiffness),
+            ("contact_depth", p.contact.depth),
+            ("v_stiction", p.contact.v_stiction),
+            ("t_end", p.t_end),
+            ("shift_duration", p.shift_duration),
+        ] {
+            positive(n, v)?;
+        }
+        for (n, v) in [
+            ("s_thigh", p.s_thigh),
+            ("s_shank", p.s_shank),
+            ("foot_heel", p.foot_heel),
+            ("foot_toe", p.foot_toe),
+            ("l_contra", p.l_contra),
+            ("m_crank", p.m_crank),
+            ("m_coupler", p.m_coupler),
+            ("m_rocker", p.m_rocker),
+            ("m_exo_thigh", p.m_exo_thigh),
+            ("m_exo_shank", p.m_exo_shank),
+            ("i_motor", p.i_motor),
+            ("spring_fraction", p.spring_fraction),
+            ("k_spring", p.k_spring),
+            ("d_hip", p.d_hip),
+            ("d_knee", p.d_knee),
+            ("contact_damping", p.contact.damping),
+            ("contra_extension", p.contra_extension),
+            ("mu_static", p.contact.mu_static),
+            ("mu_dynamic", p.contact.mu_dynamic),
+        ] {
+            non_negative(n, v)?;
+        }
+        for (n, v) in [
+            ("s_torso", p.s_torso),
+            ("foot_com_x", p.foot_com_x),
+            ("foot_com_y", p.foot_com_y),
+            ("ankle_angle", p.ankle_angle),
+            ("knee_at_limit", p.knee_at_limit),
+            ("shift_time", p.shift_time),
+            ("return_time", p.return_time),
+        ] {
+            finite(n, v)?;
+        }
+        if !(p.contact.exponent >= 1.0 && p.contact.exponent.is_finite()) {
+            return Err(ModelError::InvalidParameter {
+                name: "contact_exponent",
+                value: p.contact.exponent,
+                reason: "must be at least 1 (finite)",
+            });
+        }
+        if p.contact.mu_dynamic > p.contact.mu_static {
+            return Err(ModelError::InvalidParameter {
+                name: "mu_dynamic",
+                value: p.contact.mu_dynamic,
+                reason: "must not exceed mu_static",
+            });
+        }
+        if !(p.contact.v_friction > p.contact.v_stiction && p.contact.v_friction.is_finite()) {
+            return Err(ModelError::InvalidParameter {
+                name: "v_friction",
+                value: p.contact.v_friction,
+                reason: "must be finite and larger than v_stiction",
+            });
+        }
+        if !(p.branch == 1.0 || p.branch == -1.0) {
+            return Err(ModelError::InvalidParameter {
+                name: "branch",
+                value: p.branch,
+                reason: "must be +1 or -1",
+            });
+        }
+        let fourbar = FourBar {
+            crank: p.l_crank,
+            coupler: p.l_coupler,
+            rocker: p.l_rocker,
+            frame: p.l_thigh,
+            branch: p.branch,
+        };
+        if fourbar.grashof() != GrashofClass::CrankRocker
+            || fourbar.grashof_margin() < 1e-6 * p.l_thigh
+        {
+            return Err(ModelError::InvalidParameter {
+                name: "l_crank",
+                value: p.l_crank,
+                reason: "the four-bar (l_crank, l_coupler, l_rocker, frame l_thigh) must be a Grashof crank-rocker with the crank the shortest link",
+            });
+        }
+        let lim = fourbar.limit_positions();
+        let gamma = -lim.psi_max - p.knee_at_limit;
+        let (sd, cd) = p.ankle_angle.sin_cos();
+        // Foot-frame (forward, up) offsets from the ankle in shank-frame (u, v) coordinates.
+        let foot_uv = |fx: f64, fy: f64| (p.l_shank - fx * sd - fy * cd, fx * cd - fy * sd);
+        let bar = |m: f64, l: f64| m * l * l / 12.0;
+        let (fu, fv) = foot_uv(p.foot_com_x, p.foot_com_y);
+        let shank = lump(&[
+            (p.m_shank, p.s_shank, 0.0, p.i_shank),
+            (
+                p.m_exo_shank,
+                p.l_shank / 2.0,
+                0.0,
+                bar(p.m_exo_shank, p.l_shank),
+            ),
+            (
+                p.m_rocker,
+                0.5 * p.l_rocker * gamma.cos(),
+                -0.5 * p.l_rocker * gamma.sin(),
+                bar(p.m_rocker, p.l_rocker),
+            ),
+            (p.m_foot, fu, fv, p.i_foot),
+        ]);
+        let thigh = lump(&[
+            (p.m_thigh, p.s_thigh, 0.0, p.i_thigh),
+            (
+                p.m_exo_thigh,
+                p.l_thigh / 2.0,
+                0.0,
+                bar(p.m_exo_thigh, p.l_thigh),
+            ),
+        ]);
+        let crank = Body {
+            mass: p.m_crank,
+            com_len: p.l_crank / 2.0,
+            com_off: 0.0,
+            inertia: bar(p.m_crank, p.l_crank),
+        };
+        let coupler = Body {
+            mass: p.m_coupler,
+            com_len: p.l_coupler / 2.0,
+            com_off: 0.0,
+            inertia: bar(p.m_coupler, p.l_coupler),
+        };
+        let torso = Body {
+            mass: p.m_torso,
+            com_len: p.s_torso.abs(),
+            com_off: if p.s_torso >= 0.0 { 0.0 } else { PI },
+            inertia: p.i_torso,
+        };
+        // Contact points: the sole is `foot_height` below the ankle.
+        let (hu, hv) = foot_uv(-p.foot_heel, -p.foot_height);
+        let (tu, tv) = foot_uv(p.foot_toe, -p.foot_height);
+        let k_spring = if p.spring_auto {
+            p.spring_fraction * thigh.mass * p.g * thigh.com_len / (p.spring_a * p.spring_r)
+        } else {
+            p.k_spring
+        };
+        Ok(KneeExo4Bar {
+            params,
+            fourbar,
+            gamma,
+            psi_max: lim.psi_max,
+            torso,
+            thigh,
+            crank,
+            coupler,
+            shank,
+            heel: body_point(hu, hv),
+            toe: body_point(tu, tv),
+            ankle: body_point(p.l_shank, 0.0),
+            k_spring,
+        })
+    }
+
+    /// The parameters.
+    pub fn params(&self) -> &Params {
+        &self.params
+    }
+
+    /// Length (m) of the contralateral leg, hip to sole, at time `t` (s), and its rate (m/s):
+    /// `l_contra + contra_extension·[STEP(t, t_s, 0, t_s + T, 1) − STEP(t, t_r, 0, t_r + T, 1)]`
+    /// with t_s the shift time, t_r the return time and T the shift duration.
+    pub fn contra_length(&self, t: f64) -> (f64, f64) {
+        let p = &self.params;
+        let (ts, tr, d, e) = (
+            p.shift_time,
+            p.return_time,
+            p.shift_duration,
+            p.contra_extension,
+        );
+        let s = step(t, ts, 0.0, ts + d, 1.0) - step(t, tr, 0.0, tr + d, 1.0);
+        let ds = step_dx(t, ts, 0.0, ts + d, 1.0) - step_dx(t, tr, 0.0, tr + d, 1.0);
+        (p.l_contra + e * s, e * ds)
+    }
+
+    /// The four-bar linkage (frame = thigh).
+    pub fn fourbar(&self) -> &FourBar {
+        &self.fourbar
+    }
+
+    /// The lumped thigh body (human thigh + exoskeleton thigh bar): the mass the balance spring
+    /// compensates.
+    pub fn thigh_body(&self) -> &Body {
+        &self.thigh
+    }
+
+    /// The lumped shank body (human shank, foot, exoskeleton shank bar, rocker).
+    pub fn shank_body(&self) -> &Body {
+        &self.shank
+    }
+
+    /// Total mass in kg.
+    pub fn total_mass(&self) -> f64 {
+        self.torso.mass + self.thigh.mass + self.crank.mass + self.coupler.mass + self.shank.mass
+    }
+
+    /// Balance spring stiffness in use, N/m.
+    pub fn k_spring(&self) -> f64 {
+        self.k_spring
+    }
+
+    /// Spring stiffness for full compensation of the thigh body by the seed's eq. 8,
+    /// k = m g s / (a r), N/m.
+    pub fn k_spring_full(&self) -> f64 {
+        self.thigh.mass * self.params.g * self.thigh.com_len
+            / (self.params.spring_a * self.params.spring_r)
+    }
+
+    /// Rocker mount γ in rad (shank direction = rocker direction + γ).
+    pub fn rocker_mount(&self) -> f64 {
+        self.gamma
+    }
+
+    /// Knee flexion (rad) for a rocker angle ψ (rad, frame coordinates).
+    pub fn knee_of_psi(&self, psi: f64) -> f64 {
+        self.psi_max - psi + self.params.knee_at_limit
+    }
+
+    /// Knee flexion (rad) at crank angle φ relative to the thigh.
+    pub fn knee_of_crank(&self, phi: f64) -> f64 {
+        self.knee_of_psi(self.fourbar.solve(phi).psi)
+    }
+
+    /// The crank angle relative to the thigh (rad) giving knee flexion `knee` (rad), on the
+    /// stroke where dψ/dφ has the sign of `stroke` (+1: the crank turns the same way as the
+    /// shank relative to the thigh, the default design).
+    pub fn crank_for_knee(&self, knee: f64, stroke: f64) -> Option<f64> {
+        let psi = self.psi_max + self.params.knee_at_limit - knee;
+        self.fourbar.crank_angle_for_rocker(psi, stroke)
+    }
+
+    fn angles(&self, q: &Coords, cl: &Closure) -> Angles {
+        let mut jt = [0.0; NQ];
+        jt[QT] = 1.0;
+        let torso = Ang {
+            a: PI / 2.0 + q[QT],
+            j: jt,
+            dd: 0.0,
+        };
+        let mut jb = [0.0; NQ];
+        jb[QB] = 1.0;
+        let thigh = Ang {
+            a: -PI / 2.0 + q[QB],
+            j: jb,
+            dd: 0.0,
+        };
+        let with = |rel: f64, d: f64, dd: f64| {
+            let mut j = jb;
+            j[QP] = d;
+            Ang {
+                a: thigh.a + rel,
+                j,
+                dd,
+            }
+        };
+        let crank = with(q[QP], 1.0, 0.0);
+        let coupler = with(cl.chi, cl.dchi, cl.ddchi);
+        let rocker = with(cl.psi, cl.dpsi, cl.ddpsi);
+        let shank = with(cl.psi + self.gamma, cl.dpsi, cl.ddpsi);
+        Angles {
+            torso,
+            thigh,
+            crank,
+            coupler,
+            rocker,
+            shank,
+        }
+    }
+
+    /// Checks that every coordinate is finite.
+    pub fn check_coords(q: &Coords) -> Result<(), ModelError> {
+        if q.iter().all(|v| v.is_finite()) {
+            Ok(())
+        } else {
+            Err(ModelError::NonFinite {
+                what: "generalized coordinates",
+            })
+        }
+    }
+
+    /// The model's points for drawing and for the contact outputs, at time `t` (s; the
+    /// contralateral leg's length depends on it).
+    pub fn points(&self, q: &Coords, t: f64) -> Points {
+        let cl = self.fourbar.solve(q[QP]);
+        let an = self.angles(q, &cl);
+        let z = Coords::zeros();
+        let hip = Pt::hip(q);
+        let knee = hip.add(self.params.l_thigh, &an.thigh, 0.0, &z);
+        let on_shank = |bp: &BodyPoint| knee.add(bp.len, &an.shank, bp.off, &z).p;
+        Points {
+            hip: hip.p,
+            knee: knee.p,
+            ankle: on_shank(&self.ankle),
+            heel: on_shank(&self.heel),
+            toe: on_shank(&self.toe),
+            crank: hip.add(self.params.l_crank, &an.crank, 0.0, &z).p,
+            rocker: knee.add(self.params.l_rocker, &an.rocker, 0.0, &z).p,
+            shoulder: hip.add(self.params.l_torso, &an.torso, 0.0, &z).p,
+            contra: hip.add(self.contra_length(t).0, &an.torso, PI, &z).p,
+            spring_torso: hip.add(self.params.spring_a, &an.torso, 0.0, &z).p,
+            spring_thigh: hip.add(self.params.spring_r, &an.thigh, 0.0, &z).p,
+        }
+    }
+
+    /// M(q), h(q, q̇) and the gradient of gravity + balance spring, and those energies, from the
+    /// bodies' Jacobians. No heap allocation.
+    pub fn terms(&self, q: &Coords, qd: &Coords) -> Terms {
+        let cl = self.fourbar.solve(q[QP]);
+        self.terms_at(q, qd, &cl, &self.angles(q, &cl))
+    }
+
+    fn terms_at(&self, q: &Coords, qd: &Coords, _cl: &Closure, an: &Angles) -> Terms {
+        let p = &self.params;
+        let hip = Pt::hip(q);
+        let knee = hip.add(p.l_thigh, &an.thigh, 0.0, qd);
+        let crank_tip = hip.add(p.l_crank, &an.crank, 0.0, qd);
+        let bodies = [
+            (&self.torso, hip, &an.torso),
+            (&self.thigh, hip, &an.thigh),
+            (&self.crank, hip, &an.crank),
+            (&self.coupler, crank_tip, &an.coupler),
+            (&self.shank, knee, &an.shank),
+        ];
+        let mut mass = MassMatrix::zeros();
+        let mut h = Coords::zeros();
+        let mut grad_v = Coords::zeros();
+        let mut e_grav = 0.0;
+        let dphi2 = qd[QP] * qd[QP];
+        // The motor rotor turns with the crank relative to the torso: a constant-coefficient term.
+        let mut j_rotor = [0.0; NQ];
+        j_rotor[QT] = -1.0;
+        j_rotor[QB] = 1.0;
+        j_rotor[QP] = 1.0;
+        for k in 0..NQ {
+            for l in 0..NQ {
+                mass[(k, l)] += p.i_motor * j_rotor[k] * j_rotor[l];
+            }
+        }
+        for (b, base, ang) in bodies.iter() {
+            let c = base.add(b.com_len, ang, b.com_off, qd);
+            let jt = c.j.transpose();
+            mass += jt * c.j * b.mass;
+            h += jt * c.acc * b.mass;
+            for k in 0..NQ {
+                grad_v[k] += b.mass * p.g * c.j[(1, k)];
+                for l in 0..NQ {
+                    mass[(k, l)] += b.inertia * ang.j[k] * ang.j[l];
+                }
+                h[k] += b.inertia * ang.j[k] * ang.dd * dphi2;
+            }
+            e_grav += b.mass * p.g * c.p.y;
+        }
+        // Balance spring (zero free length): V = ½k(a² + r²) + k a r cos(θ_thigh − θ_torso).
+        let hip_angle = q[QB] - q[QT];
+        let kar = self.k_spring * p.spring_a * p.spring_r;
+        let e_spring =
+            0.5 * self.k_spring * (p.spring_a.powi(2) + p.spring_r.powi(2)) + kar * hip_angle.cos();
+        let spring_torque = kar * hip_angle.sin(); // −∂V/∂θ_thigh
+        grad_v[QB] -= spring_torque;
+        grad_v[QT] += spring_torque;
+        Terms {
+            mass,
+            h,
+            grad_v,
+            e_kin: 0.5 * qd.dot(&(mass * qd)),
+            e_grav,
+            e_spring,
+            spring_torque,
+        }
+    }
+
+    /// The generalized forces of the inputs (crank torque `tau_crank` between hip belt and
+    /// crank, stability torque `tau_stab` from the ground on the torso, N·m) and of the joint
+    /// damping, with their powers (input, dissipated) in W.
+    fn joint_forces(
+        &self,
+        qd: &Coords,
+        cl: &Closure,
+        tau_crank: f64,
+        tau_stab: f64,
+    ) -> (Coords, f64, f64) {
+        let p = &self.params;
+        let mut gf = Coords::zeros();
+        gf[QT] += tau_stab - tau_crank;
+        gf[QB] += tau_crank;
+        gf[QP] += tau_crank;
+        let w_hip = qd[QB] - qd[QT];
+        let knee_rate = -cl.dpsi * qd[QP];
+        gf[QB] -= p.d_hip * w_hip;
+        gf[QT] += p.d_hip * w_hip;
+        // Q = −d κ̇ ∂κ/∂q with ∂κ/∂φ = −ψ′.
+        gf[QP] += p.d_knee * knee_rate * cl.dpsi;
+        let w_crank_rel_torso = qd[QB] + qd[QP] - qd[QT];
+        let p_in = tau_crank * w_crank_rel_torso + tau_stab * qd[QT];
+        let p_diss = p.d_hip * w_hip * w_hip + p.d_knee * knee_rate * knee_rate;
+        (gf, p_in, p_diss)
+    }
+
+    /// The contact forces at the heel, toe and contralateral foot at time `t`, their
+    /// generalized force, and the power (W) the prescribed extension of the contralateral leg
+    /// puts in through its contact force.
+    fn contact_forces(
+        &self,
+        q: &Coords,
+        qd: &Coords,
+        t: f64,
+        an: &Angles,
+    ) -> ([ContactForce; 3], Coords, f64) {
+        let p = &self.params;
+        let hip = Pt::hip(q);
+        let knee = hip.add(p.l_thigh, &an.thigh, 0.0, qd);
+        let mut gf = Coords::zeros();
+        let (l_contra, dl_contra) = self.contra_length(t);
+        // Velocity of the contralateral sole from its prescribed extension, along −torso axis.
+        let v_ext = e(an.torso.a + PI) * dl_contra;
+        let mut contact = |pt: Pt, v_extra: Vector2<f64>| {
+            let v = pt.velocity(qd) + v_extra;
+            let f = p.contact.force(pt.p.y, v.x, v.y);
+            if f.normal != 0.0 || f.tangential != 0.0 {
+                gf += pt.j.transpose() * Vector2::new(f.tangential, f.normal);
+            }
+            f
+        };
+        let z = Vector2::zeros();
+        let heel = contact(knee.add(self.heel.len, &an.shank, self.heel.off, qd), z);
+        let toe = contact(knee.add(self.toe.len, &an.shank, self.toe.off, qd), z);
+        let contra = contact(hip.add(l_contra, &an.torso, PI, qd), v_ext);
+        // The leg pushes its sole into the floor with −F while extending at v_ext: it does the
+        // work −F·v_ext on the model (the contact's dissipation uses the sole's total velocity).
+        let p_ext = -(contra.tangential * v_ext.x + contra.normal * v_ext.y);
+        ([heel, toe, contra], gf, p_ext)
+    }
+
+    /// Everything at (q, q̇) and time `t` (s) with crank torque `tau_crank` and stability torque
+    /// `tau_stab` (N·m): the forward dynamics by Cholesky, the contact forces, energies and
+    /// powers. No heap allocation.
+    pub fn evaluate(
+        &self,
+        q: &Coords,
+        qd: &Coords,
+        t: f64,
+        tau_crank: f64,
+        tau_stab: f64,
+    ) -> Result<Eval, ModelError> {
+        Self::check_coords(q)?;
+        if qd.iter().any(|v| !v.is_finite()) {
+            return Err(ModelError::NonFinite { what: "velocities" });
+        }
+        let cl = self.fourbar.solve(q[QP]);
+        if !(cl.dpsi.is_finite() && cl.ddpsi.is_finite() && cl.ddchi.is_finite()) {
+            return Err(ModelError::NonFinite {
+                what: "four-bar closure",
+            });
+        }
+        let an = self.angles(q, &cl);
+        let terms = self.terms_at(q, qd, &cl, &an);
+        let (gj, p_in, p_damp) = self.joint_forces(qd, &cl, tau_crank, tau_stab);
+        let ([heel, toe, contra], gc, p_ext) = self.contact_forces(q, qd, t, &an);
+        let rhs = gj + gc - terms.h - terms.grad_v;
+        let chol = Cholesky::new(terms.mass).ok_or(ModelError::MassMatrixNotPositiveDefinite)?;
+        let qdd = chol.solve(&rhs);
+        if qdd.iter().any(|v| !v.is_finite()) {
+            return Err(ModelError::NonFinite {
+                what: "accelerations",
+            });
+        }
+        Ok(Eval {
+            qdd,
+            closure: cl,
+            mass: terms.mass,
+            heel,
+            toe,
+            contra,
+            e_kin: terms.e_kin,
+            e_pot: terms.e_grav + terms.e_spring + heel.energy + toe.energy + contra.energy,
+            p_in: p_in + p_ext,
+            p_diss: p_damp + heel.dissipation + toe.dissipation + contra.dissipation,
+            knee: self.knee_of_psi(cl.psi),
+            hip: q[QB] - q[QT],
+            w_crank: an.crank.rate(qd),
+            w_shank: an.shank.rate(qd),
+            spring_torque: terms.spring_torque,
+            residual: rhs,
+        })
+    }
+
+    /// Generalized contact force at rest (q̇ = 0, t = 0) and the contact energy, for tests: the
+    /// force must be −∂V_contact/∂q.
+    pub fn contact_at_rest(&self, q: &Coords) -> (Coords, f64) {
+        let cl = self.fourbar.solve(q[QP]);
+        let an = self.angles(q, &cl);
+        let (f, gf, _) = self.contact_forces(q, &Coords::zeros(), 0.0, &an);
+        (gf, f.iter().map(|c| c.energy).sum())
+    }
+
+    /// The mass matrix alone (for tests and tools).
+    pub fn mass_matrix(&self, q: &Coords) -> MassMatrix {
+        self.evaluate(q, &Coords::zeros(), 0.0, 0.0, 0.0)
+            .map(|e| e.mass)
+            .unwrap_or_else(|_| MassMatrix::from_element(f64::NAN))
+    }
+
+    /// Centre of mass (m) and absolute angle (rad) of each body (torso, thigh, crank, coupler,
+    /// shank), from the positions alone: tests differentiate them numerically to check the
+    /// mass matrix independently of the Jacobians.
+    pub fn body_positions(&self, q: &Coords) -> [(Vector2<f64>, f64); 5] {
+        let cl = self.fourbar.solve(q[QP]);
+        let an = self.angles(q, &cl);
+        let z = Coords::zeros();
+        let hip = Pt::hip(q);
+        let knee = hip.add(self.params.l_thigh, &an.thigh, 0.0, &z);
+        let tip = hip.add(self.params.l_crank, &an.crank, 0.0, &z);
+        let c = |b: &Body, base: Pt, a: &Ang| (base.add(b.com_len, a, b.com_off, &z).p, a.a);
+        [
+            c(&self.torso, hip, &an.torso),
+            c(&self.thigh, hip, &an.thigh),
+            c(&self.crank, hip, &an.crank),
+            c(&self.coupler, tip, &an.coupler),
+            c(&self.shank, knee, &an.shank),
+        ]
+    }
+
+    /// Masses and inertias of the five bodies (torso, thigh, crank, coupler, shank).
+    pub fn bodies(&self) -> [Body; 5] {
+        [self.torso, self.thigh, self.crank, self.coupler, self.shank]
+    }
+
+    /// The static hip torque (N·m, counter-clockwise on the thigh) needed to hold the thigh
+    /// body alone (human thigh + exoskeleton thigh bar, nothing below the knee) at thigh angle
+    /// `theta_thigh` with the torso at `theta_torso`: gravity moment plus balance spring. With
+    /// full compensation (f = 1) it vanishes at every angle; with fraction f it is (1 − f) times
+    /// the gravity moment.
+    pub fn thigh_holding_torque(&self, theta_thigh: f64, theta_torso: f64) -> f64 {
+        let gravity = self.thigh.mass * self.params.g * self.thigh.com_len * theta_thigh.sin();
+        let spring = self.k_spring
+            * self.params.spring_a
+            * self.params.spring_r
+            * (theta_thigh - theta_torso).sin();
+        gravity - spring
+    }
+
+    /// Static equilibrium: from a start configuration `q0`, keeps x_hip, θ_torso and the crank
+    /// angle φ and solves y_hip, θ_thigh and the two input torques (crank, stability) that hold
+    /// the model at rest at time `t` (s; the contralateral leg's length depends on it). Newton's method on the generalized-force residual with a
+    /// finite-difference Jacobian and a backtracking line search, from `q0` (lowered or raised
+    /// so that a contact point touches the floor if none does). Returns (q, τ_crank, τ_stab).
+    pub fn static_equilibrium(
+        &self,
+        q0: &Coords,
+        t: f64,
+    ) -> Result<(Coords, f64, f64), ModelError> {
+        Self::check_coords(q0)?;
+        let mut q = *q0;
+        // Keep a start that already touches the floor (Newton then converges to the equilibrium
+        // nearest to it: with one foot, several exist, e.g. on the heel and on the toe); otherwise
+        // start with the lowest contact point 1 mm below the floor.
+        let pts = self.points(&q, t);
+        let lowest = pts.heel.y.min(pts.toe.y).min(pts.contra.y);
+        if !(lowest < 0.0 && lowest > -5.0 * self.params.contact.depth) {
+            q[QY] += -lowest - 1e-3;
+        }
+        let unknown = [QY, QB];
+        let residual = |z: &[f64; 4]| -> Result<SVector<f64, 4>, ModelError> {
+            let mut qq = q;
+            qq[unknown[0]] = z[0];
+            qq[unknown[1]] = z[1];
+            let ev = self.evaluate(&qq, &Coords::zeros(), t, z[2], z[3])?;
+            // At rest the accelerations vanish iff the generalized-force balance does.
+            let f = ev.residual;
+            Ok(SVector::<f64, 4>::new(f[QY], f[QT], f[QB], f[QP]))
+        };
+        let mut z = [q[QY], q[QB], 0.0, 0.0];
+        let mut r = residual(&z)?;
+        let scale = self.total_mass() * self.params.g.max(1.0);
+        let tol = 1e-10 * scale;
+        let max_iter = 100;
+        for _ in 0..max_iter {
+            if r.norm() <= tol {
+                break;
+            }
+            let mut jac = SMatrix::<f64, 4, 4>::zeros();
+            for k in 0..4 {
+                let step = if k < 2 { 1e-7 } else { 1e-4 };
+                let mut zp = z;
+                zp[k] += step;
+                let mut zm = z;
+                zm[k] -= step;
+                let col = (residual(&zp)? - residual(&zm)?) / (2.0 * step);
+                jac.set_column(k, &col);
+            }
+            let dz = jac.lu().solve(&(-r)).ok_or(ModelError::NoConvergence {
+                what: "static equilibrium (singular Jacobian)",
+                iterations: 0,
+                residual: r.norm(),
+            })?;
+            let mut lambda = 1.0;
+            loop {
+                let mut zn = z;
+                for k in 0..4 {
+                    zn[k] += lambda * dz[k];
+                }
+                let rn = residual(&zn)?;
+                if rn.norm() < r.norm() || lambda < 1e-6 {
+                    z = zn;
+                    r = rn;
+                    break;
+                }
+                lambda *= 0.5;
+            }
+        }
+        if !(r.norm() <= tol) {
+            return Err(ModelError::NoConvergence {
+                what: "static equilibrium near the start posture (there may be none: the leg may need its centre of pressure outside the foot; adjust the start angles or ankle_angle, or set init_equilibrium false)",
+                iterations: max_iter,
+                residual: r.norm(),
+            });
+        }
+        q[QY] = z[0];
+        q[QB] = z[1];
+        Ok((q, z[2], z[3]))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::ode::{AdaptiveSettings, AdaptiveStepper, OdeSystem, Stepper, DOPRI5};
+
+    /// xorshift64*: deterministic pseudo-random numbers in [0, 1).
+    struct Rng(u64);
+    impl Rng {
+        fn next(&mut self) -> f64 {
+            self.0 ^= self.0 >> 12;
+            self.0 ^= self.0 << 25;
+            self.0 ^= self.0 >> 27;
+            (self.0.wrapping_mul(2685821657736338717) >> 11) as f64 / (1u64 << 53) as f64
+        }
+        fn range(&mut self, a: f64, b: f64) -> f64 {
+            a + (b - a) * self.next()
+        }
+    }
+
+    fn random_state(r: &mut Rng) -> (Coords, Coords) {
+        let q = Coords::from([
+            r.range(-0.5, 0.5),
+            r.range(0.5, 1.2),
+            r.range(-0.6, 0.6),
+            r.range(-1.0, 1.0),
+            r.range(-PI, PI),
+        ]);
+        let qd = Coords::from([
+            r.range(-1.0, 1.0),
+            r.range(-1.0, 1.0),
+            r.range(-2.0, 2.0),
+            r.range(-3.0, 3.0),
+            r.range(-6.0, 6.0),
+        ]);
+        (q, qd)
+    }
+
+    /// Parameters with every mass, length and inertia perturbed, so that swapped terms show.
+    fn perturbed(r: &mut Rng) -> Params {
+        let mut p = Params::default();
+        let mut f = |v: &mut f64| *v *= r.range(0.8, 1.2);
+        for v in [
+            &mut p.m_thigh,
+            &mut p.m_shank,
+            &mut p.m_foot,
+            &mut p.m_torso,
+            &mut p.s_thigh,
+            &mut p.s_shank,
+            &mut p.s_torso,
+            &mut p.i_thigh,
+            &mut p.i_shank,
+            &mut p.i_foot,
+            &mut p.i_torso,
+            &mut p.m_crank,
+            &mut p.m_coupler,
+            &mut p.m_rocker,
+            &mut p.m_exo_thigh,
+            &mut p.m_exo_shank,
+            &mut p.foot_com_x,
+            &mut p.foot_com_y,
+            &mut p.spring_a,
+            &mut p.spring_r,
+        ] {
+            f(v);
+        }
+        p.ankle_angle = r.range(-0.2, 0.2);
+        p.knee_at_limit = r.range(-0.1, 0.1);
+        p
+    }
+
+    #[test]
+    fn mass_matrix_is_symmetric_positive_definite() {
+        let mut r = Rng(0x9e3779b97f4a7c15);
+        for case in 0..200 {
+            let model = if case % 2 == 0 {
+                KneeExo4Bar::default()
+            } else {
+                KneeExo4Bar::new(perturbed(&mut r)).unwrap()
+            };
+            let (q, _) = random_state(&mut r);
+            let m = model.mass_matrix(&q);
+            let asym = (m - m.transpose()).abs().max();
+            assert!(asym <= 1e-14 * m.abs().max(), "asymmetry {asym}");
+            let eig = m.symmetric_eigen().eigenvalues;
+            assert!(eig.min() > 0.0, "eigenvalues {eig}");
+            // The translational block is the total mass times the identity.
+            let mt = model.total_mass();
+            assert!((m[(QX, QX)] - mt).abs() < 1e-12 * mt && (m[(QY, QY)] - mt).abs() < 1e-12 * mt);
+            assert!(m[(QX, QY)].abs() < 1e-12 * mt);
+        }
+    }
+
+    #[test]
+    fn kinetic_energy_matches_finite_differences_of_the_body_positions() {
+        // Independent of the Jacobians: velocities of the body centres and angles by central
+        // differences of their positions along q̇.
+        let mut r = Rng(7);
+        for _ in 0..50 {
+            let model = KneeExo4Bar::new(perturbed(&mut r)).unwrap();
+            let (q, qd) = random_state(&mut r);
+            let eps = 1e-6;
+            let (pp, pm) = (
+                model.body_positions(&(q + qd * eps)),
+                model.body_positions(&(q - qd * eps)),
+            );
+            let bodies = model.bodies();
+            let mut t_fd = 0.0;
+            for i in 0..5 {
+                let v = (pp[i].0 - pm[i].0) / (2.0 * eps);
+                let w = super::super::fourbar::wrap(pp[i].1 - pm[i].1) / (2.0 * eps);
+                t_fd += 0.5 * bodies[i].mass * v.norm_squared() + 0.5 * bodies[i].inertia * w * w;
+            }
+            // The motor rotor turns with the crank relative to the torso.
+            let rel = |b: &[(Vector2<f64>, f64); 5]| b[2].1 - b[0].1;
+            let w_rotor = super::super::fourbar::wrap(rel(&pp) - rel(&pm)) / (2.0 * eps);
+            t_fd += 0.5 * model.params().i_motor * w_rotor * w_rotor;
+            let t = model.terms(&q, &qd).e_kin;
+            assert!((t - t_fd).abs() <= 1e-7 * t, "T {t} vs {t_fd}");
+        }
+    }
+
+    #[test]
+    fn velocity_terms_obey_lagrange_by_finite_differences_of_the_mass_matrix() {
+        // h = Ṁ q̇ − ½ ∂(q̇ᵀ M q̇)/∂q, with Ṁ = Σ_k ∂M/∂q_k q̇_k, all by central differences of M(q).
+        let mut r = Rng(11);
+        for _ in 0..50 {
+            let model = KneeExo4Bar::new(perturbed(&mut r)).unwrap();
+            let (q, qd) = random_state(&mut r);
+            let eps = 1e-6;
+            let mdot = (model.mass_matrix(&(q + qd * eps)) - model.mass_matrix(&(q - qd * eps)))
+                / (2.0 * eps);
+            let mut h_fd = mdot * qd;
+            for k in 0..NQ {
+                let mut dq = Coords::zeros();
+                dq[k] = eps;
+                let dm =
+                    (model.mass_matrix(&(q + dq)) - model.mass_matrix(&(q - dq))) / (2.0 * eps);
+                h_fd[k] -= 0.5 * qd.dot(&(dm * qd));
+            }
+            let h = model.terms(&q, &qd).h;
+            let scale = h.abs().max().max(1.0);
+            assert!((h - h_fd).abs().max() <= 1e-6 * scale, "h {h} vs {h_fd}");
+        }
+    }
+
+    #[test]
+    fn conservative_forces_are_gradients_of_their_energies() {
+        let mut r = Rng(23);
+        for _ in 0..50 {
+            let model = KneeExo4Bar::new(perturbed(&mut r)).unwrap();
+            let (q, _) = random_state(&mut r);
+            let t = model.terms(&q, &Coords::zeros());
+            let (_, q_c) = {
+                // Lower the model so that some contact points are below the floor.
+                let mut qq = q;
+                let pts = model.points(&q, 0.0);
+                qq[QY] -= pts.heel.y.min(pts.toe.y).min(pts.contra.y) + 0.003;
+                (qq, qq)
+            };
+            let (gc, _) = model.contact_at_rest(&q_c);
+            for k in 0..NQ {
+                let eps = 1e-7;
+                let mut dq = Coords::zeros();
+                dq[k] = eps;
+                let v = |x: &Coords| {
+                    let t = model.terms(x, &Coords::zeros());
+                    t.e_grav + t.e_spring
+                };
+                let fd = (v(&(q + dq)) - v(&(q - dq))) / (2.0 * eps);
+                assert!((fd - t.grad_v[k]).abs() <= 1e-6 * t.grad_v.abs().max().max(1.0));
+                let vc = |x: &Coords| model.contact_at_rest(x).1;
+                let fdc = (vc(&(q_c + dq)) - vc(&(q_c - dq))) / (2.0 * eps);
+                assert!(
+                    (fdc + gc[k]).abs() <= 1e-5 * gc.abs().max().max(1.0),
+                    "contact {k}: {fdc} vs {}",
+                    -gc[k]
+                );
+            }
+        }
+    }
+
+    struct Sys<'a> {
+        model: &'a KneeExo4Bar,
+        tau: (f64, f64),
+    }
+    impl OdeSystem<12> for Sys<'_> {
+        fn rhs(
+            &mut self,
+            t: f64,
+            x: &SVector<f64, 12>,
+            dx: &mut SVector<f64, 12>,
+        ) -> Result<(), ModelError> {
+            let q: Coords = x.fixed_rows::<NQ>(0).into_owned();
+            let qd: Coords = x.fixed_rows::<NQ>(NQ).into_owned();
+            let ev = self.model.evaluate(&q, &qd, t, self.tau.0, self.tau.1)?;
+            dx.fixed_rows_mut::<NQ>(0).copy_from(&qd);
+            dx.fixed_rows_mut::<NQ>(NQ).copy_from(&ev.qdd);
+            dx[10] = ev.p_in;
+            dx[11] = ev.p_diss;
+            Ok(())
+        }
+    }
+
+    /// Drops the model from 2 cm above its standing posture, with a knee swinging and the torso
+    /// tilting, and returns (max |E − E0 − (W_in − W_diss)|, energy scale (the largest of E_kin,
+    /// |W_in|, W_diss, |E − E0|), W_diss).
+    fn drop_test(p: Params, tau: (f64, f64)) -> (f64, f64, f64) {
+        let model = KneeExo4Bar::new(p).unwrap();
+        let (mut q, _, _) = crate::knee_exo4bar::default_standing(&model).unwrap();
+        q[QY] += 0.02;
+        let qd = Coords::from([0.1, 0.0, 0.3, -0.5, 2.0]);
+        let mut x = SVector::<f64, 12>::zeros();
+        x.fixed_rows_mut::<NQ>(0).copy_from(&q);
+        x.fixed_rows_mut::<NQ>(NQ).copy_from(&qd);
+        let energy = |x: &SVector<f64, 12>, t: f64| {
+            let q: Coords = x.fixed_rows::<NQ>(0).into_owned();
+            let qd: Coords = x.fixed_rows::<NQ>(NQ).into_owned();
+            let ev = model.evaluate(&q, &qd, t, 0.0, 0.0).unwrap();
+            ev.e_kin + ev.e_pot
+        };
+        let e0 = energy(&x, 0.0);
+        let settings = AdaptiveSettings {
+            rtol: 1e-10,
+            atol: 1e-12,
+            max_step: 1e-3,
+            max_steps: 1_000_000,
+        };
+        let mut st = AdaptiveStepper::new(&DOPRI5, settings, 0.0, x).unwrap();
+        let mut sys = Sys { model: &model, tau };
+        let mut worst: f64 = 0.0;
+        let mut scale: f64 = 0.0;
+        for k in 1..=40 {
+            let t = k as f64 * 0.01;
+            st.advance_to(&mut sys, t).unwrap();
+            let x = st.x();
+            let e = energy(x, t);
+            worst = worst.max((e - e0 - (x[10] - x[11])).abs());
+            let q: Coords = x.fixed_rows::<NQ>(0).into_owned();
+            let qd: Coords = x.fixed_rows::<NQ>(NQ).into_owned();
+            let e_kin = model.terms(&q, &qd).e_kin;
+            scale = scale
+                .max(x[10].abs())
+                .max((e - e0).abs())
+                .max(x[11])
+                .max(e_kin);
+        }
+        (worst, scale.max(1.0), st.x()[11])
+    }
+
+    #[test]
+    fn energy_is_conserved_without_friction_and_damping() {
+        let mut p = Params::default();
+        p.d_hip = 0.0;
+        p.d_knee = 0.0;
+        p.contact.damping = 0.0;
+        p.contact.mu_static = 0.0;
+        p.contact.mu_dynamic = 0.0;
+        p.contra_extension = 0.0;
+        let (worst, scale, w_diss) = drop_test(p, (0.0, 0.0));
+        assert!(w_diss.abs() < 1e-9, "nothing dissipates, W_diss = {w_diss}");
+        // The drop converts gravity into motion and contact energy (tens of J).
+        assert!(scale > 5.0, "scale {scale}");
+        assert!(
+            worst < 1e-6 * scale,
+            "energy drift {worst} J (scale {scale} J)"
+        );
+    }
+
+    #[test]
+    fn energy_balance_holds_with_damping_friction_and_inputs() {
+        let mut p = Params::default();
+        p.d_hip = 2.0;
+        p.d_knee = 1.0;
+        // The contralateral leg extends during the run (0.1 to 0.3 s) and does work too.
+        p.shift_time = 0.1;
+        p.contra_extension = 0.035;
+        let (worst, scale, w_diss) = drop_test(p, (3.0, -5.0));
+        assert!(
+            w_diss > 1.0,
+            "damping and friction dissipate, W_diss = {w_diss}"
+        );
+        assert!(
+            worst < 1e-6 * scale,
+            "balance off by {worst} J (scale {scale} J)"
+        );
+    }
+
+    #[test]
+    fn full_compensation_holds_the_thigh_at_every_angle_and_a_fraction_scales_the_torque() {
+        for f in [1.0, 0.5, 0.0, 0.3] {
+            let mut p = Params::default();
+            p.spring_fraction = f;
+            let model = KneeExo4Bar::new(p).unwrap();
+            let mut p0 = Params::default();
+            p0.spring_fraction = 0.0;
+            let bare = KneeExo4Bar::new(p0).unwrap();
+            for k in 0..=180 {
+                let th = (-90.0 + k as f64).to_radians();
+                let tau = model.thigh_holding_torque(th, 0.0);
+                let tau0 = bare.thigh_holding_torque(th, 0.0);
+                assert!(
+                    (tau - (1.0 - f) * tau0).abs() <= 1e-12 * tau0.abs().max(1.0),
+                    "f {f} at {k} deg: {tau} vs {}",
+                    (1.0 - f) * tau0
+                );
+            }
+        }
+    }
+
+    #[test]
+    fn static_equilibrium_is_at_rest_and_keeps_the_given_coordinates() {
+        let model = KneeExo4Bar::default();
+        let (q, tc, ts) = crate::knee_exo4bar::default_standing(&model).unwrap();
+        let ev = model.evaluate(&q, &Coords::zeros(), 0.0, tc, ts).unwrap();
+        assert!(ev.qdd.abs().max() < 1e-9, "qdd {}", ev.qdd);
+        // The exoskeleton foot carries the whole weight; the contralateral foot is in the air.
+        let w = model.total_mass() * model.params().g;
+        assert!(((ev.heel.normal + ev.toe.normal) - w).abs() < 1e-6 * w);
+        assert_eq!(ev.contra.normal, 0.0);
+        assert!((ev.knee - DEFAULT_KNEE_STANDING).abs() < 1e-12);
+        assert_eq!(q[QX], 0.0);
+        assert_eq!(q[QT], 0.0);
+    }
+}

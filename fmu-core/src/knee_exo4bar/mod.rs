@@ -1,0 +1,1215 @@
+//! KneeExo4Bar: the knee exoskeleton of seed 001 (MODEL.md §2). A single actuator on the hip
+//! belt drives the knee through a Grashof crank-rocker four-bar whose frame is the thigh and
+//! whose rocker is fixed to the shank; a zero-free-length spring balances the thigh; the torso
+//! is on a planar joint with a stability torque; the feet touch the floor through Adams' IMPACT
+//! contact with stiction friction. docs/KNEE_EXO4BAR.md describes the design with a drawing.
+//!
+//! - [`fourbar`]: the linkage, its exact closure (circle–circle intersection), the closure
+//!   Jacobian and its derivative, limit positions, Grübler's count;
+//! - [`adams`]: Adams' STEP, IMPACT and contact friction;
+//! - [`dynamics`]: the 5-DOF equations of motion (Lagrange with the closure substituted);
+//! - this module: the FMU variable table and the [`Simulation`] that integrates the model.
+//!
+//! # Decisions where MODEL.md is silent
+//! - Integrated state `x = (q, q̇, W_in, W_diss)`, 12 values; the works are integrated with the
+//!   motion, so `E_total(t) − E_total(0) = W_in − W_diss` to the integrator's tolerance.
+//! - `init_equilibrium` (on by default): at initialization the FMU keeps the start values of
+//!   x_hip, theta_torso and phi_crank, solves y_hip and theta_thigh for static equilibrium, and
+//!   reports the torques that hold it in `tau_crank_static` and `tau_stab_static` (a master
+//!   presets its PI integrators with them for a bumpless start). The input start values are the
+//!   holding torques of the default posture, so the DefaultExperiment is the user standing still.
+//! - Solver settings are parameters as in PassiveExo5 (`solver` 0 auto, 1 Dormand–Prince 5(4),
+//!   2 Bogacki–Shampine 3(2), 3 RK4; `solver_rtol`, `solver_atol`, `solver_max_step`,
+//!   `solver_max_steps`); a tolerance given to fmi2SetupExperiment replaces `solver_rtol`.
+//! - Input derivatives extrapolate the inputs linearly over the next communication step only.
+
+pub mod adams;
+pub mod dynamics;
+pub mod fourbar;
+
+use nalgebra::SVector;
+
+pub use dynamics::{Coords, Eval, KneeExo4Bar, Params, Points, DEFAULT_KNEE_STANDING, NQ};
+
+use crate::error::{IntegratorError, ModelError};
+use crate::ode::{
+    AdaptiveSettings, AdaptiveSnapshot, AdaptiveStepper, OdeSystem, Rk4Stepper, Stats, Stepper,
+    BS32, DOPRI5,
+};
+use crate::sim::{Experiment, ModelInfo, Role, Simulation, VarType, Variable};
+
+/// Size of the integrated state (q, q̇, W_in, W_diss).
+pub const NX: usize = 2 * NQ + 2;
+/// The integrated state.
+pub type State = SVector<f64, NX>;
+/// Number of inputs.
+pub const NU: usize = 2;
+
+/// Names of the parameters, in table order (value references 0..). Every physical parameter
+/// of [`Params`], then the solver settings.
+pub const PARAMETERS: [(&str, &str, &str); 53] = [
+    ("g", "m/s2", "gravitational acceleration, along -y"),
+    ("l_thigh", "m", "hip-knee length (seed Table 1); also the frame link of the four-bar"),
+    ("l_shank", "m", "knee-ankle length (seed Table 1)"),
+    ("m_thigh", "kg", "human thigh mass (seed Table 2, 75 kg user)"),
+    ("m_shank", "kg", "human shank mass (seed Table 2)"),
+    ("m_foot", "kg", "human foot mass (seed Table 2); the ankle is locked, the foot moves with the shank"),
+    ("m_torso", "kg", "torso mass (seed Table 2: head, arms, trunk and the contralateral leg)"),
+    ("s_thigh", "m", "thigh centre of mass from the hip (Winter: 0.433 l_thigh)"),
+    ("s_shank", "m", "shank centre of mass from the knee (Winter: 0.433 l_shank)"),
+    ("s_torso", "m", "torso centre of mass above the hip along the torso axis (HAT and contralateral leg, Winter)"),
+    ("i_thigh", "kg.m2", "thigh inertia about its centre of mass (Winter radius of gyration 0.323 l_thigh)"),
+    ("i_shank", "kg.m2", "shank inertia about its centre of mass (Winter radius of gyration 0.302 l_shank)"),
+    ("i_foot", "kg.m2", "foot inertia about its centre of mass (Winter radius of gyration 0.475 of ankle-metatarsal length)"),
+    ("i_torso", "kg.m2", "torso inertia about its centre of mass (HAT and contralateral leg, Winter)"),
+    ("l_torso", "m", "hip to shoulder along the torso axis (drawing only)"),
+    ("foot_height", "m", "ankle height above the sole"),
+    ("foot_heel", "m", "heel contact point behind the ankle"),
+    ("foot_toe", "m", "toe contact point (metatarsal heads) ahead of the ankle"),
+    ("foot_com_x", "m", "foot centre of mass ahead of the ankle (foot frame)"),
+    ("foot_com_y", "m", "foot centre of mass above the ankle (foot frame; negative below)"),
+    ("ankle_angle", "rad", "dorsiflexion of the locked ankle (foot frame turned counter-clockwise from the shank frame)"),
+    ("l_contra", "m", "hip to the sole of the contralateral foot along the torso axis (a contact point of the torso body)"),
+    ("l_crank", "m", "crank length a (four-bar link 1, pivot on the hip axis)"),
+    ("l_coupler", "m", "coupler length b (four-bar link 2)"),
+    ("l_rocker", "m", "rocker length c (four-bar link 3, pivot on the knee axis, fixed to the shank)"),
+    ("branch", "", "assembly branch of the four-bar: +1 or -1 (side of the ray crank tip -> knee on which the coupler-rocker joint lies)"),
+    ("knee_at_limit", "rad", "knee flexion at the extension limit of the linkage (largest rocker angle)"),
+    ("m_crank", "kg", "crank mass (uniform bar)"),
+    ("m_coupler", "kg", "coupler mass (uniform bar)"),
+    ("m_rocker", "kg", "rocker mass (uniform bar, part of the shank body)"),
+    ("m_exo_thigh", "kg", "exoskeleton thigh bar mass (uniform bar hip-knee, part of the thigh body)"),
+    ("m_exo_shank", "kg", "exoskeleton shank bar mass (uniform bar knee-ankle, part of the shank body)"),
+    ("i_motor", "kg.m2", "motor rotor and gearbox inertia reflected to the crank axis (turns with the crank relative to the hip belt)"),
+    ("spring_a", "m", "balance spring anchor on the hip belt, above the hip along the torso axis (seed's a)"),
+    ("spring_r", "m", "balance spring anchor on the thigh, from the hip (seed's r)"),
+    ("spring_fraction", "1", "compensation fraction f: with spring_auto, k = f m g s / (a r) for the thigh body (seed eq. 8); 0 removes the spring"),
+    ("spring_auto", "", "size the spring by seed eq. 8 with spring_fraction (true) or use k_spring as given (false)"),
+    ("k_spring", "N/m", "balance spring stiffness when spring_auto is false"),
+    ("d_hip", "N.m.s/rad", "viscous damping of the hip (torso-thigh)"),
+    ("d_knee", "N.m.s/rad", "viscous damping of the knee (thigh-shank)"),
+    ("contact_stiffness", "N/m", "contact secant stiffness at contact_depth: elastic force = k depth (delta/depth)^e (Adams IMPACT stiffness k depth^(1-e))"),
+    ("contact_exponent", "1", "contact force exponent e (Adams IMPACT)"),
+    ("contact_damping", "N.s/m", "largest contact damping, reached at contact_depth (Adams IMPACT cmax)"),
+    ("contact_depth", "m", "penetration at full damping (Adams IMPACT dmax)"),
+    ("mu_static", "1", "static friction coefficient foot-floor (seed: 0.6)"),
+    ("mu_dynamic", "1", "dynamic friction coefficient foot-floor (seed: 0.5)"),
+    ("v_stiction", "m/s", "stiction transition velocity (friction coefficient reaches mu_static)"),
+    ("v_friction", "m/s", "friction transition velocity (above it the coefficient is mu_dynamic)"),
+    ("t_end", "s", "duration of the seed's co-simulation (the default stop time; the dynamics do not use it)"),
+    ("contra_extension", "m", "extension of the contralateral leg during the weight shift: the healthy leg takes the weight so that the exoskeleton leg swings (0: no weight shift)"),
+    ("shift_time", "s", "start of the weight shift onto the contralateral leg"),
+    ("return_time", "s", "start of the weight return onto the exoskeleton leg"),
+    ("shift_duration", "s", "duration of each transfer (Adams STEP of the contralateral leg length)"),
+];
+
+/// Value references of the variable table.
+pub mod vr {
+    /// First physical parameter (g); the others follow in the order of
+    /// [`super::PARAMETERS`].
+    pub const G: u32 = 0;
+    /// Number of physical parameters.
+    pub const N_PARAM: u32 = super::PARAMETERS.len() as u32;
+    /// branch (Integer).
+    pub const BRANCH: u32 = 25;
+    /// spring_auto (Boolean).
+    pub const SPRING_AUTO: u32 = 36;
+    /// solver_rtol (1).
+    pub const SOLVER_RTOL: u32 = N_PARAM;
+    /// solver_atol.
+    pub const SOLVER_ATOL: u32 = SOLVER_RTOL + 1;
+    /// solver_max_step (s).
+    pub const SOLVER_MAX_STEP: u32 = SOLVER_ATOL + 1;
+    /// solver (Integer).
+    pub const SOLVER: u32 = SOLVER_MAX_STEP + 1;
+    /// solver_max_steps (Integer).
+    pub const SOLVER_MAX_STEPS: u32 = SOLVER + 1;
+    /// init_equilibrium (Boolean).
+    pub const INIT_EQUILIBRIUM: u32 = SOLVER_MAX_STEPS + 1;
+    /// tau_crank (N.m), input.
+    pub const TAU_CRANK: u32 = INIT_EQUILIBRIUM + 1;
+    /// tau_stab (N.m), input.
+    pub const TAU_STAB: u32 = TAU_CRANK + 1;
+    /// x_hip (m), first of the five position states (x_hip, y_hip, theta_torso, theta_thigh,
+    /// phi_crank).
+    pub const Q: u32 = TAU_STAB + 1;
+    /// vx_hip (m/s), first of the five velocity states.
+    pub const QD: u32 = Q + 5;
+    /// ax_hip (m/s2), first of the five accelerations.
+    pub const QDD: u32 = QD + 5;
+    /// w_crank (rad/s).
+    pub const W_CRANK: u32 = QDD + 5;
+    /// w_shank (rad/s).
+    pub const W_SHANK: u32 = W_CRANK + 1;
+    /// knee_angle (rad).
+    pub const KNEE: u32 = W_SHANK + 1;
+    /// hip_angle (rad).
+    pub const HIP: u32 = KNEE + 1;
+    /// theta_crank (rad).
+    pub const THETA_CRANK: u32 = HIP + 1;
+    /// transmission_angle (rad).
+    pub const TRANSMISSION: u32 = THETA_CRANK + 1;
+    /// velocity_ratio (1).
+    pub const RATIO: u32 = TRANSMISSION + 1;
+    /// tau_crank_reaction (N.m).
+    pub const TAU_CRANK_REACTION: u32 = RATIO + 1;
+    /// tau_hip_reaction (N.m).
+    pub const TAU_HIP_REACTION: u32 = TAU_CRANK_REACTION + 1;
+    /// Fn_heel (N); then Ft_heel, Fn_toe, Ft_toe, Fn_contra, Ft_contra, Fn_foot, Ft_foot.
+    pub const FN_HEEL: u32 = TAU_HIP_REACTION + 1;
+    /// E_kin (J).
+    pub const E_KIN: u32 = FN_HEEL + 8;
+    /// E_pot (J).
+    pub const E_POT: u32 = E_KIN + 1;
+    /// E_total (J).
+    pub const E_TOTAL: u32 = E_POT + 1;
+    /// W_in (J).
+    pub const W_IN: u32 = E_TOTAL + 1;
+    /// W_diss (J).
+    pub const W_DISS: u32 = W_IN + 1;
+    /// k_spring_used (N/m).
+    pub const K_SPRING_USED: u32 = W_DISS + 1;
+    /// tau_crank_static (N.m).
+    pub const TAU_CRANK_STATIC: u32 = K_SPRING_USED + 1;
+    /// tau_stab_static (N.m).
+    pub const TAU_STAB_STATIC: u32 = TAU_CRANK_STATIC + 1;
+    /// knee_x (m): first of the drawing points, x and y interleaved, in the order of
+    /// [`super::POINT_NAMES`].
+    pub const POINTS: u32 = TAU_STAB_STATIC + 1;
+    /// Number of variables.
+    pub const COUNT: u32 = POINTS + 2 * super::POINT_NAMES.len() as u32;
+}
+
+/// The drawing points (outputs `<name>_x`, `<name>_y`), with their meaning.
+pub const POINT_NAMES: [(&str, &str); 10] = [
+    ("knee", "knee axis (rocker pivot O4)"),
+    ("ankle", "ankle"),
+    ("heel", "heel contact point"),
+    ("toe", "toe contact point"),
+    ("crank", "crank tip A (crank-coupler joint)"),
+    ("rocker", "rocker tip B (coupler-rocker joint)"),
+    ("shoulder", "shoulder (top of the torso)"),
+    ("contra", "contralateral foot contact point"),
+    ("spring_torso", "balance spring anchor on the hip belt"),
+    ("spring_thigh", "balance spring anchor on the thigh"),
+];
+
+const STATE_NAMES: [(&str, &str, &str, &str); NQ] = [
+    ("x_hip", "m", "vx_hip", "hip axis x (forward), m; with y_hip and theta_torso the planar joint of the torso"),
+    ("y_hip", "m", "vy_hip", "hip axis height above the floor"),
+    ("theta_torso", "rad", "w_torso", "torso pitch from the upward vertical, counter-clockwise positive (positive leans back)"),
+    ("theta_thigh", "rad", "w_thigh", "thigh direction (hip to knee) from the downward vertical, counter-clockwise positive (positive swings the thigh forward)"),
+    ("phi_crank", "rad", "dphi_crank", "crank angle relative to the thigh (four-bar input), counter-clockwise from the hip-to-knee direction"),
+];
+const VEL_UNITS: [&str; NQ] = ["m/s", "m/s", "rad/s", "rad/s", "rad/s"];
+const ACC: [(&str, &str); NQ] = [
+    ("ax_hip", "m/s2"),
+    ("ay_hip", "m/s2"),
+    ("dw_torso", "rad/s2"),
+    ("dw_thigh", "rad/s2"),
+    ("ddphi_crank", "rad/s2"),
+];
+
+/// Solver choices of the `solver` parameter.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum SolverChoice {
+    /// Bogacki–Shampine 3(2) for rtol ≥ 1e-7, else Dormand–Prince 5(4).
+    Auto = 0,
+    /// Dormand–Prince 5(4).
+    Dopri5 = 1,
+    /// Bogacki–Shampine 3(2).
+    Bs32 = 2,
+    /// Fixed-step RK4 with step `solver_max_step`.
+    Rk4 = 3,
+}
+
+impl SolverChoice {
+    /// From the Integer parameter value.
+    pub fn from_code(code: f64) -> Option<Self> {
+        if code.fract() != 0.0 {
+            return None;
+        }
+        match code as i64 {
+            0 => Some(SolverChoice::Auto),
+            1 => Some(SolverChoice::Dopri5),
+            2 => Some(SolverChoice::Bs32),
+            3 => Some(SolverChoice::Rk4),
+            _ => None,
+        }
+    }
+}
+
+/// The parameter values of `p` in table order.
+pub fn param_values(p: &Params) -> [f64; PARAMETERS.len()] {
+    let c = &p.contact;
+    [
+        p.g,
+        p.l_thigh,
+        p.l_shank,
+        p.m_thigh,
+        p.m_shank,
+        p.m_foot,
+        p.m_torso,
+        p.s_thigh,
+        p.s_shank,
+        p.s_torso,
+        p.i_thigh,
+        p.i_shank,
+        p.i_foot,
+        p.i_torso,
+        p.l_torso,
+        p.foot_height,
+        p.foot_heel,
+        p.foot_toe,
+        p.foot_com_x,
+        p.foot_com_y,
+        p.ankle_angle,
+        p.l_contra,
+        p.l_crank,
+        p.l_coupler,
+        p.l_rocker,
+        p.branch,
+        p.knee_at_limit,
+        p.m_crank,
+        p.m_coupler,
+        p.m_rocker,
+        p.m_exo_thigh,
+        p.m_exo_shank,
+        p.i_motor,
+        p.spring_a,
+        p.spring_r,
+        p.spring_fraction,
+        if p.spring_auto { 1.0 } else { 0.0 },
+        p.k_spring,
+        p.d_hip,
+        p.d_knee,
+        c.stiffness,
+        c.exponent,
+        c.damping,
+        c.depth,
+        c.mu_static,
+        c.mu_dynamic,
+        c.v_stiction,
+        c.v_friction,
+        p.t_end,
+        p.contra_extension,
+        p.shift_time,
+        p.return_time,
+        p.shift_duration,
+    ]
+}
+
+/// Reads [`Params`] from a value array laid out as [`variables`] (the order of
+/// [`PARAMETERS`], which [`param_values`] writes).
+pub fn params_from_values(values: &[f64]) -> Params {
+    let mut k = 0;
+    // Struct fields are evaluated in the order written, which is the table order.
+    let mut n = || {
+        k += 1;
+        values[k - 1]
+    };
+    Params {
+        g: n(),
+        l_thigh: n(),
+        l_shank: n(),
+        m_thigh: n(),
+        m_shank: n(),
+        m_foot: n(),
+        m_torso: n(),
+        s_thigh: n(),
+        s_shank: n(),
+        s_torso: n(),
+        i_thigh: n(),
+        i_shank: n(),
+        i_foot: n(),
+        i_torso: n(),
+        l_torso: n(),
+        foot_height: n(),
+        foot_heel: n(),
+        foot_toe: n(),
+        foot_com_x: n(),
+        foot_com_y: n(),
+        ankle_angle: n(),
+        l_contra: n(),
+        l_crank: n(),
+        l_coupler: n(),
+        l_rocker: n(),
+        branch: n(),
+        knee_at_limit: n(),
+        m_crank: n(),
+        m_coupler: n(),
+        m_rocker: n(),
+        m_exo_thigh: n(),
+        m_exo_shank: n(),
+        i_motor: n(),
+        spring_a: n(),
+        spring_r: n(),
+        spring_fraction: n(),
+        spring_auto: n() != 0.0,
+        k_spring: n(),
+        d_hip: n(),
+        d_knee: n(),
+        contact: adams::ContactLaw {
+            stiffness: n(),
+            exponent: n(),
+            damping: n(),
+            depth: n(),
+            mu_static: n(),
+            mu_dynamic: n(),
+            v_stiction: n(),
+            v_friction: n(),
+        },
+        t_end: n(),
+        contra_extension: n(),
+        shift_time: n(),
+        return_time: n(),
+        shift_duration: n(),
+    }
+}
+
+/// The default standing posture: the user stands on the exoskeleton leg with the knee flexed
+/// [`DEFAULT_KNEE_STANDING`], the torso upright and the hip at x = 0, in static equilibrium
+/// (the contralateral foot hovers just above the floor). Returns (q, τ_crank, τ_stab).
+pub fn default_standing(model: &KneeExo4Bar) -> Result<(Coords, f64, f64), ModelError> {
+    let phi =
+        model
+            .crank_for_knee(DEFAULT_KNEE_STANDING, 1.0)
+            .ok_or(ModelError::InvalidParameter {
+                name: "knee_at_limit",
+                value: model.params().knee_at_limit,
+                reason: "the default standing knee flexion is outside the rocker's swing",
+            })?;
+    let p = model.params();
+    let shank_tilt = DEFAULT_KNEE_STANDING - p.ankle_angle;
+    let height = p.foot_height + (p.l_thigh + p.l_shank) * (DEFAULT_KNEE_STANDING / 2.0).cos();
+    let q0 = Coords::from([0.0, height, 0.0, shank_tilt, phi]);
+    model.static_equilibrium(&q0, 0.0)
+}
+
+/// The variable table of KneeExo4Bar. `variables[i].vr == i`; the value references equal the
+/// constants of [`vr`].
+pub fn variables() -> Vec<Variable> {
+    let p = Params::default();
+    let model = KneeExo4Bar::new(p).expect("default parameters are valid");
+    let (q_stand, tau_c, tau_s) = default_standing(&model).expect("default posture solves");
+    let mut v: Vec<Variable> = Vec::with_capacity(vr::COUNT as usize);
+    let mut push = |name: String,
+                    ty: VarType,
+                    role: Role,
+                    unit: &'static str,
+                    start: f64,
+                    min: Option<f64>,
+                    description: String| {
+        let vr = v.len() as u32;
+        v.push(Variable {
+            name,
+            vr,
+            ty,
+            role,
+            unit,
+            start,
+            min,
+            max: None,
+            description,
+        });
+    };
+    let values = param_values(&p);
+    let can_be_negative = [
+        "s_torso",
+        "foot_com_x",
+        "foot_com_y",
+        "ankle_angle",
+        "knee_at_limit",
+        "shift_time",
+        "return_time",
+    ];
+    for (k, (name, unit, what)) in PARAMETERS.iter().enumerate() {
+        let ty = match *name {
+            "branch" => VarType::Integer,
+            "spring_auto" => VarType::Boolean,
+            _ => VarType::Real,
+        };
+        let min = if ty == VarType::Real && !can_be_negative.contains(name) {
+            Some(0.0)
+        } else if ty == VarType::Integer {
+            Some(-1.0)
+        } else {
+            None
+        };
+        push(
+            (*name).into(),
+            ty,
+            Role::Parameter,
+            unit,
+            values[k],
+            min,
+            (*what).into(),
+        );
+    }
+    let param =
+        |p: &mut dyn FnMut(String, VarType, Role, &'static str, f64, Option<f64>, String),
+         name: &str,
+         ty: VarType,
+         unit: &'static str,
+         start: f64,
+         min: Option<f64>,
+         what: &str| {
+            p(
+                name.into(),
+                ty,
+                Role::Parameter,
+                unit,
+                start,
+                min,
+                what.into(),
+            )
+        };
+    param(&mut push, "solver_rtol", VarType::Real, "1", 1e-6, Some(0.0), "relative tolerance of the adaptive integrator (replaced by the fmi2SetupExperiment tolerance when the importer gives one)");
+    param(
+        &mut push,
+        "solver_atol",
+        VarType::Real,
+        "1",
+        1e-8,
+        Some(0.0),
+        "absolute tolerance of the adaptive integrator, in the units of each state",
+    );
+    param(
+        &mut push,
+        "solver_max_step",
+        VarType::Real,
+        "s",
+        0.01,
+        Some(0.0),
+        "largest internal step; the fixed step of RK4",
+    );
+    param(
+        &mut push,
+        "solver",
+        VarType::Integer,
+        "",
+        0.0,
+        Some(0.0),
+        "integrator: 0 auto, 1 Dormand-Prince 5(4), 2 Bogacki-Shampine 3(2), 3 fixed-step RK4",
+    );
+    param(
+        &mut push,
+        "solver_max_steps",
+        VarType::Integer,
+        "",
+        10000.0,
+        Some(1.0),
+        "largest number of internal steps in one communication step",
+    );
+    param(&mut push, "init_equilibrium", VarType::Boolean, "", 1.0, None, "at initialization keep x_hip, theta_torso, phi_crank, solve y_hip and theta_thigh for static equilibrium and report the holding torques in tau_crank_static and tau_stab_static");
+    push("tau_crank".into(), VarType::Real, Role::Input, "N.m", tau_c, None, "crank torque of the motor on the hip belt, acting on the crank (the reaction acts on the torso), counter-clockwise positive; start value: the holding torque of the default posture".into());
+    push("tau_stab".into(), VarType::Real, Role::Input, "N.m", tau_s, None, "stability torque on the torso about its planar joint (from the ground), counter-clockwise positive; start value: the holding torque of the default posture".into());
+    for (k, (name, unit, _, what)) in STATE_NAMES.iter().enumerate() {
+        push(
+            (*name).into(),
+            VarType::Real,
+            Role::State {
+                derivative_of: None,
+            },
+            unit,
+            q_stand[k],
+            None,
+            format!("{what} (state)"),
+        );
+    }
+    for (k, (pos, _, name, _)) in STATE_NAMES.iter().enumerate() {
+        push(
+            (*name).into(),
+            VarType::Real,
+            Role::State {
+                derivative_of: Some(vr::Q + k as u32),
+            },
+            VEL_UNITS[k],
+            0.0,
+            None,
+            format!("time derivative of {pos} (state)"),
+        );
+    }
+    let positions: Vec<u32> = (vr::Q..vr::Q + 5).collect();
+    let states: Vec<u32> = (vr::Q..vr::QD + 5).collect();
+    let mut states_inputs: Vec<u32> = vec![vr::TAU_CRANK, vr::TAU_STAB];
+    states_inputs.extend(&states);
+    for (k, (name, unit)) in ACC.iter().enumerate() {
+        push(
+            (*name).into(),
+            VarType::Real,
+            Role::Output {
+                derivative_of: Some(vr::QD + k as u32),
+                depends_on: states_inputs.clone(),
+            },
+            unit,
+            0.0,
+            None,
+            format!("time derivative of {}", STATE_NAMES[k].2),
+        );
+    }
+    let out = |deps: &Vec<u32>| Role::Output {
+        derivative_of: None,
+        depends_on: deps.clone(),
+    };
+    let none: Vec<u32> = Vec::new();
+    let mut hip_deps = vec![vr::TAU_CRANK];
+    hip_deps.extend(&positions);
+    let crank_only = vec![vr::TAU_CRANK];
+    let rows: [(&str, &str, &Vec<u32>, &str); 25] = [
+        ("w_crank", "rad/s", &states, "absolute angular velocity of the crank, counter-clockwise positive (the seed's measure 1, fed to the crank PI)"),
+        ("w_shank", "rad/s", &states, "absolute angular velocity of the shank (the seed's measure 2)"),
+        ("knee_angle", "rad", &positions, "knee flexion (0 straight, positive flexed)"),
+        ("hip_angle", "rad", &positions, "hip flexion theta_thigh - theta_torso (positive: thigh forward of the torso)"),
+        ("theta_crank", "rad", &positions, "absolute crank direction from the downward vertical, counter-clockwise positive (theta_thigh + phi_crank)"),
+        ("transmission_angle", "rad", &positions, "angle between coupler and rocker (toggle at 0 and 180 deg)"),
+        ("velocity_ratio", "1", &positions, "closure Jacobian d psi / d phi: rocker angular velocity over crank angular velocity, both relative to the thigh"),
+        ("tau_crank_reaction", "N.m", &crank_only, "reaction torque of the crank motor on the hip belt (torso): -tau_crank"),
+        ("tau_hip_reaction", "N.m", &hip_deps, "torque the exoskeleton exerts on the torso about the hip axis: crank motor reaction plus balance spring moment"),
+        ("Fn_heel", "N", &states, "normal contact force at the heel, upward"),
+        ("Ft_heel", "N", &states, "friction force at the heel, along +x"),
+        ("Fn_toe", "N", &states, "normal contact force at the toe, upward"),
+        ("Ft_toe", "N", &states, "friction force at the toe, along +x"),
+        ("Fn_contra", "N", &states, "normal contact force at the contralateral foot, upward"),
+        ("Ft_contra", "N", &states, "friction force at the contralateral foot, along +x"),
+        ("Fn_foot", "N", &states, "total normal force on the exoskeleton foot (heel + toe)"),
+        ("Ft_foot", "N", &states, "total friction force on the exoskeleton foot (heel + toe)"),
+        ("E_kin", "J", &states, "kinetic energy"),
+        ("E_pot", "J", &positions, "potential energy: gravity (y = 0 at the floor), balance spring, contact springs"),
+        ("E_total", "J", &states, "E_kin + E_pot"),
+        ("W_in", "J", &none, "work done by tau_crank and tau_stab since the start"),
+        ("W_diss", "J", &none, "energy dissipated by joint damping, contact damping and friction since the start"),
+        ("k_spring_used", "N/m", &none, "balance spring stiffness in use"),
+        ("tau_crank_static", "N.m", &none, "crank torque holding the start posture (init_equilibrium; 0 otherwise)"),
+        ("tau_stab_static", "N.m", &none, "stability torque holding the start posture (init_equilibrium; 0 otherwise)"),
+    ];
+    for (name, unit, deps, what) in rows.iter() {
+        push(
+            (*name).into(),
+            VarType::Real,
+            out(deps),
+            unit,
+            0.0,
+            None,
+            (*what).into(),
+        );
+    }
+    for (name, what) in POINT_NAMES.iter() {
+        for axis in ["x", "y"] {
+            push(
+                format!("{name}_{axis}"),
+                VarType::Real,
+                out(&positions),
+                "m",
+                0.0,
+                None,
+                format!("{axis} of the {what}"),
+            );
+        }
+    }
+    debug_assert_eq!(v.len(), vr::COUNT as usize);
+    v
+}
+
+/// Static description of KneeExo4Bar.
+pub fn info() -> ModelInfo {
+    ModelInfo {
+        name: "KneeExo4Bar",
+        description: "Planar knee exoskeleton of seed 001: a hip-belt motor drives the knee through a Grashof crank-rocker four-bar (exact closure), thigh gravity-balance spring, torso on a planar joint with a stability torque, foot-floor contact with stiction friction (5 DOF)",
+        documentation: DOC,
+        variables: variables(),
+        experiment: Experiment {
+            start: 0.0,
+            stop: Params::default().t_end,
+            step: 1e-3,
+            tolerance: 1e-6,
+        },
+        example: None,
+    }
+}
+
+const DOC: &str = "The knee exoskeleton of seed 001 (ADAMS-Simulink co-simulation) for a 75 kg user. Planar, \
+x forward, y up, gravity along -y, floor at y = 0, angles counter-clockwise positive. Generalized coordinates: \
+the hip position (x_hip, y_hip) and the torso pitch theta_torso (the torso's planar joint), the thigh angle \
+theta_thigh from the downward vertical, and the crank angle phi_crank relative to the thigh. The crank turns \
+about the hip axis, driven by tau_crank from a motor on the hip belt; the coupler drives the rocker, which is \
+fixed to the shank at the knee, so the knee flexion follows from the exact four-bar closure. A zero-free-length \
+spring from the hip belt to the thigh balances the thigh (k = f m g s / (a r)). The locked foot (heel and toe) \
+and the contralateral foot (a point of the torso body, the other leg being lumped into the torso as in the \
+seed's Table 2) touch the floor with Adams' IMPACT force and stiction friction (0.6 / 0.5). The start values \
+are the user standing on the exoskeleton leg with the knee flexed 5 degrees, the inputs at the torques that \
+hold this posture. See docs/KNEE_EXO4BAR.md.";
+
+/// Input signal over one communication step: u(t) = u0 + du·(t − t0).
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct Inputs {
+    u0: [f64; NU],
+    du: [f64; NU],
+    t0: f64,
+}
+
+impl Inputs {
+    fn at(&self, t: f64) -> [f64; NU] {
+        let dt = t - self.t0;
+        [self.u0[0] + self.du[0] * dt, self.u0[1] + self.du[1] * dt]
+    }
+}
+
+/// KneeExo4Bar with its inputs, as an ODE system of the 12 integrated states.
+struct System<'a> {
+    model: &'a KneeExo4Bar,
+    inputs: Inputs,
+}
+
+fn split(x: &State) -> (Coords, Coords) {
+    (
+        x.fixed_rows::<NQ>(0).into_owned(),
+        x.fixed_rows::<NQ>(NQ).into_owned(),
+    )
+}
+
+impl OdeSystem<NX> for System<'_> {
+    fn rhs(&mut self, t: f64, x: &State, dx: &mut State) -> Result<(), ModelError> {
+        let (q, qd) = split(x);
+        let u = self.inputs.at(t);
+        let ev = self.model.evaluate(&q, &qd, t, u[0], u[1])?;
+        dx.fixed_rows_mut::<NQ>(0).copy_from(&qd);
+        dx.fixed_rows_mut::<NQ>(NQ).copy_from(&ev.qdd);
+        dx[2 * NQ] = ev.p_in;
+        dx[2 * NQ + 1] = ev.p_diss;
+        Ok(())
+    }
+}
+
+#[derive(Debug, Clone)]
+enum Integrator {
+    Adaptive(AdaptiveStepper<NX>),
+    Rk4(Rk4Stepper<NX>),
+}
+
+/// A KneeExo4Bar simulation behind the neutral [`Simulation`] interface.
+#[derive(Debug, Clone)]
+pub struct KneeExo4BarSim {
+    model: KneeExo4Bar,
+    integrator: Option<Integrator>,
+    /// Inputs the cached FSAL stage was computed with.
+    fsal_inputs: Option<Inputs>,
+}
+
+impl Default for KneeExo4BarSim {
+    fn default() -> Self {
+        Self::new()
+    }
+}
+
+/// The state vector from a value array.
+pub fn state_from_values(values: &[f64]) -> State {
+    let mut x = State::zeros();
+    for i in 0..2 * NQ {
+        x[i] = values[vr::Q as usize + i];
+    }
+    x[2 * NQ] = values[vr::W_IN as usize];
+    x[2 * NQ + 1] = values[vr::W_DISS as usize];
+    x
+}
+
+fn write_state(values: &mut [f64], x: &State) {
+    for i in 0..2 * NQ {
+        values[vr::Q as usize + i] = x[i];
+    }
+    values[vr::W_IN as usize] = x[2 * NQ];
+    values[vr::W_DISS as usize] = x[2 * NQ + 1];
+}
+
+fn inputs_from_values(values: &[f64], derivs: &[f64], t0: f64) -> Inputs {
+    let k = [vr::TAU_CRANK as usize, vr::TAU_STAB as usize];
+    Inputs {
+        u0: [values[k[0]], values[k[1]]],
+        du: [
+            derivs.get(k[0]).copied().unwrap_or(0.0),
+            derivs.get(k[1]).copied().unwrap_or(0.0),
+        ],
+        t0,
+    }
+}
+
+/// Words in a saved state: kind, t, x, h_next, fsal flag, fsal, stats(3), settings(4),
+/// fsal-inputs flag, u0, du, t0.
+const SAVE_WORDS: usize = 1 + 1 + NX + 1 + 1 + NX + 3 + 4 + 1 + 2 * NU + 1;
+
+impl KneeExo4BarSim {
+    /// A simulation with default parameters; call `load_parameters` and `initialize` before
+    /// stepping.
+    pub fn new() -> Self {
+        KneeExo4BarSim {
+            model: KneeExo4Bar::default(),
+            integrator: None,
+            fsal_inputs: None,
+        }
+    }
+
+    /// The model with the parameters last loaded.
+    pub fn model(&self) -> &KneeExo4Bar {
+        &self.model
+    }
+
+    fn outputs_at(
+        &self,
+        values: &mut [f64],
+        t: f64,
+        x: &State,
+        u: &[f64; NU],
+    ) -> Result<(), ModelError> {
+        let (q, qd) = split(x);
+        let ev = self.model.evaluate(&q, &qd, t, u[0], u[1])?;
+        let set = |values: &mut [f64], k: u32, val: f64| values[k as usize] = val;
+        for i in 0..NQ {
+            set(values, vr::QDD + i as u32, ev.qdd[i]);
+        }
+        set(values, vr::W_CRANK, ev.w_crank);
+        set(values, vr::W_SHANK, ev.w_shank);
+        set(values, vr::KNEE, ev.knee);
+        set(values, vr::HIP, ev.hip);
+        set(values, vr::THETA_CRANK, q[dynamics::QB] + q[dynamics::QP]);
+        set(values, vr::TRANSMISSION, ev.closure.transmission_angle());
+        set(values, vr::RATIO, ev.closure.dpsi);
+        set(values, vr::TAU_CRANK_REACTION, -u[0]);
+        // On the torso: the motor's reaction and the spring's moment (−∂V/∂θ_torso).
+        set(values, vr::TAU_HIP_REACTION, -u[0] - ev.spring_torque);
+        let f = [
+            ev.heel.normal,
+            ev.heel.tangential,
+            ev.toe.normal,
+            ev.toe.tangential,
+            ev.contra.normal,
+            ev.contra.tangential,
+            ev.heel.normal + ev.toe.normal,
+            ev.heel.tangential + ev.toe.tangential,
+        ];
+        for (i, fi) in f.iter().enumerate() {
+            set(values, vr::FN_HEEL + i as u32, *fi);
+        }
+        set(values, vr::E_KIN, ev.e_kin);
+        set(values, vr::E_POT, ev.e_pot);
+        set(values, vr::E_TOTAL, ev.e_kin + ev.e_pot);
+        set(values, vr::K_SPRING_USED, self.model.k_spring());
+        let pts = self.model.points(&q, t);
+        let list = [
+            pts.knee,
+            pts.ankle,
+            pts.heel,
+            pts.toe,
+            pts.crank,
+            pts.rocker,
+            pts.shoulder,
+            pts.contra,
+            pts.spring_torso,
+            pts.spring_thigh,
+        ];
+        for (i, pt) in list.iter().enumerate() {
+            set(values, vr::POINTS + 2 * i as u32, pt.x);
+            set(values, vr::POINTS + 2 * i as u32 + 1, pt.y);
+        }
+        Ok(())
+    }
+
+    fn settings(values: &[f64], tolerance: Option<f64>) -> (SolverChoice, AdaptiveSettings) {
+        let rtol = tolerance.unwrap_or(values[vr::SOLVER_RTOL as usize]);
+        let choice =
+            SolverChoice::from_code(values[vr::SOLVER as usize]).unwrap_or(SolverChoice::Auto);
+        let settings = AdaptiveSettings {
+            rtol,
+            atol: values[vr::SOLVER_ATOL as usize],
+            max_step: values[vr::SOLVER_MAX_STEP as usize],
+            max_steps: values[vr::SOLVER_MAX_STEPS as usize].max(0.0) as u64,
+        };
+        (choice, settings)
+    }
+}
+
+impl Simulation for KneeExo4BarSim {
+    fn load_parameters(&mut self, values: &[f64]) -> Result<(), ModelError> {
+        if SolverChoice::from_code(values[vr::SOLVER as usize]).is_none() {
+            return Err(ModelError::InvalidParameter {
+                name: "solver",
+                value: values[vr::SOLVER as usize],
+                reason: "must be 0 (auto), 1 (Dormand-Prince 5(4)), 2 (Bogacki-Shampine 3(2)) or 3 (RK4)",
+            });
+        }
+        let (_, s) = Self::settings(values, None);
+        s.validate().map_err(|_| ModelError::InvalidParameter {
+            name: "solver_rtol/solver_atol/solver_max_step/solver_max_steps",
+            value: f64::NAN,
+            reason: "tolerances and max_step must be positive and finite, max_steps at least 1",
+        })?;
+        if !s.max_step.is_finite() {
+            return Err(ModelError::InvalidParameter {
+                name: "solver_max_step",
+                value: s.max_step,
+                reason: "must be positive and finite",
+            });
+        }
+        self.model = KneeExo4Bar::new(params_from_values(values))?;
+        Ok(())
+    }
+
+    fn compute_outputs(&mut self, values: &mut [f64]) -> Result<(), ModelError> {
+        let x = state_from_values(values);
+        let t = self.time();
+        let u = inputs_from_values(values, &[], t).at(t);
+        self.outputs_at(values, t, &x, &u)
+    }
+
+    fn initialize(
+        &mut self,
+        values: &mut [f64],
+        t0: f64,
+        tolerance: Option<f64>,
+    ) -> Result<(), ModelError> {
+        self.load_parameters(values)?;
+        if let Some(tol) = tolerance {
+            if !(tol.is_finite() && tol > 0.0) {
+                return Err(ModelError::InvalidParameter {
+                    name: "tolerance",
+                    value: tol,
+                    reason: "must be positive and finite",
+                });
+            }
+        }
+        let x0 = state_from_values(values);
+        if x0.iter().take(2 * NQ).any(|v| !v.is_finite()) {
+            return Err(ModelError::NonFinite {
+                what: "start values of the states",
+            });
+        }
+        values[vr::TAU_CRANK_STATIC as usize] = 0.0;
+        values[vr::TAU_STAB_STATIC as usize] = 0.0;
+        if values[vr::INIT_EQUILIBRIUM as usize] != 0.0 {
+            let (q, _) = split(&x0);
+            let (qe, tc, ts) = self.model.static_equilibrium(&q, t0)?;
+            for i in 0..NQ {
+                values[vr::Q as usize + i] = qe[i];
+            }
+            values[vr::TAU_CRANK_STATIC as usize] = tc;
+            values[vr::TAU_STAB_STATIC as usize] = ts;
+        }
+        values[vr::W_IN as usize] = 0.0;
+        values[vr::W_DISS as usize] = 0.0;
+        let x = state_from_values(values);
+        let (choice, settings) = Self::settings(values, tolerance);
+        let bad = |_| ModelError::InvalidParameter {
+            name: "solver settings",
+            value: f64::NAN,
+            reason: "invalid",
+        };
+        self.integrator = Some(match choice {
+            SolverChoice::Rk4 => {
+                Integrator::Rk4(Rk4Stepper::new(settings.max_step, t0, x).map_err(bad)?)
+            }
+            SolverChoice::Dopri5 => {
+                Integrator::Adaptive(AdaptiveStepper::new(&DOPRI5, settings, t0, x).map_err(bad)?)
+            }
+            SolverChoice::Bs32 => {
+                Integrator::Adaptive(AdaptiveStepper::new(&BS32, settings, t0, x).map_err(bad)?)
+            }
+            SolverChoice::Auto => {
+                let tab = if settings.rtol >= 1e-7 {
+                    &BS32
+                } else {
+                    &DOPRI5
+                };
+                Integrator::Adaptive(AdaptiveStepper::new(tab, settings, t0, x).map_err(bad)?)
+            }
+        });
+        self.fsal_inputs = None;
+        self.compute_outputs(values)
+    }
+
+    fn do_step(
+        &mut self,
+        values: &mut [f64],
+        t_end: f64,
+        input_derivatives: &[f64],
+    ) -> Result<(), IntegratorError> {
+        let t0 = self.time();
+        let inputs = inputs_from_values(values, input_derivatives, t0);
+        let mut sys = System {
+            model: &self.model,
+            inputs,
+        };
+        let same_inputs = match self.fsal_inputs {
+            Some(old) => {
+                old.at(t0) == inputs.at(t0)
+                    && old.du == inputs.du
+                    && old.du.iter().all(|d| *d == 0.0)
+            }
+            None => false,
+        };
+        let integ = self
+            .integrator
+            .as_mut()
+            .ok_or(IntegratorError::InvalidSettings {
+                reason: "not initialized",
+            })?;
+        let result = match integ {
+            Integrator::Adaptive(st) => {
+                if !same_inputs {
+                    st.invalidate_rhs_cache();
+                }
+                let r = st.advance_to(&mut sys, t_end);
+                write_state(values, st.x());
+                r
+            }
+            Integrator::Rk4(st) => {
+                let r = st.advance_to(&mut sys, t_end);
+                write_state(values, st.x());
+                r
+            }
+        };
+        self.fsal_inputs = Some(inputs);
+        let t_now = self.time();
+        let u = inputs.at(t_now);
+        let x = state_from_values(values);
+        result?;
+        self.outputs_at(values, t_now, &x, &u)
+            .map_err(|source| IntegratorError::Model { t: t_now, source })
+    }
+
+    fn time(&self) -> f64 {
+        match &self.integrator {
+            Some(Integrator::Adaptive(st)) => st.t(),
+            Some(Integrator::Rk4(st)) => st.t(),
+            None => 0.0,
+        }
+    }
+
+    fn output_derivatives(
+        &mut self,
+        values: &[f64],
+        input_derivatives: &[f64],
+        out: &mut [f64],
+    ) -> Result<(), ModelError> {
+        for o in out.iter_mut() {
+            *o = 0.0;
+        }
+        let t = self.time();
+        let inputs = inputs_from_values(values, input_derivatives, t);
+        let x = state_from_values(values);
+        let mut sys = System {
+            model: &self.model,
+            inputs,
+        };
+        let mut dx = State::zeros();
+        sys.rhs(t, &x, &mut dx)?;
+        for i in 0..2 * NQ {
+            out[vr::Q as usize + i] = dx[i];
+        }
+        out[vr::W_IN as usize] = dx[2 * NQ];
+        out[vr::W_DISS as usize] = dx[2 * NQ + 1];
+        out[vr::TAU_CRANK as usize] = inputs.du[0];
+        out[vr::TAU_STAB as usize] = inputs.du[1];
+        // The other outputs by central differences along the trajectory: y(x ± ε ẋ, u ± ε u̇).
+        let eps = 1e-6;
+        let mut plus = [0.0; vr::COUNT as usize];
+        let mut minus = [0.0; vr::COUNT as usize];
+        self.outputs_at(&mut plus, t + eps, &(x + dx * eps), &inputs.at(t + eps))?;
+        self.outputs_at(&mut minus, t - eps, &(x - dx * eps), &inputs.at(t - eps))?;
+        for k in vr::QDD as usize..vr::COUNT as usize {
+            let constant = k == vr::W_IN as usize
+                || k == vr::W_DISS as usize
+                || k == vr::K_SPRING_USED as usize
+                || k == vr::TAU_CRANK_STATIC as usize
+                || k == vr::TAU_STAB_STATIC as usize;
+            if !constant {
+                out[k] = (plus[k] - minus[k]) / (2.0 * eps);
+            }
+        }
+        Ok(())
+    }
+
+    fn save_state(&self, out: &mut Vec<f64>) {
+        let start = out.len();
+        match &self.integrator {
+            None => {
+                out.push(0.0);
+                out.resize(start + SAVE_WORDS, 0.0);
+                return;
+            }
+            Some(Integrator::Adaptive(st)) => {
+                let s = st.save();
+                out.push(if std::ptr::eq(st.method(), &DOPRI5) {
+                    1.0
+                } else {
+                    2.0
+                });
+                out.push(s.t);
+                out.extend(s.x.iter());
+                out.push(s.h_next);
+                out.push(if s.fsal.is_some() { 1.0 } else { 0.0 });
+                out.extend(s.fsal.unwrap_or_else(State::zeros).iter());
+                out.extend([
+                    s.stats.accepted as f64,
+                    s.stats.rejected as f64,
+                    s.stats.rhs_evals as f64,
+                ]);
+                let c = st.settings();
+                out.extend([c.rtol, c.atol, c.max_step, c.max_steps as f64]);
+            }
+            Some(Integrator::Rk4(st)) => {
+                out.push(3.0);
+                out.push(st.t());
+                out.extend(st.x().iter());
+                out.push(st.h());
+                out.push(0.0);
+                out.extend(State::zeros().iter());
+                let s = st.stats();
+                out.extend([s.accepted as f64, s.rejected as f64, s.rhs_evals as f64]);
+                out.extend([0.0, 0.0, st.h(), 1.0]);
+            }
+        }
+        match &self.fsal_inputs {
+            Some(inp) => {
+                out.push(1.0);
+                out.extend(inp.u0.iter());
+                out.extend(inp.du.iter());
+                out.push(inp.t0);
+            }
+            None => {
+                out.push(0.0);
+                out.extend([0.0; 2 * NU + 1]);
+            }
+        }
+        debug_assert_eq!(out.len() - start, SAVE_WORDS);
+    }
+
+    fn restore_state(&mut self, w: &[f64]) -> Result<(), ModelError> {
+        let bad = ModelError::NonFinite {
+            what: "saved integrator state",
+        };
+        if w.len() != SAVE_WORDS || w.iter().any(|v| !v.is_finite()) {
+            return Err(bad);
+        }
+        let kind = w[0];
+        if kind == 0.0 {
+            self.integrator = None;
+            self.fsal_inputs = None;
+            return Ok(());
+        }
+        let t = w[1];
+        let x = State::from_column_slice(&w[2..2 + NX]);
+        let h = w[2 + NX];
+        let has_fsal = w[3 + NX] != 0.0;
+        let fsal = State::from_column_slice(&w[4 + NX..4 + 2 * NX]);
+        let st = &w[4 + 2 * NX..7 + 2 * NX];
+        if st.iter().any(|v| *v < 0.0 || v.fract() != 0.0) {
+            return Err(bad);
+        }
+        let stats = Stats {
+            accepted: st[0] as u64,
+            rejected: st[1] as u64,
+            rhs_evals: st[2] as u64,
+        };
+        let c = &w[7 + 2 * NX..11 + 2 * NX];
+        let settings = AdaptiveSettings {
+            rtol: c[0],
+            atol: c[1],
+            max_step: c[2],
+            max_steps: c[3] as u64,
+        };
+        let rest = &w[11 + 2 * NX..];
+        self.integrator = Some(match kind as i64 {
+            1 | 2 => {
+                let tab = if kind == 1.0 { &DOPRI5 } else { &BS32 };
+                let mut a = AdaptiveStepper::new(tab, settings, t, x).map_err(|_| bad)?;
+                a.restore(&AdaptiveSnapshot {
+                    t,
+                    x,
+                    h_next: h,
+                    fsal: has_fsal.then_some(fsal),
+                    stats,
+                });
+                Integrator::Adaptive(a)
+            }
+            3 => {
+                let mut r = Rk4Stepper::new(h, t, x).map_err(|_| bad)?;
+                *r.stats_mut() = stats;
+                Integrator::Rk4(r)
+            }
+            _ => return Err(bad),
+        });
+        self.fsal_inputs = if rest[0] != 0.0 {
+            Some(Inputs {
+                u0: [rest[1], rest[2]],
+                du: [rest[3], rest[4]],
+                t0: rest[5],
+            })
+        } else {
+            None
+        };
+        Ok(())
+    }
+
+    fn clone_box(&self) -> Box<dyn Simulation> {
+        Box::new(self.clone())
+    }
+
+    fn stats(&self) -> Stats {
+        match &self.integrator {
+            Some(Integrator::Adaptive(st)) => *st.stats(),
+            Some(Integrator::Rk4(st)) => *st.stats(),
+            None => Stats::default(),
+        }
+    }
+
+    fn solver_summary(&self) -> String {
+        match &self.integrator {
+            Some(Integrator::Adaptive(st)) => {
+                let s = st.settings();
+                format!("{} with rtol {}, atol {}, max step {} s, at most {} steps per communication step", st.method().name, s.rtol, s.atol, s.max_step, s.max_steps)
+            }
+            Some(Integrator::Rk4(st)) => format!("fixed-step RK4 with h = {} s", st.h()),
+            None => "not initialized".into(),
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn parameter_table_round_trips_and_names_match_the_constants() {
+        let p = Params::default();
+        let v = param_values(&p);
+        assert_eq!(params_from_values(&v), p);
+        assert_eq!(PARAMETERS[vr::BRANCH as usize].0, "branch");
+        assert_eq!(PARAMETERS[vr::SPRING_AUTO as usize].0, "spring_auto");
+        let vars = variables();
+        assert_eq!(vars.len(), vr::COUNT as usize);
+        for (i, var) in vars.iter().enumerate() {
+            assert_eq!(var.vr as usize, i);
+        }
+        let by = |n: &str| vars.iter().find(|x| x.name == n).unwrap().vr;
+        assert_eq!(by("solver_rtol"), vr::SOLVER_RTOL);
+        assert_eq!(by("tau_crank"), vr::TAU_CRANK);
+        assert_eq!(by("x_hip"), vr::Q);
+        assert_eq!(by("vx_hip"), vr::QD);
+        assert_eq!(by("ax_hip"), vr::QDD);
+        assert_eq!(by("w_crank"), vr::W_CRANK);
+        assert_eq!(by("Fn_heel"), vr::FN_HEEL);
+        assert_eq!(by("E_kin"), vr::E_KIN);
+        assert_eq!(by("W_diss"), vr::W_DISS);
+        assert_eq!(by("tau_stab_static"), vr::TAU_STAB_STATIC);
+        assert_eq!(by("knee_x"), vr::POINTS);
+        // Perturbing one value changes exactly the field it names.
+        for k in 0..PARAMETERS.len() {
+            let mut w = v;
+            if k == vr::SPRING_AUTO as usize {
+                w[k] = 0.0;
+            } else {
+                w[k] += 0.125;
+            }
+            assert_ne!(params_from_values(&w), p, "{}", PARAMETERS[k].0);
+        }
+    }
+}
