@@ -7,10 +7,15 @@ cd "$(dirname "$0")/.."
 scripts/setup.sh
 cargo run --release -q -p fmu-export -- build --out dist
 .venv/bin/fmpy validate dist/PassiveExo5.fmu
+.venv/bin/fmpy validate dist/KneeExo4Bar.fmu
+echo "== PassiveExo5: reference PI + feed-forward control =="
 cargo run --release -q -p exo-examples --example pi_control -- --fmu dist/PassiveExo5.fmu --out out/passive_exo5_pi_rust.csv
 .venv/bin/python examples/python/pi_control.py --fmu dist/PassiveExo5.fmu --out out
+echo "== KneeExo4Bar: seed 001's crank-velocity and torso PI loops, with and without the spring =="
+cargo run --release -q -p exo-examples --example knee_pi_control -- --fmu dist/KneeExo4Bar.fmu --out out
+.venv/bin/python examples/python/knee_pi_control.py --fmu dist/KneeExo4Bar.fmu --out out
 echo
 echo "FMUs:        $(ls dist/*.fmu | tr '\n' ' ')"
-echo "Results:     out/passive_exo5_pi_rust.csv (Rust master), out/passive_exo5_pi_fmpy.csv (fmpy master)"
+echo "Results:     $(ls out/*.csv | tr '\n' ' ')"
 echo "Plots:       $(ls out/*.png 2>/dev/null | tr '\n' ' ')"
 echo "Animation:   $(ls out/*.gif out/*.html 2>/dev/null | tr '\n' ' ')"
