@@ -18,7 +18,8 @@ use crate::error::{IntegratorError, ModelError};
 
 /// A first-order system `x' = f(t, x)` of fixed dimension `N`.
 pub trait OdeSystem<const N: usize> {
-    /// Writes `f(t, x)` into `dx`. Must not allocate. Returns a [`ModelError`] for a state that
+    /// Writes `f(t, x)` into every component of `dx` (whose old content is arbitrary). Must not
+    /// allocate. Returns a [`ModelError`] for a state that
     /// is not physical (for example a collapsed spring), never a silent continuation.
     fn rhs(
         &mut self,
@@ -251,6 +252,8 @@ pub struct AdaptiveStepper<const N: usize> {
     h_next: f64,
     /// `k[0]` holds f(t, x) when `fsal_valid`.
     k: [SVector<f64, N>; 7],
+    /// Stage state buffer; after a rejected step it holds nothing of value.
+    y: SVector<f64, N>,
     fsal_valid: bool,
     stats: Stats,
 }
@@ -286,6 +289,7 @@ impl<const N: usize> AdaptiveStepper<N> {
             x: x0,
             h_next: 0.0,
             k: [SVector::zeros(); 7],
+            y: SVector::zeros(),
             fsal_valid: false,
             stats: Stats::default(),
         })
@@ -309,6 +313,21 @@ impl<const N: usize> AdaptiveStepper<N> {
     /// Mutable statistics, e.g. to reset them.
     pub fn stats_mut(&mut self) -> &mut Stats {
         &mut self.stats
+    }
+
+    /// The first stage of the next step, f(t, x), when it is known (after a step of an FSAL pair
+    /// whose right-hand side has not been invalidated since).
+    pub fn fsal_stage(&self) -> Option<&SVector<f64, N>> {
+        self.fsal_valid.then_some(&self.k[0])
+    }
+
+    /// Continues with another embedded pair from the current `(t, x)`: keeps the FSAL stage
+    /// f(t, x) (it does not depend on the method), the statistics and the settings; the proposed
+    /// next step becomes `h_next` (0: estimate one at the next call). Returns the proposal of the
+    /// method it leaves.
+    pub fn switch_method(&mut self, method: &'static Tableau, h_next: f64) -> f64 {
+        self.method = method;
+        std::mem::replace(&mut self.h_next, h_next)
     }
 
     /// The complete state of the stepper.
@@ -345,10 +364,8 @@ impl<const N: usize> AdaptiveStepper<N> {
         stage: usize,
     ) -> Result<(), ModelError> {
         self.stats.rhs_evals += 1;
-        let mut dx = SVector::<f64, N>::zeros();
-        sys.rhs(t, x, &mut dx)?;
-        self.k[stage] = dx;
-        Ok(())
+        // On an error the stage holds garbage; callers then discard it.
+        sys.rhs(t, x, &mut self.k[stage])
     }
 
     /// Weighted RMS norm of `v` with scale atol + rtol·max(|x|, |y|).
@@ -390,6 +407,60 @@ impl<const N: usize> AdaptiveStepper<N> {
     }
 }
 
+/// `out = x + Σ_j coef_j k_j` over the stages j < n whose tableau entry `pattern_j` is not zero,
+/// accumulated element by element in the order of j (the same operations, hence the same
+/// rounding, as adding the scaled vectors one after the other).
+#[inline(always)]
+fn combine<const N: usize>(
+    out: &mut SVector<f64, N>,
+    x: &SVector<f64, N>,
+    k: &[SVector<f64, N>; 7],
+    coef: &[f64; 7],
+    pattern: &[f64; 7],
+    n: usize,
+) {
+    out.copy_from(x);
+    let out = out.as_mut_slice();
+    for j in 0..n {
+        if pattern[j] != 0.0 {
+            let c = coef[j];
+            for (o, kj) in out.iter_mut().zip(k[j].as_slice()) {
+                *o += *kj * c;
+            }
+        }
+    }
+}
+
+/// Weighted RMS norm of the error estimate Σ_j coef_j k_j (over the j with `pattern_j` ≠ 0,
+/// accumulated from zero in the order of j) with scale atol + rtol·max(|x|, |y|).
+#[inline(always)]
+fn error_norm<const N: usize>(
+    settings: &AdaptiveSettings,
+    k: &[SVector<f64, N>; 7],
+    coef: &[f64; 7],
+    pattern: &[f64; 7],
+    n: usize,
+    x: &SVector<f64, N>,
+    y: &SVector<f64, N>,
+) -> f64 {
+    let mut v = [0.0; N];
+    for j in 0..n {
+        if pattern[j] != 0.0 {
+            let c = coef[j];
+            for (o, kj) in v.iter_mut().zip(k[j].as_slice()) {
+                *o += *kj * c;
+            }
+        }
+    }
+    let mut sum = 0.0;
+    for ((v, x), y) in v.iter().zip(x.as_slice()).zip(y.as_slice()) {
+        let sc = settings.atol + settings.rtol * x.abs().max(y.abs());
+        let r = *v / sc;
+        sum += r * r;
+    }
+    (sum / N as f64).sqrt()
+}
+
 impl<const N: usize> Stepper<N> for AdaptiveStepper<N> {
     fn t(&self) -> f64 {
         self.t
@@ -413,6 +484,9 @@ impl<const N: usize> Stepper<N> for AdaptiveStepper<N> {
         &self.stats
     }
 
+    // Inlined into its caller, so that a caller compiled with more CPU features (AVX) compiles
+    // the stage arithmetic with them too.
+    #[inline(always)]
     fn advance_to<S: OdeSystem<N>>(
         &mut self,
         sys: &mut S,
@@ -431,8 +505,9 @@ impl<const N: usize> Stepper<N> for AdaptiveStepper<N> {
         let mut last_model_error: Option<ModelError> = None;
 
         if !self.fsal_valid {
-            let (t, x) = (self.t, self.x);
-            self.eval(sys, t, &x, 0)
+            let t = self.t;
+            self.stats.rhs_evals += 1;
+            sys.rhs(t, &self.x, &mut self.k[0])
                 .map_err(|source| IntegratorError::Model { t, source })?;
             self.fsal_valid = true;
         }
@@ -469,17 +544,16 @@ impl<const N: usize> Stepper<N> for AdaptiveStepper<N> {
             }
             steps_this_call += 1;
 
-            // Stages 1..s-1 (stage 0 is the FSAL value f(t, x)).
+            // Stages 1..s-1 (stage 0 is the FSAL value f(t, x)). The stage states are built in
+            // `self.y`, element by element in the order x + Σ_j (h a_ij) k_j, and the last one of
+            // an FSAL pair is the new state.
             let mut stage_err = None;
-            let mut y = self.x;
             for i in 1..s {
-                let mut xi = self.x;
+                let mut coef = [0.0; 7];
                 for j in 0..i {
-                    let a = tab.a[i][j];
-                    if a != 0.0 {
-                        xi += self.k[j] * (h * a);
-                    }
+                    coef[j] = h * tab.a[i][j];
                 }
+                combine(&mut self.y, &self.x, &self.k, &coef, &tab.a[i], i);
                 let ti = if tab.fsal && i == s - 1 {
                     if last {
                         t_end
@@ -489,10 +563,8 @@ impl<const N: usize> Stepper<N> for AdaptiveStepper<N> {
                 } else {
                     self.t + tab.c[i] * h
                 };
-                if tab.fsal && i == s - 1 {
-                    y = xi;
-                }
-                if let Err(e) = self.eval(sys, ti, &xi, i) {
+                self.stats.rhs_evals += 1;
+                if let Err(e) = sys.rhs(ti, &self.y, &mut self.k[i]) {
                     stage_err = Some(e);
                     break;
                 }
@@ -505,24 +577,25 @@ impl<const N: usize> Stepper<N> for AdaptiveStepper<N> {
                 continue;
             }
             if !tab.fsal {
-                y = self.x;
+                let mut coef = [0.0; 7];
                 for j in 0..s {
-                    y += self.k[j] * (h * tab.b[j]);
+                    coef[j] = h * tab.b[j];
                 }
+                // All weights, zero ones included, as the vector form y = x + Σ_j (h b_j) k_j.
+                combine(&mut self.y, &self.x, &self.k, &coef, &[1.0; 7], s);
             }
-            let mut err_vec = SVector::<f64, N>::zeros();
+            let mut ecoef = [0.0; 7];
             for j in 0..s {
-                if tab.e[j] != 0.0 {
-                    err_vec += self.k[j] * (h * tab.e[j]);
-                }
+                ecoef[j] = h * tab.e[j];
             }
-            let err = self.error_norm(&err_vec, &self.x, &y);
+            let err = error_norm(&self.settings, &self.k, &ecoef, &tab.e, s, &self.x, &self.y);
             if err.is_finite() && err <= 1.0 {
                 self.stats.accepted += 1;
                 self.t = if last { t_end } else { self.t + h };
-                self.x = y;
+                std::mem::swap(&mut self.x, &mut self.y);
                 if tab.fsal {
-                    self.k[0] = self.k[s - 1];
+                    // k[s-1] = f(t + h, x_new) is the next step's first stage.
+                    self.k.swap(0, s - 1);
                 } else {
                     self.fsal_valid = false;
                 }

@@ -14,16 +14,41 @@
 //!   end is `mass_factor·I_part[i]`, converted to the centre by the parallel-axis theorem.
 //!
 //! # Method
-//! Each of the ten part centres has a position p(q) whose Jacobian `J = ∂p/∂q` (2×10) and
-//! velocity-product acceleration `a_b = J̇ q̇` are built recursively along the chain. Then
-//! `M = Σ m JᵀJ + I_c wᵀw` (w = ∂θ/∂q), `h = Σ m Jᵀ a_b` (the rotational part has constant w and
-//! adds no velocity terms), and the gravity gradient is `Σ m g ∂y/∂q`. The forward dynamics solve
-//! `M q̈ = Q − h − ∂V/∂q` by Cholesky. An independent sympy derivation of the same Lagrangian
-//! (tests/python/passive_exo5_sympy.py) checks M, h and ∂V/∂q to 1e-9 relative.
+//! One pass down and one pass up the kinematic tree, in closed form for the planar chain
+//! ([`PassiveExo5::evaluate`], what the integrator calls):
+//! - down (ankle to the tips): link directions e_i = (cos θ_i, sin θ_i), hinge points A_i, and the
+//!   velocity-product acceleration `J̇ q̇` of every hinge and part centre;
+//! - up (tips to the ankle): for the subtree of each hinge its mass, first moment G about A_i and
+//!   polar moment J about A_i (rotational inertias included), and the resultant and moment of
+//!   the velocity-product forces.
+//!
+//! The Jacobian columns are ∂p/∂φ_k = ẑ × (p − A_k) for every point p beyond hinge k and
+//! ∂p/∂ξ_k = e_k for every point beyond spring k, so every entry of `M = Σ m JᵀJ + I_c wᵀw`, of
+//! `h = Σ m Jᵀ (J̇ q̇)` and of the gravity gradient `Σ m g ∂y/∂q` is a dot or cross product of
+//! those subtree sums: for example M_φkφl = J_l + (A_l − A_k)·G_l when link l lies beyond hinge k,
+//! and 0 when neither lies beyond the other (the swing leg and the torso). No 2×10 Jacobian is
+//! formed. `M q̈ = Q − h − ∂V/∂q` is then solved by the tree-structured LᵀDL factorization
+//! (Featherstone, *Rigid Body Dynamics Algorithms*, §6.5), which keeps M's branch-induced
+//! zeros: no fill-in, no square roots. An independent sympy derivation of the same Lagrangian
+//! (tests/python/passive_exo5_sympy.py) checks M, h and ∂V/∂q to 1e-9 relative, and the unit tests
+//! check them against a direct Jacobian implementation (`terms_reference`) to 1e-12.
+//!
+//! # Speed (issue 7; bench/results/callgrind.md)
+//! - The five sines and cosines are computed together, branch-free (fdlibm's polynomials), so
+//!   that they vectorize; within 2 ulp of libm's (a test checks it).
+//! - The kinematics loops are unrolled per link (`unroll!`), the LᵀDL steps per dof (const
+//!   generics), so the tree's tables fold away; fixed-size arrays throughout, no allocation.
+//! - The hot path is compiled twice, for the x86-64 baseline and with AVX (three-operand
+//!   instructions), chosen at run time; FMA stays off, so both give the same bits (a test checks
+//!   it). `EXO_FMU_NO_AVX` in the environment forces the baseline.
+//! - [`Workspace`] holds everything that depends on the state alone, so that the caller can solve
+//!   again for other inputs without re-evaluating (the simulation's `RhsCache`).
 
 use std::f64::consts::PI;
 
-use nalgebra::{Cholesky, SMatrix, SVector, Vector2};
+#[cfg(test)]
+use nalgebra::Cholesky;
+use nalgebra::{SMatrix, SVector, Vector2};
 
 use crate::error::ModelError;
 
@@ -49,6 +74,18 @@ pub const THETA_OFFSET: [f64; NL] = [0.0, 0.0, PI, PI, 0.0];
 /// Parent link of each link (the link whose end is its first hinge); link 5 starts at the hip A3,
 /// the end of link 2.
 pub const PARENT: [Option<usize>; NL] = [None, Some(0), Some(1), Some(2), Some(1)];
+
+/// Ancestor links of each link, nearest first, and their number.
+const LINK_ANC: [[usize; 3]; NL] = [[0, 0, 0], [0, 0, 0], [1, 0, 0], [2, 1, 0], [1, 0, 0]];
+const LINK_DEPTH: [usize; NL] = [0, 1, 2, 3, 2];
+
+/// Repeats a block for each listed link with `$i` a constant, so that the tree's tables fold
+/// away and the per-link values can live in registers.
+macro_rules! unroll {
+    ($i:ident in [$($n:literal),*] $body:block) => {
+        $( { const $i: usize = $n; $body } )*
+    };
+}
 
 /// The physical parameters of MODEL.md §1, with its defaults.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -133,6 +170,12 @@ pub struct PassiveExo5 {
     part_mass: [f64; NL],
     /// Centroidal inertia in kg·m² of each rigid part of link i.
     part_inertia_c: [f64; NL],
+    /// l_part/2, 3 l_part/2 and 2 l_part (m): the part centres and the rigid length of a link.
+    half_l: [f64; NL],
+    three_half_l: [f64; NL],
+    twice_l: [f64; NL],
+    /// 2 I_c (kg·m²): both parts of a link turn with it.
+    twice_ic: [f64; NL],
 }
 
 impl Default for PassiveExo5 {
@@ -262,10 +305,15 @@ impl PassiveExo5 {
                 });
             }
         }
+        let l = p.l_part;
         Ok(PassiveExo5 {
             params,
             part_mass,
             part_inertia_c,
+            half_l: l.map(|l| 0.5 * l),
+            three_half_l: l.map(|l| 1.5 * l),
+            twice_l: l.map(|l| 2.0 * l),
+            twice_ic: part_inertia_c.map(|i| 2.0 * i),
         })
     }
 
@@ -343,8 +391,11 @@ impl PassiveExo5 {
         }
     }
 
-    /// M(q), h(q, q̇), ∂V/∂q and the energies. No heap allocation.
-    pub fn terms(&self, q: &Coords, qd: &Coords) -> Terms {
+    /// M(q), h(q, q̇), ∂V/∂q and the energies from the 2×10 Jacobians of the ten part centres,
+    /// built recursively along the chain: the direct (slow) implementation that the tests hold
+    /// the closed-form kernel [`PassiveExo5::evaluate`] against.
+    #[cfg(test)]
+    pub(crate) fn terms_reference(&self, q: &Coords, qd: &Coords) -> Terms {
         let p = &self.params;
         let th = Self::link_angles(q);
         let mut omega = [0.0; NL];
@@ -441,7 +492,16 @@ impl PassiveExo5 {
         gf
     }
 
-    /// Forward dynamics: q̈ = M⁻¹ (Q − h − ∂V/∂q), by Cholesky. Also returns the terms it used.
+    /// M(q), h(q, q̇), ∂V/∂q and the energies, in the public order (φ1..φ5, ξ1..ξ5), from the
+    /// closed-form kernel [`PassiveExo5::evaluate`]. No heap allocation.
+    pub fn terms(&self, q: &Coords, qd: &Coords) -> Terms {
+        let mut ws = Workspace::default();
+        self.kernel(q, qd, &mut ws);
+        ws.unfactored_terms(self, q, qd)
+    }
+
+    /// Forward dynamics: q̈ = M⁻¹ (Q − h − ∂V/∂q), by the LᵀDL factorization of M. Also returns
+    /// the terms it used.
     pub fn accelerations(
         &self,
         q: &Coords,
@@ -450,26 +510,196 @@ impl PassiveExo5 {
         force: &[f64; NL],
     ) -> Result<(Coords, Terms), ModelError> {
         Self::check_coords(q)?;
-        let t = self.terms(q, qd);
-        let rhs = self.generalized_forces(qd, tau, force) - t.h - t.grad_v;
-        let chol = Cholesky::new(t.mass).ok_or(ModelError::MassMatrixNotPositiveDefinite)?;
-        let qdd = chol.solve(&rhs);
-        if qdd.iter().any(|v| !v.is_finite()) {
-            return Err(ModelError::NonFinite {
-                what: "accelerations",
-            });
+        let mut ws = Workspace::default();
+        self.kernel(q, qd, &mut ws);
+        let terms = ws.unfactored_terms(self, q, qd);
+        ws.factor()?;
+        let qdd = ws.accelerations(self, qd, tau, force)?;
+        Ok((qdd, terms))
+    }
+
+    /// Evaluates everything that depends on the state (q, q̇) alone into `ws`: kinematics, M,
+    /// h, ∂V/∂q and M's factorization. [`Workspace::accelerations`] then gives q̈ for any
+    /// inputs at a cost of one solve. Checks the coordinates first ([`Self::check_coords`]).
+    /// No heap allocation.
+    pub fn evaluate(&self, q: &Coords, qd: &Coords, ws: &mut Workspace) -> Result<(), ModelError> {
+        // One test for the common case: every coordinate finite and every spring length
+        // positive (a NaN or an infinity anywhere makes the sum non-finite); the detailed checks
+        // only to name what is wrong, or to pass a finite state whose sum overflows.
+        let (qs, qds) = (q.as_slice(), qd.as_slice());
+        let mut sum = 0.0;
+        let mut xi_ok = true;
+        for i in 0..NQ {
+            sum += qs[i] + qds[i];
         }
-        Ok((qdd, t))
+        for i in 0..NL {
+            xi_ok &= qs[NL + i] > 0.0;
+        }
+        if !(sum.is_finite() && xi_ok) {
+            Self::check_coords(q)?;
+            if qd.iter().any(|v| !v.is_finite()) {
+                return Err(ModelError::NonFinite { what: "velocities" });
+            }
+        }
+        simd::evaluate(self, q, qd, ws)
+    }
+
+    /// The closed-form kinematics and dynamics terms of the module docs, in dof order
+    /// (φ_i at 2i, ξ_i at 2i + 1).
+    #[inline(always)]
+    #[allow(non_upper_case_globals, unused_assignments)]
+    fn kernel(&self, q: &Coords, qd: &Coords, ws: &mut Workspace) {
+        let p = &self.params;
+        let g = p.g;
+        // Absolute directions. θ3 = θ2 + π + φ3: the π is a sign flip of e, exactly.
+        let psi = [
+            q[0],
+            q[0] + q[1],
+            q[0] + q[1] + q[2],
+            q[0] + q[1] + q[2] + q[3],
+            q[0] + q[1] + q[4],
+        ];
+        let om = [
+            qd[0],
+            qd[0] + qd[1],
+            qd[0] + qd[1] + qd[2],
+            qd[0] + qd[1] + qd[2] + qd[3],
+            qd[0] + qd[1] + qd[4],
+        ];
+        const FLIP: [f64; NL] = [1.0, 1.0, -1.0, -1.0, 1.0];
+        // Down the tree: directions, hinge points, velocity-product accelerations.
+        let mut e = [[0.0; 2]; NL];
+        let mut start = [[0.0; 2]; NL];
+        let mut end = [[0.0; 2]; NL];
+        let mut acc_end = [[0.0; 2]; NL];
+        let mut acc_a = [[0.0; 2]; NL];
+        let mut acc_b = [[0.0; 2]; NL];
+        let (sin, cos) = super::trig::sin_cos(&psi);
+        unroll!(i in [0, 1, 2, 3, 4] {
+            let (sn, cs) = (sin[i], cos[i]);
+            let ei = [FLIP[i] * cs, FLIP[i] * sn];
+            let ni = [-ei[1], ei[0]];
+            let (a0, acc0) = match PARENT[i] {
+                None => ([0.0; 2], [0.0; 2]),
+                Some(par) => (end[par], acc_end[par]),
+            };
+            let xi = q[NL + i];
+            let xid = qd[NL + i];
+            let len = self.twice_l[i] + xi;
+            let w2 = om[i] * om[i];
+            let cor = 2.0 * xid * om[i];
+            let sb = self.three_half_l[i] + xi;
+            e[i] = ei;
+            start[i] = a0;
+            end[i] = [a0[0] + len * ei[0], a0[1] + len * ei[1]];
+            acc_a[i] = [
+                acc0[0] - self.half_l[i] * w2 * ei[0],
+                acc0[1] - self.half_l[i] * w2 * ei[1],
+            ];
+            acc_b[i] = [
+                acc0[0] + cor * ni[0] - sb * w2 * ei[0],
+                acc0[1] + cor * ni[1] - sb * w2 * ei[1],
+            ];
+            acc_end[i] = [
+                acc0[0] + cor * ni[0] - len * w2 * ei[0],
+                acc0[1] + cor * ni[1] - len * w2 * ei[1],
+            ];
+        });
+        // Up the tree: subtree sums of each hinge, accumulated into the parent.
+        let mut sub_mass = [0.0; NL]; // Σ m of the links beyond hinge i's children
+        let mut sub_g = [[0.0; 2]; NL]; // Σ_children (G_c + M_c L_i e_i)
+        let mut sub_j = [0.0; NL]; // Σ_children (J_c + 2 L_i e_i·G_c + M_c L_i²)
+        let mut sub_f = [[0.0; 2]; NL]; // Σ_children F_c
+        let mut sub_n = [0.0; NL]; // Σ_children (N_c + L_i e_i × F_c)
+        let mut gm = [[0.0; 2]; NL]; // G_i: first moment of the subtree about A_i
+        let mut jm = [0.0; NL]; // J_i: polar moment of the subtree about A_i, with inertias
+        let mut mu = [0.0; NL]; // mass beyond spring i
+        let mut h = [0.0; NQ];
+        let mut gv = [0.0; NQ];
+        unroll!(i in [4, 3, 2, 1, 0] {
+            let m = self.part_mass[i];
+            let ei = e[i];
+            let sa = self.half_l[i];
+            let sb = self.three_half_l[i] + q[NL + i];
+            let tot = 2.0 * m + sub_mass[i];
+            let gi = [
+                m * (sa + sb) * ei[0] + sub_g[i][0],
+                m * (sa + sb) * ei[1] + sub_g[i][1],
+            ];
+            let ji = m * (sa * sa + sb * sb) + self.twice_ic[i] + sub_j[i];
+            let (aa, ab) = (acc_a[i], acc_b[i]);
+            let fi = [
+                m * (aa[0] + ab[0]) + sub_f[i][0],
+                m * (aa[1] + ab[1]) + sub_f[i][1],
+            ];
+            // (s e) × a = s (e.x a.y − e.y a.x)
+            let ni = m
+                * (sa * (ei[0] * aa[1] - ei[1] * aa[0]) + sb * (ei[0] * ab[1] - ei[1] * ab[0]))
+                + sub_n[i];
+            gm[i] = gi;
+            jm[i] = ji;
+            mu[i] = tot - m;
+            h[2 * i] = ni;
+            h[2 * i + 1] = ei[0] * (fi[0] - m * aa[0]) + ei[1] * (fi[1] - m * aa[1]);
+            gv[2 * i] = g * gi[0];
+            gv[2 * i + 1] = g * mu[i] * ei[1];
+            if let Some(par) = PARENT[i] {
+                let len = self.twice_l[par] + q[NL + par];
+                let r = [len * e[par][0], len * e[par][1]];
+                sub_mass[par] += tot;
+                sub_g[par][0] += gi[0] + tot * r[0];
+                sub_g[par][1] += gi[1] + tot * r[1];
+                sub_j[par] += ji + 2.0 * (r[0] * gi[0] + r[1] * gi[1]) + tot * len * len;
+                sub_f[par][0] += fi[0];
+                sub_f[par][1] += fi[1];
+                sub_n[par] += ni + (r[0] * fi[1] - r[1] * fi[0]);
+            }
+        });
+        // The mass matrix, lower triangle in dof order.
+        let m = &mut ws.fac;
+        unroll!(l in [0, 1, 2, 3, 4] {
+            let el = e[l];
+            let hl = [
+                gm[l][0] - self.part_mass[l] * self.half_l[l] * el[0],
+                gm[l][1] - self.part_mass[l] * self.half_l[l] * el[1],
+            ];
+            m[2 * l][2 * l] = jm[l];
+            m[2 * l + 1][2 * l + 1] = mu[l];
+            m[2 * l + 1][2 * l] = hl[0] * el[1] - hl[1] * el[0];
+            for &k in &LINK_ANC[l][..LINK_DEPTH[l]] {
+                let d = [start[l][0] - start[k][0], start[l][1] - start[k][1]];
+                let ek = e[k];
+                m[2 * l][2 * k] = jm[l] + d[0] * gm[l][0] + d[1] * gm[l][1];
+                m[2 * l + 1][2 * k] =
+                    (hl[0] + mu[l] * d[0]) * el[1] - (hl[1] + mu[l] * d[1]) * el[0];
+                m[2 * l][2 * k + 1] = gm[l][0] * ek[1] - gm[l][1] * ek[0];
+                m[2 * l + 1][2 * k + 1] = mu[l] * (ek[0] * el[0] + ek[1] * el[1]);
+            }
+        });
+        // Springs.
+        for i in 0..NL {
+            gv[2 * i] += p.c_hinge[i] * (q[i] - p.phi_rest[i]);
+            gv[2 * i + 1] += p.k_link[i] * (q[NL + i] - p.xi_rest[i]);
+        }
+        ws.e = e;
+        ws.start = start;
+        ws.end = end;
+        ws.h = h;
+        ws.grad_v = gv;
+        ws.e_grav = g * gm[0][1];
     }
 
     /// Input power Σ τ φ̇ + F ξ̇ and damping power Σ d φ̇² + b ξ̇², both in W.
+    #[inline]
     pub fn powers(&self, qd: &Coords, tau: &[f64; NL], force: &[f64; NL]) -> (f64, f64) {
         let p = &self.params;
+        let v = qd.as_slice();
         let mut p_in = 0.0;
         let mut p_diss = 0.0;
         for i in 0..NL {
-            p_in += tau[i] * qd[i] + force[i] * qd[NL + i];
-            p_diss += p.d_hinge[i] * qd[i] * qd[i] + p.b_link[i] * qd[NL + i] * qd[NL + i];
+            let (w, u) = (v[i], v[NL + i]);
+            p_in += tau[i] * w + force[i] * u;
+            p_diss += p.d_hinge[i] * w * w + p.b_link[i] * u * u;
         }
         (p_in, p_diss)
     }
@@ -554,8 +784,330 @@ impl PassiveExo5 {
     }
 }
 
-/// Adds to `jac` the columns of a point at distance `dist` along link `link`: ∂/∂φ_k =
+/// Parent of each degree of freedom in the kinematic tree, in dof order (φ_i at 2i, ξ_i at
+/// 2i + 1): the slide ξ_i rides on hinge φ_i, hinge φ_c on the slide of its parent link. M_ab is
+/// zero unless one of a, b is an ancestor of the other.
+const DOF_PARENT: [Option<usize>; NQ] = [
+    None,
+    Some(0),
+    Some(1),
+    Some(2),
+    Some(3),
+    Some(4),
+    Some(5),
+    Some(6),
+    Some(3),
+    Some(8),
+];
+
+/// The ancestors of each dof, nearest first (the chain of [`DOF_PARENT`]), and their number.
+const DOF_ANC: [[usize; NQ - 1]; NQ] = {
+    let mut anc = [[0; NQ - 1]; NQ];
+    let mut k = 0;
+    while k < NQ {
+        let mut n = 0;
+        let mut p = DOF_PARENT[k];
+        while let Some(i) = p {
+            anc[k][n] = i;
+            n += 1;
+            p = DOF_PARENT[i];
+        }
+        k += 1;
+    }
+    anc
+};
+const DOF_DEPTH: [usize; NQ] = {
+    let mut depth = [0; NQ];
+    let mut k = 0;
+    while k < NQ {
+        let mut p = DOF_PARENT[k];
+        while let Some(i) = p {
+            depth[k] += 1;
+            p = DOF_PARENT[i];
+        }
+        k += 1;
+    }
+    depth
+};
+
+/// One step of the LTDL factorization: eliminates dof K (all its descendants done) by a
+/// symmetric rank-1 update of its ancestors' rows. K is a constant so that the loops over the
+/// ancestors unroll. False if the pivot is not positive (an infinite pivot, impossible for a
+/// finite state, would surface as non-finite accelerations).
+#[inline(always)]
+fn eliminate<const K: usize>(f: &mut [[f64; NQ]; NQ], inv_d: &mut [f64; NQ]) -> bool {
+    let anc = &DOF_ANC[K];
+    let n = DOF_DEPTH[K];
+    let d = f[K][K];
+    let inv = 1.0 / d;
+    inv_d[K] = inv;
+    let mut r = [0.0; NQ - 1];
+    for p in 0..n {
+        r[p] = f[K][anc[p]];
+    }
+    for p in 0..n {
+        let a = r[p] * inv;
+        for q in p..n {
+            f[anc[p]][anc[q]] -= a * r[q];
+        }
+        f[K][anc[p]] = a;
+    }
+    d > 0.0
+}
+
+/// y = L⁻ᵀ b, the part of dof K: its value is final, take it out of its ancestors.
+#[inline(always)]
+fn back<const K: usize>(f: &[[f64; NQ]; NQ], b: &mut [f64; NQ]) {
+    let bk = b[K];
+    for p in 0..DOF_DEPTH[K] {
+        let i = DOF_ANC[K][p];
+        b[i] -= f[K][i] * bk;
+    }
+}
+
+/// x = L⁻¹ z, the part of dof K (its ancestors done).
+#[inline(always)]
+fn forward<const K: usize>(f: &[[f64; NQ]; NQ], b: &mut [f64; NQ]) {
+    let mut s = b[K];
+    for p in 0..DOF_DEPTH[K] {
+        let i = DOF_ANC[K][p];
+        s -= f[K][i] * b[i];
+    }
+    b[K] = s;
+}
+
+/// Everything one evaluation of PassiveExo5 computes from the state (q, q̇) alone: kinematics,
+/// M (lower triangle, dof order φ_i at 2i, ξ_i at 2i + 1), its LᵀDL factorization, h and ∂V/∂q.
+/// Filled by [`PassiveExo5::evaluate`]; lives in the caller (no allocation), so that a caller that
+/// evaluates the same state again with other inputs pays only a solve.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Workspace {
+    /// Link directions e_i (unit vectors, ground frame).
+    e: [[f64; 2]; NL],
+    /// First hinge point of each link (m).
+    start: [[f64; 2]; NL],
+    /// Last hinge point of each link (m).
+    end: [[f64; 2]; NL],
+    /// The mass matrix (lower triangle) as the kernel writes it, then in place its factorization
+    /// M = Lᵀ D L: L strictly below the diagonal, D on it.
+    fac: [[f64; NQ]; NQ],
+    /// 1 / D.
+    inv_d: [f64; NQ],
+    /// h(q, q̇) (N·m, N).
+    h: [f64; NQ],
+    /// ∂V/∂q (N·m, N).
+    grad_v: [f64; NQ],
+    /// Gravitational potential energy Σ m g y (J).
+    e_grav: f64,
+}
+
+impl Default for Workspace {
+    fn default() -> Self {
+        Workspace {
+            e: [[0.0; 2]; NL],
+            start: [[0.0; 2]; NL],
+            end: [[0.0; 2]; NL],
+            fac: [[0.0; NQ]; NQ],
+            inv_d: [0.0; NQ],
+            h: [0.0; NQ],
+            grad_v: [0.0; NQ],
+            e_grav: 0.0,
+        }
+    }
+}
+
+/// Public coordinate index (φ1..φ5, ξ1..ξ5) → dof index of the kernel.
+#[inline]
+const fn dof(k: usize) -> usize {
+    if k < NL {
+        2 * k
+    } else {
+        2 * (k - NL) + 1
+    }
+}
+
+impl Workspace {
+    /// M = Lᵀ D L by Featherstone's LTDL: eliminating the tips first keeps the zeros of M.
+    #[inline(always)]
+    fn factor(&mut self) -> Result<(), ModelError> {
+        let (f, inv) = (&mut self.fac, &mut self.inv_d);
+        let ok = eliminate::<9>(f, inv)
+            & eliminate::<8>(f, inv)
+            & eliminate::<7>(f, inv)
+            & eliminate::<6>(f, inv)
+            & eliminate::<5>(f, inv)
+            & eliminate::<4>(f, inv)
+            & eliminate::<3>(f, inv)
+            & eliminate::<2>(f, inv)
+            & eliminate::<1>(f, inv)
+            & eliminate::<0>(f, inv);
+        if ok {
+            Ok(())
+        } else {
+            Err(ModelError::MassMatrixNotPositiveDefinite)
+        }
+    }
+
+    /// Solves M x = b in place (dof order).
+    #[inline(always)]
+    fn solve(&self, b: &mut [f64; NQ]) {
+        let f = &self.fac;
+        back::<9>(f, b);
+        back::<8>(f, b);
+        back::<7>(f, b);
+        back::<6>(f, b);
+        back::<5>(f, b);
+        back::<4>(f, b);
+        back::<3>(f, b);
+        back::<2>(f, b);
+        back::<1>(f, b);
+        for k in 0..NQ {
+            b[k] *= self.inv_d[k];
+        }
+        forward::<1>(f, b);
+        forward::<2>(f, b);
+        forward::<3>(f, b);
+        forward::<4>(f, b);
+        forward::<5>(f, b);
+        forward::<6>(f, b);
+        forward::<7>(f, b);
+        forward::<8>(f, b);
+        forward::<9>(f, b);
+    }
+
+    /// q̈ (public order) for the state last evaluated and the inputs τ (N·m), F (N): solves
+    /// M q̈ = Q − h − ∂V/∂q with Q = (τ − d φ̇, F − b ξ̇). `qd` must be the velocities of that
+    /// state.
+    #[inline]
+    pub fn accelerations(
+        &self,
+        model: &PassiveExo5,
+        qd: &Coords,
+        tau: &[f64; NL],
+        force: &[f64; NL],
+    ) -> Result<Coords, ModelError> {
+        let qdd = simd::accelerations(self, model, qd, tau, force);
+        if !qdd.as_slice().iter().sum::<f64>().is_finite()
+            && qdd.as_slice().iter().any(|v| !v.is_finite())
+        {
+            return Err(ModelError::NonFinite {
+                what: "accelerations",
+            });
+        }
+        Ok(qdd)
+    }
+
+    #[inline(always)]
+    fn accelerations_impl(
+        &self,
+        model: &PassiveExo5,
+        qd: &Coords,
+        tau: &[f64; NL],
+        force: &[f64; NL],
+    ) -> Coords {
+        let p = &model.params;
+        let mut b = [0.0; NQ];
+        for i in 0..NL {
+            b[2 * i] = (tau[i] - p.d_hinge[i] * qd[i]) - self.h[2 * i] - self.grad_v[2 * i];
+            b[2 * i + 1] =
+                (force[i] - p.b_link[i] * qd[NL + i]) - self.h[2 * i + 1] - self.grad_v[2 * i + 1];
+        }
+        self.solve(&mut b);
+        let mut qdd = Coords::zeros();
+        for i in 0..NL {
+            qdd[i] = b[2 * i];
+            qdd[NL + i] = b[2 * i + 1];
+        }
+        qdd
+    }
+
+    /// Kinetic energy ½ q̇ᵀ M q̇ = ½ (L q̇)ᵀ D (L q̇) (J) of the state last evaluated.
+    pub fn kinetic_energy(&self, qd: &Coords) -> f64 {
+        let mut v = [0.0; NQ];
+        for k in 0..NQ {
+            v[dof(k)] = qd[k];
+        }
+        let f = &self.fac;
+        let mut s = 0.0;
+        for k in 0..NQ {
+            let mut w = v[k];
+            for p in 0..DOF_DEPTH[k] {
+                let i = DOF_ANC[k][p];
+                w += f[k][i] * v[i];
+            }
+            s += f[k][k] * w * w;
+        }
+        0.5 * s
+    }
+
+    /// Potential energy (J) of the state last evaluated, whose coordinates are `q`: gravity
+    /// (y = 0 at the ankle) plus the hinge and link springs.
+    pub fn potential_energy(&self, model: &PassiveExo5, q: &Coords) -> f64 {
+        let p = &model.params;
+        let mut e = self.e_grav;
+        for i in 0..NL {
+            let dphi = q[i] - p.phi_rest[i];
+            let dxi = q[NL + i] - p.xi_rest[i];
+            e += 0.5 * p.c_hinge[i] * dphi * dphi + 0.5 * p.k_link[i] * dxi * dxi;
+        }
+        e
+    }
+
+    /// The drawing points of the state last evaluated, whose coordinates are `q`.
+    pub fn points(&self, model: &PassiveExo5, q: &Coords) -> Points {
+        let v = |p: [f64; 2]| Vector2::new(p[0], p[1]);
+        let mut b = [Vector2::zeros(); NL];
+        let mut c = [Vector2::zeros(); NL];
+        for i in 0..NL {
+            let e = v(self.e[i]);
+            b[i] = v(self.start[i]) + e * model.params.l_part[i];
+            c[i] = b[i] + e * q[NL + i];
+        }
+        Points {
+            a: [
+                v(self.start[0]),
+                v(self.start[1]),
+                v(self.start[2]),
+                v(self.start[3]),
+                v(self.end[3]),
+                v(self.end[4]),
+            ],
+            b,
+            c,
+        }
+    }
+
+    /// M, h and ∂V/∂q in the public order (φ1..φ5, ξ1..ξ5), with the energies, from a
+    /// workspace the kernel has filled but not yet factored.
+    fn unfactored_terms(&self, model: &PassiveExo5, q: &Coords, qd: &Coords) -> Terms {
+        let mut mass = MassMatrix::zeros();
+        let mut h = Coords::zeros();
+        let mut grad_v = Coords::zeros();
+        for a in 0..NQ {
+            h[a] = self.h[dof(a)];
+            grad_v[a] = self.grad_v[dof(a)];
+            for b in 0..NQ {
+                let (x, y) = (dof(a), dof(b));
+                mass[(a, b)] = if x >= y {
+                    self.fac[x][y]
+                } else {
+                    self.fac[y][x]
+                };
+            }
+        }
+        Terms {
+            mass,
+            h,
+            grad_v,
+            e_kin: 0.5 * qd.dot(&(mass * qd)),
+            e_pot: self.potential_energy(model, q),
+        }
+    }
+}
+
+/// (Test reference.) Adds to `jac` the columns of a point at distance `dist` along link `link`: ∂/∂φ_k =
 /// THETA_OF_PHI[link][k]·dist·n and, if the point lies beyond the spring section, ∂/∂ξ_link = e.
+#[cfg(test)]
 fn add_link_columns(
     jac: &mut SMatrix<f64, 2, NQ>,
     link: usize,
@@ -573,6 +1125,122 @@ fn add_link_columns(
     if beyond_spring {
         jac[(0, NL + link)] += e.x;
         jac[(1, NL + link)] += e.y;
+    }
+}
+
+/// The hot path compiled twice: for the x86-64 baseline (SSE2) and with AVX enabled, chosen at
+/// run time. AVX's three-operand instructions save the register copies SSE2 needs; FMA stays off,
+/// so both versions perform the same IEEE operations in the same order and give bit-identical
+/// results (a test checks it).
+pub(crate) mod simd {
+    use super::{Coords, ModelError, PassiveExo5, Workspace, NL};
+
+    #[inline(always)]
+    fn evaluate_impl(
+        model: &PassiveExo5,
+        q: &Coords,
+        qd: &Coords,
+        ws: &mut Workspace,
+    ) -> Result<(), ModelError> {
+        model.kernel(q, qd, ws);
+        ws.factor()
+    }
+
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx")]
+    fn evaluate_avx(
+        model: &PassiveExo5,
+        q: &Coords,
+        qd: &Coords,
+        ws: &mut Workspace,
+    ) -> Result<(), ModelError> {
+        evaluate_impl(model, q, qd, ws)
+    }
+
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx")]
+    fn accelerations_avx(
+        ws: &Workspace,
+        model: &PassiveExo5,
+        qd: &Coords,
+        tau: &[f64; NL],
+        force: &[f64; NL],
+    ) -> Coords {
+        ws.accelerations_impl(model, qd, tau, force)
+    }
+
+    /// Whether the AVX versions run (detected once; `EXO_FMU_NO_AVX` in the environment at the
+    /// first call forces the baseline, for tests and comparisons).
+    #[cfg(target_arch = "x86_64")]
+    #[inline]
+    pub fn use_avx() -> bool {
+        use std::sync::atomic::{AtomicU8, Ordering};
+        static STATE: AtomicU8 = AtomicU8::new(0);
+        match STATE.load(Ordering::Relaxed) {
+            1 => false,
+            2 => true,
+            _ => {
+                let on = std::is_x86_feature_detected!("avx")
+                    && std::env::var_os("EXO_FMU_NO_AVX").is_none();
+                STATE.store(if on { 2 } else { 1 }, Ordering::Relaxed);
+                on
+            }
+        }
+    }
+
+    #[inline]
+    pub(super) fn evaluate(
+        model: &PassiveExo5,
+        q: &Coords,
+        qd: &Coords,
+        ws: &mut Workspace,
+    ) -> Result<(), ModelError> {
+        #[cfg(target_arch = "x86_64")]
+        if use_avx() {
+            // SAFETY: the CPU has AVX (checked by use_avx).
+            return unsafe { evaluate_avx(model, q, qd, ws) };
+        }
+        evaluate_impl(model, q, qd, ws)
+    }
+
+    #[inline]
+    pub(super) fn accelerations(
+        ws: &Workspace,
+        model: &PassiveExo5,
+        qd: &Coords,
+        tau: &[f64; NL],
+        force: &[f64; NL],
+    ) -> Coords {
+        #[cfg(target_arch = "x86_64")]
+        if use_avx() {
+            // SAFETY: the CPU has AVX (checked by use_avx).
+            return unsafe { accelerations_avx(ws, model, qd, tau, force) };
+        }
+        ws.accelerations_impl(model, qd, tau, force)
+    }
+
+    /// Both versions, for the test that they agree bit for bit.
+    #[cfg(test)]
+    pub(super) fn both(
+        model: &PassiveExo5,
+        q: &Coords,
+        qd: &Coords,
+        tau: &[f64; NL],
+        force: &[f64; NL],
+    ) -> Option<(Coords, Coords)> {
+        #[cfg(target_arch = "x86_64")]
+        if std::is_x86_feature_detected!("avx") {
+            let mut a = Workspace::default();
+            let mut b = Workspace::default();
+            evaluate_impl(model, q, qd, &mut a).ok()?;
+            // SAFETY: the CPU has AVX.
+            unsafe { evaluate_avx(model, q, qd, &mut b) }.ok()?;
+            let qa = a.accelerations_impl(model, qd, tau, force);
+            // SAFETY: as above.
+            let qb = unsafe { accelerations_avx(&b, model, qd, tau, force) };
+            return (a == b).then_some((qa, qb));
+        }
+        None
     }
 }
 
@@ -609,6 +1277,115 @@ mod tests {
         }
         q[0] += PI / 2.0;
         (q, qd)
+    }
+
+    fn perturbed(seed: u64) -> PassiveExo5 {
+        let mut s = seed.wrapping_mul(0x2545F4914F6CDD1D) | 1;
+        let mut next = || {
+            s ^= s << 13;
+            s ^= s >> 7;
+            s ^= s << 17;
+            0.7 + 0.6 * ((s >> 11) as f64 / (1u64 << 53) as f64)
+        };
+        let mut p = Params::default();
+        p.g *= next();
+        p.mass_factor *= next();
+        for i in 0..NL {
+            p.m[i] *= next();
+            p.l_part[i] *= next();
+            p.xi_rest[i] *= next();
+            p.k_link[i] *= next();
+            p.c_hinge[i] *= next();
+            p.phi_rest[i] += next() - 1.0;
+            p.b_link[i] = 100.0 * next();
+            p.d_hinge[i] = next();
+            let min = 1.05 * (p.m[i] / 2.0) * (p.l_part[i] / 2.0).powi(2);
+            p.i_part[i] = (p.i_part[i] * next()).max(min);
+        }
+        PassiveExo5::new(p).unwrap()
+    }
+
+    #[test]
+    fn closed_form_kernel_matches_the_jacobian_reference() {
+        for seed in 1..40 {
+            let m = if seed % 2 == 0 {
+                PassiveExo5::default()
+            } else {
+                perturbed(seed)
+            };
+            let (q, qd) = sample_state(seed);
+            let fast = m.terms(&q, &qd);
+            let slow = m.terms_reference(&q, &qd);
+            let rel = |a: f64, b: f64, scale: f64| (a - b).abs() / scale.max(1e-300);
+            let ms = slow.mass.abs().max();
+            assert!(
+                rel(0.0, (fast.mass - slow.mass).abs().max(), ms) < 1e-12,
+                "seed {seed}: M {} vs {}",
+                fast.mass,
+                slow.mass
+            );
+            let hs = slow.h.abs().max();
+            assert!(
+                rel(0.0, (fast.h - slow.h).abs().max(), hs) < 1e-12,
+                "seed {seed}: h"
+            );
+            let gs = slow.grad_v.abs().max();
+            assert!(
+                rel(0.0, (fast.grad_v - slow.grad_v).abs().max(), gs) < 1e-12,
+                "seed {seed}: grad V"
+            );
+            assert!(rel(fast.e_kin, slow.e_kin, slow.e_kin.abs()) < 1e-12);
+            assert!(rel(fast.e_pot, slow.e_pot, slow.e_pot.abs()) < 1e-12);
+            // The LᵀDL solve against a dense Cholesky solve of the reference terms.
+            let tau = [3.0, -1.0, 2.0, 0.5, -4.0];
+            let force = [10.0, -20.0, 5.0, 0.0, 30.0];
+            let (qdd, _) = m.accelerations(&q, &qd, &tau, &force).unwrap();
+            let rhs = m.generalized_forces(&qd, &tau, &force) - slow.h - slow.grad_v;
+            let want = Cholesky::new(slow.mass).unwrap().solve(&rhs);
+            assert!(
+                (qdd - want).abs().max() <= 1e-10 * want.abs().max(),
+                "seed {seed}: {qdd} vs {want}"
+            );
+            // The points of the kernel and of the drawing function agree.
+            let mut ws = Workspace::default();
+            m.evaluate(&q, &qd, &mut ws).unwrap();
+            let (a, b) = (ws.points(&m, &q), m.points(&q));
+            for k in 0..6 {
+                assert!((a.a[k] - b.a[k]).norm() < 1e-13);
+            }
+            for k in 0..NL {
+                assert!((a.b[k] - b.b[k]).norm() < 1e-13 && (a.c[k] - b.c[k]).norm() < 1e-13);
+            }
+        }
+    }
+
+    #[test]
+    fn baseline_and_avx_versions_agree_bit_for_bit() {
+        for seed in 1..40 {
+            let m = if seed % 2 == 0 {
+                PassiveExo5::default()
+            } else {
+                perturbed(seed)
+            };
+            let (q, qd) = sample_state(seed);
+            let tau = [3.0, -1.0, 2.0, 0.5, -4.0];
+            let force = [10.0, -20.0, 5.0, 0.0, 30.0];
+            match simd::both(&m, &q, &qd, &tau, &force) {
+                Some((a, b)) => {
+                    for k in 0..NQ {
+                        assert_eq!(a[k].to_bits(), b[k].to_bits(), "seed {seed}");
+                    }
+                }
+                None => {
+                    // Either no AVX on this CPU, or the two workspaces differed.
+                    #[cfg(target_arch = "x86_64")]
+                    assert!(
+                        !std::is_x86_feature_detected!("avx"),
+                        "seed {seed}: the AVX workspace differs from the baseline one"
+                    );
+                }
+            }
+        }
     }
 
     #[test]

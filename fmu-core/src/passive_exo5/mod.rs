@@ -11,9 +11,14 @@
 //! - Solver settings are parameters: `solver` (0 auto, 1 Dormand–Prince 5(4), 2 Bogacki–Shampine
 //!   3(2), 3 fixed-step RK4 with step `solver_max_step`), `solver_rtol`, `solver_atol`,
 //!   `solver_max_step`, `solver_max_steps` (per communication step). A tolerance given to
-//!   fmi2SetupExperiment replaces `solver_rtol`. "auto" takes Bogacki–Shampine 3(2) for
-//!   rtol ≥ 1e-7, where its three evaluations per step cost less than Dormand–Prince's six at the
-//!   same accuracy, and Dormand–Prince 5(4) for tighter tolerances.
+//!   fmi2SetupExperiment replaces `solver_rtol`. "auto" picks, while it runs, whichever of
+//!   Bogacki–Shampine 3(2) and Dormand–Prince 5(4) costs fewer right-hand-side evaluations per
+//!   simulated second ([`AutoPolicy`]): the 3(2) pair when the communication step, not the
+//!   tolerance, limits the internal steps (three evaluations per step against six), the 5(4) pair
+//!   when the tolerance forces the 3(2) pair into several steps per communication step. That
+//!   choice runs for rtol ≥ 1e-7, starting with the 3(2) pair; below, auto is the 5(4) pair
+//!   throughout (a tight tolerance asks for accuracy, and at equal tolerance the 5(4) pair is the
+//!   more accurate one).
 //! - `init_equilibrium` (off by default): when on, the link springs start in static equilibrium
 //!   for the start angles; the ξ start values are then only the first guess of the solve.
 //! - Input derivatives (fmi2SetRealInputDerivatives) extrapolate the inputs linearly over the next
@@ -22,12 +27,13 @@
 
 pub mod dynamics;
 pub mod reference;
+mod trig;
 
 use std::f64::consts::PI;
 
 use nalgebra::SVector;
 
-pub use dynamics::{Coords, Params, PassiveExo5, Points, Terms, NL, NQ};
+pub use dynamics::{Coords, Params, PassiveExo5, Points, Terms, Workspace, NL, NQ};
 
 use crate::error::{IntegratorError, ModelError};
 use crate::ode::{
@@ -123,7 +129,7 @@ pub mod vr {
 /// Solver choices of the `solver` parameter.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum SolverChoice {
-    /// Bogacki–Shampine 3(2) for rtol ≥ 1e-7, else Dormand–Prince 5(4).
+    /// Bogacki–Shampine 3(2) or Dormand–Prince 5(4), whichever is cheaper ([`AutoPolicy`]).
     Auto = 0,
     /// Dormand–Prince 5(4).
     Dopri5 = 1,
@@ -593,7 +599,6 @@ fn example() -> Example {
     }
 }
 
-
 const DOC: &str = "Single-support phase of a person in a passive exoskeleton (seed 000): the stance ankle A1 \
 is a hinge at the origin; links 1 stance shin, 2 stance thigh, 3 swing thigh, 4 swing shin, 5 torso. \
 Each link is a rigid part, a weightless compression spring of length xi, and a rigid part. phi are relative \
@@ -620,27 +625,185 @@ impl Inputs {
     }
 }
 
+/// The state-dependent part of the last right-hand-side evaluation ([`Workspace`]) and the state
+/// it belongs to.
+///
+/// The integrator's first stage of a communication step is f(t, x) at exactly the state of the
+/// last stage of the step before, but with the importer's new inputs: with this cache it costs
+/// one solve instead of a full evaluation (the outputs after a step likewise). A hit computes
+/// bit for bit what a full evaluation would, so the cache changes no result; it is keyed by the
+/// bits of (q, q̇) and must be cleared when the parameters change.
+#[derive(Debug, Clone, Default)]
+pub struct RhsCache {
+    /// Bits of (q, q̇) of `ws`, meaningful when `valid`.
+    key: [u64; 2 * NQ],
+    valid: bool,
+    ws: Workspace,
+}
+
+impl RhsCache {
+    /// Forgets the cached state (call it when the model's parameters change).
+    pub fn invalidate(&mut self) {
+        self.valid = false;
+    }
+
+    /// The workspace of the state (q, q̇) = the first 20 entries of `x`, evaluated unless it is
+    /// the cached one.
+    #[inline]
+    pub fn workspace(&mut self, model: &PassiveExo5, x: &State) -> Result<&Workspace, ModelError> {
+        let x = &x.as_slice()[..2 * NQ];
+        // Misses differ in the first few entries: the early exit keeps them cheap.
+        let hit = self.valid && self.key.iter().zip(x).all(|(k, v)| *k == v.to_bits());
+        if !hit {
+            self.valid = false;
+            let q = Coords::from_column_slice(&x[..NQ]);
+            let qd = Coords::from_column_slice(&x[NQ..]);
+            model.evaluate(&q, &qd, &mut self.ws)?;
+            for (k, v) in self.key.iter_mut().zip(x) {
+                *k = v.to_bits();
+            }
+            self.valid = true;
+        }
+        Ok(&self.ws)
+    }
+}
+
+impl PassiveExo5 {
+    /// The right-hand side of the 22 integrated states x = (φ, ξ, φ̇, ξ̇, W_in, W_diss) for hinge
+    /// torques τ (N·m) and axial forces F (N): dx = (φ̇, ξ̇, φ̈, ξ̈, P_in, P_diss). Reuses `cache`
+    /// when x's (q, q̇) is the state it holds. No heap allocation.
+    #[inline]
+    pub fn state_derivative(
+        &self,
+        cache: &mut RhsCache,
+        x: &State,
+        tau: &[f64; NL],
+        f: &[f64; NL],
+        dx: &mut State,
+    ) -> Result<(), ModelError> {
+        let qd = Coords::from_column_slice(&x.as_slice()[NQ..2 * NQ]);
+        let qdd = cache.workspace(self, x)?.accelerations(self, &qd, tau, f)?;
+        let (p_in, p_diss) = self.powers(&qd, tau, f);
+        let d = dx.as_mut_slice();
+        d[..NQ].copy_from_slice(qd.as_slice());
+        d[NQ..2 * NQ].copy_from_slice(qdd.as_slice());
+        d[2 * NQ] = p_in;
+        d[2 * NQ + 1] = p_diss;
+        Ok(())
+    }
+}
+
+/// `st.advance_to(sys, t_end)`, compiled with AVX when the CPU has it (the stage and error
+/// arithmetic on the 22 states then takes four lanes; no FMA, so the results are the same bits).
+#[inline]
+fn advance(
+    st: &mut AdaptiveStepper<NX>,
+    sys: &mut System<'_>,
+    t_end: f64,
+) -> Result<(), IntegratorError> {
+    #[cfg(target_arch = "x86_64")]
+    if dynamics::simd::use_avx() {
+        // SAFETY: the CPU has AVX (checked by use_avx).
+        return unsafe { advance_avx(st, sys, t_end) };
+    }
+    st.advance_to(sys, t_end)
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx")]
+fn advance_avx(
+    st: &mut AdaptiveStepper<NX>,
+    sys: &mut System<'_>,
+    t_end: f64,
+) -> Result<(), IntegratorError> {
+    st.advance_to(sys, t_end)
+}
+
 /// PassiveExo5 with its inputs, as an ODE system of the 22 integrated states.
 struct System<'a> {
     model: &'a PassiveExo5,
     inputs: Inputs,
+    cache: &'a mut RhsCache,
 }
 
 impl OdeSystem<NX> for System<'_> {
+    #[inline]
     fn rhs(&mut self, t: f64, x: &State, dx: &mut State) -> Result<(), ModelError> {
-        let q: Coords = x.fixed_rows::<NQ>(0).into_owned();
-        let qd: Coords = x.fixed_rows::<NQ>(NQ).into_owned();
-        if qd.iter().any(|v| !v.is_finite()) {
-            return Err(ModelError::NonFinite { what: "velocities" });
-        }
         let (tau, f) = self.inputs.at(t);
-        let (qdd, _) = self.model.accelerations(&q, &qd, &tau, &f)?;
-        let (p_in, p_diss) = self.model.powers(&qd, &tau, &f);
-        dx.fixed_rows_mut::<NQ>(0).copy_from(&qd);
-        dx.fixed_rows_mut::<NQ>(NQ).copy_from(&qdd);
-        dx[2 * NQ] = p_in;
-        dx[2 * NQ + 1] = p_diss;
-        Ok(())
+        self.model.state_derivative(self.cache, x, &tau, &f, dx)
+    }
+}
+
+/// The run-time choice of `solver = 0` (auto) between Bogacki–Shampine 3(2) and Dormand–Prince
+/// 5(4) for rtol ≥ 1e-7, made after every communication step from what the step cost.
+///
+/// The cost of a method is the right-hand-side evaluations per simulated second of its last
+/// communication step. The policy switches when the other method's last known cost is more than
+/// 10 % lower, tries the other method once two steps after a switch if its cost is still unknown,
+/// and again every [`AutoPolicy::PROBE_EVERY`] steps (the dynamics change), so a wrong choice
+/// costs at most one communication step in 64. Switching keeps the state and the FSAL stage; each
+/// method keeps its own proposed step size. Deterministic, and part of the saved FMU state, so a
+/// restored instance continues bit-identically.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct AutoPolicy {
+    /// Proposed step of the method not in use (0: unknown).
+    other_h: f64,
+    /// Last measured cost, evaluations per simulated second: [BS32, DOPRI5] (0: unknown).
+    rate: [f64; 2],
+    /// Communication steps since the last switch.
+    since_switch: u32,
+}
+
+impl AutoPolicy {
+    /// Steps between two probes of the method not in use.
+    pub const PROBE_EVERY: u32 = 64;
+
+    fn new() -> Self {
+        AutoPolicy {
+            other_h: 0.0,
+            rate: [0.0; 2],
+            since_switch: 0,
+        }
+    }
+
+    /// After a successful communication step of length `dt` that cost `evals` evaluations.
+    fn after_step(&mut self, st: &mut AdaptiveStepper<NX>, evals: u64, dt: f64) {
+        if !(dt > 0.0) {
+            return;
+        }
+        let cur = if std::ptr::eq(st.method(), &BS32) {
+            0
+        } else {
+            1
+        };
+        let other = 1 - cur;
+        self.rate[cur] = evals as f64 / dt;
+        self.since_switch += 1;
+        let cheaper = self.rate[other] > 0.0 && self.rate[other] < 0.9 * self.rate[cur];
+        let untried = self.rate[other] == 0.0 && self.since_switch >= 2;
+        if cheaper || untried || self.since_switch >= Self::PROBE_EVERY {
+            let tab = if other == 0 { &BS32 } else { &DOPRI5 };
+            self.other_h = st.switch_method(tab, self.other_h);
+            self.since_switch = 0;
+        }
+    }
+
+    fn save(&self, out: &mut Vec<f64>) {
+        out.extend([
+            1.0,
+            self.other_h,
+            self.rate[0],
+            self.rate[1],
+            self.since_switch as f64,
+        ]);
+    }
+
+    fn restore(w: &[f64]) -> Option<Self> {
+        (w[0] != 0.0).then_some(AutoPolicy {
+            other_h: w[1],
+            rate: [w[2], w[3]],
+            since_switch: w[4] as u32,
+        })
     }
 }
 
@@ -657,6 +820,10 @@ pub struct PassiveExo5Sim {
     integrator: Option<Integrator>,
     /// Inputs the cached FSAL stage was computed with.
     fsal_inputs: Option<Inputs>,
+    /// The last right-hand-side evaluation (derived from the state alone, so not saved).
+    cache: RhsCache,
+    /// The method choice of `solver = 0` (auto); None for the other solvers.
+    auto: Option<AutoPolicy>,
 }
 
 impl Default for PassiveExo5Sim {
@@ -724,8 +891,8 @@ fn inputs_from_values(values: &[f64], derivs: &[f64], t0: f64) -> Inputs {
 }
 
 /// Words in a saved state: kind, t, x, h_next, fsal flag, fsal, stats(3), settings(4),
-/// fsal-inputs flag, u0, du, t0.
-const SAVE_WORDS: usize = 1 + 1 + NX + 1 + 1 + NX + 3 + 4 + 1 + 4 * NL + 1;
+/// fsal-inputs flag, u0, du, t0, auto flag, auto policy (4).
+const SAVE_WORDS: usize = 1 + 1 + NX + 1 + 1 + NX + 3 + 4 + 1 + 4 * NL + 1 + 5;
 
 impl PassiveExo5Sim {
     /// A simulation with default parameters; call `load_parameters` and `initialize` before
@@ -735,6 +902,8 @@ impl PassiveExo5Sim {
             model: PassiveExo5::default(),
             integrator: None,
             fsal_inputs: None,
+            cache: RhsCache::default(),
+            auto: None,
         }
     }
 
@@ -743,23 +912,33 @@ impl PassiveExo5Sim {
         &self.model
     }
 
+    /// Writes the calculated outputs at the state `x` with inputs (τ, F). `last_stage`, when
+    /// given, must be f(t, x) with exactly these inputs (the FSAL stage after a step).
     fn outputs_at(
-        &self,
+        &mut self,
         values: &mut [f64],
         x: &State,
         tau: &[f64; NL],
         f: &[f64; NL],
+        last_stage: Option<&State>,
     ) -> Result<(), ModelError> {
         let q: Coords = x.fixed_rows::<NQ>(0).into_owned();
         let qd: Coords = x.fixed_rows::<NQ>(NQ).into_owned();
-        let (qdd, t) = self.model.accelerations(&q, &qd, tau, f)?;
+        // After a step this is the state of the integrator's last stage: a cache hit. The
+        // accelerations are that stage's too (same state, same inputs) when the caller has it.
+        let ws = self.cache.workspace(&self.model, x)?;
+        let qdd = match last_stage {
+            Some(dx) => dx.fixed_rows::<NQ>(NQ).into_owned(),
+            None => ws.accelerations(&self.model, &qd, tau, f)?,
+        };
         for i in 0..NQ {
             values[vr::DDPHI as usize + i] = qdd[i];
         }
-        values[vr::E_KIN as usize] = t.e_kin;
-        values[vr::E_POT as usize] = t.e_pot;
-        values[vr::E_TOTAL as usize] = t.e_kin + t.e_pot;
-        let pts = self.model.points(&q);
+        let (e_kin, e_pot) = (ws.kinetic_energy(&qd), ws.potential_energy(&self.model, &q));
+        values[vr::E_KIN as usize] = e_kin;
+        values[vr::E_POT as usize] = e_pot;
+        values[vr::E_TOTAL as usize] = e_kin + e_pot;
+        let pts = ws.points(&self.model, &q);
         for i in 0..6 {
             values[(vr::A_X as usize) + i] = pts.a[i].x;
             values[(vr::A_Y as usize) + i] = pts.a[i].y;
@@ -791,6 +970,7 @@ impl PassiveExo5Sim {
 
 impl Simulation for PassiveExo5Sim {
     fn load_parameters(&mut self, values: &[f64]) -> Result<(), ModelError> {
+        self.cache.invalidate();
         self.model = PassiveExo5::new(params_from_values(values))?;
         let code = values[vr::SOLVER as usize];
         if SolverChoice::from_code(code).is_none() || code.fract() != 0.0 {
@@ -820,7 +1000,7 @@ impl Simulation for PassiveExo5Sim {
         let x = state_from_values(values);
         let inp = inputs_from_values(values, &[], 0.0);
         let (tau, f) = inp.at(0.0);
-        self.outputs_at(values, &x, &tau, &f)
+        self.outputs_at(values, &x, &tau, &f, None)
     }
 
     fn initialize(
@@ -882,6 +1062,9 @@ impl Simulation for PassiveExo5Sim {
                 Integrator::Adaptive(AdaptiveStepper::new(tab, settings, t0, x).map_err(bad)?)
             }
         });
+        // Below rtol 1e-7 auto stays with Dormand-Prince 5(4): a tight tolerance asks for accuracy,
+        // and at equal tolerance the 5(4) pair is the more accurate one.
+        self.auto = (choice == SolverChoice::Auto && settings.rtol >= 1e-7).then(AutoPolicy::new);
         self.fsal_inputs = None;
         self.compute_outputs(values)
     }
@@ -897,6 +1080,7 @@ impl Simulation for PassiveExo5Sim {
         let mut sys = System {
             model: &self.model,
             inputs,
+            cache: &mut self.cache,
         };
         // The cached FSAL stage is f(t0, x) with the old inputs: still valid only if the input
         // function over the new step is the same one.
@@ -918,8 +1102,13 @@ impl Simulation for PassiveExo5Sim {
                 if !same_inputs {
                     st.invalidate_rhs_cache();
                 }
-                let r = st.advance_to(&mut sys, t_end);
+                let evals = st.stats().rhs_evals;
+                let r = advance(st, &mut sys, t_end);
                 write_state(values, st.x());
+                if let (Ok(()), Some(policy)) = (&r, self.auto.as_mut()) {
+                    let evals = st.stats().rhs_evals - evals;
+                    policy.after_step(st, evals, t_end - t0);
+                }
                 r
             }
             Integrator::Rk4(st) => {
@@ -934,7 +1123,12 @@ impl Simulation for PassiveExo5Sim {
         let x = state_from_values(values);
         // The outputs belong to the state in `values`: the new one, or after a failure the last
         // successful one (importers record a row at the last successful time).
-        let outputs = self.outputs_at(values, &x, &tau, &f);
+        // After a successful step the FSAL stage is f(t_now, x) with these inputs.
+        let last_stage = match (&result, &self.integrator) {
+            (Ok(()), Some(Integrator::Adaptive(st))) => st.fsal_stage().copied(),
+            _ => None,
+        };
+        let outputs = self.outputs_at(values, &x, &tau, &f, last_stage.as_ref());
         result?;
         outputs.map_err(|source| IntegratorError::Model { t: t_now, source })
     }
@@ -962,6 +1156,7 @@ impl Simulation for PassiveExo5Sim {
         let mut sys = System {
             model: &self.model,
             inputs,
+            cache: &mut self.cache,
         };
         let mut dx = State::zeros();
         sys.rhs(t, &x, &mut dx)?;
@@ -979,8 +1174,8 @@ impl Simulation for PassiveExo5Sim {
         let mut minus = [0.0; vr::COUNT as usize];
         let (tp, fp) = inputs.at(t + eps);
         let (tm, fm) = inputs.at(t - eps);
-        self.outputs_at(&mut plus, &(x + dx * eps), &tp, &fp)?;
-        self.outputs_at(&mut minus, &(x - dx * eps), &tm, &fm)?;
+        self.outputs_at(&mut plus, &(x + dx * eps), &tp, &fp, None)?;
+        self.outputs_at(&mut minus, &(x - dx * eps), &tm, &fm, None)?;
         for k in vr::DDPHI as usize..vr::COUNT as usize {
             if k == vr::W_IN as usize || k == vr::W_DISS as usize {
                 continue;
@@ -1042,10 +1237,15 @@ impl Simulation for PassiveExo5Sim {
                 out.extend([0.0; 4 * NL + 1]);
             }
         }
+        match &self.auto {
+            Some(p) => p.save(out),
+            None => out.extend([0.0; 5]),
+        }
         debug_assert_eq!(out.len() - start, SAVE_WORDS);
     }
 
     fn restore_state(&mut self, w: &[f64]) -> Result<(), ModelError> {
+        self.cache.invalidate();
         let bad = ModelError::NonFinite {
             what: "saved integrator state",
         };
@@ -1056,6 +1256,7 @@ impl Simulation for PassiveExo5Sim {
         if kind == 0.0 {
             self.integrator = None;
             self.fsal_inputs = None;
+            self.auto = None;
             return Ok(());
         }
         let t = w[1];
@@ -1113,6 +1314,7 @@ impl Simulation for PassiveExo5Sim {
         } else {
             None
         };
+        self.auto = AutoPolicy::restore(&rest[2 + 4 * NL..]);
         Ok(())
     }
 
@@ -1132,7 +1334,12 @@ impl Simulation for PassiveExo5Sim {
         match &self.integrator {
             Some(Integrator::Adaptive(st)) => {
                 let s = st.settings();
-                format!("{} with rtol {}, atol {}, max step {} s, at most {} steps per communication step", st.method().name, s.rtol, s.atol, s.max_step, s.max_steps)
+                let method = if self.auto.is_some() {
+                    format!("auto (Bogacki-Shampine 3(2) or Dormand-Prince 5(4), whichever needs fewer evaluations; starting with {})", st.method().name)
+                } else {
+                    st.method().name.to_string()
+                };
+                format!("{method} with rtol {}, atol {}, max step {} s, at most {} steps per communication step", s.rtol, s.atol, s.max_step, s.max_steps)
             }
             Some(Integrator::Rk4(st)) => format!("fixed-step RK4 with h = {} s", st.h()),
             None => "not initialized".into(),
