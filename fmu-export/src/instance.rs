@@ -37,6 +37,42 @@ impl Refusal {
 /// Result of a safe method.
 pub type FmiResult<T = ()> = Result<T, Refusal>;
 
+/// What get/set need to know of a variable, in a few bytes per value reference, so that the
+/// per-step calls skip the full variable table.
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct Slot {
+    ty: VarType,
+    class: Class,
+    /// Inclusive minimum of a Real (−∞ when there is none).
+    min: f64,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Class {
+    Parameter,
+    Input,
+    State,
+    Output,
+}
+
+impl Slot {
+    fn of(v: &fmu_core::sim::Variable) -> Slot {
+        Slot {
+            ty: v.ty,
+            class: match v.role {
+                Role::Parameter => Class::Parameter,
+                Role::Input => Class::Input,
+                Role::State { .. } => Class::State,
+                Role::Output { .. } => Class::Output,
+            },
+            min: match (v.ty, v.min) {
+                (VarType::Real, Some(m)) => m,
+                _ => f64::NEG_INFINITY,
+            },
+        }
+    }
+}
+
 /// Marker to recognise an instance pointer.
 pub const MAGIC: u64 = 0x4558_4f46_4d55_3230; // "EXOFMU20"
 
@@ -71,6 +107,10 @@ pub struct Instance {
     tolerance: Option<f64>,
     pub(crate) values: Vec<f64>,
     input_derivs: Vec<f64>,
+    /// Whether `input_derivs` may hold a non-zero value (so that a step clears it only then).
+    input_derivs_set: bool,
+    /// Base type, role class and minimum of every value reference: the get/set fast path.
+    slots: Vec<Slot>,
     scratch: Vec<f64>,
     scratch2: Vec<f64>,
     sim: Box<dyn Simulation>,
@@ -169,6 +209,8 @@ impl Instance {
             stop_time: None,
             tolerance: None,
             input_derivs: vec![0.0; n],
+            input_derivs_set: false,
+            slots: info.variables.iter().map(Slot::of).collect(),
             scratch: vec![0.0; n],
             scratch2: vec![0.0; n],
             values,
@@ -447,8 +489,13 @@ impl Instance {
     ) -> FmiResult {
         let mut needs_outputs = false;
         for &vr in vrs {
-            let v = self.variable(vr, ty, fname)?;
-            needs_outputs |= matches!(v.role, Role::Output { .. });
+            match self.slots.get(vr as usize) {
+                Some(s) if s.ty == ty => needs_outputs |= s.class == Class::Output,
+                // Unknown or of another type: the refusal with its message.
+                _ => {
+                    self.variable(vr, ty, fname)?;
+                }
+            }
         }
         if needs_outputs && self.state != MachineState::Instantiated {
             self.refresh_outputs()
@@ -463,12 +510,24 @@ impl Instance {
     /// Sets `vrs` of base type `ty` to `vals` (already as f64), applying the causality and
     /// variability rules. All-or-nothing: the values are checked before any is written.
     pub fn set_values(&mut self, vrs: &[u32], vals: &[f64], ty: VarType, fname: &str) -> FmiResult {
+        let before_init_end = matches!(
+            self.state,
+            MachineState::Instantiated | MachineState::InitializationMode
+        );
         for (&vr, &x) in vrs.iter().zip(vals) {
+            // The fast path accepts exactly what the checks below accept; anything else goes
+            // through them for its refusal message.
+            if let Some(s) = self.slots.get(vr as usize) {
+                let role_ok = match s.class {
+                    Class::Input => true,
+                    Class::Parameter | Class::State => before_init_end,
+                    Class::Output => false,
+                };
+                if s.ty == ty && role_ok && x.is_finite() && !(x < s.min) {
+                    continue;
+                }
+            }
             let v = self.variable(vr, ty, fname)?;
-            let before_init_end = matches!(
-                self.state,
-                MachineState::Instantiated | MachineState::InitializationMode
-            );
             match v.role {
                 Role::Parameter if !before_init_end => {
                     return Err(Refusal::error(format!(
@@ -564,7 +623,9 @@ impl Instance {
         let result = self
             .sim
             .do_step(&mut self.values, t_end, &self.input_derivs);
-        self.input_derivs.iter_mut().for_each(|d| *d = 0.0);
+        if std::mem::take(&mut self.input_derivs_set) {
+            self.input_derivs.iter_mut().for_each(|d| *d = 0.0);
+        }
         match result {
             Ok(()) => {
                 self.time = t_end;
@@ -615,6 +676,7 @@ impl Instance {
         }
         for (&vr, &x) in vrs.iter().zip(vals) {
             self.input_derivs[vr as usize] = x;
+            self.input_derivs_set = true;
         }
         Ok(())
     }
@@ -770,6 +832,7 @@ impl Instance {
         self.time = s.time;
         self.values.clone_from(&s.values);
         self.input_derivs.clone_from(&s.input_derivs);
+        self.input_derivs_set = true;
         self.start_time = s.start_time;
         self.stop_time = s.stop_time;
         self.tolerance = s.tolerance;
