@@ -1,0 +1,87 @@
+//! A fixed amount of work for `valgrind --tool=callgrind` (instruction counts are repeatable on a
+//! noisy machine, wall time is not). bench/callgrind.sh runs it twice with different counts and
+//! reports the difference per unit, so start-up and table reading cancel out.
+//!
+//! ```text
+//! perf_probe rhs N                 # N full right-hand-side evaluations
+//! perf_probe rhs_new_inputs N      # N evaluations at the same state with new inputs
+//! perf_probe phase N [solver rtol atol] # N runs of the 0.36 s PI phase at 1 ms steps
+//!                                      # (default auto, 1e-6, the FMU's atol)
+//! ```
+
+#[path = "../benches/support.rs"]
+mod support;
+
+use std::hint::black_box;
+
+use fmu_core::passive_exo5::{PassiveExo5, State, NL, NQ};
+use support::*;
+
+fn main() {
+    let args: Vec<String> = std::env::args().collect();
+    let mode = args.get(1).map(String::as_str).unwrap_or("phase");
+    let n: u64 = args.get(2).map_or(1, |s| s.parse().expect("N is a count"));
+    let ff = feedforward();
+    let model = PassiveExo5::default();
+    let (q, qd) = generic_state(&ff);
+    let f = [0.0; NL];
+    match mode {
+        "rhs" => {
+            let mut x = State::zeros();
+            x.fixed_rows_mut::<NQ>(0).copy_from(&q);
+            x.fixed_rows_mut::<NQ>(NQ).copy_from(&qd);
+            let mut cache = fmu_core::passive_exo5::RhsCache::default();
+            let mut dx = State::zeros();
+            let mut acc = 0.0;
+            for k in 0..n {
+                let mut tau = ff[100].tau;
+                tau[0] += (k & 7) as f64 * 1e-3;
+                cache.invalidate();
+                model
+                    .state_derivative(&mut cache, black_box(&x), &tau, &f, &mut dx)
+                    .unwrap();
+                acc += dx[NQ];
+            }
+            println!("rhs x {n}: {acc:e}");
+        }
+        "rhs_new_inputs" => {
+            let mut x = State::zeros();
+            x.fixed_rows_mut::<NQ>(0).copy_from(&q);
+            x.fixed_rows_mut::<NQ>(NQ).copy_from(&qd);
+            let mut cache = fmu_core::passive_exo5::RhsCache::default();
+            let mut dx = State::zeros();
+            let mut acc = 0.0;
+            for k in 0..n {
+                let mut tau = ff[100].tau;
+                tau[0] += (k & 7) as f64 * 1e-3;
+                model
+                    .state_derivative(&mut cache, black_box(&x), &tau, &f, &mut dx)
+                    .unwrap();
+                acc += dx[NQ];
+            }
+            println!("rhs_new_inputs x {n}: {acc:e}");
+        }
+        "phase" => {
+            let solver: f64 = args.get(3).map_or(0.0, |s| s.parse().unwrap());
+            let rtol: f64 = args.get(4).map_or(1e-6, |s| s.parse().unwrap());
+            let atol: f64 = args.get(5).map_or(0.0, |s| s.parse().unwrap());
+            let s = Setting {
+                name: "probe",
+                solver,
+                rtol,
+                atol,
+            };
+            let values0 = start_values(&ff);
+            let derivs = vec![0.0; values0.len()];
+            let mut last = ([0.0; 5], 0);
+            for _ in 0..n {
+                last = phase(&ff, s, &values0, &derivs);
+            }
+            println!(
+                "phase x {n} (solver {solver}, rtol {rtol:e}): {} RHS evaluations per phase, phi(0.36) = {:?}",
+                last.1, last.0
+            );
+        }
+        other => panic!("unknown mode {other}: rhs, rhs_new_inputs or phase"),
+    }
+}
