@@ -1,0 +1,676 @@
+#!/usr/bin/env python3
+"""The benchmark of issue 7, in one invocation, side by side on this machine:
+
+    .venv/bin/python bench/run_bench.py            # about 5 minutes; writes bench/results/
+    .venv/bin/python bench/run_bench.py --quick    # fewer repetitions and no scaling runs (a smoke test)
+
+The same work for every peer: the 0.36 s single-support phase of PassiveExo5 under the reference PI +
+feed-forward controller (tests/src/control.rs) at 1 ms communication steps, from the first reference posture
+with the link springs in static equilibrium. The peers:
+
+1. our FMU (dist/PassiveExo5.fmu, built here) stepped by the Rust master (examples/examples/bench_master.rs,
+   libloading);
+2. our FMU stepped by fmpy (bench/peers/fmpy_master.py);
+3. a does-nothing FMU stepped by fmpy (bench/nullfmu/NullFmu.c, compiled here with gcc): fmpy's own cost;
+4. the same model written in Python as a PythonFMU FMU (bench/peers/pythonfmu/PassiveExo5Py.py, built here
+   with `pythonfmu build`, not shipped), stepped by fmpy;
+5. the same chain in MuJoCo (bench/peers/mujoco_exo5.py): hinge and slide joints with springs.
+
+Accuracy first: a tight-tolerance reference (our FMU, Dormand-Prince 5(4) at rtol = atol = 1e-13), against
+which MuJoCo's and PythonFMU's trajectories are checked at fine steps before anything is timed. Then every
+peer runs a ladder of solver settings (work-precision), and each is reported at the cheapest setting whose
+maximum angle error over the 361 communication points is at most 1e-6 rad. Cost is the median wall time of
+the stepping loop of one phase (first fmi2DoStep to last; instantiation and initialization reported apart).
+
+Then the scaling runs: 1,000 parameter sets (k_link and c_hinge scaled in [0.5, 2]) in one process on
+1 and 2 threads (Rust master), and on a dask.distributed LocalCluster of 2 fmpy worker processes
+(bench/scale_dask.py; it also takes --scheduler ADDRESS). Loopback only.
+
+Outputs in bench/results/: RESULTS.md (the tables), results.json (every number), work_precision.png,
+scaling.png. No test asserts on any of these times.
+
+Peers it installs when missing (into the interpreter that runs it): bench/requirements.txt, i.e.
+`python -m pip install -r bench/requirements.txt` (pythonfmu, mujoco, dask[distributed], on top of the test
+requirements fmpy, numpy, matplotlib). It needs cargo, gcc and network access to PyPI on first use.
+"""
+
+from __future__ import annotations
+
+import argparse
+import datetime
+import json
+import math
+import os
+import platform
+import shutil
+import statistics
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+HERE = Path(__file__).resolve().parent
+REPO = HERE.parent
+PEERS = HERE / "peers"
+BUILD = HERE / "build"
+RESULTS = HERE / "results"
+TARGET_ERR = 1e-6  # rad
+T_PHASE = 0.36  # s
+
+
+def log(msg: str) -> None:
+    print(f"[bench] {msg}", flush=True)
+
+
+# ----------------------------------------------------------------------------------------------------------
+# setup and builds
+
+
+def ensure_peers() -> None:
+    missing = []
+    for mod in ("fmpy", "numpy", "matplotlib", "pythonfmu", "mujoco", "dask", "distributed"):
+        try:
+            __import__(mod)
+        except ImportError:
+            missing.append(mod)
+    if missing:
+        log(f"installing the benchmark's peers ({', '.join(missing)} missing): "
+            f"{sys.executable} -m pip install -r bench/requirements.txt")
+        subprocess.run([sys.executable, "-m", "pip", "install", "--quiet", "--disable-pip-version-check",
+                        "-r", str(HERE / "requirements.txt")], check=True)
+
+
+def run(cmd: list[str], **kw) -> subprocess.CompletedProcess:
+    return subprocess.run(cmd, check=True, text=True, **kw)
+
+
+def build_all() -> dict[str, Path]:
+    BUILD.mkdir(exist_ok=True)
+    log("building the FMU and the Rust master (cargo, release)")
+    run(["cargo", "build", "--release", "-q", "-p", "fmu-export", "-p", "exo-examples", "--example",
+         "bench_master"], cwd=REPO)
+    run(["cargo", "run", "--release", "-q", "-p", "fmu-export", "--", "build", "--out", str(BUILD / "dist")],
+        cwd=REPO, stdout=subprocess.DEVNULL)
+    target = Path(os.environ.get("CARGO_TARGET_DIR", REPO / "target"))
+    master = target / "release" / "examples" / "bench_master"
+
+    log("building the does-nothing FMU (gcc)")
+    nd = BUILD / "nullfmu"
+    shutil.rmtree(nd, ignore_errors=True)
+    (nd / "binaries" / "linux64").mkdir(parents=True)
+    run(["gcc", "-O2", "-shared", "-fPIC", "-fvisibility=hidden", "-o",
+         str(nd / "binaries" / "linux64" / "NullFmu.so"), str(HERE / "nullfmu" / "NullFmu.c")])
+    shutil.copy(HERE / "nullfmu" / "modelDescription.xml", nd / "modelDescription.xml")
+    null_fmu = BUILD / "NullFmu.fmu"
+    null_fmu.unlink(missing_ok=True)
+    shutil.make_archive(str(BUILD / "NullFmu"), "zip", nd)
+    (BUILD / "NullFmu.zip").rename(null_fmu)
+
+    log("building the PythonFMU peer (pythonfmu build)")
+    pd = BUILD / "pythonfmu"
+    shutil.rmtree(pd, ignore_errors=True)
+    pd.mkdir()
+    run([sys.executable, "-m", "pythonfmu", "build", "-f", str(PEERS / "pythonfmu" / "PassiveExo5Py.py"),
+         "-d", str(pd), "--no-external-tool"], stdout=subprocess.DEVNULL)
+    return {"master": master, "fmu": BUILD / "dist" / "PassiveExo5.fmu", "null": null_fmu,
+            "pyfmu": pd / "PassiveExo5Py.fmu"}
+
+
+# ----------------------------------------------------------------------------------------------------------
+# peers
+
+
+def read_traj(path: Path) -> list[list[float]]:
+    lines = path.read_text().splitlines()[1:]
+    return [[float(x) for x in line.split(",")[1:]] for line in lines]
+
+
+def rust_phase(paths, solver: int, rtol: float, atol: float | None = None, max_step: float | None = None,
+               reps: int = 20, stats: bool = True, t_end: float = T_PHASE):
+    traj_path = BUILD / "traj_rust.csv"
+    cmd = [str(paths["master"]), "phase", "--fmu", str(paths["fmu"]), "--solver", str(solver), "--rtol",
+           repr(rtol), "--reps", str(reps), "--traj", str(traj_path), "--t-end", repr(t_end)]
+    if atol is not None:
+        cmd += ["--atol", repr(atol)]
+    if max_step is not None:
+        cmd += ["--max-step", repr(max_step)]
+    if stats:
+        cmd.append("--stats")
+    out = run(cmd, capture_output=True).stdout.strip().splitlines()[-1]
+    return json.loads(out), read_traj(traj_path)
+
+
+def fmu_start(ff, extra: dict | None = None, with_xi: bool = True) -> dict:
+    start = {}
+    for i in range(5):
+        start[f"phi[{i + 1}]"] = ff["phi_ref"][0][i]
+        start[f"dphi[{i + 1}]"] = ff["dphi_ref"][0][i]
+        if with_xi:
+            start[f"xi[{i + 1}]"] = ff["xi_eq"][0][i]
+    start.update(extra or {})
+    return start
+
+
+def time_python(fn, reps: int):
+    """(median, min) of the stepping time over `reps` calls of fn() -> (traj, stepping s, run s), and the
+    last trajectory and run time."""
+    fn()  # warm-up
+    times, runs = [], []
+    traj = None
+    for _ in range(reps):
+        traj, t, r = fn()
+        times.append(t)
+        runs.append(r)
+    return statistics.median(times), min(times), statistics.median(runs), traj
+
+
+# ----------------------------------------------------------------------------------------------------------
+# the benchmark
+
+
+def ladder_ours():
+    """(series, solver code, rtol, atol, max_step, label) of the work-precision ladder of our FMU."""
+    out = []
+    for r in (1e-3, 1e-4, 1e-5, 1e-6, 1e-7, 1e-8):
+        out.append(("auto, default atol 1e-8", 0, r, None, None, f"rtol {r:g}"))
+    for r in (1e-3, 1e-4, 1e-5, 1e-6, 1e-7, 1e-8):
+        out.append(("Bogacki-Shampine 3(2), atol = rtol", 2, r, r, None, f"tol {r:g}"))
+    for r in (1e-4, 1e-5, 1e-6, 1e-7, 1e-8, 1e-9, 1e-10):
+        out.append(("Dormand-Prince 5(4), atol = rtol", 1, r, r, None, f"tol {r:g}"))
+    for h in (1e-3, 5e-4, 2.5e-4):
+        out.append(("RK4, fixed step", 3, 1e-6, None, h, f"h {h * 1e3:g} ms"))
+    return out
+
+
+def cheapest(rows):
+    """The setting of least cost among those within 1e-6 rad; cost ranked by the minimum over the
+    repetitions (the least disturbed by the other processes of a shared machine)."""
+    ok = [r for r in rows if r["err"] <= TARGET_ERR]
+    return min(ok, key=lambda r: r["phase_s_min"]) if ok else None
+
+
+def main(argv=None) -> None:
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--quick", action="store_true", help="fewer repetitions, no scaling runs")
+    ap.add_argument("--skip-scale", action="store_true", help="no scaling runs")
+    ap.add_argument("--scheduler", help="dask scheduler address for the scaling runs (default LocalCluster)")
+    ap.add_argument("--report-only", action="store_true",
+                    help="rewrite RESULTS.md and the figures from bench/results/results.json")
+    args = ap.parse_args(argv)
+    quick = args.quick
+    if args.report_only:
+        res = json.loads((RESULTS / "results.json").read_text())
+        plot_work_precision(res)
+        if "scale" in res:
+            plot_scaling(res)
+        write_markdown(res)
+        log(f"rewrote {RESULTS / 'RESULTS.md'}")
+        return
+
+    ensure_peers()
+    sys.path.insert(0, str(PEERS))
+    import common
+    from fmpy_master import FmpySlave
+    from mujoco_exo5 import MujocoExo5
+
+    started = datetime.datetime.now(datetime.timezone.utc)
+    load_before = os.getloadavg()
+    paths = build_all()
+    ff = common.load_feedforward()
+    res: dict = {"started": started.isoformat(timespec="seconds"), "rows": [], "checks": {}}
+
+    # --- reference and cross-checks -------------------------------------------------------------------
+    log("reference: our FMU, Dormand-Prince 5(4), rtol = atol = 1e-13")
+    ref_info, ref = rust_phase(paths, 1, 1e-13, 1e-13, 1e-3, reps=1, stats=True)
+    _, rk4_fine = rust_phase(paths, 3, 1e-6, None, 1e-4, reps=1, stats=False)
+    res["checks"]["reference_vs_rk4_0.1ms"] = common.max_angle_error(rk4_fine, ref)
+    res["checks"]["reference_stats"] = ref_info["stats"]
+
+    # The start state every peer uses: the one the FMU computes (springs in static equilibrium).
+    probe = FmpySlave(paths["fmu"])
+    xi0 = _initial_xi(probe, ff)
+    res["checks"]["xi0"] = xi0
+
+    log("MuJoCo: check that it integrates the same model (RK4, 10 us steps)")
+    mj_fine, _ = MujocoExo5("RK4", 100).run(ff, xi0)
+    res["checks"]["mujoco_rk4_10us_vs_reference"] = common.max_angle_error(mj_fine, ref)
+
+    log("PythonFMU: check against our FMU with the same integrator (RK4, 1 ms)")
+    pyfmu = FmpySlave(paths["pyfmu"])
+    start_py = fmu_start(ff, {"substeps": 1, "method": 0}, with_xi=False)
+    for i in range(5):
+        start_py[f"xi[{i + 1}]"] = xi0[i]
+    py_rk4, _, _ = pyfmu.run(ff, start_py)
+    _, ours_rk4 = rust_phase(paths, 3, 1e-6, None, 1e-3, reps=1, stats=False)
+    res["checks"]["pythonfmu_rk4_vs_our_rk4"] = common.max_angle_error(py_rk4, ours_rk4)
+    res["checks"]["pythonfmu_rk4_vs_reference"] = common.max_angle_error(py_rk4, ref)
+
+    # --- our FMU, Rust master ---------------------------------------------------------------------------
+    reps = 5 if quick else 30
+    log(f"our FMU through the Rust master: {len(ladder_ours())} settings x {reps} runs")
+    for series, solver, rtol, atol, max_step, label in ladder_ours():
+        info, traj = rust_phase(paths, solver, rtol, atol, max_step, reps=reps)
+        st = info["stats"] or {}
+        res["rows"].append(dict(peer="our FMU, Rust master", series=series, label=label, solver=solver,
+                                rtol=rtol, atol=atol, max_step=max_step, err=common.max_angle_error(traj, ref),
+                                phase_s=info["phase_s_median"], phase_s_min=info["phase_s_min"],
+                                run_s=info["run_s_median"], rhs_evals=st.get("rhs_evals"),
+                                steps=st.get("accepted")))
+    ours = [r for r in res["rows"] if r["peer"] == "our FMU, Rust master"]
+    best = cheapest(ours)
+    default = next(r for r in ours if r["solver"] == 0 and r["rtol"] == 1e-6)
+    res["ours_best"] = best
+    res["ours_default"] = default
+
+    # --- fmpy: our FMU and the null FMU -----------------------------------------------------------------
+    reps_py = 5 if quick else 20
+    log(f"fmpy: our FMU at the equal-accuracy setting and at the defaults, and the null FMU ({reps_py} runs)")
+    ours_fmpy = FmpySlave(paths["fmu"])
+    null = FmpySlave(paths["null"])
+    start_null = fmu_start(ff, with_xi=False)
+    null_runs = []
+    for tag, row in (("equal accuracy", best), ("defaults", default)):
+        extra = {"init_equilibrium": True, "solver": row["solver"]}
+        if row["atol"] is not None:
+            extra["solver_atol"] = row["atol"]
+        if row["max_step"] is not None:
+            extra["solver_max_step"] = row["max_step"]
+        start = fmu_start(ff, extra)
+        # Interleaved with the does-nothing FMU, so that both see the same load of the machine.
+        ours_fmpy.run(ff, start, tolerance=row["rtol"])
+        null.run(ff, start_null)
+        times, runs = [], []
+        traj = None
+        for _ in range(reps_py):
+            traj, t, r = ours_fmpy.run(ff, start, tolerance=row["rtol"])
+            times.append(t)
+            runs.append(r)
+            null_runs.append(null.run(ff, start_null))
+        res["rows"].append(dict(peer="our FMU, fmpy", series=f"{row['series']} ({tag})", label=row["label"],
+                                solver=row["solver"], rtol=row["rtol"], atol=row["atol"],
+                                max_step=row["max_step"], err=common.max_angle_error(traj, ref),
+                                phase_s=statistics.median(times), phase_s_min=min(times),
+                                run_s=statistics.median(runs)))
+    res["rows"].append(dict(peer="does-nothing FMU, fmpy", series="fmpy overhead", label="", err=math.nan,
+                            phase_s=statistics.median(r[1] for r in null_runs),
+                            phase_s_min=min(r[1] for r in null_runs),
+                            run_s=statistics.median(r[2] for r in null_runs)))
+
+    # --- PythonFMU ----------------------------------------------------------------------------------------
+    reps_pf = 1 if quick else 3
+    settings_pf = [(0, 1), (0, 2), (1, 1), (1, 2), (1, 4), (1, 8)]
+    log(f"PythonFMU: {len(settings_pf)} settings x {reps_pf} runs (slow: about a second per phase)")
+    for method, sub in settings_pf:
+        st = dict(start_py, method=method, substeps=sub)
+        med, mn, run_s, traj = time_python(lambda: pyfmu.run(ff, st), reps_pf)
+        name = "RK4" if method == 0 else "explicit midpoint"
+        res["rows"].append(dict(peer="PythonFMU (numpy), fmpy", series=f"{name}, fixed step",
+                                label=f"h {1 / sub:g} ms", err=common.max_angle_error(traj, ref), phase_s=med,
+                                phase_s_min=mn, run_s=run_s))
+
+    # --- MuJoCo -------------------------------------------------------------------------------------------
+    reps_mj = 3 if quick else 20
+    settings_mj = [("RK4", 1), ("RK4", 2), ("RK4", 4), ("Euler", 1), ("Euler", 10), ("Euler", 100),
+                   ("implicitfast", 1), ("implicitfast", 10), ("implicitfast", 100)]
+    log(f"MuJoCo: {len(settings_mj)} settings x {reps_mj} runs")
+    for integ, sub in settings_mj:
+        sim = MujocoExo5(integ, sub)
+        r = max(1, reps_mj // (1 if sub < 10 else sub // 5))
+
+        def once(sim=sim):
+            t_run = time.perf_counter()
+            traj, el = sim.run(ff, xi0)
+            return traj, el, time.perf_counter() - t_run
+
+        med, mn, run_s, traj = time_python(once, r)
+        steps_only = statistics.median(sim.stepping_only(xi0, ff) for _ in range(max(3, r)))
+        res["rows"].append(dict(peer="MuJoCo (Python bindings)", series=f"{integ}", label=f"h {1 / sub:g} ms",
+                                err=common.max_angle_error(traj, ref), phase_s=med, phase_s_min=mn,
+                                run_s=run_s, mj_step_only_s=steps_only))
+
+    # --- scaling ------------------------------------------------------------------------------------------
+    if not (quick or args.skip_scale):
+        res["scale"] = scaling(paths, best, args.scheduler)
+
+    res["load_before"] = load_before
+    res["load_after"] = os.getloadavg()
+    res["env"] = environment()
+    res["finished"] = datetime.datetime.now(datetime.timezone.utc).isoformat(timespec="seconds")
+    RESULTS.mkdir(exist_ok=True)
+    (RESULTS / "results.json").write_text(json.dumps(res, indent=1, default=float) + "\n")
+    plot_work_precision(res)
+    if "scale" in res:
+        plot_scaling(res)
+    write_markdown(res)
+    log(f"wrote {RESULTS / 'RESULTS.md'}")
+
+
+def _initial_xi(slave, ff) -> list[float]:
+    """The spring lengths the FMU starts from (init_equilibrium), read after initialization."""
+    from fmpy.fmi2 import FMU2Slave
+
+    fmu = FMU2Slave(guid=slave.md.guid, unzipDirectory=slave.unzipdir,
+                    modelIdentifier=slave.md.coSimulation.modelIdentifier, instanceName="xi0")
+    fmu.instantiate()
+    fmu.setupExperiment(startTime=0.0)
+    for name, value in fmu_start(ff, {}).items():
+        fmu.setReal([slave.vr[name]], [value])
+    fmu.setBoolean([slave.vr["init_equilibrium"]], [True])
+    fmu.enterInitializationMode()
+    fmu.exitInitializationMode()
+    xi = fmu.getReal([slave.vr[f"xi[{i + 1}]"] for i in range(5)])
+    fmu.terminate()
+    fmu.freeInstance()
+    return list(xi)
+
+
+def scaling(paths, best, scheduler):
+    out = {"rust": [], "dask": []}
+    atol_args = ["--atol", repr(best["atol"])] if best["atol"] is not None else []
+    ms_args = ["--max-step", repr(best["max_step"])] if best["max_step"] is not None else []
+    base = [str(paths["master"]), "sweep", "--fmu", str(paths["fmu"]), "--solver", str(best["solver"]),
+            "--rtol", repr(best["rtol"])] + atol_args + ms_args
+    log("scaling, Rust master: runs 10, 100, 1000 on 1 and 2 threads; t_end 0.09, 0.18, 0.36 s")
+    for threads in (1, 2):
+        for runs in (10, 100, 1000):
+            line = run(base + ["--runs", str(runs), "--threads", str(threads)], capture_output=True).stdout
+            out["rust"].append(json.loads(line.strip().splitlines()[-1]))
+        for t_end in (0.09, 0.18):
+            line = run(base + ["--runs", "1000", "--threads", str(threads), "--t-end", repr(t_end)],
+                       capture_output=True).stdout
+            out["rust"].append(json.loads(line.strip().splitlines()[-1]))
+    log("scaling, dask.distributed with fmpy workers (bench/scale_dask.py)")
+    import scale_dask
+
+    dargs = ["--fmu", str(paths["fmu"]), "--runs", "10,100,1000", "--t-ends", "0.09,0.18",
+             "--time-runs", "1000", "--solver", str(best["solver"]), "--rtol", repr(best["rtol"])]
+    if best["atol"] is not None:
+        dargs += ["--atol", repr(best["atol"])]
+    if scheduler:
+        dargs += ["--scheduler", scheduler]
+    out["dask"] = scale_dask.main(dargs)
+    return out
+
+
+def environment() -> dict:
+    def ver(mod):
+        try:
+            return __import__(mod).__version__
+        except Exception:
+            return "?"
+
+    cpu = "?"
+    try:
+        for line in open("/proc/cpuinfo"):
+            if line.startswith("model name"):
+                cpu = line.split(":", 1)[1].strip()
+                break
+    except OSError:
+        pass
+    rustc = subprocess.run(["rustc", "--version"], capture_output=True, text=True).stdout.strip()
+    return {"cpu": cpu, "logical_cpus": os.cpu_count(), "python": platform.python_version(), "rustc": rustc,
+            "fmpy": ver("fmpy"), "mujoco": ver("mujoco"), "pythonfmu": ver("pythonfmu"), "dask": ver("dask"),
+            "numpy": ver("numpy"), "kernel": platform.release()}
+
+
+# ----------------------------------------------------------------------------------------------------------
+# reports
+
+
+def plot_work_precision(res) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots(figsize=(12.5, 6.5))
+    series = {}
+    for r in res["rows"]:
+        if not (r["err"] == r["err"]) or r["peer"] == "our FMU, fmpy":
+            continue
+        series.setdefault((r["peer"], r["series"]), []).append(r)
+    markers = {"our FMU, Rust master": "o", "PythonFMU (numpy), fmpy": "s", "MuJoCo (Python bindings)": "^"}
+    for (peer, name), rows in series.items():
+        # In the order of the ladder (loose to tight), so each line runs from cheap to accurate.
+        x = [r["phase_s"] * 1e3 for r in rows]
+        y = [max(r["err"], 1e-16) for r in rows]
+        ax.plot(x, y, marker=markers.get(peer, "x"), label=f"{peer}: {name}")
+        last = None
+        for r, xi, yi in zip(rows, x, y):
+            # Points of a series that coincide (the comm step, not the tolerance, limits the
+            # steps) get one label.
+            if last and abs(math.log(xi / last[0])) < 0.08 and abs(math.log(yi / last[1])) < 0.3:
+                continue
+            ax.annotate(r["label"], (xi, yi), fontsize=6, xytext=(3, 3), textcoords="offset points")
+            last = (xi, yi)
+    for r in res["rows"]:
+        if r["peer"] == "our FMU, fmpy":
+            ax.plot([r["phase_s"] * 1e3], [max(r["err"], 1e-16)], "D", color="k", ms=5)
+            ax.annotate(f"our FMU via fmpy ({r['series'].split('(')[-1].rstrip(')')})",
+                        (r["phase_s"] * 1e3, max(r["err"], 1e-16)), fontsize=6, xytext=(3, -9),
+                        textcoords="offset points")
+        if r["peer"] == "does-nothing FMU, fmpy":
+            ax.axvline(r["phase_s"] * 1e3, color="0.6", ls=":", lw=1)
+            ax.annotate("fmpy stepping a does-nothing FMU", (r["phase_s"] * 1e3, 3e-11), rotation=90,
+                        fontsize=7, color="0.4", xytext=(-9, 0), textcoords="offset points")
+    ax.axhline(TARGET_ERR, color="r", ls="--", lw=1)
+    ax.annotate("1e-6 rad", (ax.get_xlim()[0], TARGET_ERR), color="r", fontsize=8, xytext=(2, 2),
+                textcoords="offset points")
+    ax.set_xscale("log")
+    ax.set_yscale("log")
+    ax.set_xlabel("wall time of the 0.36 s phase (ms, median; 360 communication steps of 1 ms)")
+    ax.set_ylabel("max angle error against the reference (rad)")
+    ax.set_title("Work-precision: PassiveExo5 under the PI + feed-forward controller")
+    ax.grid(True, which="both", alpha=0.3)
+    ax.legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.01, 1.0))
+    fig.tight_layout()
+    fig.savefig(RESULTS / "work_precision.png", dpi=130)
+    plt.close(fig)
+
+
+def plot_scaling(res) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    sc = res["scale"]
+    fig, (a1, a2) = plt.subplots(1, 2, figsize=(11, 4.5))
+    for label, rows in (("Rust master, 1 thread", [r for r in sc["rust"] if r["threads"] == 1]),
+                        ("Rust master, 2 threads", [r for r in sc["rust"] if r["threads"] == 2]),
+                        ("dask + fmpy, 2 workers", sc["dask"])):
+        by_runs = sorted((r for r in rows if abs(r["t_end"] - 0.36) < 1e-9), key=lambda r: r["runs"])
+        a1.plot([r["runs"] for r in by_runs], [r["wall_s"] for r in by_runs], "o-", label=label)
+        n = max((r["runs"] for r in rows if abs(r["t_end"] - 0.36) > 1e-9), default=None)
+        by_t = sorted((r for r in rows if r["runs"] == n), key=lambda r: r["t_end"])
+        a2.plot([r["t_end"] for r in by_t], [r["wall_s"] for r in by_t], "o-", label=f"{label}, {n} runs")
+    a1.set_xscale("log")
+    a1.set_yscale("log")
+    a1.set_xlabel("independent runs (0.36 s each)")
+    a1.set_ylabel("wall time (s)")
+    a1.set_title("cost against the number of runs")
+    a2.set_xlabel("simulated time per run (s)")
+    a2.set_ylabel("wall time (s)")
+    a2.set_title("cost against simulated time")
+    a2.set_ylim(bottom=0)
+    for a in (a1, a2):
+        a.grid(True, which="both", alpha=0.3)
+        a.legend(fontsize=7)
+    fig.tight_layout()
+    fig.savefig(RESULTS / "scaling.png", dpi=130)
+    plt.close(fig)
+
+
+def _scale_groups(sc):
+    return (("Rust master, 1 thread", [r for r in sc["rust"] if r["threads"] == 1]),
+            ("Rust master, 2 threads", [r for r in sc["rust"] if r["threads"] == 2]),
+            ("dask + fmpy, 2 workers", sc["dask"]))
+
+
+def _fit(rows):
+    """(fixed s per run, s per simulated second per run) from the 1,000-run rows."""
+    pts = [(r["t_end"], r["wall_s"] / r["runs"]) for r in rows if r["runs"] == 1000]
+    n = len(pts)
+    mx = sum(t for t, _ in pts) / n
+    my = sum(w for _, w in pts) / n
+    sxx = sum((t - mx) ** 2 for t, _ in pts)
+    slope = sum((t - mx) * (w - my) for t, w in pts) / sxx if sxx > 0 else 0.0
+    return my - slope * mx, slope
+
+
+def _speedup(sc) -> float:
+    one = next(r for r in sc["rust"] if r["threads"] == 1 and r["runs"] == 1000 and abs(r["t_end"] - 0.36) < 1e-9)
+    two = next(r for r in sc["rust"] if r["threads"] == 2 and r["runs"] == 1000 and abs(r["t_end"] - 0.36) < 1e-9)
+    return one["wall_s"] / two["wall_s"]
+
+
+def rtf(phase_s: float) -> str:
+    x = T_PHASE / phase_s
+    return f"{x:.0f}×" if x >= 10 else f"{x:.2g}×"
+
+
+def fmt_t(s: float) -> str:
+    if s < 1e-3:
+        return f"{s * 1e6:.0f} µs"
+    if s < 1:
+        return f"{s * 1e3:.3g} ms"
+    return f"{s:.3g} s"
+
+
+def write_markdown(res) -> None:
+    rows = res["rows"]
+    best = res["ours_best"]
+    ref_t = best["phase_s"]
+    env = res["env"]
+
+    def pick(peer):
+        return cheapest([r for r in rows if r["peer"] == peer])
+
+    L = []
+    L.append("# Benchmark: PassiveExo5 against its peers\n")
+    L.append(f"Measured by `.venv/bin/python bench/run_bench.py` on {res['started']} (UTC): {env['cpu']}, "
+             f"{env['logical_cpus']} logical CPUs, Linux {env['kernel']}; {env['rustc']}, Python {env['python']}, "
+             f"fmpy {env['fmpy']}, MuJoCo {env['mujoco']}, PythonFMU {env['pythonfmu']}, dask {env['dask']}, "
+             f"numpy {env['numpy']}. Load average before/after: "
+             f"{' '.join(f'{x:.2f}' for x in res['load_before'])} / "
+             f"{' '.join(f'{x:.2f}' for x in res['load_after'])} (a shared machine: the wall times carry that "
+             f"noise; the instruction counts in [callgrind.md](callgrind.md) do not).\n")
+    L.append("The work: the 0.36 s single-support phase under the reference PI + feed-forward controller at 1 ms "
+             "communication steps (360 × get φ, φ̇ → controller → set τ → step). Cost: median wall time of the "
+             "stepping loop of one phase; real-time factor = 0.36 s / cost. Accuracy: the largest angle error "
+             "over the 361 communication points against a reference run of our FMU with Dormand–Prince 5(4) at "
+             "rtol = atol = 1e-13.\n")
+    c = res["checks"]
+    L.append("## Same model, checked first\n")
+    L.append(f"- MuJoCo chain (RK4, 10 µs steps) against the reference: max angle difference "
+             f"{c['mujoco_rk4_10us_vs_reference']:.1e} rad.")
+    L.append(f"- PythonFMU model with RK4 at 1 ms against our FMU with RK4 at 1 ms (the same algorithm): "
+             f"{c['pythonfmu_rk4_vs_our_rk4']:.1e} rad.")
+    L.append(f"- The reference against our FMU with RK4 at 0.1 ms: {c['reference_vs_rk4_0.1ms']:.1e} rad.\n")
+
+    L.append("## At equal accuracy (max angle error ≤ 1e-6 rad)\n")
+    L.append("Each peer at the cheapest setting of its ladder that reaches 1e-6 rad (all settings below; "
+             "cheapest by the minimum over the repetitions).\n")
+    L.append("| peer | setting | max angle error (rad) | wall per phase (median / min) | real-time factor | "
+             "× our FMU (Rust master) |")
+    L.append("|---|---|---|---|---|---|")
+
+    def line(r, name=None, setting=None):
+        err = "—" if r["err"] != r["err"] else f"{r['err']:.1e}"
+        L.append(f"| {name or r['peer']} | {setting or (r['series'] + ', ' + r['label']).strip(', ')} | {err} | "
+                 f"{fmt_t(r['phase_s'])} / {fmt_t(r['phase_s_min'])} | {rtf(r['phase_s'])} | "
+                 f"{r['phase_s'] / ref_t:.2f} |")
+
+    line(best)
+    for r in rows:
+        if r["peer"] == "our FMU, fmpy" and "equal accuracy" in r["series"]:
+            line(r, setting=f"{best['series']}, {best['label']}")
+    null = next(r for r in rows if r["peer"] == "does-nothing FMU, fmpy")
+    line(null, setting="(does nothing: fmpy's own cost)")
+    for peer in ("PythonFMU (numpy), fmpy", "MuJoCo (Python bindings)"):
+        r = pick(peer)
+        if r:
+            line(r)
+    fm = next(r for r in rows if r["peer"] == "our FMU, fmpy" and "equal accuracy" in r["series"])
+    mj = pick("MuJoCo (Python bindings)")
+    pf = pick("PythonFMU (numpy), fmpy")
+    L.append("")
+    L.append(f"- Through fmpy our FMU costs {fm['phase_s'] / null['phase_s']:.2f}× fmpy stepping the "
+             f"does-nothing FMU (target ≤ 1.5×; runs interleaved, medians; minima "
+             f"{fm['phase_s_min'] / null['phase_s_min']:.2f}×): fmpy's own cost, about "
+             f"{null['phase_s'] / 360 * 1e6:.0f} µs per communication step, dominates.")
+    if mj:
+        L.append(f"- MuJoCo costs {mj['phase_s'] / ref_t:.1f}× our FMU through the Rust master (target ≥ 10×); "
+                 f"its 360 × {mj['label'].split()[1]} ms of `mj_step` alone (inputs held, no Python controller) "
+                 f"take {fmt_t(mj['mj_step_only_s'])}, {mj['mj_step_only_s'] / ref_t:.1f}× our whole "
+                 f"co-simulation; the rest is the Python loop around it.")
+    if pf:
+        L.append(f"- PythonFMU costs {pf['phase_s'] / ref_t:.0f}× our FMU through the Rust master (target ≥ 100×), "
+                 f"{pf['phase_s'] / fm['phase_s']:.0f}× our FMU through fmpy (the same importer).")
+    d = res["ours_default"]
+    L.append(f"- At the FMU's defaults (solver auto, rtol 1e-6, atol 1e-8) the Rust master runs the phase in "
+             f"{fmt_t(d['phase_s'])} ({T_PHASE / d['phase_s']:.0f}× real time, {d['rhs_evals']} right-hand-side "
+             f"evaluations, error {d['err']:.1e} rad): the default atol 1e-8 asks for far more accuracy than "
+             f"1e-6 rad, and auto answers with Dormand–Prince 5(4), one step of six evaluations per "
+             f"communication step.")
+    r6 = next((r for r in rows if r["peer"] == "our FMU, Rust master" and r["solver"] == 2
+               and r["rtol"] == 1e-6), None)
+    if r6:
+        L.append(f"- At rtol 1e-6 with atol 1e-6 (Bogacki–Shampine 3(2), what auto runs there): "
+                 f"{fmt_t(r6['phase_s'])}, {T_PHASE / r6['phase_s']:.0f}× real time, error {r6['err']:.1e} rad "
+                 f"(target of issue 7: ≥ 1000× at rtol 1e-6).")
+    L.append(f"- Our FMU at the equal-accuracy setting: {best['rhs_evals']} right-hand-side evaluations in "
+             f"{best['steps']} steps for 360 communication steps, i.e. one Bogacki–Shampine step per "
+             f"communication step: three full evaluations and the first stage, which reuses the cached "
+             f"factorization of the state (only the inputs changed).\n")
+
+    L.append("![work-precision](work_precision.png)\n")
+    L.append("## Every setting (work–precision)\n")
+    L.append("| peer | series | setting | max angle error (rad) | wall per phase (median) | real-time factor | "
+             "RHS evaluations | whole run (instantiate … free) |")
+    L.append("|---|---|---|---|---|---|---|---|")
+    for r in rows:
+        err = "—" if r["err"] != r["err"] else f"{r['err']:.1e}"
+        ev = r.get("rhs_evals") or ""
+        L.append(f"| {r['peer']} | {r['series']} | {r['label']} | {err} | {fmt_t(r['phase_s'])} | "
+                 f"{rtf(r['phase_s'])} | {ev} | {fmt_t(r['run_s'])} |")
+    L.append("")
+    if "scale" in res:
+        sc = res["scale"]
+        L.append("## Many runs: throughput\n")
+        L.append(f"Independent runs of the phase, each with its own parameter set (k_link and c_hinge scaled by "
+                 f"factors in [0.5, 2]) and a fresh instance, at the equal-accuracy setting. Rust: "
+                 f"`bench_master sweep` (threads in one process); dask: `bench/scale_dask.py` (a LocalCluster "
+                 f"of 2 worker processes on 127.0.0.1 with fmpy, batches of runs per task).\n")
+        L.append("| backend | runs | simulated time per run | wall | runs/s | simulated s per wall s | failures |")
+        L.append("|---|---|---|---|---|---|---|")
+        for r in sc["rust"]:
+            L.append(f"| Rust master, {r['threads']} thread{'s' if r['threads'] > 1 else ''} | {r['runs']} | "
+                     f"{r['t_end']:g} s | {fmt_t(r['wall_s'])} | {r['runs_per_s']:.0f} | "
+                     f"{r['runs'] * r['t_end'] / r['wall_s']:.0f} | {r['failures']} |")
+        for r in sc["dask"]:
+            L.append(f"| dask + fmpy, {r['workers']} workers | {r['runs']} | {r['t_end']:g} s | "
+                     f"{fmt_t(r['wall_s'])} | {r['runs_per_s']:.0f} | "
+                     f"{r['runs'] * r['t_end'] / r['wall_s']:.0f} | {r['failures']} |")
+        L.append("")
+        L.append("How the cost grows: a least-squares fit of wall = runs × (fixed + per_second × simulated time) "
+                 "over the 1,000-run rows (simulated time 0.09, 0.18, 0.36 s). `fixed` is what a run costs "
+                 "besides integrating (instantiation, initialization, for dask the task and transfer "
+                 "overhead), `per_second` what one simulated second costs. Both backends scale linearly in "
+                 "the number of runs (the left figure: slope 1 in log-log), and 2 threads give "
+                 f"{_speedup(sc):.2f}× one thread.\n")
+        L.append("| backend | fixed wall per run | wall per simulated second of a run | wall for 1,000 runs of 0.36 s |")
+        L.append("|---|---|---|---|")
+        for label, rows in _scale_groups(sc):
+            fixed, per_s = _fit(rows)
+            r36 = next((r for r in rows if abs(r["t_end"] - 0.36) < 1e-9 and r["runs"] == 1000), None)
+            L.append(f"| {label} | {fmt_t(fixed)} | {fmt_t(per_s)} | {fmt_t(r36['wall_s']) if r36 else ''} |")
+        L.append("\n![scaling](scaling.png)\n")
+    L.append("Reproduce: `.venv/bin/python bench/run_bench.py` (installs its peers from bench/requirements.txt "
+             "on first use). The criterion benchmarks of fmu-core alone: `cargo bench -p fmu-core --bench "
+             "passive_exo5` → [criterion_fmu_core.md](criterion_fmu_core.md).")
+    (RESULTS / "RESULTS.md").write_text("\n".join(L) + "\n")
+
+
+if __name__ == "__main__":
+    main()
