@@ -747,6 +747,124 @@ impl<const N: usize> Stepper<N> for Rk4Stepper<N> {
     }
 }
 
+/// Either kind of stepper, as the models hold them, with its complete state as f64 words for
+/// saved FMU states.
+#[derive(Debug, Clone)]
+pub enum Integrator<const N: usize> {
+    /// An adaptive embedded pair.
+    Adaptive(AdaptiveStepper<N>),
+    /// Fixed-step RK4.
+    Rk4(Rk4Stepper<N>),
+}
+
+impl<const N: usize> Integrator<N> {
+    /// Number of words [`Integrator::save_words`] writes: kind, t, x, h, FSAL flag, FSAL stage,
+    /// statistics (3), settings (4).
+    pub const WORDS: usize = 2 * N + 11;
+
+    /// Current time in s.
+    pub fn t(&self) -> f64 {
+        match self {
+            Integrator::Adaptive(st) => st.t(),
+            Integrator::Rk4(st) => st.t(),
+        }
+    }
+
+    /// Step statistics.
+    pub fn stats(&self) -> Stats {
+        match self {
+            Integrator::Adaptive(st) => *st.stats(),
+            Integrator::Rk4(st) => *st.stats(),
+        }
+    }
+
+    /// Appends the complete state ([`Integrator::WORDS`] words; kind 1 Dormand–Prince 5(4),
+    /// 2 Bogacki–Shampine 3(2), 3 RK4).
+    pub fn save_words(&self, out: &mut Vec<f64>) {
+        match self {
+            Integrator::Adaptive(st) => {
+                let s = st.save();
+                out.push(if std::ptr::eq(st.method(), &DOPRI5) {
+                    1.0
+                } else {
+                    2.0
+                });
+                out.push(s.t);
+                out.extend(s.x.iter());
+                out.push(s.h_next);
+                out.push(if s.fsal.is_some() { 1.0 } else { 0.0 });
+                out.extend(s.fsal.unwrap_or_else(SVector::zeros).iter());
+                out.extend([
+                    s.stats.accepted as f64,
+                    s.stats.rejected as f64,
+                    s.stats.rhs_evals as f64,
+                ]);
+                let c = st.settings();
+                out.extend([c.rtol, c.atol, c.max_step, c.max_steps as f64]);
+            }
+            Integrator::Rk4(st) => {
+                out.push(3.0);
+                out.push(st.t());
+                out.extend(st.x().iter());
+                out.push(st.h());
+                out.push(0.0);
+                out.extend(SVector::<f64, N>::zeros().iter());
+                let s = st.stats();
+                out.extend([s.accepted as f64, s.rejected as f64, s.rhs_evals as f64]);
+                out.extend([0.0, 0.0, st.h(), 1.0]);
+            }
+        }
+    }
+
+    /// Rebuilds a stepper from words written by [`Integrator::save_words`]; `None` for words of
+    /// the wrong length, an unknown kind, non-integer or negative counters, or invalid settings.
+    pub fn restore_words(w: &[f64]) -> Option<Self> {
+        if w.len() != Self::WORDS || w.iter().any(|v| !v.is_finite()) {
+            return None;
+        }
+        let kind = w[0];
+        let t = w[1];
+        let x = SVector::<f64, N>::from_column_slice(&w[2..2 + N]);
+        let h = w[2 + N];
+        let has_fsal = w[3 + N] != 0.0;
+        let fsal = SVector::<f64, N>::from_column_slice(&w[4 + N..4 + 2 * N]);
+        let st = &w[4 + 2 * N..7 + 2 * N];
+        if st.iter().any(|v| *v < 0.0 || v.fract() != 0.0) {
+            return None;
+        }
+        let stats = Stats {
+            accepted: st[0] as u64,
+            rejected: st[1] as u64,
+            rhs_evals: st[2] as u64,
+        };
+        let c = &w[7 + 2 * N..11 + 2 * N];
+        let settings = AdaptiveSettings {
+            rtol: c[0],
+            atol: c[1],
+            max_step: c[2],
+            max_steps: c[3] as u64,
+        };
+        if kind == 1.0 || kind == 2.0 {
+            let tab = if kind == 1.0 { &DOPRI5 } else { &BS32 };
+            let mut a = AdaptiveStepper::new(tab, settings, t, x).ok()?;
+            a.restore(&AdaptiveSnapshot {
+                t,
+                x,
+                h_next: h,
+                fsal: has_fsal.then_some(fsal),
+                stats,
+            });
+            Some(Integrator::Adaptive(a))
+        } else if kind == 3.0 {
+            let mut r = Rk4Stepper::new(h, t, x).ok()?;
+            *r.stats_mut() = stats;
+            Some(Integrator::Rk4(r))
+        } else {
+            None
+        }
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -1035,6 +1153,50 @@ mod tests {
         assert_eq!(a.x(), b.x());
         assert_eq!(a.stats(), b.stats());
         assert_eq!(a.h_next(), b.h_next());
+    }
+
+    #[test]
+    fn integrator_words_round_trip_and_refuse_garbage() {
+        let settings = AdaptiveSettings {
+            rtol: 1e-7,
+            atol: 1e-9,
+            max_step: 1.0,
+            ..Default::default()
+        };
+        let mut sys = Oscillator { w: 3.0 };
+        for mut i in [
+            Integrator::Adaptive(
+                AdaptiveStepper::new(&BS32, settings, 0.0, SVector::<f64, 2>::new(1.0, 0.0))
+                    .unwrap(),
+            ),
+            Integrator::Rk4(Rk4Stepper::new(1e-3, 0.0, SVector::<f64, 2>::new(1.0, 0.0)).unwrap()),
+        ] {
+            let advance = |i: &mut Integrator<2>, sys: &mut Oscillator, t: f64| match i {
+                Integrator::Adaptive(st) => st.advance_to(sys, t).unwrap(),
+                Integrator::Rk4(st) => st.advance_to(sys, t).unwrap(),
+            };
+            advance(&mut i, &mut sys, 0.3);
+            let mut w = Vec::new();
+            i.save_words(&mut w);
+            assert_eq!(w.len(), Integrator::<2>::WORDS);
+            let mut j = Integrator::<2>::restore_words(&w).unwrap();
+            advance(&mut i, &mut sys, 0.9);
+            advance(&mut j, &mut sys, 0.9);
+            let (a, b) = match (&i, &j) {
+                (Integrator::Adaptive(a), Integrator::Adaptive(b)) => (*a.x(), *b.x()),
+                (Integrator::Rk4(a), Integrator::Rk4(b)) => (*a.x(), *b.x()),
+                _ => panic!("kind changed"),
+            };
+            assert_eq!(a, b);
+            assert_eq!(i.stats(), j.stats());
+            let mut bad = w.clone();
+            bad[0] = 7.0;
+            assert!(Integrator::<2>::restore_words(&bad).is_none());
+            assert!(Integrator::<2>::restore_words(&w[1..]).is_none());
+            let mut bad = w.clone();
+            bad[2 * 2 + 4] = 0.5;
+            assert!(Integrator::<2>::restore_words(&bad).is_none());
+        }
     }
 
     #[test]

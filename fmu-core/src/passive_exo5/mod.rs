@@ -37,7 +37,8 @@ pub use dynamics::{Coords, Params, PassiveExo5, Points, Terms, Workspace, NL, NQ
 
 use crate::error::{IntegratorError, ModelError};
 use crate::ode::{
-    AdaptiveSettings, AdaptiveStepper, OdeSystem, Rk4Stepper, Stats, Stepper, BS32, DOPRI5,
+    AdaptiveSettings, AdaptiveStepper, Integrator, OdeSystem, Rk4Stepper, Stats, Stepper, BS32,
+    DOPRI5,
 };
 use crate::sim::{Example, Experiment, ModelInfo, Role, Simulation, VarType, Variable};
 
@@ -807,17 +808,11 @@ impl AutoPolicy {
     }
 }
 
-#[derive(Debug, Clone)]
-enum Integrator {
-    Adaptive(AdaptiveStepper<NX>),
-    Rk4(Rk4Stepper<NX>),
-}
-
 /// A PassiveExo5 simulation behind the neutral [`Simulation`] interface.
 #[derive(Debug, Clone)]
 pub struct PassiveExo5Sim {
     model: PassiveExo5,
-    integrator: Option<Integrator>,
+    integrator: Option<Integrator<NX>>,
     /// Inputs the cached FSAL stage was computed with.
     fsal_inputs: Option<Inputs>,
     /// The last right-hand-side evaluation (derived from the state alone, so not saved).
@@ -1134,11 +1129,7 @@ impl Simulation for PassiveExo5Sim {
     }
 
     fn time(&self) -> f64 {
-        match &self.integrator {
-            Some(Integrator::Adaptive(st)) => st.t(),
-            Some(Integrator::Rk4(st)) => st.t(),
-            None => 0.0,
-        }
+        self.integrator.as_ref().map_or(0.0, Integrator::t)
     }
 
     fn output_derivatives(
@@ -1193,37 +1184,7 @@ impl Simulation for PassiveExo5Sim {
                 out.resize(start + SAVE_WORDS, 0.0);
                 return;
             }
-            Some(Integrator::Adaptive(st)) => {
-                let s = st.save();
-                out.push(if std::ptr::eq(st.method(), &DOPRI5) {
-                    1.0
-                } else {
-                    2.0
-                });
-                out.push(s.t);
-                out.extend(s.x.iter());
-                out.push(s.h_next);
-                out.push(if s.fsal.is_some() { 1.0 } else { 0.0 });
-                out.extend(s.fsal.unwrap_or_else(State::zeros).iter());
-                out.extend([
-                    s.stats.accepted as f64,
-                    s.stats.rejected as f64,
-                    s.stats.rhs_evals as f64,
-                ]);
-                let c = st.settings();
-                out.extend([c.rtol, c.atol, c.max_step, c.max_steps as f64]);
-            }
-            Some(Integrator::Rk4(st)) => {
-                out.push(3.0);
-                out.push(st.t());
-                out.extend(st.x().iter());
-                out.push(st.h());
-                out.push(0.0);
-                out.extend(State::zeros().iter());
-                let s = st.stats();
-                out.extend([s.accepted as f64, s.rejected as f64, s.rhs_evals as f64]);
-                out.extend([0.0, 0.0, st.h(), 1.0]);
-            }
+            Some(i) => i.save_words(out),
         }
         match &self.fsal_inputs {
             Some(inp) => {
@@ -1259,48 +1220,9 @@ impl Simulation for PassiveExo5Sim {
             self.auto = None;
             return Ok(());
         }
-        let t = w[1];
-        let x = State::from_column_slice(&w[2..2 + NX]);
-        let h = w[2 + NX];
-        let has_fsal = w[3 + NX] != 0.0;
-        let fsal = State::from_column_slice(&w[4 + NX..4 + 2 * NX]);
-        let st = &w[4 + 2 * NX..7 + 2 * NX];
-        if st.iter().any(|v| *v < 0.0 || v.fract() != 0.0) {
-            return Err(bad);
-        }
-        let stats = Stats {
-            accepted: st[0] as u64,
-            rejected: st[1] as u64,
-            rhs_evals: st[2] as u64,
-        };
-        let c = &w[7 + 2 * NX..11 + 2 * NX];
-        let settings = AdaptiveSettings {
-            rtol: c[0],
-            atol: c[1],
-            max_step: c[2],
-            max_steps: c[3] as u64,
-        };
-        let rest = &w[11 + 2 * NX..];
-        self.integrator = Some(match kind as i64 {
-            1 | 2 => {
-                let tab = if kind == 1.0 { &DOPRI5 } else { &BS32 };
-                let mut a = AdaptiveStepper::new(tab, settings, t, x).map_err(|_| bad)?;
-                a.restore(&crate::ode::AdaptiveSnapshot {
-                    t,
-                    x,
-                    h_next: h,
-                    fsal: has_fsal.then_some(fsal),
-                    stats,
-                });
-                Integrator::Adaptive(a)
-            }
-            3 => {
-                let mut r = Rk4Stepper::new(h, t, x).map_err(|_| bad)?;
-                *r.stats_mut() = stats;
-                Integrator::Rk4(r)
-            }
-            _ => return Err(bad),
-        });
+        let words = Integrator::<NX>::WORDS;
+        self.integrator = Some(Integrator::restore_words(&w[..words]).ok_or(bad)?);
+        let rest = &w[words..];
         self.fsal_inputs = if rest[0] != 0.0 {
             let mut u0 = [0.0; 2 * NL];
             let mut du = [0.0; 2 * NL];
@@ -1323,11 +1245,10 @@ impl Simulation for PassiveExo5Sim {
     }
 
     fn stats(&self) -> Stats {
-        match &self.integrator {
-            Some(Integrator::Adaptive(st)) => *st.stats(),
-            Some(Integrator::Rk4(st)) => *st.stats(),
-            None => Stats::default(),
-        }
+        self.integrator
+            .as_ref()
+            .map(Integrator::stats)
+            .unwrap_or_default()
     }
 
     fn solver_summary(&self) -> String {
