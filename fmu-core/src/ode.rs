@@ -452,11 +452,17 @@ fn error_norm<const N: usize>(
             }
         }
     }
-    let mut sum = 0.0;
-    for ((v, x), y) in v.iter().zip(x.as_slice()).zip(y.as_slice()) {
+    // The squares element-wise first (that loop vectorizes), then summed in order: the same
+    // operations as one scalar loop, hence the same bits.
+    let mut sq = [0.0; N];
+    for (((s, v), x), y) in sq.iter_mut().zip(&v).zip(x.as_slice()).zip(y.as_slice()) {
         let sc = settings.atol + settings.rtol * x.abs().max(y.abs());
         let r = *v / sc;
-        sum += r * r;
+        *s = r * r;
+    }
+    let mut sum = 0.0;
+    for s in sq {
+        sum += s;
     }
     (sum / N as f64).sqrt()
 }

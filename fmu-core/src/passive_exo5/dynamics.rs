@@ -78,6 +78,8 @@ pub const PARENT: [Option<usize>; NL] = [None, Some(0), Some(1), Some(2), Some(1
 /// Ancestor links of each link, nearest first, and their number.
 const LINK_ANC: [[usize; 3]; NL] = [[0, 0, 0], [0, 0, 0], [1, 0, 0], [2, 1, 0], [1, 0, 0]];
 const LINK_DEPTH: [usize; NL] = [0, 1, 2, 3, 2];
+/// Links without children (their subtree sums are their own terms: no zeros to add).
+const LEAF: [bool; NL] = [false, false, false, true, true];
 
 /// Repeats a block for each listed link with `$i` a constant, so that the tree's tables fold
 /// away and the per-link values can live in registers.
@@ -176,6 +178,16 @@ pub struct PassiveExo5 {
     twice_l: [f64; NL],
     /// 2 I_c (kg·m²): both parts of a link turn with it.
     twice_ic: [f64; NL],
+    /// Constant products of the parameters, so that the kernel does not form them per call:
+    /// m_p (l/2)² + 2 I_c (kg·m²), m_p l/2 (kg·m), the mass of the subtree of hinge i (kg), the
+    /// mass beyond spring i (kg), and g times it (N).
+    j_const: [f64; NL],
+    m_half_l: [f64; NL],
+    sub_tot: [f64; NL],
+    mu: [f64; NL],
+    g_mu: [f64; NL],
+    /// Every hinge and link damping coefficient is zero (the default): the solves skip them.
+    undamped: bool,
 }
 
 impl Default for PassiveExo5 {
@@ -306,7 +318,24 @@ impl PassiveExo5 {
             }
         }
         let l = p.l_part;
+        let mut sub_tot = [0.0; NL];
+        for i in (0..NL).rev() {
+            sub_tot[i] += 2.0 * part_mass[i];
+            if let Some(par) = PARENT[i] {
+                sub_tot[par] += sub_tot[i];
+            }
+        }
+        let mu: [f64; NL] = std::array::from_fn(|i| sub_tot[i] - part_mass[i]);
         Ok(PassiveExo5 {
+            j_const: std::array::from_fn(|i| {
+                let sa = 0.5 * l[i];
+                part_mass[i] * (sa * sa) + 2.0 * part_inertia_c[i]
+            }),
+            m_half_l: std::array::from_fn(|i| part_mass[i] * (0.5 * l[i])),
+            sub_tot,
+            mu,
+            g_mu: mu.map(|m| p.g * m),
+            undamped: p.d_hinge.iter().chain(&p.b_link).all(|&c| c == 0.0),
             params,
             part_mass,
             part_inertia_c,
@@ -526,16 +555,18 @@ impl PassiveExo5 {
         // One test for the common case: every coordinate finite and every spring length
         // positive (a NaN or an infinity anywhere makes the sum non-finite); the detailed checks
         // only to name what is wrong, or to pass a finite state whose sum overflows.
+        // (Two partial sums, so that the adds pair up in vector registers.)
         let (qs, qds) = (q.as_slice(), qd.as_slice());
-        let mut sum = 0.0;
+        let mut sum = [0.0; 2];
         let mut xi_ok = true;
-        for i in 0..NQ {
-            sum += qs[i] + qds[i];
+        for i in 0..NL {
+            sum[0] += qs[2 * i] + qds[2 * i];
+            sum[1] += qs[2 * i + 1] + qds[2 * i + 1];
         }
         for i in 0..NL {
             xi_ok &= qs[NL + i] > 0.0;
         }
-        if !(sum.is_finite() && xi_ok) {
+        if !((sum[0] + sum[1]).is_finite() && xi_ok) {
             Self::check_coords(q)?;
             if qd.iter().any(|v| !v.is_finite()) {
                 return Err(ModelError::NonFinite { what: "velocities" });
@@ -572,9 +603,11 @@ impl PassiveExo5 {
         let mut start = [[0.0; 2]; NL];
         let mut end = [[0.0; 2]; NL];
         let mut acc_end = [[0.0; 2]; NL];
-        let mut acc_a = [[0.0; 2]; NL];
-        let mut acc_b = [[0.0; 2]; NL];
-        let (sin, cos) = super::trig::sin_cos(&psi);
+        // Four lanes and one: with AVX the four take one 256-bit pass.
+        let (s4, c4) = super::trig::sin_cos(&[psi[0], psi[1], psi[2], psi[3]]);
+        let (s1, c1) = super::trig::sin_cos(&[psi[4]]);
+        let sin = [s4[0], s4[1], s4[2], s4[3], s1[0]];
+        let cos = [c4[0], c4[1], c4[2], c4[3], c1[0]];
         unroll!(i in [0, 1, 2, 3, 4] {
             let (sn, cs) = (sin[i], cos[i]);
             let ei = [FLIP[i] * cs, FLIP[i] * sn];
@@ -588,32 +621,22 @@ impl PassiveExo5 {
             let len = self.twice_l[i] + xi;
             let w2 = om[i] * om[i];
             let cor = 2.0 * xid * om[i];
-            let sb = self.three_half_l[i] + xi;
             e[i] = ei;
             start[i] = a0;
             end[i] = [a0[0] + len * ei[0], a0[1] + len * ei[1]];
-            acc_a[i] = [
-                acc0[0] - self.half_l[i] * w2 * ei[0],
-                acc0[1] - self.half_l[i] * w2 * ei[1],
-            ];
-            acc_b[i] = [
-                acc0[0] + cor * ni[0] - sb * w2 * ei[0],
-                acc0[1] + cor * ni[1] - sb * w2 * ei[1],
-            ];
             acc_end[i] = [
                 acc0[0] + cor * ni[0] - len * w2 * ei[0],
                 acc0[1] + cor * ni[1] - len * w2 * ei[1],
             ];
         });
         // Up the tree: subtree sums of each hinge, accumulated into the parent.
-        let mut sub_mass = [0.0; NL]; // Σ m of the links beyond hinge i's children
         let mut sub_g = [[0.0; 2]; NL]; // Σ_children (G_c + M_c L_i e_i)
         let mut sub_j = [0.0; NL]; // Σ_children (J_c + 2 L_i e_i·G_c + M_c L_i²)
         let mut sub_f = [[0.0; 2]; NL]; // Σ_children F_c
         let mut sub_n = [0.0; NL]; // Σ_children (N_c + L_i e_i × F_c)
         let mut gm = [[0.0; 2]; NL]; // G_i: first moment of the subtree about A_i
         let mut jm = [0.0; NL]; // J_i: polar moment of the subtree about A_i, with inertias
-        let mut mu = [0.0; NL]; // mass beyond spring i
+        let mu = &self.mu; // mass beyond spring i
         let mut h = [0.0; NQ];
         let mut gv = [0.0; NQ];
         unroll!(i in [4, 3, 2, 1, 0] {
@@ -621,32 +644,54 @@ impl PassiveExo5 {
             let ei = e[i];
             let sa = self.half_l[i];
             let sb = self.three_half_l[i] + q[NL + i];
-            let tot = 2.0 * m + sub_mass[i];
-            let gi = [
-                m * (sa + sb) * ei[0] + sub_g[i][0],
-                m * (sa + sb) * ei[1] + sub_g[i][1],
-            ];
-            let ji = m * (sa * sa + sb * sb) + self.twice_ic[i] + sub_j[i];
-            let (aa, ab) = (acc_a[i], acc_b[i]);
-            let fi = [
-                m * (aa[0] + ab[0]) + sub_f[i][0],
-                m * (aa[1] + ab[1]) + sub_f[i][1],
-            ];
-            // (s e) × a = s (e.x a.y − e.y a.x)
-            let ni = m
-                * (sa * (ei[0] * aa[1] - ei[1] * aa[0]) + sb * (ei[0] * ab[1] - ei[1] * ab[0]))
-                + sub_n[i];
+            let tot = self.sub_tot[i];
+            let mlen = m * (sa + sb);
+            let gi = [mlen * ei[0] + sub_g[i][0], mlen * ei[1] + sub_g[i][1]];
+            let ji = self.j_const[i] + m * (sb * sb) + sub_j[i];
+            // The velocity-product accelerations of the part centres, with a0 that of the hinge
+            // and a_end that of the link's end: a_a = a0 − sa ω² e, a_b = a0 + cor n − sb ω² e,
+            // so a_a + a_b = a0 + a_end, e × a_a = e × a0, e × a_b = e × a0 + cor (e × e = 0,
+            // e × n = 1), and e · a_b = e · a0 − sb ω² (e · n = 0).
+            let a0 = match PARENT[i] {
+                None => [0.0; 2],
+                Some(par) => acc_end[par],
+            };
+            let ae = acc_end[i];
+            let fi = if PARENT[i].is_none() {
+                [m * ae[0] + sub_f[i][0], m * ae[1] + sub_f[i][1]]
+            } else {
+                [
+                    m * (a0[0] + ae[0]) + sub_f[i][0],
+                    m * (a0[1] + ae[1]) + sub_f[i][1],
+                ]
+            };
+            let cor = 2.0 * qd[NL + i] * om[i];
+            let ni = if PARENT[i].is_none() {
+                m * (sb * cor) + sub_n[i]
+            } else {
+                let c0 = ei[0] * a0[1] - ei[1] * a0[0];
+                m * ((sa + sb) * c0 + sb * cor) + sub_n[i]
+            };
+            let d0 = if PARENT[i].is_none() {
+                0.0
+            } else {
+                ei[0] * a0[0] + ei[1] * a0[1]
+            };
+            let w2 = om[i] * om[i];
+            let hx = m * (d0 - sb * w2);
             gm[i] = gi;
             jm[i] = ji;
-            mu[i] = tot - m;
             h[2 * i] = ni;
-            h[2 * i + 1] = ei[0] * (fi[0] - m * aa[0]) + ei[1] * (fi[1] - m * aa[1]);
+            h[2 * i + 1] = if LEAF[i] {
+                hx
+            } else {
+                hx + (ei[0] * sub_f[i][0] + ei[1] * sub_f[i][1])
+            };
             gv[2 * i] = g * gi[0];
-            gv[2 * i + 1] = g * mu[i] * ei[1];
+            gv[2 * i + 1] = self.g_mu[i] * ei[1];
             if let Some(par) = PARENT[i] {
                 let len = self.twice_l[par] + q[NL + par];
                 let r = [len * e[par][0], len * e[par][1]];
-                sub_mass[par] += tot;
                 sub_g[par][0] += gi[0] + tot * r[0];
                 sub_g[par][1] += gi[1] + tot * r[1];
                 sub_j[par] += ji + 2.0 * (r[0] * gi[0] + r[1] * gi[1]) + tot * len * len;
@@ -660,8 +705,8 @@ impl PassiveExo5 {
         unroll!(l in [0, 1, 2, 3, 4] {
             let el = e[l];
             let hl = [
-                gm[l][0] - self.part_mass[l] * self.half_l[l] * el[0],
-                gm[l][1] - self.part_mass[l] * self.half_l[l] * el[1],
+                gm[l][0] - self.m_half_l[l] * el[0],
+                gm[l][1] - self.m_half_l[l] * el[1],
             ];
             m[2 * l][2 * l] = jm[l];
             m[2 * l + 1][2 * l + 1] = mu[l];
@@ -699,7 +744,12 @@ impl PassiveExo5 {
         for i in 0..NL {
             let (w, u) = (v[i], v[NL + i]);
             p_in += tau[i] * w + force[i] * u;
-            p_diss += p.d_hinge[i] * w * w + p.b_link[i] * u * u;
+        }
+        if !self.undamped {
+            for i in 0..NL {
+                let (w, u) = (v[i], v[NL + i]);
+                p_diss += p.d_hinge[i] * w * w + p.b_link[i] * u * u;
+            }
         }
         (p_in, p_diss)
     }
@@ -978,7 +1028,7 @@ impl Workspace {
     /// q̈ (public order) for the state last evaluated and the inputs τ (N·m), F (N): solves
     /// M q̈ = Q − h − ∂V/∂q with Q = (τ − d φ̇, F − b ξ̇). `qd` must be the velocities of that
     /// state.
-    #[inline]
+    #[inline(always)]
     pub fn accelerations(
         &self,
         model: &PassiveExo5,
@@ -1007,10 +1057,19 @@ impl Workspace {
     ) -> Coords {
         let p = &model.params;
         let mut b = [0.0; NQ];
-        for i in 0..NL {
-            b[2 * i] = (tau[i] - p.d_hinge[i] * qd[i]) - self.h[2 * i] - self.grad_v[2 * i];
-            b[2 * i + 1] =
-                (force[i] - p.b_link[i] * qd[NL + i]) - self.h[2 * i + 1] - self.grad_v[2 * i + 1];
+        if model.undamped {
+            // Q = (τ, F): the same values, 0·q̇ is zero for the finite velocities evaluated.
+            for i in 0..NL {
+                b[2 * i] = tau[i] - self.h[2 * i] - self.grad_v[2 * i];
+                b[2 * i + 1] = force[i] - self.h[2 * i + 1] - self.grad_v[2 * i + 1];
+            }
+        } else {
+            for i in 0..NL {
+                b[2 * i] = (tau[i] - p.d_hinge[i] * qd[i]) - self.h[2 * i] - self.grad_v[2 * i];
+                b[2 * i + 1] = (force[i] - p.b_link[i] * qd[NL + i])
+                    - self.h[2 * i + 1]
+                    - self.grad_v[2 * i + 1];
+            }
         }
         self.solve(&mut b);
         let mut qdd = Coords::zeros();

@@ -650,7 +650,7 @@ impl RhsCache {
 
     /// The workspace of the state (q, q̇) = the first 20 entries of `x`, evaluated unless it is
     /// the cached one.
-    #[inline]
+    #[inline(always)]
     pub fn workspace(&mut self, model: &PassiveExo5, x: &State) -> Result<&Workspace, ModelError> {
         let x = &x.as_slice()[..2 * NQ];
         // Misses differ in the first few entries: the early exit keeps them cheap.
@@ -660,7 +660,13 @@ impl RhsCache {
             let q = Coords::from_column_slice(&x[..NQ]);
             let qd = Coords::from_column_slice(&x[NQ..]);
             model.evaluate(&q, &qd, &mut self.ws)?;
-            for (k, v) in self.key.iter_mut().zip(x) {
+            // In two halves of 80 bytes, which the compiler copies inline rather than by a call
+            // of memcpy.
+            let (lo, hi) = self.key.split_at_mut(NQ);
+            for (k, v) in lo.iter_mut().zip(&x[..NQ]) {
+                *k = v.to_bits();
+            }
+            for (k, v) in hi.iter_mut().zip(&x[NQ..]) {
                 *k = v.to_bits();
             }
             self.valid = true;

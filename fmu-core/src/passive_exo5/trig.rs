@@ -53,8 +53,11 @@ pub fn sin_cos<const N: usize>(x: &[f64; N]) -> ([f64; N], [f64; N]) {
     for i in 0..N {
         let t = x[i] * TWO_OVER_PI + SHIFTER;
         let k = t - SHIFTER;
-        // The low bits of t's mantissa hold k (two's complement modulo 2^51).
-        let quadrant = t.to_bits();
+        // k mod 4 from m = k − 4·round(k/4) ∈ {−2, −1, 0, 1, 2} (all exact), in floating-point
+        // compares and selects only, so that four lanes fit one AVX register (AVX has no
+        // 256-bit integer operations): quadrant 0 ⇔ m = 0, 1 ⇔ m = 1, 2 ⇔ |m| = 2, 3 ⇔ m = −1.
+        let r4 = (k * 0.25 + SHIFTER) - SHIFTER;
+        let m = k - 4.0 * r4;
         let r1 = x[i] - k * PIO2_1;
         let w = k * PIO2_1T;
         let r = r1 - w;
@@ -71,14 +74,12 @@ pub fn sin_cos<const N: usize>(x: &[f64; N]) -> ([f64; N], [f64; N]) {
         let one_hz = 1.0 - hz;
         let cos_r = one_hz + (((1.0 - one_hz) - hz) + (z * pc - r * y));
         // Quadrant: 1 swaps sin and cos; sin is negated in quadrants 2, 3, cos in 1, 2.
-        let swap = 0u64.wrapping_sub(quadrant & 1);
-        let (sb, cb) = (sin_r.to_bits(), cos_r.to_bits());
-        let sin_bits = (cb & swap) | (sb & !swap);
-        let cos_bits = (sb & swap) | (cb & !swap);
-        let neg_sin = (quadrant & 2) << 62;
-        let neg_cos = (quadrant.wrapping_add(1) & 2) << 62;
-        s[i] = f64::from_bits(sin_bits ^ neg_sin);
-        c[i] = f64::from_bits(cos_bits ^ neg_cos);
+        let swap = m == 1.0 || m == -1.0;
+        let (sv, cv) = if swap { (cos_r, sin_r) } else { (sin_r, cos_r) };
+        let neg_sin = m < -0.5 || m > 1.5;
+        let neg_cos = m > 0.5 || m < -1.5;
+        s[i] = if neg_sin { -sv } else { sv };
+        c[i] = if neg_cos { -cv } else { cv };
     }
     (s, c)
 }
