@@ -98,7 +98,11 @@ pub struct Tableau {
 
 /// Dormand–Prince 5(4) (Hairer, Nørsett, Wanner, Solving ODE I, Table 5.2), FSAL, 7 stages,
 /// 6 new right-hand-side evaluations per accepted step.
-pub static DOPRI5: Tableau = Tableau {
+pub static DOPRI5: Tableau = DOPRI5_TAB;
+
+/// The coefficients of [`DOPRI5`] as a constant, so that the stepper specialized for it sees them
+/// at compile time (zero entries drop out, the stage loops unroll).
+const DOPRI5_TAB: Tableau = Tableau {
     name: "Dormand-Prince 5(4)",
     stages: 7,
     a: [
@@ -160,7 +164,10 @@ pub static DOPRI5: Tableau = Tableau {
 
 /// Bogacki–Shampine 3(2), FSAL, 4 stages, 3 new right-hand-side evaluations per accepted step.
 /// Cheaper than [`DOPRI5`] at loose and moderate tolerances.
-pub static BS32: Tableau = Tableau {
+pub static BS32: Tableau = BS32_TAB;
+
+/// The coefficients of [`BS32`] as a constant (see [`DOPRI5_TAB`]).
+const BS32_TAB: Tableau = Tableau {
     name: "Bogacki-Shampine 3(2)",
     stages: 4,
     a: [
@@ -407,6 +414,31 @@ impl<const N: usize> AdaptiveStepper<N> {
     }
 }
 
+/// err^(−expo) with expo = 1/(embedded_order + 1): a cube root for a 3(2) pair (cheaper than a
+/// general power).
+#[inline(always)]
+fn step_factor(err: f64, embedded_order: u32, expo: f64) -> f64 {
+    if embedded_order == 2 && (1e-9..=1e9).contains(&err) {
+        inv_cbrt(err)
+    } else {
+        err.powf(-expo)
+    }
+}
+
+/// x^(−1/3) for x in [1e-9, 1e9], to a relative 1e-15: a first guess from the exponent bits
+/// (about 3 % off) and four Newton steps y ← y (4 − x y³)/3, which need no division. Cheaper
+/// than `powf` or `cbrt`; a step-size factor needs far less than this accuracy.
+#[inline(always)]
+fn inv_cbrt(x: f64) -> f64 {
+    // (4/3) · (1023 − σ) · 2^52 with σ = 0.0450465 (the mean of log2(1 + m) − m).
+    const MAGIC: u64 = 0x553F_09FC_6DA4_4800;
+    let mut y = f64::from_bits(MAGIC - x.to_bits() / 3);
+    for _ in 0..4 {
+        y *= (4.0 - x * y * y * y) * (1.0 / 3.0);
+    }
+    y
+}
+
 /// `out = x + Σ_j coef_j k_j` over the stages j < n whose tableau entry `pattern_j` is not zero,
 /// accumulated element by element in the order of j (the same operations, hence the same
 /// rounding, as adding the scaled vectors one after the other).
@@ -419,15 +451,19 @@ fn combine<const N: usize>(
     pattern: &[f64; 7],
     n: usize,
 ) {
-    out.copy_from(x);
+    // Element by element, the stages innermost: the same additions in the same order as adding
+    // the scaled vectors one after the other, without storing the partial sums (the element loop
+    // vectorizes, the stage loop unrolls when `n` and `pattern` are constants).
     let out = out.as_mut_slice();
-    for j in 0..n {
-        if pattern[j] != 0.0 {
-            let c = coef[j];
-            for (o, kj) in out.iter_mut().zip(k[j].as_slice()) {
-                *o += *kj * c;
+    let x = x.as_slice();
+    for e in 0..N {
+        let mut o = x[e];
+        for j in 0..n {
+            if pattern[j] != 0.0 {
+                o += k[j][e] * coef[j];
             }
         }
+        out[e] = o;
     }
 }
 
@@ -443,27 +479,22 @@ fn error_norm<const N: usize>(
     x: &SVector<f64, N>,
     y: &SVector<f64, N>,
 ) -> f64 {
-    let mut v = [0.0; N];
-    for j in 0..n {
-        if pattern[j] != 0.0 {
-            let c = coef[j];
-            for (o, kj) in v.iter_mut().zip(k[j].as_slice()) {
-                *o += *kj * c;
+    // Four partial sums of the squares (element e into sum e mod 4), added at the end: the
+    // element loop vectorizes and the additions do not wait on each other.
+    let (x, y) = (x.as_slice(), y.as_slice());
+    let mut acc = [0.0; 4];
+    for e in 0..N {
+        let mut v = 0.0;
+        for j in 0..n {
+            if pattern[j] != 0.0 {
+                v += k[j][e] * coef[j];
             }
         }
+        let sc = settings.atol + settings.rtol * x[e].abs().max(y[e].abs());
+        let r = v / sc;
+        acc[e % 4] += r * r;
     }
-    // The squares element-wise first (that loop vectorizes), then summed in order: the same
-    // operations as one scalar loop, hence the same bits.
-    let mut sq = [0.0; N];
-    for (((s, v), x), y) in sq.iter_mut().zip(&v).zip(x.as_slice()).zip(y.as_slice()) {
-        let sc = settings.atol + settings.rtol * x.abs().max(y.abs());
-        let r = *v / sc;
-        *s = r * r;
-    }
-    let mut sum = 0.0;
-    for s in sq {
-        sum += s;
-    }
+    let sum = (acc[0] + acc[1]) + (acc[2] + acc[3]);
     (sum / N as f64).sqrt()
 }
 
@@ -498,14 +529,36 @@ impl<const N: usize> Stepper<N> for AdaptiveStepper<N> {
         sys: &mut S,
         t_end: f64,
     ) -> Result<(), IntegratorError> {
+        // The two built-in pairs get a copy of the stepper specialized for their coefficients;
+        // the same operations in the same order as the general one, hence the same bits.
+        if std::ptr::eq(self.method, &BS32) {
+            self.advance_with::<S, 4>(sys, t_end, &BS32_TAB)
+        } else if std::ptr::eq(self.method, &DOPRI5) {
+            self.advance_with::<S, 7>(sys, t_end, &DOPRI5_TAB)
+        } else {
+            let tab = self.method;
+            self.advance_with::<S, 0>(sys, t_end, tab)
+        }
+    }
+}
+
+impl<const N: usize> AdaptiveStepper<N> {
+    /// [`Stepper::advance_to`] with the tableau `tab` of `STAGES` stages (0: `tab.stages`, known
+    /// at run time only).
+    #[inline(always)]
+    fn advance_with<S: OdeSystem<N>, const STAGES: usize>(
+        &mut self,
+        sys: &mut S,
+        t_end: f64,
+        tab: &Tableau,
+    ) -> Result<(), IntegratorError> {
         if !t_end.is_finite() || t_end < self.t {
             return Err(IntegratorError::InvalidTarget { t: self.t, t_end });
         }
         if t_end == self.t {
             return Ok(());
         }
-        let tab = self.method;
-        let s = tab.stages;
+        let s = if STAGES == 0 { tab.stages } else { STAGES };
         let expo = 1.0 / (tab.embedded_order as f64 + 1.0);
         let mut steps_this_call: u64 = 0;
         let mut last_model_error: Option<ModelError> = None;
@@ -608,7 +661,7 @@ impl<const N: usize> Stepper<N> for AdaptiveStepper<N> {
                 let fac = if err == 0.0 {
                     FAC_MAX
                 } else {
-                    (SAFETY * err.powf(-expo)).clamp(FAC_MIN, FAC_MAX)
+                    (SAFETY * step_factor(err, tab.embedded_order, expo)).clamp(FAC_MIN, FAC_MAX)
                 };
                 // A final step shortened to land on t_end says little about the step the
                 // solution allows: keep the longer proposal.
@@ -630,7 +683,7 @@ impl<const N: usize> Stepper<N> for AdaptiveStepper<N> {
             } else {
                 self.stats.rejected += 1;
                 let fac = if err.is_finite() {
-                    (SAFETY * err.powf(-expo)).clamp(FAC_MIN, 1.0)
+                    (SAFETY * step_factor(err, tab.embedded_order, expo)).clamp(FAC_MIN, 1.0)
                 } else {
                     FAC_MIN
                 };
@@ -875,6 +928,20 @@ impl<const N: usize> Integrator<N> {
 mod tests {
     use super::*;
     use nalgebra::Vector1;
+
+    #[test]
+    fn inverse_cube_root_is_accurate_over_its_range() {
+        let mut worst: f64 = 0.0;
+        let mut x: f64 = 1e-9;
+        while x <= 1e9 {
+            let exact = x.powf(-1.0 / 3.0);
+            worst = worst.max((inv_cbrt(x) - exact).abs() / exact);
+            x *= 1.0137;
+        }
+        assert!(worst < 1e-14, "worst relative error {worst:e}");
+        assert_eq!(step_factor(2.0, 4, 0.2), 2f64.powf(-0.2));
+        assert_eq!(step_factor(1e-12, 2, 1.0 / 3.0), 1e-12f64.powf(-1.0 / 3.0));
+    }
 
     /// x' = −k x, x(0) = 1.
     struct Decay {

@@ -898,7 +898,7 @@ fn eliminate<const K: usize>(f: &mut [[f64; NQ]; NQ], inv_d: &mut [f64; NQ]) -> 
     for p in 0..n {
         let a = r[p] * inv;
         for q in p..n {
-            f[anc[p]][anc[q]] -= a * r[q];
+            f[anc[p]][anc[q]] = (-a).mul_add(r[q], f[anc[p]][anc[q]]);
         }
         f[K][anc[p]] = a;
     }
@@ -911,7 +911,7 @@ fn back<const K: usize>(f: &[[f64; NQ]; NQ], b: &mut [f64; NQ]) {
     let bk = b[K];
     for p in 0..DOF_DEPTH[K] {
         let i = DOF_ANC[K][p];
-        b[i] -= f[K][i] * bk;
+        b[i] = (-f[K][i]).mul_add(bk, b[i]);
     }
 }
 
@@ -921,7 +921,7 @@ fn forward<const K: usize>(f: &[[f64; NQ]; NQ], b: &mut [f64; NQ]) {
     let mut s = b[K];
     for p in 0..DOF_DEPTH[K] {
         let i = DOF_ANC[K][p];
-        s -= f[K][i] * b[i];
+        s = (-f[K][i]).mul_add(b[i], s);
     }
     b[K] = s;
 }
@@ -1187,10 +1187,13 @@ fn add_link_columns(
     }
 }
 
-/// The hot path compiled twice: for the x86-64 baseline (SSE2) and with AVX enabled, chosen at
-/// run time. AVX's three-operand instructions save the register copies SSE2 needs; FMA stays off,
-/// so both versions perform the same IEEE operations in the same order and give bit-identical
-/// results (a test checks it).
+/// The hot path compiled twice: for the x86-64 baseline (SSE2) and with AVX and FMA enabled,
+/// chosen at run time. AVX's three-operand instructions save the register copies SSE2 needs.
+/// Fused multiply-adds appear only where the source asks for them (`mul_add`, in the
+/// factorization and the solve): the FMA version computes them in one instruction, the baseline
+/// by libm's correctly rounded `fma`, so both versions perform the same IEEE operations in the
+/// same order and give bit-identical results (a test checks it). The compiler never fuses a
+/// plain `a * b + c`.
 pub(crate) mod simd {
     use super::{Coords, ModelError, PassiveExo5, Workspace, NL};
 
@@ -1206,7 +1209,7 @@ pub(crate) mod simd {
     }
 
     #[cfg(target_arch = "x86_64")]
-    #[target_feature(enable = "avx")]
+    #[target_feature(enable = "avx,fma")]
     fn evaluate_avx(
         model: &PassiveExo5,
         q: &Coords,
@@ -1217,7 +1220,7 @@ pub(crate) mod simd {
     }
 
     #[cfg(target_arch = "x86_64")]
-    #[target_feature(enable = "avx")]
+    #[target_feature(enable = "avx,fma")]
     fn accelerations_avx(
         ws: &Workspace,
         model: &PassiveExo5,
@@ -1228,7 +1231,7 @@ pub(crate) mod simd {
         ws.accelerations_impl(model, qd, tau, force)
     }
 
-    /// Whether the AVX versions run (detected once; `EXO_FMU_NO_AVX` in the environment at the
+    /// Whether the AVX + FMA versions run (detected once; `EXO_FMU_NO_AVX` in the environment at the
     /// first call forces the baseline, for tests and comparisons).
     #[cfg(target_arch = "x86_64")]
     #[inline]
@@ -1240,6 +1243,8 @@ pub(crate) mod simd {
             2 => true,
             _ => {
                 let on = std::is_x86_feature_detected!("avx")
+                    && std::is_x86_feature_detected!("avx2")
+                    && std::is_x86_feature_detected!("fma")
                     && std::env::var_os("EXO_FMU_NO_AVX").is_none();
                 STATE.store(if on { 2 } else { 1 }, Ordering::Relaxed);
                 on
@@ -1288,7 +1293,10 @@ pub(crate) mod simd {
         force: &[f64; NL],
     ) -> Option<(Coords, Coords)> {
         #[cfg(target_arch = "x86_64")]
-        if std::is_x86_feature_detected!("avx") {
+        if std::is_x86_feature_detected!("avx")
+            && std::is_x86_feature_detected!("avx2")
+            && std::is_x86_feature_detected!("fma")
+        {
             let mut a = Workspace::default();
             let mut b = Workspace::default();
             evaluate_impl(model, q, qd, &mut a).ok()?;

@@ -730,14 +730,38 @@ fn advance_avx(
 struct System<'a> {
     model: &'a PassiveExo5,
     inputs: Inputs,
+    /// The inputs split into (τ, F) when they are constant over the step (no input
+    /// derivatives), so that a stage need not evaluate them.
+    held: Option<([f64; NL], [f64; NL])>,
     cache: &'a mut RhsCache,
+}
+
+impl<'a> System<'a> {
+    fn new(model: &'a PassiveExo5, inputs: Inputs, cache: &'a mut RhsCache) -> Self {
+        let held = inputs
+            .du
+            .iter()
+            .all(|d| *d == 0.0)
+            .then(|| inputs.at(inputs.t0));
+        System {
+            model,
+            inputs,
+            held,
+            cache,
+        }
+    }
 }
 
 impl OdeSystem<NX> for System<'_> {
     #[inline]
     fn rhs(&mut self, t: f64, x: &State, dx: &mut State) -> Result<(), ModelError> {
-        let (tau, f) = self.inputs.at(t);
-        self.model.state_derivative(self.cache, x, &tau, &f, dx)
+        match &self.held {
+            Some((tau, f)) => self.model.state_derivative(self.cache, x, tau, f, dx),
+            None => {
+                let (tau, f) = self.inputs.at(t);
+                self.model.state_derivative(self.cache, x, &tau, &f, dx)
+            }
+        }
     }
 }
 
@@ -1078,11 +1102,7 @@ impl Simulation for PassiveExo5Sim {
     ) -> Result<(), IntegratorError> {
         let t0 = self.time();
         let inputs = inputs_from_values(values, input_derivatives, t0);
-        let mut sys = System {
-            model: &self.model,
-            inputs,
-            cache: &mut self.cache,
-        };
+        let mut sys = System::new(&self.model, inputs, &mut self.cache);
         // The cached FSAL stage is f(t0, x) with the old inputs: still valid only if the input
         // function over the new step is the same one.
         let same_inputs = match self.fsal_inputs {
@@ -1150,11 +1170,7 @@ impl Simulation for PassiveExo5Sim {
         let t = self.time();
         let inputs = inputs_from_values(values, input_derivatives, t);
         let x = state_from_values(values);
-        let mut sys = System {
-            model: &self.model,
-            inputs,
-            cache: &mut self.cache,
-        };
+        let mut sys = System::new(&self.model, inputs, &mut self.cache);
         let mut dx = State::zeros();
         sys.rhs(t, &x, &mut dx)?;
         for i in 0..2 * NQ {
