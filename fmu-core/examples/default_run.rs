@@ -45,6 +45,8 @@ fn main() {
         let t = if i == n { stop } else { i as f64 * h };
         sim.do_step(&mut values, t, &derivs)
             .expect("integration succeeds");
+        sim.step_outputs(&mut values)
+            .expect("outputs of a successful step");
         row(t, &values);
     }
 }

@@ -140,14 +140,25 @@ pub trait Simulation: Send {
     ) -> Result<(), ModelError>;
     /// Integrates from the current time to exactly `t_end`, with the inputs in `values` and their
     /// time derivatives `input_derivatives` (indexed by value reference, zero where not set),
-    /// which apply from the current time. Writes states and outputs into `values`. Must not
-    /// allocate. On error, `time()` is the last successful time and `values` holds that state.
+    /// which apply from the current time. Writes the states into `values`, and the calculated
+    /// outputs too unless the model has [`Simulation::lazy_outputs`]. Must not allocate. On error, `time()` is the last successful time and `values` holds that state.
     fn do_step(
         &mut self,
         values: &mut [f64],
         t_end: f64,
         input_derivatives: &[f64],
     ) -> Result<(), IntegratorError>;
+    /// Whether `do_step` leaves the calculated outputs to [`Simulation::step_outputs`], so that
+    /// they are computed only when an importer reads them (false: `do_step` writes them).
+    fn lazy_outputs(&self) -> bool {
+        false
+    }
+    /// Writes the calculated outputs that belong to the state after the last `do_step` (the
+    /// inputs as that step had them at its end) into `values`. Only called for a model with
+    /// [`Simulation::lazy_outputs`]; must not allocate.
+    fn step_outputs(&mut self, values: &mut [f64]) -> Result<(), ModelError> {
+        self.compute_outputs(values)
+    }
     /// Current time of the integrator in s.
     fn time(&self) -> f64;
     /// First time derivative of every Real variable (indexed by value reference; 0 for

@@ -108,11 +108,12 @@ fn a_communication_step_allocates_nothing() {
                 values[vr::TAU as usize + i] = 5.0 * ((k + i) as f64 * 0.1).sin();
             }
             sim.do_step(&mut values, k as f64 * 1e-3, &derivs).unwrap();
+            sim.step_outputs(&mut values).unwrap();
         }
         assert_eq!(
             allocations() - before,
             0,
-            "solver {solver}: heap allocations in 199 steps"
+            "solver {solver}: heap allocations in 199 steps and their outputs"
         );
     }
 }

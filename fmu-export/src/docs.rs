@@ -64,6 +64,7 @@ fn default_run(
         };
         sim.do_step(&mut values, te, &derivs)
             .map_err(|e| e.to_string())?;
+        sim.step_outputs(&mut values).map_err(|e| e.to_string())?;
         t.push(te);
         for (s, &k) in series.iter_mut().zip(&plotted) {
             s.1.push(values[k]);

@@ -86,6 +86,9 @@ pub struct Snapshot {
     pub(crate) stop_time: Option<f64>,
     pub(crate) tolerance: Option<f64>,
     pub(crate) wants_terminate: bool,
+    /// Whether `values` holds the calculated outputs of its state (false: compute them when
+    /// read).
+    pub(crate) outputs_valid: bool,
     pub(crate) sim: Box<dyn Simulation>,
 }
 
@@ -114,7 +117,12 @@ pub struct Instance {
     scratch: Vec<f64>,
     scratch2: Vec<f64>,
     sim: Box<dyn Simulation>,
+    /// Whether `values` holds the calculated outputs of the current state and inputs.
     outputs_valid: bool,
+    /// Whether the outputs to compute are those after the last fmi2DoStep (the model's
+    /// `step_outputs`, with the inputs as the step had them at its end) rather than those of the
+    /// values as they are (`compute_outputs`, after a set).
+    outputs_after_step: bool,
     last_step_status: Status,
     wants_terminate: bool,
     /// FMU states made by this instance and not yet freed; checked before any pointer the
@@ -216,6 +224,7 @@ impl Instance {
             values,
             sim: (entry.create)(),
             outputs_valid: false,
+            outputs_after_step: false,
             last_step_status: Status::Ok,
             wants_terminate: false,
             snapshots: Vec::new(),
@@ -373,6 +382,7 @@ impl Instance {
             .map_err(|e| Refusal::error(format!("fmi2EnterInitializationMode: {e}")))?;
         self.state = MachineState::InitializationMode;
         self.outputs_valid = false;
+        self.outputs_after_step = false;
         Ok(())
     }
 
@@ -425,6 +435,7 @@ impl Instance {
         self.stop_time = None;
         self.tolerance = None;
         self.outputs_valid = false;
+        self.outputs_after_step = false;
         self.last_step_status = Status::Ok;
         self.wants_terminate = false;
         self.logging_on = self.logging_on_at_instantiate;
@@ -456,6 +467,18 @@ impl Instance {
     fn refresh_outputs(&mut self) -> FmiResult {
         if self.outputs_valid {
             return Ok(());
+        }
+        if self.outputs_after_step {
+            return match self.sim.step_outputs(&mut self.values) {
+                Ok(()) => {
+                    self.outputs_valid = true;
+                    Ok(())
+                }
+                Err(e) => Err(Refusal::error(format!(
+                    "cannot compute the outputs at t = {}: {e}",
+                    self.time
+                ))),
+            };
         }
         // Parameters are fixed after initialization; before, they may have changed.
         let before_init_end = matches!(
@@ -570,6 +593,7 @@ impl Instance {
         // Outputs with direct feedthrough (the accelerations) follow new inputs at the next get;
         // computed lazily, so a master that sets inputs and steps pays nothing for it.
         self.outputs_valid = false;
+        self.outputs_after_step = false;
         Ok(())
     }
 
@@ -630,14 +654,17 @@ impl Instance {
             Ok(()) => {
                 self.time = t_end;
                 self.last_step_status = Status::Ok;
-                self.outputs_valid = true;
+                // A model with lazy outputs computes them at the first get that asks for one.
+                self.outputs_valid = !self.sim.lazy_outputs();
+                self.outputs_after_step = true;
                 Ok(())
             }
             Err(e) => {
                 self.time = e.last_successful_time().unwrap_or_else(|| self.sim.time());
                 self.state = MachineState::StepFailed;
                 self.last_step_status = Status::Discard;
-                self.outputs_valid = true;
+                self.outputs_valid = !self.sim.lazy_outputs();
+                self.outputs_after_step = true;
                 self.wants_terminate = true;
                 Err(Refusal {
                     status: Status::Discard,
@@ -794,8 +821,17 @@ impl Instance {
 
     // --- FMU states -----------------------------------------------------------------------
 
+    /// Computes outputs left for later (lazy), so that a snapshot carries them; a failure
+    /// leaves them marked as not computed.
+    fn settle_outputs(&mut self) {
+        if !self.outputs_valid && self.outputs_after_step {
+            let _ = self.refresh_outputs();
+        }
+    }
+
     /// A copy of everything that evolves.
-    pub fn snapshot(&self) -> Snapshot {
+    pub fn snapshot(&mut self) -> Snapshot {
+        self.settle_outputs();
         Snapshot {
             state: self.state,
             time: self.time,
@@ -805,12 +841,14 @@ impl Instance {
             stop_time: self.stop_time,
             tolerance: self.tolerance,
             wants_terminate: self.wants_terminate,
+            outputs_valid: self.outputs_valid,
             sim: self.sim.clone_box(),
         }
     }
 
     /// Copies `s` into `dst`, reusing its buffers.
-    pub fn snapshot_into(&self, dst: &mut Snapshot) {
+    pub fn snapshot_into(&mut self, dst: &mut Snapshot) {
+        self.settle_outputs();
         dst.state = self.state;
         dst.time = self.time;
         dst.values.clone_from(&self.values);
@@ -819,6 +857,7 @@ impl Instance {
         dst.stop_time = self.stop_time;
         dst.tolerance = self.tolerance;
         dst.wants_terminate = self.wants_terminate;
+        dst.outputs_valid = self.outputs_valid;
         dst.sim = self.sim.clone_box();
     }
 
@@ -838,8 +877,10 @@ impl Instance {
         self.tolerance = s.tolerance;
         self.wants_terminate = s.wants_terminate;
         self.sim = s.sim.clone_box();
-        self.outputs_valid = self.state != MachineState::Instantiated
+        self.outputs_valid = s.outputs_valid
+            && self.state != MachineState::Instantiated
             && self.state != MachineState::InitializationMode;
+        self.outputs_after_step = false;
         self.last_step_status = if self.state == MachineState::StepFailed {
             Status::Discard
         } else {

@@ -4,7 +4,7 @@
 //! Layout (little endian):
 //! ```text
 //! magic "EXOSTATE" (8) | format version u32 | GUID length u32 | GUID bytes
-//! | machine state u8 | flags u8 (bit0 stop time defined, bit1 tolerance defined, bit2 terminated)
+//! | machine state u8 | flags u8 (bit0 stop time defined, bit1 tolerance defined, bit2 terminated, bit3 outputs computed)
 //! | time f64 | start time f64 | stop time f64 | tolerance f64
 //! | n_values u32 | values f64 × n | input derivatives f64 × n
 //! | n_model u32 | model words f64 × n_model | FNV-1a 64 checksum of everything before it (u64)
@@ -38,7 +38,8 @@ pub fn to_bytes(inst: &Instance, s: &Snapshot) -> Vec<u8> {
     out.push(s.state.code());
     let flags = (s.stop_time.is_some() as u8)
         | ((s.tolerance.is_some() as u8) << 1)
-        | ((s.wants_terminate as u8) << 2);
+        | ((s.wants_terminate as u8) << 2)
+        | ((s.outputs_valid as u8) << 3);
     out.push(flags);
     for x in [
         s.time,
@@ -127,7 +128,7 @@ pub fn from_bytes(inst: &Instance, data: &[u8]) -> Result<Snapshot, String> {
     let state =
         MachineState::from_code(r.u8("machine state")?).ok_or("unknown machine state code")?;
     let flags = r.u8("flags")?;
-    if flags & !0b111 != 0 {
+    if flags & !0b1111 != 0 {
         return Err(format!("unknown flags {flags:#x}"));
     }
     let time = r.f64("time")?;
@@ -195,6 +196,9 @@ pub fn from_bytes(inst: &Instance, data: &[u8]) -> Result<Snapshot, String> {
         stop_time: (flags & 1 != 0).then_some(stop),
         tolerance: (flags & 2 != 0).then_some(tol),
         wants_terminate: flags & 4 != 0,
+        // Without bit 3 (or from an older writer) the outputs are computed from the restored
+        // values at the first get that asks for one.
+        outputs_valid: flags & 8 != 0,
         sim,
     })
 }

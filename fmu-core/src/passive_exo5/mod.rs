@@ -937,25 +937,20 @@ impl PassiveExo5Sim {
         &self.model
     }
 
-    /// Writes the calculated outputs at the state `x` with inputs (τ, F). `last_stage`, when
-    /// given, must be f(t, x) with exactly these inputs (the FSAL stage after a step).
+    /// Writes the calculated outputs at the state `x` with inputs (τ, F).
     fn outputs_at(
         &mut self,
         values: &mut [f64],
         x: &State,
         tau: &[f64; NL],
         f: &[f64; NL],
-        last_stage: Option<&State>,
     ) -> Result<(), ModelError> {
         let q: Coords = x.fixed_rows::<NQ>(0).into_owned();
         let qd: Coords = x.fixed_rows::<NQ>(NQ).into_owned();
-        // After a step this is the state of the integrator's last stage: a cache hit. The
-        // accelerations are that stage's too (same state, same inputs) when the caller has it.
+        // After a step this is the state of the integrator's last stage: a cache hit, and the
+        // accelerations cost one solve (the same operations as that stage's, so the same bits).
         let ws = self.cache.workspace(&self.model, x)?;
-        let qdd = match last_stage {
-            Some(dx) => dx.fixed_rows::<NQ>(NQ).into_owned(),
-            None => ws.accelerations(&self.model, &qd, tau, f)?,
-        };
+        let qdd = ws.accelerations(&self.model, &qd, tau, f)?;
         for i in 0..NQ {
             values[vr::DDPHI as usize + i] = qdd[i];
         }
@@ -1025,7 +1020,20 @@ impl Simulation for PassiveExo5Sim {
         let x = state_from_values(values);
         let inp = inputs_from_values(values, &[], 0.0);
         let (tau, f) = inp.at(0.0);
-        self.outputs_at(values, &x, &tau, &f, None)
+        self.outputs_at(values, &x, &tau, &f)
+    }
+
+    fn lazy_outputs(&self) -> bool {
+        true
+    }
+
+    fn step_outputs(&mut self, values: &mut [f64]) -> Result<(), ModelError> {
+        let Some(inputs) = self.fsal_inputs else {
+            return self.compute_outputs(values);
+        };
+        let x = state_from_values(values);
+        let (tau, f) = inputs.at(self.time());
+        self.outputs_at(values, &x, &tau, &f)
     }
 
     fn initialize(
@@ -1139,19 +1147,9 @@ impl Simulation for PassiveExo5Sim {
             }
         };
         self.fsal_inputs = Some(inputs);
-        let t_now = self.time();
-        let (tau, f) = inputs.at(t_now);
-        let x = state_from_values(values);
-        // The outputs belong to the state in `values`: the new one, or after a failure the last
-        // successful one (importers record a row at the last successful time).
-        // After a successful step the FSAL stage is f(t_now, x) with these inputs.
-        let last_stage = match (&result, &self.integrator) {
-            (Ok(()), Some(Integrator::Adaptive(st))) => st.fsal_stage().copied(),
-            _ => None,
-        };
-        let outputs = self.outputs_at(values, &x, &tau, &f, last_stage.as_ref());
-        result?;
-        outputs.map_err(|source| IntegratorError::Model { t: t_now, source })
+        // The outputs are left to step_outputs: computed when an importer reads one, for the
+        // state in `values` (the new one, or after a failure the last successful one).
+        result
     }
 
     fn time(&self) -> f64 {
@@ -1187,8 +1185,8 @@ impl Simulation for PassiveExo5Sim {
         let mut minus = [0.0; vr::COUNT as usize];
         let (tp, fp) = inputs.at(t + eps);
         let (tm, fm) = inputs.at(t - eps);
-        self.outputs_at(&mut plus, &(x + dx * eps), &tp, &fp, None)?;
-        self.outputs_at(&mut minus, &(x - dx * eps), &tm, &fm, None)?;
+        self.outputs_at(&mut plus, &(x + dx * eps), &tp, &fp)?;
+        self.outputs_at(&mut minus, &(x - dx * eps), &tm, &fm)?;
         for k in vr::DDPHI as usize..vr::COUNT as usize {
             if k == vr::W_IN as usize || k == vr::W_DISS as usize {
                 continue;
@@ -1328,6 +1326,7 @@ mod tests {
         let mut worst: f64 = 0.0;
         for k in 1..=360 {
             sim.do_step(&mut values, k as f64 * 1e-3, &derivs).unwrap();
+            sim.step_outputs(&mut values).unwrap();
             worst = worst.max((values[vr::E_TOTAL as usize] - e0).abs());
         }
         assert!(
@@ -1366,6 +1365,7 @@ mod tests {
             }
             sim.do_step(&mut values, (k + 1) as f64 * 1e-3, &derivs)
                 .unwrap();
+            sim.step_outputs(&mut values).unwrap();
             worst = worst.max(energy_residual(&values, e0).abs());
         }
         let scale = e0
@@ -1396,6 +1396,7 @@ mod tests {
         for k in 1..=100 {
             sim.do_step(&mut values, k as f64 * 1e-3, &derivs).unwrap();
         }
+        sim.step_outputs(&mut values).unwrap();
         let honest = energy_residual(&values, e0).abs();
         values[vr::W_DISS as usize] = 0.0;
         let broken = energy_residual(&values, e0).abs();
