@@ -58,6 +58,12 @@ pub const NQ: usize = 10;
 pub const NL: usize = 5;
 /// Generalized coordinates or velocities `(φ1..φ5 [rad], ξ1..ξ5 [m])`.
 pub type Coords = SVector<f64, NQ>;
+
+/// The entries of a coordinate vector as an array, without a copy.
+#[inline(always)]
+pub(crate) fn arr(v: &Coords) -> &[f64; NQ] {
+    &v.data.0[0]
+}
 /// The 10×10 mass matrix.
 pub type MassMatrix = SMatrix<f64, NQ, NQ>;
 
@@ -525,7 +531,7 @@ impl PassiveExo5 {
     /// closed-form kernel [`PassiveExo5::evaluate`]. No heap allocation.
     pub fn terms(&self, q: &Coords, qd: &Coords) -> Terms {
         let mut ws = Workspace::default();
-        self.kernel(q, qd, &mut ws);
+        self.kernel(arr(q), arr(qd), &mut ws);
         ws.unfactored_terms(self, q, qd)
     }
 
@@ -540,7 +546,7 @@ impl PassiveExo5 {
     ) -> Result<(Coords, Terms), ModelError> {
         Self::check_coords(q)?;
         let mut ws = Workspace::default();
-        self.kernel(q, qd, &mut ws);
+        self.kernel(arr(q), arr(qd), &mut ws);
         let terms = ws.unfactored_terms(self, q, qd);
         ws.factor()?;
         let qdd = ws.accelerations(self, qd, tau, force)?;
@@ -552,11 +558,23 @@ impl PassiveExo5 {
     /// inputs at a cost of one solve. Checks the coordinates first ([`Self::check_coords`]).
     /// No heap allocation.
     pub fn evaluate(&self, q: &Coords, qd: &Coords, ws: &mut Workspace) -> Result<(), ModelError> {
+        self.evaluate_arrays(arr(q), arr(qd), ws)
+    }
+
+    /// [`Self::evaluate`] on plain arrays (what the integrator's state vector holds, without a
+    /// copy).
+    #[inline]
+    pub fn evaluate_arrays(
+        &self,
+        q: &[f64; NQ],
+        qd: &[f64; NQ],
+        ws: &mut Workspace,
+    ) -> Result<(), ModelError> {
         // One test for the common case: every coordinate finite and every spring length
         // positive (a NaN or an infinity anywhere makes the sum non-finite); the detailed checks
         // only to name what is wrong, or to pass a finite state whose sum overflows.
         // (Two partial sums, so that the adds pair up in vector registers.)
-        let (qs, qds) = (q.as_slice(), qd.as_slice());
+        let (qs, qds) = (q, qd);
         let mut sum = [0.0; 2];
         let mut xi_ok = true;
         for i in 0..NL {
@@ -567,7 +585,7 @@ impl PassiveExo5 {
             xi_ok &= qs[NL + i] > 0.0;
         }
         if !((sum[0] + sum[1]).is_finite() && xi_ok) {
-            Self::check_coords(q)?;
+            Self::check_coords(&Coords::from_column_slice(q))?;
             if qd.iter().any(|v| !v.is_finite()) {
                 return Err(ModelError::NonFinite { what: "velocities" });
             }
@@ -579,7 +597,7 @@ impl PassiveExo5 {
     /// (φ_i at 2i, ξ_i at 2i + 1).
     #[inline(always)]
     #[allow(non_upper_case_globals, unused_assignments)]
-    fn kernel(&self, q: &Coords, qd: &Coords, ws: &mut Workspace) {
+    fn kernel(&self, q: &[f64; NQ], qd: &[f64; NQ], ws: &mut Workspace) {
         let p = &self.params;
         let g = p.g;
         // Absolute directions. θ3 = θ2 + π + φ3: the π is a sign flip of e, exactly.
@@ -736,9 +754,9 @@ impl PassiveExo5 {
 
     /// Input power Σ τ φ̇ + F ξ̇ and damping power Σ d φ̇² + b ξ̇², both in W.
     #[inline]
-    pub fn powers(&self, qd: &Coords, tau: &[f64; NL], force: &[f64; NL]) -> (f64, f64) {
+    pub fn powers(&self, qd: &[f64; NQ], tau: &[f64; NL], force: &[f64; NL]) -> (f64, f64) {
         let p = &self.params;
-        let v = qd.as_slice();
+        let v = qd;
         let mut p_in = 0.0;
         let mut p_diss = 0.0;
         for i in 0..NL {
@@ -1036,25 +1054,40 @@ impl Workspace {
         tau: &[f64; NL],
         force: &[f64; NL],
     ) -> Result<Coords, ModelError> {
-        let qdd = simd::accelerations(self, model, qd, tau, force);
-        if !qdd.as_slice().iter().sum::<f64>().is_finite()
-            && qdd.as_slice().iter().any(|v| !v.is_finite())
-        {
+        let mut qdd = [0.0; NQ];
+        self.accelerations_into(model, arr(qd), tau, force, &mut qdd)?;
+        Ok(Coords::from(qdd))
+    }
+
+    /// [`Self::accelerations`] written into `qdd` (what the integrator's derivative vector
+    /// holds, without a copy); `qdd` is unspecified on an error.
+    #[inline(always)]
+    pub fn accelerations_into(
+        &self,
+        model: &PassiveExo5,
+        qd: &[f64; NQ],
+        tau: &[f64; NL],
+        force: &[f64; NL],
+        qdd: &mut [f64; NQ],
+    ) -> Result<(), ModelError> {
+        simd::accelerations(self, model, qd, tau, force, qdd);
+        if !qdd.iter().sum::<f64>().is_finite() && qdd.iter().any(|v| !v.is_finite()) {
             return Err(ModelError::NonFinite {
                 what: "accelerations",
             });
         }
-        Ok(qdd)
+        Ok(())
     }
 
     #[inline(always)]
     fn accelerations_impl(
         &self,
         model: &PassiveExo5,
-        qd: &Coords,
+        qd: &[f64; NQ],
         tau: &[f64; NL],
         force: &[f64; NL],
-    ) -> Coords {
+        qdd: &mut [f64; NQ],
+    ) {
         let p = &model.params;
         let mut b = [0.0; NQ];
         if model.undamped {
@@ -1072,12 +1105,10 @@ impl Workspace {
             }
         }
         self.solve(&mut b);
-        let mut qdd = Coords::zeros();
         for i in 0..NL {
             qdd[i] = b[2 * i];
             qdd[NL + i] = b[2 * i + 1];
         }
-        qdd
     }
 
     /// Kinetic energy ½ q̇ᵀ M q̇ = ½ (L q̇)ᵀ D (L q̇) (J) of the state last evaluated.
@@ -1195,13 +1226,13 @@ fn add_link_columns(
 /// same order and give bit-identical results (a test checks it). The compiler never fuses a
 /// plain `a * b + c`.
 pub(crate) mod simd {
-    use super::{Coords, ModelError, PassiveExo5, Workspace, NL};
+    use super::{ModelError, PassiveExo5, Workspace, NL, NQ};
 
     #[inline(always)]
     fn evaluate_impl(
         model: &PassiveExo5,
-        q: &Coords,
-        qd: &Coords,
+        q: &[f64; NQ],
+        qd: &[f64; NQ],
         ws: &mut Workspace,
     ) -> Result<(), ModelError> {
         model.kernel(q, qd, ws);
@@ -1212,8 +1243,8 @@ pub(crate) mod simd {
     #[target_feature(enable = "avx,fma")]
     fn evaluate_avx(
         model: &PassiveExo5,
-        q: &Coords,
-        qd: &Coords,
+        q: &[f64; NQ],
+        qd: &[f64; NQ],
         ws: &mut Workspace,
     ) -> Result<(), ModelError> {
         evaluate_impl(model, q, qd, ws)
@@ -1224,11 +1255,12 @@ pub(crate) mod simd {
     fn accelerations_avx(
         ws: &Workspace,
         model: &PassiveExo5,
-        qd: &Coords,
+        qd: &[f64; NQ],
         tau: &[f64; NL],
         force: &[f64; NL],
-    ) -> Coords {
-        ws.accelerations_impl(model, qd, tau, force)
+        qdd: &mut [f64; NQ],
+    ) {
+        ws.accelerations_impl(model, qd, tau, force, qdd)
     }
 
     /// Whether the AVX + FMA versions run (detected once; `EXO_FMU_NO_AVX` in the environment at the
@@ -1255,8 +1287,8 @@ pub(crate) mod simd {
     #[inline]
     pub(super) fn evaluate(
         model: &PassiveExo5,
-        q: &Coords,
-        qd: &Coords,
+        q: &[f64; NQ],
+        qd: &[f64; NQ],
         ws: &mut Workspace,
     ) -> Result<(), ModelError> {
         #[cfg(target_arch = "x86_64")]
@@ -1271,40 +1303,44 @@ pub(crate) mod simd {
     pub(super) fn accelerations(
         ws: &Workspace,
         model: &PassiveExo5,
-        qd: &Coords,
+        qd: &[f64; NQ],
         tau: &[f64; NL],
         force: &[f64; NL],
-    ) -> Coords {
+        qdd: &mut [f64; NQ],
+    ) {
         #[cfg(target_arch = "x86_64")]
         if use_avx() {
             // SAFETY: the CPU has AVX (checked by use_avx).
-            return unsafe { accelerations_avx(ws, model, qd, tau, force) };
+            return unsafe { accelerations_avx(ws, model, qd, tau, force, qdd) };
         }
-        ws.accelerations_impl(model, qd, tau, force)
+        ws.accelerations_impl(model, qd, tau, force, qdd)
     }
 
     /// Both versions, for the test that they agree bit for bit.
     #[cfg(test)]
     pub(super) fn both(
         model: &PassiveExo5,
-        q: &Coords,
-        qd: &Coords,
+        q: &super::Coords,
+        qd: &super::Coords,
         tau: &[f64; NL],
         force: &[f64; NL],
-    ) -> Option<(Coords, Coords)> {
+    ) -> Option<([f64; NQ], [f64; NQ])> {
         #[cfg(target_arch = "x86_64")]
         if std::is_x86_feature_detected!("avx")
             && std::is_x86_feature_detected!("avx2")
             && std::is_x86_feature_detected!("fma")
         {
+            let (q, qd) = (super::arr(q), super::arr(qd));
             let mut a = Workspace::default();
             let mut b = Workspace::default();
             evaluate_impl(model, q, qd, &mut a).ok()?;
             // SAFETY: the CPU has AVX.
             unsafe { evaluate_avx(model, q, qd, &mut b) }.ok()?;
-            let qa = a.accelerations_impl(model, qd, tau, force);
+            let mut qa = [0.0; NQ];
+            let mut qb = [0.0; NQ];
+            a.accelerations_impl(model, qd, tau, force, &mut qa);
             // SAFETY: as above.
-            let qb = unsafe { accelerations_avx(&b, model, qd, tau, force) };
+            unsafe { accelerations_avx(&b, model, qd, tau, force, &mut qb) };
             return (a == b).then_some((qa, qb));
         }
         None

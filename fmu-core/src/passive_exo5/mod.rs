@@ -652,27 +652,39 @@ impl RhsCache {
     /// the cached one.
     #[inline(always)]
     pub fn workspace(&mut self, model: &PassiveExo5, x: &State) -> Result<&Workspace, ModelError> {
-        let x = &x.as_slice()[..2 * NQ];
+        let (q, qd) = coords_of(x);
         // Misses differ in the first few entries: the early exit keeps them cheap.
-        let hit = self.valid && self.key.iter().zip(x).all(|(k, v)| *k == v.to_bits());
+        let hit = self.valid
+            && self.key[..NQ].iter().zip(q).all(|(k, v)| *k == v.to_bits())
+            && self.key[NQ..]
+                .iter()
+                .zip(qd)
+                .all(|(k, v)| *k == v.to_bits());
         if !hit {
             self.valid = false;
-            let q = Coords::from_column_slice(&x[..NQ]);
-            let qd = Coords::from_column_slice(&x[NQ..]);
-            model.evaluate(&q, &qd, &mut self.ws)?;
+            model.evaluate_arrays(q, qd, &mut self.ws)?;
             // In two halves of 80 bytes, which the compiler copies inline rather than by a call
             // of memcpy.
             let (lo, hi) = self.key.split_at_mut(NQ);
-            for (k, v) in lo.iter_mut().zip(&x[..NQ]) {
+            for (k, v) in lo.iter_mut().zip(q) {
                 *k = v.to_bits();
             }
-            for (k, v) in hi.iter_mut().zip(&x[NQ..]) {
+            for (k, v) in hi.iter_mut().zip(qd) {
                 *k = v.to_bits();
             }
             self.valid = true;
         }
         Ok(&self.ws)
     }
+}
+
+/// (q, q̇) of a state vector, without a copy.
+#[inline(always)]
+fn coords_of(x: &State) -> (&[f64; NQ], &[f64; NQ]) {
+    let xs: &[f64; NX] = &x.data.0[0];
+    let (q, rest) = xs.split_first_chunk::<NQ>().expect("NX > NQ");
+    let (qd, _) = rest.split_first_chunk::<NQ>().expect("NX > 2 NQ");
+    (q, qd)
 }
 
 impl PassiveExo5 {
@@ -688,14 +700,17 @@ impl PassiveExo5 {
         f: &[f64; NL],
         dx: &mut State,
     ) -> Result<(), ModelError> {
-        let qd = Coords::from_column_slice(&x.as_slice()[NQ..2 * NQ]);
-        let qdd = cache.workspace(self, x)?.accelerations(self, &qd, tau, f)?;
-        let (p_in, p_diss) = self.powers(&qd, tau, f);
-        let d = dx.as_mut_slice();
-        d[..NQ].copy_from_slice(qd.as_slice());
-        d[NQ..2 * NQ].copy_from_slice(qdd.as_slice());
-        d[2 * NQ] = p_in;
-        d[2 * NQ + 1] = p_diss;
+        let (_, qd) = coords_of(x);
+        let d: &mut [f64; NX] = &mut dx.data.0[0];
+        let (dq, rest) = d.split_first_chunk_mut::<NQ>().expect("NX > NQ");
+        let (dqd, rest) = rest.split_first_chunk_mut::<NQ>().expect("NX > 2 NQ");
+        cache
+            .workspace(self, x)?
+            .accelerations_into(self, qd, tau, f, dqd)?;
+        let (p_in, p_diss) = self.powers(qd, tau, f);
+        *dq = *qd;
+        rest[0] = p_in;
+        rest[1] = p_diss;
         Ok(())
     }
 }
