@@ -479,10 +479,10 @@ fn error_norm<const N: usize>(
     x: &SVector<f64, N>,
     y: &SVector<f64, N>,
 ) -> f64 {
-    // Four partial sums of the squares (element e into sum e mod 4), added at the end: the
-    // element loop vectorizes and the additions do not wait on each other.
+    // The scaled squares element by element (that loop vectorizes), then summed in four
+    // partial sums (element e into sum e mod 4, one vector accumulator), added at the end.
     let (x, y) = (x.as_slice(), y.as_slice());
-    let mut acc = [0.0; 4];
+    let mut sq = [0.0; N];
     for e in 0..N {
         let mut v = 0.0;
         for j in 0..n {
@@ -492,7 +492,17 @@ fn error_norm<const N: usize>(
         }
         let sc = settings.atol + settings.rtol * x[e].abs().max(y[e].abs());
         let r = v / sc;
-        acc[e % 4] += r * r;
+        sq[e] = r * r;
+    }
+    let mut acc = [0.0; 4];
+    let mut chunks = sq.chunks_exact(4);
+    for c in &mut chunks {
+        for l in 0..4 {
+            acc[l] += c[l];
+        }
+    }
+    for (l, r) in chunks.remainder().iter().enumerate() {
+        acc[l] += r;
     }
     let sum = (acc[0] + acc[1]) + (acc[2] + acc[3]);
     (sum / N as f64).sqrt()

@@ -571,20 +571,19 @@ impl PassiveExo5 {
         ws: &mut Workspace,
     ) -> Result<(), ModelError> {
         // One test for the common case: every coordinate finite and every spring length
-        // positive (a NaN or an infinity anywhere makes the sum non-finite); the detailed checks
-        // only to name what is wrong, or to pass a finite state whose sum overflows.
-        // (Two partial sums, so that the adds pair up in vector registers.)
-        let (qs, qds) = (q, qd);
-        let mut sum = [0.0; 2];
+        // positive (x·0 is 0 for a finite x and NaN otherwise, so one non-finite entry makes
+        // the sum NaN); the detailed checks only to name what is wrong. Two independent sums
+        // of products, which the compiler pairs in vector registers.
+        let mut acc = [0.0; 2];
+        for i in 0..NQ {
+            acc[i % 2] += q[i] * 0.0;
+            acc[i % 2] += qd[i] * 0.0;
+        }
         let mut xi_ok = true;
         for i in 0..NL {
-            sum[0] += qs[2 * i] + qds[2 * i];
-            sum[1] += qs[2 * i + 1] + qds[2 * i + 1];
+            xi_ok &= q[NL + i] > 0.0;
         }
-        for i in 0..NL {
-            xi_ok &= qs[NL + i] > 0.0;
-        }
-        if !((sum[0] + sum[1]).is_finite() && xi_ok) {
+        if !(acc[0] + acc[1] == 0.0 && xi_ok) {
             Self::check_coords(&Coords::from_column_slice(q))?;
             if qd.iter().any(|v| !v.is_finite()) {
                 return Err(ModelError::NonFinite { what: "velocities" });
@@ -1071,7 +1070,12 @@ impl Workspace {
         qdd: &mut [f64; NQ],
     ) -> Result<(), ModelError> {
         simd::accelerations(self, model, qd, tau, force, qdd);
-        if !qdd.iter().sum::<f64>().is_finite() && qdd.iter().any(|v| !v.is_finite()) {
+        // x·0 is 0 for a finite x and NaN otherwise; two short sums instead of one long chain.
+        let mut acc = [0.0; 2];
+        for (i, v) in qdd.iter().enumerate() {
+            acc[i % 2] += v * 0.0;
+        }
+        if acc[0] + acc[1] != 0.0 {
             return Err(ModelError::NonFinite {
                 what: "accelerations",
             });
@@ -1227,6 +1231,8 @@ fn add_link_columns(
 /// plain `a * b + c`.
 pub(crate) mod simd {
     use super::{ModelError, PassiveExo5, Workspace, NL, NQ};
+    #[cfg(target_arch = "x86_64")]
+    use std::sync::atomic::{AtomicU8, Ordering};
 
     #[inline(always)]
     fn evaluate_impl(
@@ -1266,22 +1272,28 @@ pub(crate) mod simd {
     /// Whether the AVX + FMA versions run (detected once; `EXO_FMU_NO_AVX` in the environment at the
     /// first call forces the baseline, for tests and comparisons).
     #[cfg(target_arch = "x86_64")]
-    #[inline]
+    #[inline(always)]
     pub fn use_avx() -> bool {
-        use std::sync::atomic::{AtomicU8, Ordering};
-        static STATE: AtomicU8 = AtomicU8::new(0);
         match STATE.load(Ordering::Relaxed) {
             1 => false,
             2 => true,
-            _ => {
-                let on = std::is_x86_feature_detected!("avx")
-                    && std::is_x86_feature_detected!("avx2")
-                    && std::is_x86_feature_detected!("fma")
-                    && std::env::var_os("EXO_FMU_NO_AVX").is_none();
-                STATE.store(if on { 2 } else { 1 }, Ordering::Relaxed);
-                on
-            }
+            _ => detect(),
         }
+    }
+
+    #[cfg(target_arch = "x86_64")]
+    static STATE: AtomicU8 = AtomicU8::new(0);
+
+    #[cfg(target_arch = "x86_64")]
+    #[cold]
+    #[inline(never)]
+    fn detect() -> bool {
+        let on = std::is_x86_feature_detected!("avx")
+            && std::is_x86_feature_detected!("avx2")
+            && std::is_x86_feature_detected!("fma")
+            && std::env::var_os("EXO_FMU_NO_AVX").is_none();
+        STATE.store(if on { 2 } else { 1 }, Ordering::Relaxed);
+        on
     }
 
     #[inline]
