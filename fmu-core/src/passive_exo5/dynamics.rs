@@ -571,19 +571,12 @@ impl PassiveExo5 {
         ws: &mut Workspace,
     ) -> Result<(), ModelError> {
         // One test for the common case: every coordinate finite and every spring length
-        // positive (x·0 is 0 for a finite x and NaN otherwise, so one non-finite entry makes
-        // the sum NaN); the detailed checks only to name what is wrong. Two independent sums
-        // of products, which the compiler pairs in vector registers.
-        let mut acc = [0.0; 2];
-        for i in 0..NQ {
-            acc[i % 2] += q[i] * 0.0;
-            acc[i % 2] += qd[i] * 0.0;
-        }
+        // positive; the detailed checks only to name what is wrong.
         let mut xi_ok = true;
         for i in 0..NL {
             xi_ok &= q[NL + i] > 0.0;
         }
-        if !(acc[0] + acc[1] == 0.0 && xi_ok) {
+        if !(all_finite(q) & all_finite(qd) & xi_ok) {
             Self::check_coords(&Coords::from_column_slice(q))?;
             if qd.iter().any(|v| !v.is_finite()) {
                 return Err(ModelError::NonFinite { what: "velocities" });
@@ -851,6 +844,17 @@ impl PassiveExo5 {
     }
 }
 
+/// Whether every entry of `v` is finite: x·0 is 0 for a finite x and NaN otherwise, summed in two
+/// independent halves (short dependency chains, paired in vector registers).
+#[inline(always)]
+fn all_finite<const N: usize>(v: &[f64; N]) -> bool {
+    let mut acc = [0.0; 2];
+    for (i, x) in v.iter().enumerate() {
+        acc[i % 2] += x * 0.0;
+    }
+    acc[0] + acc[1] == 0.0
+}
+
 /// Parent of each degree of freedom in the kinematic tree, in dof order (φ_i at 2i, ξ_i at
 /// 2i + 1): the slide ξ_i rides on hinge φ_i, hinge φ_c on the slide of its parent link. M_ab is
 /// zero unless one of a, b is an ancestor of the other.
@@ -1070,12 +1074,7 @@ impl Workspace {
         qdd: &mut [f64; NQ],
     ) -> Result<(), ModelError> {
         simd::accelerations(self, model, qd, tau, force, qdd);
-        // x·0 is 0 for a finite x and NaN otherwise; two short sums instead of one long chain.
-        let mut acc = [0.0; 2];
-        for (i, v) in qdd.iter().enumerate() {
-            acc[i % 2] += v * 0.0;
-        }
-        if acc[0] + acc[1] != 0.0 {
+        if !all_finite(qdd) {
             return Err(ModelError::NonFinite {
                 what: "accelerations",
             });
@@ -1669,5 +1668,49 @@ mod tests {
             m.accelerations(&q, &Coords::zeros(), &[0.0; NL], &[0.0; NL]),
             Err(ModelError::NonPhysicalLength { link: 3, .. })
         ));
+    }
+
+    #[test]
+    fn the_evaluation_names_a_non_finite_coordinate_velocity_or_acceleration() {
+        let m = PassiveExo5::default();
+        let mut ws = Workspace::default();
+        let (q, qd) = sample_state(3);
+        assert!(m.evaluate(&q, &qd, &mut ws).is_ok());
+        for bad in [f64::NAN, f64::INFINITY, f64::NEG_INFINITY] {
+            for k in 0..NQ {
+                let mut qb = q;
+                qb[k] = bad;
+                let e = m.evaluate(&qb, &qd, &mut ws).unwrap_err();
+                assert!(
+                    matches!(
+                        e,
+                        ModelError::NonFinite {
+                            what: "generalized coordinates"
+                        } | ModelError::NonPhysicalLength { .. }
+                    ),
+                    "q[{k}] = {bad}: {e:?}"
+                );
+                let mut qdb = qd;
+                qdb[k] = bad;
+                assert!(
+                    matches!(
+                        m.evaluate(&q, &qdb, &mut ws),
+                        Err(ModelError::NonFinite { what: "velocities" })
+                    ),
+                    "qd[{k}] = {bad}"
+                );
+            }
+        }
+        // A finite state with an infinite input: the accelerations are refused.
+        m.evaluate(&q, &qd, &mut ws).unwrap();
+        let mut tau = [0.0; NL];
+        tau[2] = f64::INFINITY;
+        assert!(matches!(
+            ws.accelerations(&m, &qd, &tau, &[0.0; NL]),
+            Err(ModelError::NonFinite {
+                what: "accelerations"
+            })
+        ));
+        assert!(ws.accelerations(&m, &qd, &[0.0; NL], &[0.0; NL]).is_ok());
     }
 }
