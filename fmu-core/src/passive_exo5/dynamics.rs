@@ -939,8 +939,10 @@ fn back<const K: usize>(f: &[[f64; NQ]; NQ], b: &mut [f64; NQ]) {
 /// x = L⁻¹ z, the part of dof K (its ancestors done).
 #[inline(always)]
 fn forward<const K: usize>(f: &[[f64; NQ]; NQ], b: &mut [f64; NQ]) {
+    // Farthest ancestor first: those values were final long ago, so the sum is ready but for
+    // the parent's term, the one just computed (nearest first would chain all of them after it).
     let mut s = b[K];
-    for p in 0..DOF_DEPTH[K] {
+    for p in (0..DOF_DEPTH[K]).rev() {
         let i = DOF_ANC[K][p];
         s = (-f[K][i]).mul_add(b[i], s);
     }
