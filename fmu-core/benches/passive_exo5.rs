@@ -188,10 +188,11 @@ fn write_results(dir: &Path, evals: &[(String, u64)]) {
     let _ = writeln!(
         md,
         "\n`phase/*`: the 0.36 s phase under the reference PI + feed-forward controller at 1 ms \
-         communication steps (360 calls of `Simulation::do_step`, outputs included); \
+         communication steps (360 calls of `Simulation::do_step`, the states only: the \
+         calculated outputs are computed when read, and this loop reads the states); \
          `phase_open_loop/*`: the same 0.36 s in one call with the inputs held (default atol). \
          `atol` is the FMU's default 1e-8 unless the name says otherwise. \
-         \"mean / evaluations\" includes the integrator's and the outputs' work. The \
+         \"mean / evaluations\" includes the integrator's work. The \
          real-time factor is 0.36 s divided by the mean. `rhs/full`: kinematics, M, h, ∂V/∂q, \
          LᵀDL factorization and solve; `rhs/new_inputs`: the solve alone, at the cached state."
     );
