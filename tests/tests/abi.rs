@@ -269,3 +269,78 @@ fn a_collapsing_spring_is_a_discard_with_last_successful_time_and_recovery() {
     i.set_real(&[f.vr("F[1]")], &[0.0]).unwrap();
     run(&i, 0.01, 10, &names);
 }
+
+/// Steps `steps` times from `from` with τ3 varying per step and ramping within it; reads `names` after every step when
+/// `read` (otherwise only the states φ), and returns the last values read of `names`.
+fn step_with_inputs(
+    f: &Fmu,
+    i: &Instance,
+    from: usize,
+    steps: usize,
+    names: &[u32],
+    read: bool,
+) -> Vec<f64> {
+    let tau3 = [f.vr("tau[3]")];
+    let phi = [f.vr("phi[1]"), f.vr("dphi[1]")];
+    let mut buf = vec![0.0; names.len()];
+    let mut states = [0.0; 2];
+    for k in from..from + steps {
+        i.set_real(&tau3, &[2.0 + (0.3 * k as f64).sin()]).unwrap();
+        // The input ramps within the step: the outputs after it see the ramped value.
+        let rate = [300.0 * (0.3 * k as f64).cos()];
+        let status = unsafe {
+            (f.api.set_real_input_derivatives)(i.c, tau3.as_ptr(), 1, [1].as_ptr(), rate.as_ptr())
+        };
+        assert_eq!(status, fmi2OK);
+        i.do_step(k as f64 * 1e-3, 1e-3).unwrap();
+        if read {
+            i.get_real(names, &mut buf).unwrap();
+        } else {
+            i.get_real(&phi, &mut states).unwrap();
+        }
+    }
+    buf
+}
+
+#[test]
+fn outputs_computed_when_read_belong_to_the_step_they_follow() {
+    let f = fmu();
+    let names: Vec<u32> = [
+        "E_total", "E_kin", "W_in", "ddphi[3]", "ddxi[1]", "A_x[5]", "C_y[4]",
+    ]
+    .iter()
+    .map(|n| f.vr(n))
+    .collect();
+    let mut got = vec![0.0; names.len()];
+    // Reference: the outputs read after every one of 30 steps.
+    let r = initialized(&f);
+    let reference = step_with_inputs(&f, &r, 0, 30, &names, true);
+    // Read once, after 30 steps that read only states: the same values, bit for bit.
+    let i = initialized(&f);
+    step_with_inputs(&f, &i, 0, 30, &names, false);
+    let s = i.get_state().unwrap();
+    let bytes = i.serialize(s).unwrap();
+    i.get_real(&names, &mut got).unwrap();
+    assert_eq!(got, reference);
+    // A state taken before the outputs were read carries them: restored after more steps.
+    step_with_inputs(&f, &i, 30, 10, &names, false);
+    i.set_state(s).unwrap();
+    i.get_real(&names, &mut got).unwrap();
+    assert_eq!(got, reference, "restored in memory");
+    // The same state serialized and restored in a fresh instance.
+    let j = initialized(&f);
+    let s2 = j.deserialize(&bytes).unwrap();
+    j.set_state(s2).unwrap();
+    j.get_real(&names, &mut got).unwrap();
+    assert_eq!(got, reference, "deserialized in another instance");
+    // A new input after the step: the accelerations follow it (direct feedthrough), the
+    // energies and points, which do not depend on it, stay.
+    j.set_real(&[f.vr("tau[3]")], &[50.0]).unwrap();
+    j.get_real(&names, &mut got).unwrap();
+    assert_ne!(got[3], reference[3], "ddphi[3] follows the new tau[3]");
+    for k in [0, 1, 2, 5, 6] {
+        assert_eq!(got[k], reference[k], "{} does not depend on the input", k);
+    }
+    i.free_state(s).unwrap();
+    j.free_state(s2).unwrap();
+}
