@@ -180,3 +180,112 @@ pub trait Simulation: Send {
     /// A line that says which integrator and settings are in use, for the log.
     fn solver_summary(&self) -> String;
 }
+
+/// The inputs of a model over one communication step, as the importer set them: the values u0 at
+/// the step's start t0 and their first time derivatives du (fmi2SetRealInputDerivatives), so
+/// u(t) = u0 + du·(t − t0). Shared by the models, which save it with their FMU state (the FSAL
+/// stage of the integrator was computed with it).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct InputSignal<const N: usize> {
+    /// Values at `t0`.
+    pub u0: [f64; N],
+    /// First time derivatives (units of the input per s).
+    pub du: [f64; N],
+    /// Start of the step (s).
+    pub t0: f64,
+}
+
+impl<const N: usize> InputSignal<N> {
+    /// Words [`InputSignal::save`] writes: a presence flag, u0, du, t0.
+    pub const WORDS: usize = 2 * N + 2;
+
+    /// The inputs at the value references `vrs` of `values`, with their derivatives from
+    /// `derivs` (indexed by value reference; zero where it is shorter), from `t0` on.
+    pub fn from_values(values: &[f64], derivs: &[f64], vrs: [usize; N], t0: f64) -> Self {
+        InputSignal {
+            u0: vrs.map(|k| values[k]),
+            du: vrs.map(|k| derivs.get(k).copied().unwrap_or(0.0)),
+            t0,
+        }
+    }
+
+    /// u(t).
+    #[inline]
+    pub fn at(&self, t: f64) -> [f64; N] {
+        let dt = t - self.t0;
+        std::array::from_fn(|i| self.u0[i] + self.du[i] * dt)
+    }
+
+    /// Whether the signal is constant over the step (no derivatives set).
+    #[inline]
+    pub fn is_constant(&self) -> bool {
+        self.du.iter().all(|d| *d == 0.0)
+    }
+
+    /// Whether a right-hand side evaluated at `t0` with this signal (the last step's) is also
+    /// the one of `next` from `t0` on: both constant and equal there. Then the integrator's FSAL
+    /// stage stays valid.
+    pub fn continues_as(&self, next: &Self, t0: f64) -> bool {
+        self.is_constant() && next.is_constant() && self.at(t0) == next.at(t0)
+    }
+
+    /// Appends [`InputSignal::WORDS`] words for `signal` (zeros for none).
+    pub fn save(signal: Option<&Self>, out: &mut Vec<f64>) {
+        match signal {
+            Some(s) => {
+                out.push(1.0);
+                out.extend(s.u0);
+                out.extend(s.du);
+                out.push(s.t0);
+            }
+            None => out.extend(std::iter::repeat(0.0).take(Self::WORDS)),
+        }
+    }
+
+    /// The signal saved by [`InputSignal::save`] at the start of `w` (at least
+    /// [`InputSignal::WORDS`] words), or None if none was saved.
+    pub fn restore(w: &[f64]) -> Option<Self> {
+        (w[0] != 0.0).then(|| InputSignal {
+            u0: std::array::from_fn(|i| w[1 + i]),
+            du: std::array::from_fn(|i| w[1 + N + i]),
+            t0: w[1 + 2 * N],
+        })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::InputSignal;
+
+    #[test]
+    fn an_input_signal_ramps_saves_and_knows_when_a_stage_stays_valid() {
+        let values = [9.0, 1.0, 2.0, 3.0];
+        let derivs = [0.0, 0.0, 10.0];
+        let u = InputSignal::<2>::from_values(&values, &derivs, [1, 2], 0.5);
+        assert_eq!(u.u0, [1.0, 2.0]);
+        assert_eq!(u.du, [0.0, 10.0]);
+        assert_eq!(u.at(0.6), [1.0, 2.0 + 10.0 * (0.6 - 0.5)]);
+        // Derivatives beyond the end of `derivs` are zero.
+        let held = InputSignal::<2>::from_values(&values, &derivs[..1], [1, 3], 0.5);
+        assert!(held.is_constant() && !u.is_constant());
+        let mut same = held;
+        same.t0 = 0.7;
+        assert!(held.continues_as(&same, 0.7));
+        let mut other = same;
+        other.u0[1] += 1e-12;
+        assert!(!held.continues_as(&other, 0.7));
+        assert!(
+            !u.continues_as(&u, 0.5),
+            "a ramp never continues: its stage is at t0 only"
+        );
+        let mut w = Vec::new();
+        InputSignal::save(Some(&u), &mut w);
+        InputSignal::<2>::save(None, &mut w);
+        assert_eq!(w.len(), 2 * InputSignal::<2>::WORDS);
+        assert_eq!(InputSignal::<2>::restore(&w), Some(u));
+        assert_eq!(
+            InputSignal::<2>::restore(&w[InputSignal::<2>::WORDS..]),
+            None
+        );
+    }
+}

@@ -36,7 +36,7 @@ use crate::ode::{
     AdaptiveSettings, AdaptiveStepper, Integrator, OdeSystem, Rk4Stepper, Stats, Stepper, BS32,
     DOPRI5,
 };
-use crate::sim::{Experiment, ModelInfo, Role, Simulation, VarType, Variable};
+use crate::sim::{Experiment, InputSignal, ModelInfo, Role, Simulation, VarType, Variable};
 
 /// Size of the integrated state (q, q̇, W_in, W_diss).
 pub const NX: usize = 2 * NQ + 2;
@@ -640,20 +640,8 @@ seed's Table 2) touch the floor with Adams' IMPACT force and stiction friction (
 are the user standing on the exoskeleton leg with the knee flexed 5 degrees, the inputs at the torques that \
 hold this posture. See docs/KNEE_EXO4BAR.md.";
 
-/// Input signal over one communication step: u(t) = u0 + du·(t − t0).
-#[derive(Debug, Clone, Copy, PartialEq)]
-struct Inputs {
-    u0: [f64; NU],
-    du: [f64; NU],
-    t0: f64,
-}
-
-impl Inputs {
-    fn at(&self, t: f64) -> [f64; NU] {
-        let dt = t - self.t0;
-        [self.u0[0] + self.du[0] * dt, self.u0[1] + self.du[1] * dt]
-    }
-}
+/// The two inputs (crank and stabilizer torque) over one communication step.
+type Inputs = InputSignal<NU>;
 
 /// KneeExo4Bar with its inputs, as an ODE system of the 12 integrated states.
 struct System<'a> {
@@ -716,20 +704,17 @@ fn write_state(values: &mut [f64], x: &State) {
 }
 
 fn inputs_from_values(values: &[f64], derivs: &[f64], t0: f64) -> Inputs {
-    let k = [vr::TAU_CRANK as usize, vr::TAU_STAB as usize];
-    Inputs {
-        u0: [values[k[0]], values[k[1]]],
-        du: [
-            derivs.get(k[0]).copied().unwrap_or(0.0),
-            derivs.get(k[1]).copied().unwrap_or(0.0),
-        ],
+    Inputs::from_values(
+        values,
+        derivs,
+        [vr::TAU_CRANK as usize, vr::TAU_STAB as usize],
         t0,
-    }
+    )
 }
 
-/// Words in a saved state: kind, t, x, h_next, fsal flag, fsal, stats(3), settings(4),
-/// fsal-inputs flag, u0, du, t0.
-const SAVE_WORDS: usize = 1 + 1 + NX + 1 + 1 + NX + 3 + 4 + 1 + 2 * NU + 1;
+/// Words in a saved state: the integrator's ([`Integrator::WORDS`]) and the inputs of its FSAL
+/// stage ([`InputSignal::WORDS`]).
+const SAVE_WORDS: usize = Integrator::<NX>::WORDS + Inputs::WORDS;
 
 impl KneeExo4BarSim {
     /// A simulation with default parameters; call `load_parameters` and `initialize` before
@@ -931,14 +916,9 @@ impl Simulation for KneeExo4BarSim {
             model: &self.model,
             inputs,
         };
-        let same_inputs = match self.fsal_inputs {
-            Some(old) => {
-                old.at(t0) == inputs.at(t0)
-                    && old.du == inputs.du
-                    && old.du.iter().all(|d| *d == 0.0)
-            }
-            None => false,
-        };
+        let same_inputs = self
+            .fsal_inputs
+            .is_some_and(|old| old.continues_as(&inputs, t0));
         let integ = self
             .integrator
             .as_mut()
@@ -1027,18 +1007,7 @@ impl Simulation for KneeExo4BarSim {
             }
             Some(i) => i.save_words(out),
         }
-        match &self.fsal_inputs {
-            Some(inp) => {
-                out.push(1.0);
-                out.extend(inp.u0.iter());
-                out.extend(inp.du.iter());
-                out.push(inp.t0);
-            }
-            None => {
-                out.push(0.0);
-                out.extend([0.0; 2 * NU + 1]);
-            }
-        }
+        Inputs::save(self.fsal_inputs.as_ref(), out);
         debug_assert_eq!(out.len() - start, SAVE_WORDS);
     }
 
@@ -1058,15 +1027,7 @@ impl Simulation for KneeExo4BarSim {
         let words = Integrator::<NX>::WORDS;
         self.integrator = Some(Integrator::restore_words(&w[..words]).ok_or(bad)?);
         let rest = &w[words..];
-        self.fsal_inputs = if rest[0] != 0.0 {
-            Some(Inputs {
-                u0: [rest[1], rest[2]],
-                du: [rest[3], rest[4]],
-                t0: rest[5],
-            })
-        } else {
-            None
-        };
+        self.fsal_inputs = Inputs::restore(rest);
         Ok(())
     }
 

@@ -40,7 +40,9 @@ use crate::ode::{
     AdaptiveSettings, AdaptiveStepper, Integrator, OdeSystem, Rk4Stepper, Stats, Stepper, BS32,
     DOPRI5,
 };
-use crate::sim::{Example, Experiment, ModelInfo, Role, Simulation, VarType, Variable};
+use crate::sim::{
+    Example, Experiment, InputSignal, ModelInfo, Role, Simulation, VarType, Variable,
+};
 
 /// Size of the integrated state (φ, ξ, φ̇, ξ̇, W_in, W_diss).
 pub const NX: usize = 22;
@@ -605,25 +607,16 @@ is a hinge at the origin; links 1 stance shin, 2 stance thigh, 3 swing thigh, 4 
 Each link is a rigid part, a weightless compression spring of length xi, and a rigid part. phi are relative \
 hinge angles (counter-clockwise positive; upright: phi = (pi/2, 0, 0, 0, 0)). x forward, y up, gravity along -y.";
 
-/// Input signal over one communication step: u(t) = u0 + du·(t − t0).
-#[derive(Debug, Clone, Copy, PartialEq)]
-struct Inputs {
-    u0: [f64; 2 * NL],
-    du: [f64; 2 * NL],
-    t0: f64,
-}
+/// The ten inputs (τ1..τ5, F1..F5) over one communication step.
+type Inputs = InputSignal<{ 2 * NL }>;
 
-impl Inputs {
-    fn at(&self, t: f64) -> ([f64; NL], [f64; NL]) {
-        let mut tau = [0.0; NL];
-        let mut f = [0.0; NL];
-        let dt = t - self.t0;
-        for i in 0..NL {
-            tau[i] = self.u0[i] + self.du[i] * dt;
-            f[i] = self.u0[NL + i] + self.du[NL + i] * dt;
-        }
-        (tau, f)
-    }
+/// (τ, F) from the ten inputs.
+#[inline]
+fn split(u: [f64; 2 * NL]) -> ([f64; NL], [f64; NL]) {
+    (
+        std::array::from_fn(|i| u[i]),
+        std::array::from_fn(|i| u[NL + i]),
+    )
 }
 
 /// The state-dependent part of the last right-hand-side evaluation ([`Workspace`]) and the state
@@ -757,7 +750,7 @@ impl<'a> System<'a> {
             .du
             .iter()
             .all(|d| *d == 0.0)
-            .then(|| inputs.at(inputs.t0));
+            .then(|| split(inputs.at(inputs.t0)));
         System {
             model,
             inputs,
@@ -773,7 +766,7 @@ impl OdeSystem<NX> for System<'_> {
         match &self.held {
             Some((tau, f)) => self.model.state_derivative(self.cache, x, tau, f, dx),
             None => {
-                let (tau, f) = self.inputs.at(t);
+                let (tau, f) = split(self.inputs.at(t));
                 self.model.state_derivative(self.cache, x, &tau, &f, dx)
             }
         }
@@ -921,18 +914,17 @@ fn write_state(values: &mut [f64], x: &State) {
 }
 
 fn inputs_from_values(values: &[f64], derivs: &[f64], t0: f64) -> Inputs {
-    let mut u0 = [0.0; 2 * NL];
-    let mut du = [0.0; 2 * NL];
-    for i in 0..2 * NL {
-        u0[i] = values[vr::TAU as usize + i];
-        du[i] = derivs.get(vr::TAU as usize + i).copied().unwrap_or(0.0);
-    }
-    Inputs { u0, du, t0 }
+    Inputs::from_values(
+        values,
+        derivs,
+        std::array::from_fn(|i| vr::TAU as usize + i),
+        t0,
+    )
 }
 
-/// Words in a saved state: kind, t, x, h_next, fsal flag, fsal, stats(3), settings(4),
-/// fsal-inputs flag, u0, du, t0, auto flag, auto policy (4).
-const SAVE_WORDS: usize = 1 + 1 + NX + 1 + 1 + NX + 3 + 4 + 1 + 4 * NL + 1 + 5;
+/// Words in a saved state: the integrator's ([`Integrator::WORDS`]), the inputs of its FSAL stage
+/// ([`InputSignal::WORDS`]) and the auto policy (a flag and 4).
+const SAVE_WORDS: usize = Integrator::<NX>::WORDS + Inputs::WORDS + 5;
 
 impl PassiveExo5Sim {
     /// A simulation with default parameters; call `load_parameters` and `initialize` before
@@ -1034,7 +1026,7 @@ impl Simulation for PassiveExo5Sim {
     fn compute_outputs(&mut self, values: &mut [f64]) -> Result<(), ModelError> {
         let x = state_from_values(values);
         let inp = inputs_from_values(values, &[], 0.0);
-        let (tau, f) = inp.at(0.0);
+        let (tau, f) = split(inp.at(0.0));
         self.outputs_at(values, &x, &tau, &f)
     }
 
@@ -1047,7 +1039,7 @@ impl Simulation for PassiveExo5Sim {
             return self.compute_outputs(values);
         };
         let x = state_from_values(values);
-        let (tau, f) = inputs.at(self.time());
+        let (tau, f) = split(inputs.at(self.time()));
         self.outputs_at(values, &x, &tau, &f)
     }
 
@@ -1128,13 +1120,9 @@ impl Simulation for PassiveExo5Sim {
         let mut sys = System::new(&self.model, inputs, &mut self.cache);
         // The cached FSAL stage is f(t0, x) with the old inputs: still valid only if the input
         // function over the new step is the same one.
-        let same_inputs = match self.fsal_inputs {
-            Some(old) => {
-                let (a, b) = (old.at(t0), inputs.at(t0));
-                a == b && old.du == inputs.du && old.du.iter().all(|d| *d == 0.0)
-            }
-            None => false,
-        };
+        let same_inputs = self
+            .fsal_inputs
+            .is_some_and(|old| old.continues_as(&inputs, t0));
         let integ = self
             .integrator
             .as_mut()
@@ -1198,8 +1186,8 @@ impl Simulation for PassiveExo5Sim {
         let eps = 1e-6;
         let mut plus = [0.0; vr::COUNT as usize];
         let mut minus = [0.0; vr::COUNT as usize];
-        let (tp, fp) = inputs.at(t + eps);
-        let (tm, fm) = inputs.at(t - eps);
+        let (tp, fp) = split(inputs.at(t + eps));
+        let (tm, fm) = split(inputs.at(t - eps));
         self.outputs_at(&mut plus, &(x + dx * eps), &tp, &fp)?;
         self.outputs_at(&mut minus, &(x - dx * eps), &tm, &fm)?;
         for k in vr::DDPHI as usize..vr::COUNT as usize {
@@ -1221,18 +1209,7 @@ impl Simulation for PassiveExo5Sim {
             }
             Some(i) => i.save_words(out),
         }
-        match &self.fsal_inputs {
-            Some(inp) => {
-                out.push(1.0);
-                out.extend(inp.u0.iter());
-                out.extend(inp.du.iter());
-                out.push(inp.t0);
-            }
-            None => {
-                out.push(0.0);
-                out.extend([0.0; 4 * NL + 1]);
-            }
-        }
+        Inputs::save(self.fsal_inputs.as_ref(), out);
         match &self.auto {
             Some(p) => p.save(out),
             None => out.extend([0.0; 5]),
@@ -1258,20 +1235,8 @@ impl Simulation for PassiveExo5Sim {
         let words = Integrator::<NX>::WORDS;
         self.integrator = Some(Integrator::restore_words(&w[..words]).ok_or(bad)?);
         let rest = &w[words..];
-        self.fsal_inputs = if rest[0] != 0.0 {
-            let mut u0 = [0.0; 2 * NL];
-            let mut du = [0.0; 2 * NL];
-            u0.copy_from_slice(&rest[1..1 + 2 * NL]);
-            du.copy_from_slice(&rest[1 + 2 * NL..1 + 4 * NL]);
-            Some(Inputs {
-                u0,
-                du,
-                t0: rest[1 + 4 * NL],
-            })
-        } else {
-            None
-        };
-        self.auto = AutoPolicy::restore(&rest[2 + 4 * NL..]);
+        self.fsal_inputs = Inputs::restore(rest);
+        self.auto = AutoPolicy::restore(&rest[Inputs::WORDS..]);
         Ok(())
     }
 
