@@ -28,19 +28,84 @@ use std::process::ExitCode;
 use std::sync::atomic::{AtomicUsize, Ordering};
 use std::time::Instant;
 
+use clap::{Args, Parser, Subcommand};
 use exo_examples::{read_feedforward, FeedForward, KI, KP};
 use exo_tests::{Fmu, Instance};
 
-fn arg(args: &[String], name: &str) -> Option<String> {
-    args.iter()
-        .position(|a| a == name)
-        .and_then(|i| args.get(i + 1).cloned())
+/// The Rust side of bench/run_bench.py: times PassiveExo5.fmu under the reference PI +
+/// feed-forward controller at 1 ms communication steps; prints one JSON line.
+#[derive(Parser)]
+struct Cli {
+    #[command(subcommand)]
+    cmd: Cmd,
 }
 
-fn num<T: std::str::FromStr>(args: &[String], name: &str, default: T) -> Result<T, String> {
-    match arg(args, name) {
-        None => Ok(default),
-        Some(s) => s.parse().map_err(|_| format!("{name}: cannot parse {s:?}")),
+#[derive(Subcommand)]
+enum Cmd {
+    /// The phase `reps` times, each in a fresh instance: median and minimum wall times.
+    Phase {
+        #[command(flatten)]
+        common: Common,
+        /// Timed repetitions (after one untimed warm-up run).
+        #[arg(long, default_value_t = 20)]
+        reps: usize,
+        /// Write φ at every communication point of the last run to this CSV.
+        #[arg(long)]
+        traj: Option<PathBuf>,
+        /// Also report the integrator statistics (from a separate, untimed run).
+        #[arg(long)]
+        stats: bool,
+    },
+    /// `runs` independent parameter sets on `threads` threads of this process.
+    Sweep {
+        #[command(flatten)]
+        common: Common,
+        /// Number of runs (parameter sets).
+        #[arg(long, default_value_t = 1000)]
+        runs: usize,
+        /// Threads.
+        #[arg(long, default_value_t = 2)]
+        threads: usize,
+    },
+}
+
+/// Options of both subcommands.
+#[derive(Args)]
+struct Common {
+    /// The FMU (default: dist/PassiveExo5.fmu in the repository).
+    #[arg(long)]
+    fmu: Option<PathBuf>,
+    /// The feed-forward table (default: examples/data/passive_exo5_feedforward.csv).
+    #[arg(long)]
+    feedforward: Option<PathBuf>,
+    /// The FMU's `solver` parameter: 0 auto, 1 Dormand-Prince 5(4), 2 Bogacki-Shampine 3(2), 3 RK4.
+    #[arg(long, default_value_t = 0)]
+    solver: i32,
+    /// Relative tolerance (fmi2SetupExperiment).
+    #[arg(long, default_value_t = 1e-6)]
+    rtol: f64,
+    /// The FMU's `solver_atol` (default: the FMU's own).
+    #[arg(long)]
+    atol: Option<f64>,
+    /// The FMU's `solver_max_step` (the RK4 step; default: the FMU's own).
+    #[arg(long)]
+    max_step: Option<f64>,
+    /// Simulated time in s.
+    #[arg(long, default_value_t = 0.36)]
+    t_end: f64,
+}
+
+impl Common {
+    fn setup(&self) -> Setup {
+        Setup {
+            solver: self.solver,
+            rtol: self.rtol,
+            atol: self.atol,
+            max_step: self.max_step,
+            t_end: self.t_end,
+            k_scale: 1.0,
+            c_scale: 1.0,
+        }
     }
 }
 
@@ -201,27 +266,14 @@ fn median(v: &mut [f64]) -> f64 {
     }
 }
 
-fn setup_from(args: &[String]) -> Result<Setup, String> {
-    Ok(Setup {
-        solver: num(args, "--solver", 0)?,
-        rtol: num(args, "--rtol", 1e-6)?,
-        atol: arg(args, "--atol")
-            .map(|s| s.parse())
-            .transpose()
-            .map_err(|_| "--atol")?,
-        max_step: arg(args, "--max-step")
-            .map(|s| s.parse())
-            .transpose()
-            .map_err(|_| "--max-step")?,
-        t_end: num(args, "--t-end", 0.36)?,
-        k_scale: 1.0,
-        c_scale: 1.0,
-    })
-}
-
-fn phase(args: &[String], fmu: &Fmu, ff: &[FeedForward]) -> Result<(), String> {
-    let s = setup_from(args)?;
-    let reps: usize = num(args, "--reps", 20)?;
+fn phase(
+    s: Setup,
+    reps: usize,
+    traj: Option<PathBuf>,
+    with_stats: bool,
+    fmu: &Fmu,
+    ff: &[FeedForward],
+) -> Result<(), String> {
     let vrs = Vrs::new(fmu);
     // One untimed warm-up run (page faults, lazy symbol binding, first-touch allocations).
     let mut last = run_once(fmu, &vrs, ff, &s, true, false)?;
@@ -235,7 +287,7 @@ fn phase(args: &[String], fmu: &Fmu, ff: &[FeedForward]) -> Result<(), String> {
             last = out;
         }
     }
-    if let Some(path) = arg(args, "--traj") {
+    if let Some(path) = traj {
         let mut text = String::from("time,phi[1],phi[2],phi[3],phi[4],phi[5]\n");
         for (k, p) in last.traj.iter().enumerate() {
             text += &format!(
@@ -248,10 +300,10 @@ fn phase(args: &[String], fmu: &Fmu, ff: &[FeedForward]) -> Result<(), String> {
                 p[4]
             );
         }
-        std::fs::write(&path, text).map_err(|e| format!("cannot write {path}: {e}"))?;
+        std::fs::write(&path, text).map_err(|e| format!("cannot write {}: {e}", path.display()))?;
     }
     let mut stats = String::from("null");
-    if args.iter().any(|a| a == "--stats") {
+    if with_stats {
         let out = run_once(fmu, &vrs, ff, &s, false, true)?;
         // "terminated at t = 0.36 s: A accepted and R rejected steps, E right-hand-side evaluations"
         if let Some(line) = out.log.iter().find(|m| m.starts_with("terminated at")) {
@@ -293,10 +345,16 @@ fn scales(i: usize) -> (f64, f64) {
     (0.5 * 4f64.powf(u), 0.5 * 4f64.powf(v))
 }
 
-fn sweep(args: &[String], fmu: &Fmu, ff: &[FeedForward]) -> Result<(), String> {
-    let base = setup_from(args)?;
-    let runs: usize = num(args, "--runs", 1000)?;
-    let threads: usize = num(args, "--threads", 2)?;
+fn sweep(
+    base: Setup,
+    runs: usize,
+    threads: usize,
+    fmu: &Fmu,
+    ff: &[FeedForward],
+) -> Result<(), String> {
+    if threads == 0 {
+        return Err("--threads must be at least 1".into());
+    }
     let vrs = Vrs::new(fmu);
     let next = AtomicUsize::new(0);
     let failures = AtomicUsize::new(0);
@@ -348,21 +406,38 @@ fn sweep(args: &[String], fmu: &Fmu, ff: &[FeedForward]) -> Result<(), String> {
 }
 
 fn main() -> ExitCode {
-    let args: Vec<String> = std::env::args().collect();
+    let cli = Cli::parse();
     let run = || -> Result<(), String> {
+        let common = match &cli.cmd {
+            Cmd::Phase { common, .. } | Cmd::Sweep { common, .. } => common,
+        };
         let root = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("..");
-        let fmu_path = arg(&args, "--fmu")
-            .map(PathBuf::from)
+        let fmu_path = common
+            .fmu
+            .clone()
             .unwrap_or_else(|| root.join("dist/PassiveExo5.fmu"));
-        let ff_path = arg(&args, "--feedforward")
-            .map(PathBuf::from)
+        let ff_path = common
+            .feedforward
+            .clone()
             .unwrap_or_else(|| root.join("examples/data/passive_exo5_feedforward.csv"));
         let ff = read_feedforward(&ff_path)?;
-        let fmu = Fmu::load(&fmu_path).map_err(|e| e.to_string())?;
-        match args.get(1).map(String::as_str) {
-            Some("phase") => phase(&args, &fmu, &ff),
-            Some("sweep") => sweep(&args, &fmu, &ff),
-            _ => Err("usage: bench_master phase|sweep --fmu F [options] (see the source)".into()),
+        let fmu = Fmu::load(&fmu_path).map_err(|e| {
+            format!(
+                "{e} (build the FMU with `cargo run --release -p fmu-export -- build --out dist`)"
+            )
+        })?;
+        match &cli.cmd {
+            Cmd::Phase {
+                common,
+                reps,
+                traj,
+                stats,
+            } => phase(common.setup(), *reps, traj.clone(), *stats, &fmu, &ff),
+            Cmd::Sweep {
+                common,
+                runs,
+                threads,
+            } => sweep(common.setup(), *runs, *threads, &fmu, &ff),
         }
     };
     match run() {

@@ -15,6 +15,7 @@
 use std::path::PathBuf;
 use std::process::ExitCode;
 
+use clap::Parser;
 use exo_tests::Fmu;
 
 /// The scenario, the controller and the evaluation, shared with tests/tests/knee_exo4bar.rs.
@@ -365,14 +366,26 @@ pub mod master {
     }
 }
 
-fn arg(args: &[String], name: &str) -> Option<String> {
-    args.iter()
-        .position(|a| a == name)
-        .and_then(|i| args.get(i + 1).cloned())
+/// Runs seed 001's co-simulation of KneeExo4Bar.fmu (two PI loops, 1.5 s) with and without the
+/// balance spring, writes CSV and prints the figures of docs/KNEE_RESULTS.md.
+#[derive(Parser)]
+struct Cli {
+    /// The FMU (default: dist/KneeExo4Bar.fmu in the repository).
+    #[arg(long)]
+    fmu: Option<PathBuf>,
+    /// The folder for the CSV files (default: out/ in the repository).
+    #[arg(long)]
+    out: Option<PathBuf>,
+    /// One run with this fraction of full gravity balance (default: two runs, 0.5 and 0).
+    #[arg(long)]
+    spring_fraction: Option<f64>,
+    /// The crank torque from the feed-forward alone (no crank PI loop).
+    #[arg(long)]
+    crank_pi_off: bool,
 }
 
 fn main() -> ExitCode {
-    match run() {
+    match run(Cli::parse()) {
         Ok(()) => ExitCode::SUCCESS,
         Err(e) => {
             eprintln!("knee_pi_control: error: {e}");
@@ -381,22 +394,13 @@ fn main() -> ExitCode {
     }
 }
 
-fn run() -> Result<(), String> {
-    let args: Vec<String> = std::env::args().collect();
+fn run(cli: Cli) -> Result<(), String> {
     let root = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("..");
-    let fmu_path = arg(&args, "--fmu")
-        .map(PathBuf::from)
-        .unwrap_or_else(|| root.join("dist/KneeExo4Bar.fmu"));
-    let out = arg(&args, "--out")
-        .map(PathBuf::from)
-        .unwrap_or_else(|| root.join("out"));
-    let crank_pi = !args.iter().any(|a| a == "--crank-pi-off");
-    let fractions: Vec<(f64, &str)> = match arg(&args, "--spring-fraction") {
-        Some(f) => vec![(
-            f.parse::<f64>()
-                .map_err(|e| format!("--spring-fraction {f}: {e}"))?,
-            "custom",
-        )],
+    let fmu_path = cli.fmu.unwrap_or_else(|| root.join("dist/KneeExo4Bar.fmu"));
+    let out = cli.out.unwrap_or_else(|| root.join("out"));
+    let crank_pi = !cli.crank_pi_off;
+    let fractions: Vec<(f64, &str)> = match cli.spring_fraction {
+        Some(f) => vec![(f, "custom")],
         None => vec![(master::SPRING_WITH, "spring"), (0.0, "nospring")],
     };
     let fmu = Fmu::load(&fmu_path).map_err(|e| {

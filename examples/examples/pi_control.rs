@@ -9,17 +9,30 @@
 use std::path::PathBuf;
 use std::process::ExitCode;
 
+use clap::Parser;
 use exo_examples::{read_feedforward, Controller};
 use exo_tests::Fmu;
 
-fn arg(args: &[String], name: &str) -> Option<String> {
-    args.iter()
-        .position(|a| a == name)
-        .and_then(|i| args.get(i + 1).cloned())
+/// Steps PassiveExo5.fmu under the reference PI + feed-forward controller over the 0.36 s
+/// single-support phase and writes the result as CSV.
+#[derive(Parser)]
+struct Cli {
+    /// The FMU (default: dist/PassiveExo5.fmu in the repository).
+    #[arg(long)]
+    fmu: Option<PathBuf>,
+    /// The CSV to write (default: out/passive_exo5_pi_rust.csv in the repository).
+    #[arg(long)]
+    out: Option<PathBuf>,
+    /// The feed-forward table (default: examples/data/passive_exo5_feedforward.csv).
+    #[arg(long)]
+    feedforward: Option<PathBuf>,
+    /// Feed-forward only: no PI feedback.
+    #[arg(long)]
+    controller_off: bool,
 }
 
 fn main() -> ExitCode {
-    match run() {
+    match run(Cli::parse()) {
         Ok(()) => ExitCode::SUCCESS,
         Err(e) => {
             eprintln!("pi_control: error: {e}");
@@ -28,19 +41,16 @@ fn main() -> ExitCode {
     }
 }
 
-fn run() -> Result<(), String> {
-    let args: Vec<String> = std::env::args().collect();
+fn run(cli: Cli) -> Result<(), String> {
     let root = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("..");
-    let fmu_path = arg(&args, "--fmu")
-        .map(PathBuf::from)
-        .unwrap_or_else(|| root.join("dist/PassiveExo5.fmu"));
-    let out = arg(&args, "--out")
-        .map(PathBuf::from)
+    let fmu_path = cli.fmu.unwrap_or_else(|| root.join("dist/PassiveExo5.fmu"));
+    let out = cli
+        .out
         .unwrap_or_else(|| root.join("out/passive_exo5_pi_rust.csv"));
-    let ff_path = arg(&args, "--feedforward")
-        .map(PathBuf::from)
+    let ff_path = cli
+        .feedforward
         .unwrap_or_else(|| root.join("examples/data/passive_exo5_feedforward.csv"));
-    let controller_on = !args.iter().any(|a| a == "--controller-off");
+    let controller_on = !cli.controller_off;
     let ff = read_feedforward(&ff_path)?;
     let fmu = Fmu::load(&fmu_path).map_err(|e| {
         format!("{e} (build the FMU with `cargo run --release -p fmu-export -- build --out dist`)")
