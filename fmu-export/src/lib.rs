@@ -16,6 +16,7 @@
 pub mod description;
 pub mod ffi;
 pub mod instance;
+pub mod platform;
 pub mod registry;
 pub mod serialize;
 pub mod state;

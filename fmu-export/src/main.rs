@@ -4,8 +4,10 @@
 //! cargo run --release -p fmu-export -- build --out dist
 //! ```
 //! Each FMU holds modelDescription.xml (generated from the model's variable table, the same table
-//! the library dispatches through), `binaries/linux64/<Model>.so` (this crate's cdylib), and
-//! `documentation/index.html`. Needs only cargo: no Python, no network.
+//! the library dispatches through), this crate's cdylib for the platform the packager runs on
+//! (`binaries/linux64/<Model>.so` here; `win64/<Model>.dll` or `darwin64/<Model>.dylib` when run
+//! there, see [`fmu_export::platform`]), and `documentation/index.html`. Needs only cargo: no
+//! Python, no network.
 
 mod docs;
 
@@ -16,6 +18,7 @@ use std::process::ExitCode;
 
 use clap::{Parser, Subcommand};
 use fmu_export::description::model_description;
+use fmu_export::platform::{self, Platform};
 use fmu_export::registry::models;
 
 #[derive(Parser)]
@@ -36,8 +39,9 @@ enum Command {
         /// Output directory; created if missing, other files in it are left alone.
         #[arg(long, value_name = "DIR")]
         out: PathBuf,
-        /// The FMU library to package (default: libfmu_export.so next to this executable, which
-        /// `cargo build --release -p fmu-export` produces).
+        /// The FMU library to package (default: libfmu_export.so, fmu_export.dll or
+        /// libfmu_export.dylib next to this executable, which `cargo build --release -p
+        /// fmu-export` produces).
         #[arg(long, value_name = "PATH")]
         lib: Option<PathBuf>,
         /// Package only this model (repeatable). Default: every model.
@@ -48,13 +52,13 @@ enum Command {
     List,
 }
 
-fn default_lib() -> Result<PathBuf, String> {
+fn default_lib(platform: &Platform) -> Result<PathBuf, String> {
     let exe = std::env::current_exe()
         .map_err(|e| format!("cannot locate the packager executable: {e}; pass --lib PATH"))?;
     let dir = exe
         .parent()
         .ok_or("the packager executable has no parent directory; pass --lib PATH")?;
-    Ok(dir.join("libfmu_export.so"))
+    Ok(dir.join(platform.lib_file))
 }
 
 /// xs:dateTime in UTC for a Unix time (SOURCE_DATE_EPOCH is honoured for reproducible builds).
@@ -93,7 +97,7 @@ fn now_secs() -> u64 {
         .unwrap_or(0)
 }
 
-fn write_fmu(path: &Path, xml: &str, lib: &[u8], model: &str, doc: &str) -> Result<(), String> {
+fn write_fmu(path: &Path, xml: &str, lib: &[u8], lib_entry: &str, doc: &str) -> Result<(), String> {
     let tmp = path.with_extension("fmu.partial");
     let file = fs::File::create(&tmp).map_err(|e| {
         format!(
@@ -106,7 +110,7 @@ fn write_fmu(path: &Path, xml: &str, lib: &[u8], model: &str, doc: &str) -> Resu
         .compression_method(zip::CompressionMethod::Deflated);
     let entries: [(String, &[u8], u32); 3] = [
         ("modelDescription.xml".into(), xml.as_bytes(), 0o644),
-        (format!("binaries/linux64/{model}.so"), lib, 0o755),
+        (lib_entry.to_owned(), lib, 0o755),
         ("documentation/index.html".into(), doc.as_bytes(), 0o644),
     ];
     let err = |e: &dyn std::fmt::Display| format!("cannot write {}: {e}", tmp.display());
@@ -122,9 +126,10 @@ fn write_fmu(path: &Path, xml: &str, lib: &[u8], model: &str, doc: &str) -> Resu
 }
 
 fn build(out: &Path, lib: Option<PathBuf>, only: &[String]) -> Result<(), String> {
+    let platform = platform::host()?;
     let lib_path = match lib {
         Some(p) => p,
-        None => default_lib()?,
+        None => default_lib(&platform)?,
     };
     let lib_bytes = fs::read(&lib_path).map_err(|e| {
         format!(
@@ -133,10 +138,12 @@ fn build(out: &Path, lib: Option<PathBuf>, only: &[String]) -> Result<(), String
             lib_path.display()
         )
     })?;
-    if !lib_bytes.starts_with(b"\x7fELF") {
+    if !platform.looks_like_library(&lib_bytes) {
         return Err(format!(
-            "{} is not an ELF shared library; pass the libfmu_export.so built by cargo with --lib",
-            lib_path.display()
+            "{} is not {}; pass the {} built by cargo with --lib",
+            lib_path.display(),
+            platform.kind,
+            platform.lib_file
         ));
     }
     let all = models();
@@ -172,7 +179,8 @@ fn build(out: &Path, lib: Option<PathBuf>, only: &[String]) -> Result<(), String
             .map_err(|e| format!("cannot write the model description of {}: {e}", info.name))?;
         let doc = docs::index_html(&info, &md, entry.create);
         let path = out.join(format!("{}.fmu", info.name));
-        write_fmu(&path, &xml, &lib_bytes, info.name, &doc)?;
+        let entry_name = platform.entry(info.name);
+        write_fmu(&path, &xml, &lib_bytes, &entry_name, &doc)?;
         println!("wrote {} (GUID {})", path.display(), md.guid);
     }
     Ok(())

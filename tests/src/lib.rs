@@ -19,6 +19,30 @@ use std::sync::{Arc, Mutex};
 use fmi::*;
 use model_description::ModelDescription;
 
+/// The FMI 2.0 binaries folder this importer loads from, for the platform it runs on.
+pub const PLATFORM_FOLDER: &str = if cfg!(target_os = "windows") {
+    if cfg!(target_pointer_width = "64") {
+        "win64"
+    } else {
+        "win32"
+    }
+} else if cfg!(target_os = "macos") {
+    "darwin64"
+} else if cfg!(target_pointer_width = "64") {
+    "linux64"
+} else {
+    "linux32"
+};
+
+/// The extension of the FMU's library on this platform.
+pub const LIBRARY_EXTENSION: &str = if cfg!(target_os = "windows") {
+    "dll"
+} else if cfg!(target_os = "macos") {
+    "dylib"
+} else {
+    "so"
+};
+
 /// What can go wrong while importing an FMU.
 #[derive(Debug, thiserror::Error)]
 pub enum ImportError {
@@ -321,7 +345,10 @@ impl Fmu {
             .co_simulation
             .as_ref()
             .ok_or_else(|| ImportError::NotCoSimulation { path: fmu.into() })?;
-        let rel = format!("binaries/linux64/{}.so", cs.model_identifier);
+        let rel = format!(
+            "binaries/{PLATFORM_FOLDER}/{}.{LIBRARY_EXTENSION}",
+            cs.model_identifier
+        );
         let bin = dir.path.join(&rel);
         if !bin.is_file() {
             return Err(ImportError::MissingBinary {

@@ -110,6 +110,24 @@ fn errors_name_the_file_and_the_fix() {
         !r.status.success() && e.contains("NoSuchModel") && e.contains("PassiveExo5"),
         "{e}"
     );
+    // A --lib that is not this platform's shared library (here a text file).
+    let not_lib = out.join("not-a-library.so");
+    std::fs::write(&not_lib, "plain text").unwrap();
+    let r = packager()
+        .args(["build", "--out"])
+        .arg(&out)
+        .arg("--lib")
+        .arg(&not_lib)
+        .output()
+        .unwrap();
+    let e = String::from_utf8_lossy(&r.stderr);
+    assert!(
+        !r.status.success()
+            && e.contains("not-a-library.so")
+            && e.contains(" is not ")
+            && e.contains("--lib"),
+        "{e}"
+    );
     let blocked = out.join("file-not-dir");
     std::fs::write(&blocked, "x").unwrap();
     let r = packager()
