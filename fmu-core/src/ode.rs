@@ -425,15 +425,16 @@ fn step_factor(err: f64, embedded_order: u32, expo: f64) -> f64 {
     }
 }
 
-/// x^(−1/3) for x in [1e-9, 1e9], to a relative 1e-15: a first guess from the exponent bits
-/// (about 3 % off) and four Newton steps y ← y (4 − x y³)/3, which need no division. Cheaper
-/// than `powf` or `cbrt`; a step-size factor needs far less than this accuracy.
+/// x^(−1/3) for x in [1e-9, 1e9], to a relative 2e-5: a first guess from the exponent bits
+/// (4 % off at most) and two Newton steps y ← y (4 − x y³)/3, which need no division. Cheaper
+/// than `powf` or `cbrt`, and on the path from one step to the next, so short matters; a
+/// step-size factor (times a safety factor of 0.9, clamped to [0.2, 5]) needs no more accuracy.
 #[inline(always)]
 fn inv_cbrt(x: f64) -> f64 {
     // (4/3) · (1023 − σ) · 2^52 with σ = 0.0450465 (the mean of log2(1 + m) − m).
     const MAGIC: u64 = 0x553F_09FC_6DA4_4800;
     let mut y = f64::from_bits(MAGIC - x.to_bits() / 3);
-    for _ in 0..4 {
+    for _ in 0..2 {
         y *= (4.0 - x * y * y * y) * (1.0 / 3.0);
     }
     y
@@ -948,7 +949,7 @@ mod tests {
             worst = worst.max((inv_cbrt(x) - exact).abs() / exact);
             x *= 1.0137;
         }
-        assert!(worst < 1e-14, "worst relative error {worst:e}");
+        assert!(worst < 2e-5, "worst relative error {worst:e}");
         assert_eq!(step_factor(2.0, 4, 0.2), 2f64.powf(-0.2));
         assert_eq!(step_factor(1e-12, 2, 1.0 / 3.0), 1e-12f64.powf(-1.0 / 3.0));
     }

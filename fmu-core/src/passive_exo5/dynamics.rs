@@ -844,15 +844,17 @@ impl PassiveExo5 {
     }
 }
 
-/// Whether every entry of `v` is finite: x·0 is 0 for a finite x and NaN otherwise, summed in two
-/// independent halves (short dependency chains, paired in vector registers).
+/// Whether every entry of `v` is finite (its exponent bits are not all ones), by integer masks
+/// and compares that vectorize without a branch per entry: a few cycles after the last entry is
+/// known, where a sum of x·0 would wait on a chain of additions.
 #[inline(always)]
 fn all_finite<const N: usize>(v: &[f64; N]) -> bool {
-    let mut acc = [0.0; 2];
-    for (i, x) in v.iter().enumerate() {
-        acc[i % 2] += x * 0.0;
+    const EXP: u64 = 0x7ff0_0000_0000_0000;
+    let mut bad = 0u64;
+    for x in v {
+        bad |= ((x.to_bits() & EXP) == EXP) as u64;
     }
-    acc[0] + acc[1] == 0.0
+    bad == 0
 }
 
 /// Parent of each degree of freedom in the kinematic tree, in dof order (φ_i at 2i, ξ_i at
