@@ -181,6 +181,40 @@ pub trait Simulation: Send {
     fn solver_summary(&self) -> String;
 }
 
+/// Where the integrated states of a mechanical model sit in the exporter's value array: the
+/// 2·NQ generalized coordinates and velocities contiguous from `first`, then the works done by
+/// the inputs and dissipated by damping, each at its own value reference. Both models of this
+/// crate integrate x = (q, q̇, W_in, W_diss).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct StateLayout {
+    /// Value reference of q[0]; q̇ follows q.
+    pub first: usize,
+    /// Value reference of W_in.
+    pub w_in: usize,
+    /// Value reference of W_diss.
+    pub w_diss: usize,
+}
+
+impl StateLayout {
+    /// x from `values`.
+    pub fn read<const NX: usize>(&self, values: &[f64]) -> nalgebra::SVector<f64, NX> {
+        let mut x = nalgebra::SVector::<f64, NX>::zeros();
+        let n = NX - 2;
+        x.as_mut_slice()[..n].copy_from_slice(&values[self.first..self.first + n]);
+        x[n] = values[self.w_in];
+        x[n + 1] = values[self.w_diss];
+        x
+    }
+
+    /// Writes x into `values`.
+    pub fn write<const NX: usize>(&self, values: &mut [f64], x: &nalgebra::SVector<f64, NX>) {
+        let n = NX - 2;
+        values[self.first..self.first + n].copy_from_slice(&x.as_slice()[..n]);
+        values[self.w_in] = x[n];
+        values[self.w_diss] = x[n + 1];
+    }
+}
+
 /// The inputs of a model over one communication step, as the importer set them: the values u0 at
 /// the step's start t0 and their first time derivatives du (fmi2SetRealInputDerivatives), so
 /// u(t) = u0 + du·(t − t0). Shared by the models, which save it with their FMU state (the FSAL
@@ -256,6 +290,21 @@ impl<const N: usize> InputSignal<N> {
 #[cfg(test)]
 mod tests {
     use super::InputSignal;
+
+    #[test]
+    fn a_state_layout_reads_and_writes_the_states_where_they_are() {
+        let layout = super::StateLayout {
+            first: 2,
+            w_in: 9,
+            w_diss: 1,
+        };
+        let values: Vec<f64> = (0..10).map(|i| i as f64).collect();
+        let x = layout.read::<6>(&values);
+        assert_eq!(x.as_slice(), &[2.0, 3.0, 4.0, 5.0, 9.0, 1.0]);
+        let mut back = vec![-1.0; 10];
+        layout.write(&mut back, &x);
+        assert_eq!(back, [-1.0, 1.0, 2.0, 3.0, 4.0, 5.0, -1.0, -1.0, -1.0, 9.0]);
+    }
 
     #[test]
     fn an_input_signal_ramps_saves_and_knows_when_a_stage_stays_valid() {

@@ -36,7 +36,9 @@ use crate::ode::{
     AdaptiveSettings, AdaptiveStepper, Integrator, OdeSystem, Rk4Stepper, Stats, Stepper, BS32,
     DOPRI5,
 };
-use crate::sim::{Experiment, InputSignal, ModelInfo, Role, Simulation, VarType, Variable};
+use crate::sim::{
+    Experiment, InputSignal, ModelInfo, Role, Simulation, StateLayout, VarType, Variable,
+};
 
 /// Size of the integrated state (q, q̇, W_in, W_diss).
 pub const NX: usize = 2 * NQ + 2;
@@ -684,23 +686,20 @@ impl Default for KneeExo4BarSim {
     }
 }
 
+/// Where the integrated states are in the value array.
+const LAYOUT: StateLayout = StateLayout {
+    first: vr::Q as usize,
+    w_in: vr::W_IN as usize,
+    w_diss: vr::W_DISS as usize,
+};
+
 /// The state vector from a value array.
 pub fn state_from_values(values: &[f64]) -> State {
-    let mut x = State::zeros();
-    for i in 0..2 * NQ {
-        x[i] = values[vr::Q as usize + i];
-    }
-    x[2 * NQ] = values[vr::W_IN as usize];
-    x[2 * NQ + 1] = values[vr::W_DISS as usize];
-    x
+    LAYOUT.read(values)
 }
 
 fn write_state(values: &mut [f64], x: &State) {
-    for i in 0..2 * NQ {
-        values[vr::Q as usize + i] = x[i];
-    }
-    values[vr::W_IN as usize] = x[2 * NQ];
-    values[vr::W_DISS as usize] = x[2 * NQ + 1];
+    LAYOUT.write(values, x)
 }
 
 fn inputs_from_values(values: &[f64], derivs: &[f64], t0: f64) -> Inputs {
