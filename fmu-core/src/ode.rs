@@ -827,10 +827,72 @@ pub enum Integrator<const N: usize> {
     Rk4(Rk4Stepper<N>),
 }
 
+/// The `solver` parameter of the models: which stepper integrates.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum SolverChoice {
+    /// Bogacki–Shampine 3(2) to start with for rtol ≥ [`SolverChoice::AUTO_BS32_MIN_RTOL`]
+    /// (a model may then switch by cost; its docs say), else Dormand–Prince 5(4).
+    Auto = 0,
+    /// Dormand–Prince 5(4).
+    Dopri5 = 1,
+    /// Bogacki–Shampine 3(2).
+    Bs32 = 2,
+    /// Fixed-step RK4 with step `solver_max_step`.
+    Rk4 = 3,
+}
+
+impl SolverChoice {
+    /// Below this relative tolerance `Auto` uses Dormand–Prince 5(4): a tight tolerance asks for
+    /// accuracy, and at equal tolerance the 5(4) pair is the more accurate one.
+    pub const AUTO_BS32_MIN_RTOL: f64 = 1e-7;
+
+    /// From the Integer parameter value; None for anything but 0, 1, 2, 3.
+    pub fn from_code(code: f64) -> Option<Self> {
+        if code.fract() != 0.0 {
+            return None;
+        }
+        match code as i64 {
+            0 => Some(SolverChoice::Auto),
+            1 => Some(SolverChoice::Dopri5),
+            2 => Some(SolverChoice::Bs32),
+            3 => Some(SolverChoice::Rk4),
+            _ => None,
+        }
+    }
+}
+
 impl<const N: usize> Integrator<N> {
     /// Number of words [`Integrator::save_words`] writes: kind, t, x, h, FSAL flag, FSAL stage,
     /// statistics (3), settings (4).
     pub const WORDS: usize = 2 * N + 11;
+
+    /// The stepper `choice` asks for, at `(t0, x0)`: RK4 with the step `settings.max_step`;
+    /// `Auto` starts with Bogacki–Shampine 3(2) for rtol ≥ [`SolverChoice::AUTO_BS32_MIN_RTOL`]
+    /// and Dormand–Prince 5(4) below.
+    pub fn for_choice(
+        choice: SolverChoice,
+        settings: AdaptiveSettings,
+        t0: f64,
+        x0: SVector<f64, N>,
+    ) -> Result<Self, IntegratorError> {
+        Ok(match choice {
+            SolverChoice::Rk4 => Integrator::Rk4(Rk4Stepper::new(settings.max_step, t0, x0)?),
+            SolverChoice::Dopri5 => {
+                Integrator::Adaptive(AdaptiveStepper::new(&DOPRI5, settings, t0, x0)?)
+            }
+            SolverChoice::Bs32 => {
+                Integrator::Adaptive(AdaptiveStepper::new(&BS32, settings, t0, x0)?)
+            }
+            SolverChoice::Auto => {
+                let tab = if settings.rtol >= SolverChoice::AUTO_BS32_MIN_RTOL {
+                    &BS32
+                } else {
+                    &DOPRI5
+                };
+                Integrator::Adaptive(AdaptiveStepper::new(tab, settings, t0, x0)?)
+            }
+        })
+    }
 
     /// Current time in s.
     pub fn t(&self) -> f64 {

@@ -32,10 +32,7 @@ use nalgebra::SVector;
 pub use dynamics::{Coords, Eval, KneeExo4Bar, Params, Points, DEFAULT_KNEE_STANDING, NQ};
 
 use crate::error::{IntegratorError, ModelError};
-use crate::ode::{
-    AdaptiveSettings, AdaptiveStepper, Integrator, OdeSystem, Rk4Stepper, Stats, Stepper, BS32,
-    DOPRI5,
-};
+use crate::ode::{AdaptiveSettings, Integrator, OdeSystem, Stats, Stepper};
 use crate::sim::{
     Experiment, InputSignal, ModelInfo, Role, Simulation, StateLayout, VarType, Variable,
 };
@@ -212,34 +209,8 @@ const ACC: [(&str, &str); NQ] = [
     ("ddphi_crank", "rad/s2"),
 ];
 
-/// Solver choices of the `solver` parameter.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum SolverChoice {
-    /// Bogacki–Shampine 3(2) for rtol ≥ 1e-7, else Dormand–Prince 5(4).
-    Auto = 0,
-    /// Dormand–Prince 5(4).
-    Dopri5 = 1,
-    /// Bogacki–Shampine 3(2).
-    Bs32 = 2,
-    /// Fixed-step RK4 with step `solver_max_step`.
-    Rk4 = 3,
-}
-
-impl SolverChoice {
-    /// From the Integer parameter value.
-    pub fn from_code(code: f64) -> Option<Self> {
-        if code.fract() != 0.0 {
-            return None;
-        }
-        match code as i64 {
-            0 => Some(SolverChoice::Auto),
-            1 => Some(SolverChoice::Dopri5),
-            2 => Some(SolverChoice::Bs32),
-            3 => Some(SolverChoice::Rk4),
-            _ => None,
-        }
-    }
-}
+/// Solver choices of the `solver` parameter (shared by the models).
+pub use crate::ode::SolverChoice;
 
 /// The parameter values of `p` in table order.
 pub fn param_values(p: &Params) -> [f64; PARAMETERS.len()] {
@@ -880,25 +851,7 @@ impl Simulation for KneeExo4BarSim {
             value: f64::NAN,
             reason: "invalid",
         };
-        self.integrator = Some(match choice {
-            SolverChoice::Rk4 => {
-                Integrator::Rk4(Rk4Stepper::new(settings.max_step, t0, x).map_err(bad)?)
-            }
-            SolverChoice::Dopri5 => {
-                Integrator::Adaptive(AdaptiveStepper::new(&DOPRI5, settings, t0, x).map_err(bad)?)
-            }
-            SolverChoice::Bs32 => {
-                Integrator::Adaptive(AdaptiveStepper::new(&BS32, settings, t0, x).map_err(bad)?)
-            }
-            SolverChoice::Auto => {
-                let tab = if settings.rtol >= 1e-7 {
-                    &BS32
-                } else {
-                    &DOPRI5
-                };
-                Integrator::Adaptive(AdaptiveStepper::new(tab, settings, t0, x).map_err(bad)?)
-            }
-        });
+        self.integrator = Some(Integrator::for_choice(choice, settings, t0, x).map_err(bad)?);
         self.fsal_inputs = None;
         self.compute_outputs(values)
     }

@@ -37,8 +37,7 @@ pub use dynamics::{Coords, Params, PassiveExo5, Points, Terms, Workspace, NL, NQ
 
 use crate::error::{IntegratorError, ModelError};
 use crate::ode::{
-    AdaptiveSettings, AdaptiveStepper, Integrator, OdeSystem, Rk4Stepper, Stats, Stepper, BS32,
-    DOPRI5,
+    AdaptiveSettings, AdaptiveStepper, Integrator, OdeSystem, Stats, Stepper, BS32, DOPRI5,
 };
 use crate::sim::{
     Example, Experiment, InputSignal, ModelInfo, Role, Simulation, StateLayout, VarType, Variable,
@@ -129,31 +128,8 @@ pub mod vr {
     pub const COUNT: u32 = C_Y + 5;
 }
 
-/// Solver choices of the `solver` parameter.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum SolverChoice {
-    /// Bogacki–Shampine 3(2) or Dormand–Prince 5(4), whichever is cheaper ([`AutoPolicy`]).
-    Auto = 0,
-    /// Dormand–Prince 5(4).
-    Dopri5 = 1,
-    /// Bogacki–Shampine 3(2).
-    Bs32 = 2,
-    /// Fixed-step RK4 with step `solver_max_step`.
-    Rk4 = 3,
-}
-
-impl SolverChoice {
-    /// From the Integer parameter value.
-    pub fn from_code(code: f64) -> Option<Self> {
-        match code as i64 {
-            0 => Some(SolverChoice::Auto),
-            1 => Some(SolverChoice::Dopri5),
-            2 => Some(SolverChoice::Bs32),
-            3 => Some(SolverChoice::Rk4),
-            _ => None,
-        }
-    }
-}
+/// Solver choices of the `solver` parameter (shared by the models).
+pub use crate::ode::SolverChoice;
 
 const LINK_NAMES: [&str; NL] = [
     "stance shin",
@@ -997,7 +973,7 @@ impl Simulation for PassiveExo5Sim {
         self.cache.invalidate();
         self.model = PassiveExo5::new(params_from_values(values))?;
         let code = values[vr::SOLVER as usize];
-        if SolverChoice::from_code(code).is_none() || code.fract() != 0.0 {
+        if SolverChoice::from_code(code).is_none() {
             return Err(ModelError::InvalidParameter {
                 name: "solver",
                 value: code,
@@ -1080,28 +1056,12 @@ impl Simulation for PassiveExo5Sim {
             value: f64::NAN,
             reason: "invalid",
         };
-        self.integrator = Some(match choice {
-            SolverChoice::Rk4 => {
-                Integrator::Rk4(Rk4Stepper::new(settings.max_step, t0, x).map_err(bad)?)
-            }
-            SolverChoice::Dopri5 => {
-                Integrator::Adaptive(AdaptiveStepper::new(&DOPRI5, settings, t0, x).map_err(bad)?)
-            }
-            SolverChoice::Bs32 => {
-                Integrator::Adaptive(AdaptiveStepper::new(&BS32, settings, t0, x).map_err(bad)?)
-            }
-            SolverChoice::Auto => {
-                let tab = if settings.rtol >= 1e-7 {
-                    &BS32
-                } else {
-                    &DOPRI5
-                };
-                Integrator::Adaptive(AdaptiveStepper::new(tab, settings, t0, x).map_err(bad)?)
-            }
-        });
+        self.integrator = Some(Integrator::for_choice(choice, settings, t0, x).map_err(bad)?);
         // Below rtol 1e-7 auto stays with Dormand-Prince 5(4): a tight tolerance asks for accuracy,
         // and at equal tolerance the 5(4) pair is the more accurate one.
-        self.auto = (choice == SolverChoice::Auto && settings.rtol >= 1e-7).then(AutoPolicy::new);
+        self.auto = (choice == SolverChoice::Auto
+            && settings.rtol >= SolverChoice::AUTO_BS32_MIN_RTOL)
+            .then(AutoPolicy::new);
         self.fsal_inputs = None;
         self.compute_outputs(values)
     }
