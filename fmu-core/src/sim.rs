@@ -181,6 +181,53 @@ pub trait Simulation: Send {
     fn solver_summary(&self) -> String;
 }
 
+/// A variable table in the making: each [`TableBuilder::push`] appends a variable whose value
+/// reference is its position, as the exporter requires (`variables[i].vr == i`).
+#[derive(Debug, Default)]
+pub struct TableBuilder {
+    vars: Vec<Variable>,
+}
+
+impl TableBuilder {
+    /// An empty table with room for `n` variables.
+    pub fn with_capacity(n: usize) -> Self {
+        TableBuilder {
+            vars: Vec::with_capacity(n),
+        }
+    }
+
+    /// Appends a variable (no maximum) with the next value reference.
+    #[allow(clippy::too_many_arguments)]
+    pub fn push(
+        &mut self,
+        name: String,
+        ty: VarType,
+        role: Role,
+        unit: &'static str,
+        start: f64,
+        min: Option<f64>,
+        description: String,
+    ) {
+        let vr = self.vars.len() as u32;
+        self.vars.push(Variable {
+            name,
+            vr,
+            ty,
+            role,
+            unit,
+            start,
+            min,
+            max: None,
+            description,
+        });
+    }
+
+    /// The table.
+    pub fn finish(self) -> Vec<Variable> {
+        self.vars
+    }
+}
+
 /// Where the integrated states of a mechanical model sit in the exporter's value array: the
 /// 2·NQ generalized coordinates and velocities contiguous from `first`, then the works done by
 /// the inputs and dissipated by damping, each at its own value reference. Both models of this

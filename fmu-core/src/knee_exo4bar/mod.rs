@@ -34,7 +34,8 @@ pub use dynamics::{Coords, Eval, KneeExo4Bar, Params, Points, DEFAULT_KNEE_STAND
 use crate::error::{IntegratorError, ModelError};
 use crate::ode::{AdaptiveSettings, Integrator, OdeSystem, Stats, Stepper};
 use crate::sim::{
-    Experiment, InputSignal, ModelInfo, Role, Simulation, StateLayout, VarType, Variable,
+    Experiment, InputSignal, ModelInfo, Role, Simulation, StateLayout, TableBuilder, VarType,
+    Variable,
 };
 
 /// Size of the integrated state (q, q̇, W_in, W_diss).
@@ -365,27 +366,15 @@ pub fn variables() -> Vec<Variable> {
     let p = Params::default();
     let model = KneeExo4Bar::new(p).expect("default parameters are valid");
     let (q_stand, tau_c, tau_s) = default_standing(&model).expect("default posture solves");
-    let mut v: Vec<Variable> = Vec::with_capacity(vr::COUNT as usize);
-    let mut push = |name: String,
-                    ty: VarType,
-                    role: Role,
-                    unit: &'static str,
-                    start: f64,
-                    min: Option<f64>,
-                    description: String| {
-        let vr = v.len() as u32;
-        v.push(Variable {
-            name,
-            vr,
-            ty,
-            role,
-            unit,
-            start,
-            min,
-            max: None,
-            description,
-        });
-    };
+    let mut table = TableBuilder::with_capacity(vr::COUNT as usize);
+    let mut push =
+        |name: String,
+         ty: VarType,
+         role: Role,
+         unit: &'static str,
+         start: f64,
+         min: Option<f64>,
+         description: String| { table.push(name, ty, role, unit, start, min, description) };
     let values = param_values(&p);
     let can_be_negative = [
         "s_torso",
@@ -580,6 +569,7 @@ pub fn variables() -> Vec<Variable> {
             );
         }
     }
+    let v = table.finish();
     debug_assert_eq!(v.len(), vr::COUNT as usize);
     v
 }

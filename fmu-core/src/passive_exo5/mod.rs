@@ -40,7 +40,8 @@ use crate::ode::{
     AdaptiveSettings, AdaptiveStepper, Integrator, OdeSystem, Stats, Stepper, BS32, DOPRI5,
 };
 use crate::sim::{
-    Example, Experiment, InputSignal, ModelInfo, Role, Simulation, StateLayout, VarType, Variable,
+    Example, Experiment, InputSignal, ModelInfo, Role, Simulation, StateLayout, TableBuilder,
+    VarType, Variable,
 };
 
 /// Size of the integrated state (φ, ξ, φ̇, ξ̇, W_in, W_diss).
@@ -158,27 +159,15 @@ const POINT_NAMES: [&str; 6] = [
 /// constants of [`vr`].
 pub fn variables() -> Vec<Variable> {
     let p = Params::default();
-    let mut v: Vec<Variable> = Vec::with_capacity(vr::COUNT as usize);
-    let mut push = |name: String,
-                    ty: VarType,
-                    role: Role,
-                    unit: &'static str,
-                    start: f64,
-                    min: Option<f64>,
-                    description: String| {
-        let vr = v.len() as u32;
-        v.push(Variable {
-            name,
-            vr,
-            ty,
-            role,
-            unit,
-            start,
-            min,
-            max: None,
-            description,
-        });
-    };
+    let mut table = TableBuilder::with_capacity(vr::COUNT as usize);
+    let mut push =
+        |name: String,
+         ty: VarType,
+         role: Role,
+         unit: &'static str,
+         start: f64,
+         min: Option<f64>,
+         description: String| { table.push(name, ty, role, unit, start, min, description) };
     let param =
         |p: &mut dyn FnMut(String, VarType, Role, &'static str, f64, Option<f64>, String),
          name: &str,
@@ -549,7 +538,7 @@ pub fn variables() -> Vec<Variable> {
             }
         }
     }
-    v
+    table.finish()
 }
 
 /// Static description of PassiveExo5.
