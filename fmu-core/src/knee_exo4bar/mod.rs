@@ -367,14 +367,6 @@ pub fn variables() -> Vec<Variable> {
     let model = KneeExo4Bar::new(p).expect("default parameters are valid");
     let (q_stand, tau_c, tau_s) = default_standing(&model).expect("default posture solves");
     let mut table = TableBuilder::with_capacity(vr::COUNT as usize);
-    let mut push =
-        |name: String,
-         ty: VarType,
-         role: Role,
-         unit: &'static str,
-         start: f64,
-         min: Option<f64>,
-         description: String| { table.push(name, ty, role, unit, start, min, description) };
     let values = param_values(&p);
     let can_be_negative = [
         "s_torso",
@@ -398,7 +390,7 @@ pub fn variables() -> Vec<Variable> {
         } else {
             None
         };
-        push(
+        table.push(
             (*name).into(),
             ty,
             Role::Parameter,
@@ -408,27 +400,26 @@ pub fn variables() -> Vec<Variable> {
             (*what).into(),
         );
     }
-    let param =
-        |p: &mut dyn FnMut(String, VarType, Role, &'static str, f64, Option<f64>, String),
-         name: &str,
-         ty: VarType,
-         unit: &'static str,
-         start: f64,
-         min: Option<f64>,
-         what: &str| {
-            p(
-                name.into(),
-                ty,
-                Role::Parameter,
-                unit,
-                start,
-                min,
-                what.into(),
-            )
-        };
-    param(&mut push, "solver_rtol", VarType::Real, "1", 1e-6, Some(0.0), "relative tolerance of the adaptive integrator (replaced by the fmi2SetupExperiment tolerance when the importer gives one)");
+    let param = |p: &mut TableBuilder,
+                 name: &str,
+                 ty: VarType,
+                 unit: &'static str,
+                 start: f64,
+                 min: Option<f64>,
+                 what: &str| {
+        p.push(
+            name.into(),
+            ty,
+            Role::Parameter,
+            unit,
+            start,
+            min,
+            what.into(),
+        )
+    };
+    param(&mut table, "solver_rtol", VarType::Real, "1", 1e-6, Some(0.0), "relative tolerance of the adaptive integrator (replaced by the fmi2SetupExperiment tolerance when the importer gives one)");
     param(
-        &mut push,
+        &mut table,
         "solver_atol",
         VarType::Real,
         "1",
@@ -437,7 +428,7 @@ pub fn variables() -> Vec<Variable> {
         "absolute tolerance of the adaptive integrator, in the units of each state",
     );
     param(
-        &mut push,
+        &mut table,
         "solver_max_step",
         VarType::Real,
         "s",
@@ -446,7 +437,7 @@ pub fn variables() -> Vec<Variable> {
         "largest internal step; the fixed step of RK4",
     );
     param(
-        &mut push,
+        &mut table,
         "solver",
         VarType::Integer,
         "",
@@ -455,7 +446,7 @@ pub fn variables() -> Vec<Variable> {
         "integrator: 0 auto, 1 Dormand-Prince 5(4), 2 Bogacki-Shampine 3(2), 3 fixed-step RK4",
     );
     param(
-        &mut push,
+        &mut table,
         "solver_max_steps",
         VarType::Integer,
         "",
@@ -463,11 +454,11 @@ pub fn variables() -> Vec<Variable> {
         Some(1.0),
         "largest number of internal steps in one communication step",
     );
-    param(&mut push, "init_equilibrium", VarType::Boolean, "", 1.0, None, "at initialization keep x_hip, theta_torso, phi_crank, solve y_hip and theta_thigh for static equilibrium and report the holding torques in tau_crank_static and tau_stab_static");
-    push("tau_crank".into(), VarType::Real, Role::Input, "N.m", tau_c, None, "crank torque of the motor on the hip belt, acting on the crank (the reaction acts on the torso), counter-clockwise positive; start value: the holding torque of the default posture".into());
-    push("tau_stab".into(), VarType::Real, Role::Input, "N.m", tau_s, None, "stability torque on the torso about its planar joint (from the ground), counter-clockwise positive; start value: the holding torque of the default posture".into());
+    param(&mut table, "init_equilibrium", VarType::Boolean, "", 1.0, None, "at initialization keep x_hip, theta_torso, phi_crank, solve y_hip and theta_thigh for static equilibrium and report the holding torques in tau_crank_static and tau_stab_static");
+    table.push("tau_crank".into(), VarType::Real, Role::Input, "N.m", tau_c, None, "crank torque of the motor on the hip belt, acting on the crank (the reaction acts on the torso), counter-clockwise positive; start value: the holding torque of the default posture".into());
+    table.push("tau_stab".into(), VarType::Real, Role::Input, "N.m", tau_s, None, "stability torque on the torso about its planar joint (from the ground), counter-clockwise positive; start value: the holding torque of the default posture".into());
     for (k, (name, unit, _, what)) in STATE_NAMES.iter().enumerate() {
-        push(
+        table.push(
             (*name).into(),
             VarType::Real,
             Role::State {
@@ -480,7 +471,7 @@ pub fn variables() -> Vec<Variable> {
         );
     }
     for (k, (pos, _, name, _)) in STATE_NAMES.iter().enumerate() {
-        push(
+        table.push(
             (*name).into(),
             VarType::Real,
             Role::State {
@@ -497,7 +488,7 @@ pub fn variables() -> Vec<Variable> {
     let mut states_inputs: Vec<u32> = vec![vr::TAU_CRANK, vr::TAU_STAB];
     states_inputs.extend(&states);
     for (k, (name, unit)) in ACC.iter().enumerate() {
-        push(
+        table.push(
             (*name).into(),
             VarType::Real,
             Role::Output {
@@ -546,7 +537,7 @@ pub fn variables() -> Vec<Variable> {
         ("tau_stab_static", "N.m", &none, "stability torque holding the start posture (init_equilibrium; 0 otherwise)"),
     ];
     for (name, unit, deps, what) in rows.iter() {
-        push(
+        table.push(
             (*name).into(),
             VarType::Real,
             out(deps),
@@ -558,7 +549,7 @@ pub fn variables() -> Vec<Variable> {
     }
     for (name, what) in POINT_NAMES.iter() {
         for axis in ["x", "y"] {
-            push(
+            table.push(
                 format!("{name}_{axis}"),
                 VarType::Real,
                 out(&positions),

@@ -160,34 +160,25 @@ const POINT_NAMES: [&str; 6] = [
 pub fn variables() -> Vec<Variable> {
     let p = Params::default();
     let mut table = TableBuilder::with_capacity(vr::COUNT as usize);
-    let mut push =
-        |name: String,
-         ty: VarType,
-         role: Role,
-         unit: &'static str,
-         start: f64,
-         min: Option<f64>,
-         description: String| { table.push(name, ty, role, unit, start, min, description) };
-    let param =
-        |p: &mut dyn FnMut(String, VarType, Role, &'static str, f64, Option<f64>, String),
-         name: &str,
-         unit: &'static str,
-         vals: &[f64; NL],
-         min: Option<f64>,
-         what: &str| {
-            for i in 0..NL {
-                p(
-                    format!("{name}[{}]", i + 1),
-                    VarType::Real,
-                    Role::Parameter,
-                    unit,
-                    vals[i],
-                    min,
-                    format!("{what}, link {} ({})", i + 1, LINK_NAMES[i]),
-                );
-            }
-        };
-    push(
+    let param = |p: &mut TableBuilder,
+                 name: &str,
+                 unit: &'static str,
+                 vals: &[f64; NL],
+                 min: Option<f64>,
+                 what: &str| {
+        for i in 0..NL {
+            p.push(
+                format!("{name}[{}]", i + 1),
+                VarType::Real,
+                Role::Parameter,
+                unit,
+                vals[i],
+                min,
+                format!("{what}, link {} ({})", i + 1, LINK_NAMES[i]),
+            );
+        }
+    };
+    table.push(
         "g".into(),
         VarType::Real,
         Role::Parameter,
@@ -196,7 +187,7 @@ pub fn variables() -> Vec<Variable> {
         Some(0.0),
         "gravitational acceleration, along -y".into(),
     );
-    push(
+    table.push(
         "mass_factor".into(),
         VarType::Real,
         Role::Parameter,
@@ -206,7 +197,7 @@ pub fn variables() -> Vec<Variable> {
         "factor on the human link masses and inertias (1.5: the exoskeleton adds 50 %)".into(),
     );
     param(
-        &mut push,
+        &mut table,
         "m",
         "kg",
         &p.m,
@@ -214,7 +205,7 @@ pub fn variables() -> Vec<Variable> {
         "human link mass before mass_factor, split evenly over the two rigid parts",
     );
     param(
-        &mut push,
+        &mut table,
         "l_part",
         "m",
         &p.l_part,
@@ -222,7 +213,7 @@ pub fn variables() -> Vec<Variable> {
         "length of each of the two rigid parts (l_i1 = l_i2)",
     );
     param(
-        &mut push,
+        &mut table,
         "I_part",
         "kg.m2",
         &p.i_part,
@@ -230,7 +221,7 @@ pub fn variables() -> Vec<Variable> {
         "inertia of one rigid part about its end, before mass_factor",
     );
     param(
-        &mut push,
+        &mut table,
         "xi_rest",
         "m",
         &p.xi_rest,
@@ -238,7 +229,7 @@ pub fn variables() -> Vec<Variable> {
         "free length of the link compression spring",
     );
     param(
-        &mut push,
+        &mut table,
         "k_link",
         "N/m",
         &p.k_link,
@@ -246,7 +237,7 @@ pub fn variables() -> Vec<Variable> {
         "link compression spring stiffness",
     );
     param(
-        &mut push,
+        &mut table,
         "b_link",
         "N.s/m",
         &p.b_link,
@@ -254,7 +245,7 @@ pub fn variables() -> Vec<Variable> {
         "link viscous damping",
     );
     for i in 0..NL {
-        push(
+        table.push(
             format!("c_hinge[{}]", i + 1),
             VarType::Real,
             Role::Parameter,
@@ -269,7 +260,7 @@ pub fn variables() -> Vec<Variable> {
         );
     }
     for i in 0..NL {
-        push(
+        table.push(
             format!("phi_rest[{}]", i + 1),
             VarType::Real,
             Role::Parameter,
@@ -284,7 +275,7 @@ pub fn variables() -> Vec<Variable> {
         );
     }
     for i in 0..NL {
-        push(
+        table.push(
             format!("d_hinge[{}]", i + 1),
             VarType::Real,
             Role::Parameter,
@@ -294,9 +285,9 @@ pub fn variables() -> Vec<Variable> {
             format!("viscous damping, hinge {}: {}", i + 1, HINGE_NAMES[i]),
         );
     }
-    push("t_step".into(), VarType::Real, Role::Parameter, "s", p.t_step, Some(0.0), "duration of the single-support phase (sets the default stop time; the dynamics do not use it)".into());
-    push("solver_rtol".into(), VarType::Real, Role::Parameter, "1", 1e-6, Some(0.0), "relative tolerance of the adaptive integrator (replaced by the fmi2SetupExperiment tolerance when the importer gives one)".into());
-    push(
+    table.push("t_step".into(), VarType::Real, Role::Parameter, "s", p.t_step, Some(0.0), "duration of the single-support phase (sets the default stop time; the dynamics do not use it)".into());
+    table.push("solver_rtol".into(), VarType::Real, Role::Parameter, "1", 1e-6, Some(0.0), "relative tolerance of the adaptive integrator (replaced by the fmi2SetupExperiment tolerance when the importer gives one)".into());
+    table.push(
         "solver_atol".into(),
         VarType::Real,
         Role::Parameter,
@@ -305,7 +296,7 @@ pub fn variables() -> Vec<Variable> {
         Some(0.0),
         "absolute tolerance of the adaptive integrator, in the units of each state".into(),
     );
-    push(
+    table.push(
         "solver_max_step".into(),
         VarType::Real,
         Role::Parameter,
@@ -314,7 +305,7 @@ pub fn variables() -> Vec<Variable> {
         Some(0.0),
         "largest internal step; the fixed step of RK4".into(),
     );
-    push(
+    table.push(
         "solver".into(),
         VarType::Integer,
         Role::Parameter,
@@ -324,7 +315,7 @@ pub fn variables() -> Vec<Variable> {
         "integrator: 0 auto, 1 Dormand-Prince 5(4), 2 Bogacki-Shampine 3(2), 3 fixed-step RK4"
             .into(),
     );
-    push(
+    table.push(
         "solver_max_steps".into(),
         VarType::Integer,
         Role::Parameter,
@@ -333,9 +324,9 @@ pub fn variables() -> Vec<Variable> {
         Some(1.0),
         "largest number of internal steps in one communication step".into(),
     );
-    push("init_equilibrium".into(), VarType::Boolean, Role::Parameter, "", 0.0, None, "start the link springs in static equilibrium for the start angles (the xi start values are then the first guess)".into());
+    table.push("init_equilibrium".into(), VarType::Boolean, Role::Parameter, "", 0.0, None, "start the link springs in static equilibrium for the start angles (the xi start values are then the first guess)".into());
     for i in 0..NL {
-        push(
+        table.push(
             format!("tau[{}]", i + 1),
             VarType::Real,
             Role::Input,
@@ -350,7 +341,7 @@ pub fn variables() -> Vec<Variable> {
         );
     }
     for i in 0..NL {
-        push(
+        table.push(
             format!("F[{}]", i + 1),
             VarType::Real,
             Role::Input,
@@ -366,7 +357,7 @@ pub fn variables() -> Vec<Variable> {
     }
     let phi_start = [PI / 2.0, 0.0, 0.0, 0.0, 0.0];
     for i in 0..NL {
-        push(
+        table.push(
             format!("phi[{}]", i + 1),
             VarType::Real,
             Role::State {
@@ -383,7 +374,7 @@ pub fn variables() -> Vec<Variable> {
         );
     }
     for i in 0..NL {
-        push(
+        table.push(
             format!("xi[{}]", i + 1),
             VarType::Real,
             Role::State {
@@ -396,7 +387,7 @@ pub fn variables() -> Vec<Variable> {
         );
     }
     for i in 0..NL {
-        push(
+        table.push(
             format!("dphi[{}]", i + 1),
             VarType::Real,
             Role::State {
@@ -409,7 +400,7 @@ pub fn variables() -> Vec<Variable> {
         );
     }
     for i in 0..NL {
-        push(
+        table.push(
             format!("dxi[{}]", i + 1),
             VarType::Real,
             Role::State {
@@ -426,7 +417,7 @@ pub fn variables() -> Vec<Variable> {
     let mut states_inputs: Vec<u32> = (vr::TAU..vr::F + 5).collect();
     states_inputs.extend(&states);
     for i in 0..NL {
-        push(
+        table.push(
             format!("ddphi[{}]", i + 1),
             VarType::Real,
             Role::Output {
@@ -440,7 +431,7 @@ pub fn variables() -> Vec<Variable> {
         );
     }
     for i in 0..NL {
-        push(
+        table.push(
             format!("ddxi[{}]", i + 1),
             VarType::Real,
             Role::Output {
@@ -457,7 +448,7 @@ pub fn variables() -> Vec<Variable> {
         derivative_of: None,
         depends_on: deps.clone(),
     };
-    push(
+    table.push(
         "E_kin".into(),
         VarType::Real,
         out(&states),
@@ -466,7 +457,7 @@ pub fn variables() -> Vec<Variable> {
         None,
         "kinetic energy".into(),
     );
-    push(
+    table.push(
         "E_pot".into(),
         VarType::Real,
         out(&positions),
@@ -475,7 +466,7 @@ pub fn variables() -> Vec<Variable> {
         None,
         "potential energy: gravity (y = 0 at the stance ankle) plus hinge and link springs".into(),
     );
-    push(
+    table.push(
         "E_total".into(),
         VarType::Real,
         out(&states),
@@ -485,7 +476,7 @@ pub fn variables() -> Vec<Variable> {
         "E_kin + E_pot".into(),
     );
     // The works are integrals: they depend on no state or input at the same instant.
-    push(
+    table.push(
         "W_in".into(),
         VarType::Real,
         out(&Vec::new()),
@@ -494,7 +485,7 @@ pub fn variables() -> Vec<Variable> {
         None,
         "work done by the inputs tau and F since the start".into(),
     );
-    push(
+    table.push(
         "W_diss".into(),
         VarType::Real,
         out(&Vec::new()),
@@ -505,7 +496,7 @@ pub fn variables() -> Vec<Variable> {
     );
     for axis in ["x", "y"] {
         for i in 0..6 {
-            push(
+            table.push(
                 format!("A_{axis}[{}]", i + 1),
                 VarType::Real,
                 out(&positions),
@@ -522,7 +513,7 @@ pub fn variables() -> Vec<Variable> {
     ] {
         for axis in ["x", "y"] {
             for i in 0..NL {
-                push(
+                table.push(
                     format!("{pt}_{axis}[{}]", i + 1),
                     VarType::Real,
                     out(&positions),
