@@ -220,6 +220,19 @@ impl Default for AdaptiveSettings {
 }
 
 impl AdaptiveSettings {
+    /// The settings of a model's solver parameters: the relative tolerance `rtol` (the
+    /// importer's, when it gave one to fmi2SetupExperiment), the parameter `atol`, capped at
+    /// `rtol` so that a tolerance tighter than the default atol still takes effect, the largest
+    /// step, and the step budget per call (a negative budget counts as 0 and fails validation).
+    pub fn from_parameters(rtol: f64, atol: f64, max_step: f64, max_steps: f64) -> Self {
+        AdaptiveSettings {
+            rtol,
+            atol: atol.min(rtol),
+            max_step,
+            max_steps: max_steps.max(0.0) as u64,
+        }
+    }
+
     /// Checks that the settings can be used: tolerances positive and finite, max_step positive,
     /// max_steps at least 1.
     pub fn validate(&self) -> Result<(), IntegratorError> {
@@ -1001,6 +1014,18 @@ impl<const N: usize> Integrator<N> {
 mod tests {
     use super::*;
     use nalgebra::Vector1;
+
+    #[test]
+    fn a_tight_importer_tolerance_caps_the_absolute_one() {
+        let s = AdaptiveSettings::from_parameters(1e-10, 1e-8, 0.01, 300.0);
+        assert_eq!(
+            (s.rtol, s.atol, s.max_step, s.max_steps),
+            (1e-10, 1e-10, 0.01, 300)
+        );
+        let s = AdaptiveSettings::from_parameters(1e-6, 1e-8, 0.01, -3.0);
+        assert_eq!((s.atol, s.max_steps), (1e-8, 0));
+        assert!(s.validate().is_err(), "no step budget");
+    }
 
     #[test]
     fn inverse_cube_root_is_accurate_over_its_range() {

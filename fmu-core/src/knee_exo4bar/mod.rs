@@ -747,12 +747,12 @@ impl KneeExo4BarSim {
         let rtol = tolerance.unwrap_or(values[vr::SOLVER_RTOL as usize]);
         let choice =
             SolverChoice::from_code(values[vr::SOLVER as usize]).unwrap_or(SolverChoice::Auto);
-        let settings = AdaptiveSettings {
+        let settings = AdaptiveSettings::from_parameters(
             rtol,
-            atol: values[vr::SOLVER_ATOL as usize],
-            max_step: values[vr::SOLVER_MAX_STEP as usize],
-            max_steps: values[vr::SOLVER_MAX_STEPS as usize].max(0.0) as u64,
-        };
+            values[vr::SOLVER_ATOL as usize],
+            values[vr::SOLVER_MAX_STEP as usize],
+            values[vr::SOLVER_MAX_STEPS as usize],
+        );
         (choice, settings)
     }
 }
@@ -990,6 +990,15 @@ impl Simulation for KneeExo4BarSim {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn an_importer_tolerance_tighter_than_solver_atol_takes_effect() {
+        let values = ModelInfo::start_values(&info());
+        let (_, default) = KneeExo4BarSim::settings(&values, None);
+        assert_eq!((default.rtol, default.atol), (1e-6, 1e-8));
+        let (_, tight) = KneeExo4BarSim::settings(&values, Some(1e-10));
+        assert_eq!((tight.rtol, tight.atol), (1e-10, 1e-10));
+    }
 
     #[test]
     fn parameter_table_round_trips_and_names_match_the_constants() {

@@ -936,14 +936,12 @@ impl PassiveExo5Sim {
         let rtol = tolerance.unwrap_or(values[vr::SOLVER_RTOL as usize]);
         let choice =
             SolverChoice::from_code(values[vr::SOLVER as usize]).unwrap_or(SolverChoice::Auto);
-        // atol never exceeds rtol: otherwise a tight tolerance from the importer would be capped
-        // by the default atol and have no effect.
-        let settings = AdaptiveSettings {
+        let settings = AdaptiveSettings::from_parameters(
             rtol,
-            atol: values[vr::SOLVER_ATOL as usize].min(rtol),
-            max_step: values[vr::SOLVER_MAX_STEP as usize],
-            max_steps: values[vr::SOLVER_MAX_STEPS as usize].max(0.0) as u64,
-        };
+            values[vr::SOLVER_ATOL as usize],
+            values[vr::SOLVER_MAX_STEP as usize],
+            values[vr::SOLVER_MAX_STEPS as usize],
+        );
         (choice, settings)
     }
 }
