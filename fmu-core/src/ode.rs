@@ -2,7 +2,8 @@
 //!
 //! Two kinds of stepper share one interface, [`Stepper::advance_to`]:
 //! - [`AdaptiveStepper`]: an embedded explicit Runge–Kutta pair with error control
-//!   (Dormand–Prince 5(4) or Bogacki–Shampine 3(2), both FSAL), relative and absolute tolerance,
+//!   (Dormand–Prince 5(4), Bogacki–Shampine 3(2), or for a mechanical system the
+//!   Runge–Kutta–Nyström 3(2) pair [`RKN32`], all FSAL), relative and absolute tolerance,
 //!   a maximum step, a maximum step count per call, and a typed error when the step size
 //!   underflows;
 //! - [`Rk4Stepper`]: the classical fixed-step fourth-order Runge–Kutta method.
@@ -27,6 +28,12 @@ pub trait OdeSystem<const N: usize> {
         x: &SVector<f64, N>,
         dx: &mut SVector<f64, N>,
     ) -> Result<(), ModelError>;
+
+    /// For a mechanical system: the number P of positions, when the first P states are
+    /// positions and the next P their time derivatives (velocities), so that the first P entries
+    /// of `dx` are always the velocities `x[P..2P]`. 0 (the default) for a general system. A
+    /// Runge–Kutta–Nyström pair ([`Tableau::nystrom`]) needs P > 0.
+    const POSITIONS: usize = 0;
 }
 
 /// Counters a caller can read after (or between) calls of [`Stepper::advance_to`]. They are
@@ -94,6 +101,22 @@ pub struct Tableau {
     pub embedded_order: u32,
     /// First same as last: the last stage is f(t + h, x_new).
     pub fsal: bool,
+    /// The Runge–Kutta–Nyström coefficients of the positions, for a pair that integrates a
+    /// mechanical system ([`OdeSystem::POSITIONS`]) as a second-order one; None for a pair that
+    /// treats every state alike.
+    pub nystrom: Option<Nystrom>,
+}
+
+/// How a Runge–Kutta–Nyström pair moves the positions q of a system q' = v, v' = a(t, q, v)
+/// (the velocities v and any other states follow the first-order coefficients `a`, `b`, `e` of
+/// the [`Tableau`]): stage i is at the position Q_i = q + c_i h v + h² Σ_j ā_ij a_j, where a_j
+/// are the stages' accelerations, and the new position is q + h v + h² Σ_j b̄_j a_j.
+#[derive(Debug)]
+pub struct Nystrom {
+    /// ā, strictly lower triangular.
+    pub abar: [[f64; 7]; 7],
+    /// b̄: weights of the new position.
+    pub bbar: [f64; 7],
 }
 
 /// Dormand–Prince 5(4) (Hairer, Nørsett, Wanner, Solving ODE I, Table 5.2), FSAL, 7 stages,
@@ -160,6 +183,7 @@ const DOPRI5_TAB: Tableau = Tableau {
     order: 5,
     embedded_order: 4,
     fsal: true,
+    nystrom: None,
 };
 
 /// Bogacki–Shampine 3(2), FSAL, 4 stages, 3 new right-hand-side evaluations per accepted step.
@@ -193,6 +217,63 @@ const BS32_TAB: Tableau = Tableau {
     order: 3,
     embedded_order: 2,
     fsal: true,
+    nystrom: None,
+};
+
+/// A Runge–Kutta–Nyström 3(2) pair, FSAL, 4 stages, whose stages 2 and 3 sit at one position,
+/// for a mechanical system q' = v, v' = a(t, q, v) ([`OdeSystem::POSITIONS`]). Where evaluating a
+/// depends mostly on the position (the mass matrix and its factorization, the kinematics), the
+/// third stage costs little more than a solve, so a step costs two position evaluations and three
+/// solves instead of Bogacki–Shampine's three and three.
+///
+/// The coefficients (derived in docs/DESIGN.md, checked in the tests): nodes c = (0, 2/3, 2/3, 1);
+/// positions Q_2 = Q_3 = q + (2/3) h v + (2/9) h² a_1 and q_new = q + h v + h² (a_1/4 + a_2/8 +
+/// a_3/8), which for a = a(q) is the classical two-stage RKN method of order 3; velocities by
+/// Nyström's third-order Runge–Kutta weights, v_2 = v + (2/3) h a_1, v_3 = v + (2/3) h a_2,
+/// v_new = v + h (a_1/4 + 3 a_2/8 + 3 a_3/8). The embedded second-order solution takes v̂ = v + h
+/// (3 a_1/8 + 3 a_2/16 + 3 a_3/16 + a_4/4) and q̂ = q + h v + h² (3 a_1/16 + a_2/8 + a_3/8 + a_4/16)
+/// with a_4 the FSAL stage at the new state.
+pub static RKN32: Tableau = RKN32_TAB;
+
+/// The coefficients of [`RKN32`] as a constant (see [`DOPRI5_TAB`]).
+const RKN32_TAB: Tableau = Tableau {
+    name: "Runge-Kutta-Nystrom 3(2)",
+    stages: 4,
+    a: [
+        [0.0; 7],
+        [2.0 / 3.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0],
+        [0.0, 2.0 / 3.0, 0.0, 0.0, 0.0, 0.0, 0.0],
+        [1.0 / 4.0, 3.0 / 8.0, 3.0 / 8.0, 0.0, 0.0, 0.0, 0.0],
+        [0.0; 7],
+        [0.0; 7],
+        [0.0; 7],
+    ],
+    b: [1.0 / 4.0, 3.0 / 8.0, 3.0 / 8.0, 0.0, 0.0, 0.0, 0.0],
+    e: [
+        1.0 / 4.0 - 5.0 / 16.0,
+        3.0 / 8.0 - 9.0 / 32.0,
+        3.0 / 8.0 - 9.0 / 32.0,
+        -1.0 / 8.0,
+        0.0,
+        0.0,
+        0.0,
+    ],
+    c: [0.0, 2.0 / 3.0, 2.0 / 3.0, 1.0, 0.0, 0.0, 0.0],
+    order: 3,
+    embedded_order: 2,
+    fsal: true,
+    nystrom: Some(Nystrom {
+        abar: [
+            [0.0; 7],
+            [2.0 / 9.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0],
+            [2.0 / 9.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0],
+            [1.0 / 4.0, 1.0 / 8.0, 1.0 / 8.0, 0.0, 0.0, 0.0, 0.0],
+            [0.0; 7],
+            [0.0; 7],
+            [0.0; 7],
+        ],
+        bbar: [1.0 / 4.0, 1.0 / 8.0, 1.0 / 8.0, 0.0, 0.0, 0.0, 0.0],
+    }),
 };
 
 /// Settings of the adaptive stepper.
@@ -481,6 +562,39 @@ fn combine<const N: usize>(
     }
 }
 
+/// The positions of a Nyström stage state: `out[e] = x[e] + ch·x[p + e] + Σ_j (h² abar_j) k_j[p + e]`
+/// for e < p, over the stages j < n with abar_j ≠ 0 (the velocities and other states are left as
+/// [`combine`] wrote them).
+#[inline(always)]
+#[allow(clippy::too_many_arguments)]
+fn nystrom_positions<const N: usize>(
+    out: &mut SVector<f64, N>,
+    x: &SVector<f64, N>,
+    k: &[SVector<f64, N>; 7],
+    ch: f64,
+    h: f64,
+    abar: &[f64; 7],
+    n: usize,
+    p: usize,
+) {
+    let h2 = h * h;
+    let mut coef = [0.0; 7];
+    for j in 0..n {
+        coef[j] = h2 * abar[j];
+    }
+    let out = out.as_mut_slice();
+    let x = x.as_slice();
+    for e in 0..p {
+        let mut o = x[e] + ch * x[p + e];
+        for j in 0..n {
+            if abar[j] != 0.0 {
+                o += k[j][p + e] * coef[j];
+            }
+        }
+        out[e] = o;
+    }
+}
+
 /// Weighted RMS norm of the error estimate Σ_j coef_j k_j (over the j with `pattern_j` ≠ 0,
 /// accumulated from zero in the order of j) with scale atol + rtol·max(|x|, |y|).
 #[inline(always)]
@@ -559,6 +673,8 @@ impl<const N: usize> Stepper<N> for AdaptiveStepper<N> {
             self.advance_with::<S, 4>(sys, t_end, &BS32_TAB)
         } else if std::ptr::eq(self.method, &DOPRI5) {
             self.advance_with::<S, 7>(sys, t_end, &DOPRI5_TAB)
+        } else if std::ptr::eq(self.method, &RKN32) {
+            self.advance_with::<S, 4>(sys, t_end, &RKN32_TAB)
         } else {
             let tab = self.method;
             self.advance_with::<S, 0>(sys, t_end, tab)
@@ -567,6 +683,53 @@ impl<const N: usize> Stepper<N> for AdaptiveStepper<N> {
 }
 
 impl<const N: usize> AdaptiveStepper<N> {
+    /// Stage `i` of `s` of a step of size `h` from `(t, x)`: its state in `self.y`
+    /// (x + Σ_j (h a_ij) k_j element by element, the positions of a Nyström pair as it says),
+    /// its derivative in `self.k[i]`. The last stage of an FSAL pair is at the end of the step
+    /// (`t_end` when `last`).
+    #[inline(always)]
+    #[allow(clippy::too_many_arguments)]
+    fn stage<S: OdeSystem<N>>(
+        &mut self,
+        sys: &mut S,
+        tab: &Tableau,
+        i: usize,
+        s: usize,
+        h: f64,
+        last: bool,
+        t_end: f64,
+    ) -> Result<(), ModelError> {
+        let mut coef = [0.0; 7];
+        for j in 0..i {
+            coef[j] = h * tab.a[i][j];
+        }
+        combine(&mut self.y, &self.x, &self.k, &coef, &tab.a[i], i);
+        if let Some(ny) = &tab.nystrom {
+            let ch = tab.c[i] * h;
+            nystrom_positions(
+                &mut self.y,
+                &self.x,
+                &self.k,
+                ch,
+                h,
+                &ny.abar[i],
+                i,
+                S::POSITIONS,
+            );
+        }
+        let ti = if tab.fsal && i == s - 1 {
+            if last {
+                t_end
+            } else {
+                self.t + h
+            }
+        } else {
+            self.t + tab.c[i] * h
+        };
+        self.stats.rhs_evals += 1;
+        sys.rhs(ti, &self.y, &mut self.k[i])
+    }
+
     /// [`Stepper::advance_to`] with the tableau `tab` of `STAGES` stages (0: `tab.stages`, known
     /// at run time only).
     #[inline(always)]
@@ -578,6 +741,11 @@ impl<const N: usize> AdaptiveStepper<N> {
     ) -> Result<(), IntegratorError> {
         if !t_end.is_finite() || t_end < self.t {
             return Err(IntegratorError::InvalidTarget { t: self.t, t_end });
+        }
+        if tab.nystrom.is_some() && (S::POSITIONS == 0 || 2 * S::POSITIONS > N) {
+            return Err(IntegratorError::InvalidSettings {
+                reason: "a Runge-Kutta-Nystrom pair needs a system of positions and velocities",
+            });
         }
         if t_end == self.t {
             return Ok(());
@@ -630,28 +798,28 @@ impl<const N: usize> AdaptiveStepper<N> {
             // Stages 1..s-1 (stage 0 is the FSAL value f(t, x)). The stage states are built in
             // `self.y`, element by element in the order x + Σ_j (h a_ij) k_j, and the last one of
             // an FSAL pair is the new state.
-            let mut stage_err = None;
-            for i in 1..s {
-                let mut coef = [0.0; 7];
-                for j in 0..i {
-                    coef[j] = h * tab.a[i][j];
+            let stages = if STAGES == 0 {
+                (1..s).try_for_each(|i| self.stage(sys, tab, i, s, h, last, t_end))
+            } else {
+                // One copy per stage, so that each sees its coefficients as constants (a loop
+                // over the stages is not always unrolled).
+                let mut r = Ok(());
+                macro_rules! stage {
+                    ($i:literal) => {
+                        if $i < s && r.is_ok() {
+                            r = self.stage(sys, tab, $i, s, h, last, t_end);
+                        }
+                    };
                 }
-                combine(&mut self.y, &self.x, &self.k, &coef, &tab.a[i], i);
-                let ti = if tab.fsal && i == s - 1 {
-                    if last {
-                        t_end
-                    } else {
-                        self.t + h
-                    }
-                } else {
-                    self.t + tab.c[i] * h
-                };
-                self.stats.rhs_evals += 1;
-                if let Err(e) = sys.rhs(ti, &self.y, &mut self.k[i]) {
-                    stage_err = Some(e);
-                    break;
-                }
-            }
+                stage!(1);
+                stage!(2);
+                stage!(3);
+                stage!(4);
+                stage!(5);
+                stage!(6);
+                r
+            };
+            let stage_err = stages.err();
             if let Some(e) = stage_err {
                 // A trial stage left the physical region: the step is too long. Shrink hard.
                 self.stats.rejected += 1;
@@ -666,6 +834,18 @@ impl<const N: usize> AdaptiveStepper<N> {
                 }
                 // All weights, zero ones included, as the vector form y = x + Σ_j (h b_j) k_j.
                 combine(&mut self.y, &self.x, &self.k, &coef, &[1.0; 7], s);
+                if let Some(ny) = &tab.nystrom {
+                    nystrom_positions::<N>(
+                        &mut self.y,
+                        &self.x,
+                        &self.k,
+                        h,
+                        h,
+                        &ny.bbar,
+                        s,
+                        S::POSITIONS,
+                    );
+                }
             }
             let mut ecoef = [0.0; 7];
             for j in 0..s {
@@ -843,8 +1023,9 @@ pub enum Integrator<const N: usize> {
 /// The `solver` parameter of the models: which stepper integrates.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum SolverChoice {
-    /// Bogacki–Shampine 3(2) to start with for rtol ≥ [`SolverChoice::AUTO_BS32_MIN_RTOL`]
-    /// (a model may then switch by cost; its docs say), else Dormand–Prince 5(4).
+    /// A lower-order pair to start with for rtol ≥ [`SolverChoice::AUTO_BS32_MIN_RTOL`]
+    /// (Bogacki–Shampine 3(2), or Runge–Kutta–Nyström 3(2) where the model says; a model may
+    /// then switch by cost; its docs say), else Dormand–Prince 5(4).
     Auto = 0,
     /// Dormand–Prince 5(4).
     Dopri5 = 1,
@@ -852,14 +1033,17 @@ pub enum SolverChoice {
     Bs32 = 2,
     /// Fixed-step RK4 with step `solver_max_step`.
     Rk4 = 3,
+    /// The Runge–Kutta–Nyström 3(2) pair [`RKN32`] (a mechanical system only).
+    Rkn32 = 4,
 }
 
 impl SolverChoice {
     /// Below this relative tolerance `Auto` uses Dormand–Prince 5(4): a tight tolerance asks for
-    /// accuracy, and at equal tolerance the 5(4) pair is the more accurate one.
+    /// accuracy, and at equal tolerance the 5(4) pair is the more accurate one. (The name is from
+    /// when the lower-order pair was always Bogacki–Shampine's.)
     pub const AUTO_BS32_MIN_RTOL: f64 = 1e-7;
 
-    /// From the Integer parameter value; None for anything but 0, 1, 2, 3.
+    /// From the Integer parameter value; None for anything but 0, 1, 2, 3, 4.
     pub fn from_code(code: f64) -> Option<Self> {
         if code.fract() != 0.0 {
             return None;
@@ -869,6 +1053,7 @@ impl SolverChoice {
             1 => Some(SolverChoice::Dopri5),
             2 => Some(SolverChoice::Bs32),
             3 => Some(SolverChoice::Rk4),
+            4 => Some(SolverChoice::Rkn32),
             _ => None,
         }
     }
@@ -880,10 +1065,12 @@ impl<const N: usize> Integrator<N> {
     pub const WORDS: usize = 2 * N + 11;
 
     /// The stepper `choice` asks for, at `(t0, x0)`: RK4 with the step `settings.max_step`;
-    /// `Auto` starts with Bogacki–Shampine 3(2) for rtol ≥ [`SolverChoice::AUTO_BS32_MIN_RTOL`]
-    /// and Dormand–Prince 5(4) below.
+    /// `Auto` starts with the lower-order pair `auto_low` ([`BS32`], or [`RKN32`] for a model
+    /// whose evaluations reuse their position part) for rtol ≥
+    /// [`SolverChoice::AUTO_BS32_MIN_RTOL`] and Dormand–Prince 5(4) below.
     pub fn for_choice(
         choice: SolverChoice,
+        auto_low: &'static Tableau,
         settings: AdaptiveSettings,
         t0: f64,
         x0: SVector<f64, N>,
@@ -896,9 +1083,12 @@ impl<const N: usize> Integrator<N> {
             SolverChoice::Bs32 => {
                 Integrator::Adaptive(AdaptiveStepper::new(&BS32, settings, t0, x0)?)
             }
+            SolverChoice::Rkn32 => {
+                Integrator::Adaptive(AdaptiveStepper::new(&RKN32, settings, t0, x0)?)
+            }
             SolverChoice::Auto => {
                 let tab = if settings.rtol >= SolverChoice::AUTO_BS32_MIN_RTOL {
-                    &BS32
+                    auto_low
                 } else {
                     &DOPRI5
                 };
@@ -924,13 +1114,15 @@ impl<const N: usize> Integrator<N> {
     }
 
     /// Appends the complete state ([`Integrator::WORDS`] words; kind 1 Dormand–Prince 5(4),
-    /// 2 Bogacki–Shampine 3(2), 3 RK4).
+    /// 2 Bogacki–Shampine 3(2), 3 RK4, 4 Runge–Kutta–Nyström 3(2)).
     pub fn save_words(&self, out: &mut Vec<f64>) {
         match self {
             Integrator::Adaptive(st) => {
                 let s = st.save();
                 out.push(if std::ptr::eq(st.method(), &DOPRI5) {
                     1.0
+                } else if std::ptr::eq(st.method(), &RKN32) {
+                    4.0
                 } else {
                     2.0
                 });
@@ -989,8 +1181,14 @@ impl<const N: usize> Integrator<N> {
             max_step: c[2],
             max_steps: c[3] as u64,
         };
-        if kind == 1.0 || kind == 2.0 {
-            let tab = if kind == 1.0 { &DOPRI5 } else { &BS32 };
+        if kind == 1.0 || kind == 2.0 || kind == 4.0 {
+            let tab = if kind == 1.0 {
+                &DOPRI5
+            } else if kind == 4.0 {
+                &RKN32
+            } else {
+                &BS32
+            };
             let mut a = AdaptiveStepper::new(tab, settings, t, x).ok()?;
             a.restore(&AdaptiveSnapshot {
                 t,
@@ -1072,6 +1270,7 @@ mod tests {
             dx[1] = -self.w * self.w * x[0];
             Ok(())
         }
+        const POSITIONS: usize = 1;
     }
 
     /// Error at t = 1 of the embedded method run with fixed steps of size h (no adaptivity):
@@ -1221,6 +1420,147 @@ mod tests {
         }
     }
 
+    /// A nonlinear mechanical system whose accelerations depend on positions and velocities,
+    /// with a first-order extra state (like the models' energy integrals): x = (q1, q2, v1, v2,
+    /// w), q1'' = −sin q1 − 1.5 v1 + v1 v2 − 0.2 q2, q2'' = −q2³ − 2 v2 + 0.5 v1², w' = v1² + q2
+    /// (the velocity terms strong enough that a wrong velocity weight shows in the order).
+    struct Mech {
+        /// Every stage state the stepper asked for, when recording.
+        seen: Option<Vec<SVector<f64, 5>>>,
+    }
+    impl OdeSystem<5> for Mech {
+        fn rhs(
+            &mut self,
+            _t: f64,
+            x: &SVector<f64, 5>,
+            dx: &mut SVector<f64, 5>,
+        ) -> Result<(), ModelError> {
+            if let Some(seen) = &mut self.seen {
+                seen.push(*x);
+            }
+            let (q1, q2, v1, v2) = (x[0], x[1], x[2], x[3]);
+            dx[0] = v1;
+            dx[1] = v2;
+            dx[2] = -q1.sin() - 1.5 * v1 + v1 * v2 - 0.2 * q2;
+            dx[3] = -q2 * q2 * q2 - 2.0 * v2 + 0.5 * v1 * v1;
+            dx[4] = v1 * v1 + q2;
+            Ok(())
+        }
+        const POSITIONS: usize = 2;
+    }
+
+    const MECH_X0: [f64; 5] = [1.0, 0.5, 0.0, 0.3, 0.0];
+
+    fn mech_run(
+        tab: &'static Tableau,
+        settings: AdaptiveSettings,
+        h0: f64,
+    ) -> (SVector<f64, 5>, Stats) {
+        let x0 = SVector::<f64, 5>::from(MECH_X0);
+        let mut st = AdaptiveStepper::new(tab, settings, 0.0, x0).unwrap();
+        st.h_next = h0;
+        st.advance_to(&mut Mech { seen: None }, 2.0).unwrap();
+        (*st.x(), *st.stats())
+    }
+
+    fn mech_reference() -> SVector<f64, 5> {
+        let tight = AdaptiveSettings {
+            rtol: 1e-13,
+            atol: 1e-13,
+            ..Default::default()
+        };
+        mech_run(&DOPRI5, tight, 0.0).0
+    }
+
+    #[test]
+    fn rkn32_reaches_third_order_on_a_nonlinear_mechanical_system() {
+        let reference = mech_reference();
+        // Fixed steps: a huge tolerance accepts every step, max_step fixes it.
+        let err = |h: f64| {
+            let fixed = AdaptiveSettings {
+                rtol: 1e10,
+                atol: 1e10,
+                max_step: h,
+                max_steps: 1_000_000,
+            };
+            let (x, stats) = mech_run(&RKN32, fixed, h);
+            assert_eq!(
+                stats.rhs_evals,
+                1 + 3 * stats.accepted,
+                "FSAL: 3 new stages a step"
+            );
+            (x - reference).abs()
+        };
+        let (coarse, fine) = (err(0.04), err(0.02));
+        // Positions, velocities and the first-order state each converge at third order.
+        for i in 0..5 {
+            let p = observed_order(coarse[i], fine[i]);
+            assert!((p - 3.0).abs() < 0.3, "component {i}: observed order {p}");
+        }
+    }
+
+    #[test]
+    fn rkn32_evaluates_stages_two_and_three_at_one_position() {
+        let mut sys = Mech {
+            seen: Some(Vec::new()),
+        };
+        let fixed = AdaptiveSettings {
+            rtol: 1e10,
+            atol: 1e10,
+            max_step: 0.1,
+            max_steps: 100,
+        };
+        let mut st =
+            AdaptiveStepper::new(&RKN32, fixed, 0.0, SVector::<f64, 5>::from(MECH_X0)).unwrap();
+        st.h_next = 0.1;
+        st.advance_to(&mut sys, 0.3).unwrap();
+        let seen = sys.seen.unwrap();
+        // f(x0), then three stages per step.
+        assert_eq!(seen.len(), 1 + 3 * 3);
+        for step in 0..3 {
+            let (s2, s3) = (seen[1 + 3 * step], seen[2 + 3 * step]);
+            assert_eq!(
+                s2.fixed_rows::<2>(0),
+                s3.fixed_rows::<2>(0),
+                "step {step}: positions"
+            );
+            assert_ne!(
+                s2.fixed_rows::<2>(2),
+                s3.fixed_rows::<2>(2),
+                "step {step}: velocities"
+            );
+        }
+    }
+
+    #[test]
+    fn rkn32_meets_its_tolerance_and_refuses_a_first_order_system() {
+        let reference = mech_reference();
+        let mut last_evals = 0;
+        for rtol in [1e-4, 1e-6, 1e-8] {
+            let settings = AdaptiveSettings {
+                rtol,
+                atol: rtol,
+                ..Default::default()
+            };
+            let (x, stats) = mech_run(&RKN32, settings, 0.0);
+            let worst = (x - reference).abs().max();
+            assert!(worst < 50.0 * rtol, "rtol {rtol}: global error {worst}");
+            assert!(
+                stats.rhs_evals > last_evals,
+                "a tighter tolerance costs more"
+            );
+            last_evals = stats.rhs_evals;
+        }
+        let mut st =
+            AdaptiveStepper::new(&RKN32, AdaptiveSettings::default(), 0.0, Vector1::new(1.0))
+                .unwrap();
+        assert!(matches!(
+            st.advance_to(&mut Decay { k: 1.0 }, 1.0),
+            Err(IntegratorError::InvalidSettings { .. })
+        ));
+        assert_eq!(st.t(), 0.0);
+    }
+
     #[test]
     fn tighter_tolerance_costs_more_and_is_more_accurate() {
         let run = |rtol: f64| {
@@ -1340,6 +1680,10 @@ mod tests {
                 AdaptiveStepper::new(&BS32, settings, 0.0, SVector::<f64, 2>::new(1.0, 0.0))
                     .unwrap(),
             ),
+            Integrator::Adaptive(
+                AdaptiveStepper::new(&RKN32, settings, 0.0, SVector::<f64, 2>::new(1.0, 0.0))
+                    .unwrap(),
+            ),
             Integrator::Rk4(Rk4Stepper::new(1e-3, 0.0, SVector::<f64, 2>::new(1.0, 0.0)).unwrap()),
         ] {
             let advance = |i: &mut Integrator<2>, sys: &mut Oscillator, t: f64| match i {
@@ -1354,7 +1698,10 @@ mod tests {
             advance(&mut i, &mut sys, 0.9);
             advance(&mut j, &mut sys, 0.9);
             let (a, b) = match (&i, &j) {
-                (Integrator::Adaptive(a), Integrator::Adaptive(b)) => (*a.x(), *b.x()),
+                (Integrator::Adaptive(a), Integrator::Adaptive(b)) => {
+                    assert!(std::ptr::eq(a.method(), b.method()), "method changed");
+                    (*a.x(), *b.x())
+                }
                 (Integrator::Rk4(a), Integrator::Rk4(b)) => (*a.x(), *b.x()),
                 _ => panic!("kind changed"),
             };

@@ -19,8 +19,10 @@
 //!   presets its PI integrators with them for a bumpless start). The input start values are the
 //!   holding torques of the default posture, so the DefaultExperiment is the user standing still.
 //! - Solver settings are parameters as in PassiveExo5 (`solver` 0 auto, 1 Dormand–Prince 5(4),
-//!   2 Bogacki–Shampine 3(2), 3 RK4; `solver_rtol`, `solver_atol`, `solver_max_step`,
-//!   `solver_max_steps`); a tolerance given to fmi2SetupExperiment replaces `solver_rtol`.
+//!   2 Bogacki–Shampine 3(2), 3 RK4, 4 Runge–Kutta–Nyström 3(2); `solver_rtol`, `solver_atol`,
+//!   `solver_max_step`, `solver_max_steps`); a tolerance given to fmi2SetupExperiment replaces
+//!   `solver_rtol`. Auto is Bogacki–Shampine 3(2) for rtol ≥ 1e-7 here: an evaluation of this
+//!   model does not reuse its position part, so the Nyström pair would save nothing.
 //! - Input derivatives extrapolate the inputs linearly over the next communication step only.
 
 pub mod adams;
@@ -32,7 +34,7 @@ use nalgebra::SVector;
 pub use dynamics::{Coords, Eval, KneeExo4Bar, Params, Points, DEFAULT_KNEE_STANDING, NQ};
 
 use crate::error::{IntegratorError, ModelError};
-use crate::ode::{AdaptiveSettings, Integrator, OdeSystem, Stats, Stepper};
+use crate::ode::{AdaptiveSettings, Integrator, OdeSystem, Stats, Stepper, BS32};
 use crate::sim::{
     Experiment, InputSignal, ModelInfo, Role, Simulation, StateLayout, TableBuilder, VarType,
     Variable,
@@ -443,7 +445,7 @@ pub fn variables() -> Vec<Variable> {
         "",
         0.0,
         Some(0.0),
-        "integrator: 0 auto, 1 Dormand-Prince 5(4), 2 Bogacki-Shampine 3(2), 3 fixed-step RK4",
+        "integrator: 0 auto, 1 Dormand-Prince 5(4), 2 Bogacki-Shampine 3(2), 3 fixed-step RK4, 4 Runge-Kutta-Nystrom 3(2)",
     );
     param(
         &mut table,
@@ -611,6 +613,8 @@ fn split(x: &State) -> (Coords, Coords) {
 }
 
 impl OdeSystem<NX> for System<'_> {
+    const POSITIONS: usize = NQ;
+
     fn rhs(&mut self, t: f64, x: &State, dx: &mut State) -> Result<(), ModelError> {
         let (q, qd) = split(x);
         let u = self.inputs.at(t);
@@ -763,7 +767,7 @@ impl Simulation for KneeExo4BarSim {
             return Err(ModelError::InvalidParameter {
                 name: "solver",
                 value: values[vr::SOLVER as usize],
-                reason: "must be 0 (auto), 1 (Dormand-Prince 5(4)), 2 (Bogacki-Shampine 3(2)) or 3 (RK4)",
+                reason: "must be 0 (auto), 1 (Dormand-Prince 5(4)), 2 (Bogacki-Shampine 3(2)), 3 (RK4) or 4 (Runge-Kutta-Nystrom 3(2))",
             });
         }
         let (_, s) = Self::settings(values, None);
@@ -832,7 +836,8 @@ impl Simulation for KneeExo4BarSim {
             value: f64::NAN,
             reason: "invalid",
         };
-        self.integrator = Some(Integrator::for_choice(choice, settings, t0, x).map_err(bad)?);
+        self.integrator =
+            Some(Integrator::for_choice(choice, &BS32, settings, t0, x).map_err(bad)?);
         self.fsal_inputs = None;
         self.compute_outputs(values)
     }

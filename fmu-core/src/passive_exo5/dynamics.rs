@@ -585,6 +585,24 @@ impl PassiveExo5 {
         simd::evaluate(self, q, qd, ws)
     }
 
+    /// Updates `ws`, evaluated by [`Self::evaluate_arrays`] at the coordinates `q`, to the
+    /// velocities `qd`: recomputes h(q, q̇) only, since M, its factorization and ∂V/∂q depend on
+    /// q alone. Gives bit for bit what a full evaluation at (q, qd) would. `q` must be the
+    /// coordinates `ws` was evaluated at (the caller's cache checks it).
+    #[inline]
+    pub fn update_velocities(
+        &self,
+        q: &[f64; NQ],
+        qd: &[f64; NQ],
+        ws: &mut Workspace,
+    ) -> Result<(), ModelError> {
+        if !all_finite(qd) {
+            return Err(ModelError::NonFinite { what: "velocities" });
+        }
+        simd::velocities(self, q, qd, ws);
+        Ok(())
+    }
+
     /// The closed-form kinematics and dynamics terms of the module docs, in dof order
     /// (φ_i at 2i, ξ_i at 2i + 1).
     #[inline(always)]
@@ -600,19 +618,11 @@ impl PassiveExo5 {
             q[0] + q[1] + q[2] + q[3],
             q[0] + q[1] + q[4],
         ];
-        let om = [
-            qd[0],
-            qd[0] + qd[1],
-            qd[0] + qd[1] + qd[2],
-            qd[0] + qd[1] + qd[2] + qd[3],
-            qd[0] + qd[1] + qd[4],
-        ];
         const FLIP: [f64; NL] = [1.0, 1.0, -1.0, -1.0, 1.0];
-        // Down the tree: directions, hinge points, velocity-product accelerations.
+        // Down the tree: directions and hinge points.
         let mut e = [[0.0; 2]; NL];
         let mut start = [[0.0; 2]; NL];
         let mut end = [[0.0; 2]; NL];
-        let mut acc_end = [[0.0; 2]; NL];
         // Four lanes and one: with AVX the four take one 256-bit pass.
         let (s4, c4) = super::trig::sin_cos(&[psi[0], psi[1], psi[2], psi[3]]);
         let (s1, c1) = super::trig::sin_cos(&[psi[4]]);
@@ -621,33 +631,21 @@ impl PassiveExo5 {
         unroll!(i in [0, 1, 2, 3, 4] {
             let (sn, cs) = (sin[i], cos[i]);
             let ei = [FLIP[i] * cs, FLIP[i] * sn];
-            let ni = [-ei[1], ei[0]];
-            let (a0, acc0) = match PARENT[i] {
-                None => ([0.0; 2], [0.0; 2]),
-                Some(par) => (end[par], acc_end[par]),
+            let a0 = match PARENT[i] {
+                None => [0.0; 2],
+                Some(par) => end[par],
             };
-            let xi = q[NL + i];
-            let xid = qd[NL + i];
-            let len = self.twice_l[i] + xi;
-            let w2 = om[i] * om[i];
-            let cor = 2.0 * xid * om[i];
+            let len = self.twice_l[i] + q[NL + i];
             e[i] = ei;
             start[i] = a0;
             end[i] = [a0[0] + len * ei[0], a0[1] + len * ei[1]];
-            acc_end[i] = [
-                acc0[0] + cor * ni[0] - len * w2 * ei[0],
-                acc0[1] + cor * ni[1] - len * w2 * ei[1],
-            ];
         });
         // Up the tree: subtree sums of each hinge, accumulated into the parent.
         let mut sub_g = [[0.0; 2]; NL]; // Σ_children (G_c + M_c L_i e_i)
         let mut sub_j = [0.0; NL]; // Σ_children (J_c + 2 L_i e_i·G_c + M_c L_i²)
-        let mut sub_f = [[0.0; 2]; NL]; // Σ_children F_c
-        let mut sub_n = [0.0; NL]; // Σ_children (N_c + L_i e_i × F_c)
         let mut gm = [[0.0; 2]; NL]; // G_i: first moment of the subtree about A_i
         let mut jm = [0.0; NL]; // J_i: polar moment of the subtree about A_i, with inertias
         let mu = &self.mu; // mass beyond spring i
-        let mut h = [0.0; NQ];
         let mut gv = [0.0; NQ];
         unroll!(i in [4, 3, 2, 1, 0] {
             let m = self.part_mass[i];
@@ -658,45 +656,8 @@ impl PassiveExo5 {
             let mlen = m * (sa + sb);
             let gi = [mlen * ei[0] + sub_g[i][0], mlen * ei[1] + sub_g[i][1]];
             let ji = self.j_const[i] + m * (sb * sb) + sub_j[i];
-            // The velocity-product accelerations of the part centres, with a0 that of the hinge
-            // and a_end that of the link's end: a_a = a0 − sa ω² e, a_b = a0 + cor n − sb ω² e,
-            // so a_a + a_b = a0 + a_end, e × a_a = e × a0, e × a_b = e × a0 + cor (e × e = 0,
-            // e × n = 1), and e · a_b = e · a0 − sb ω² (e · n = 0).
-            let a0 = match PARENT[i] {
-                None => [0.0; 2],
-                Some(par) => acc_end[par],
-            };
-            let ae = acc_end[i];
-            let fi = if PARENT[i].is_none() {
-                [m * ae[0] + sub_f[i][0], m * ae[1] + sub_f[i][1]]
-            } else {
-                [
-                    m * (a0[0] + ae[0]) + sub_f[i][0],
-                    m * (a0[1] + ae[1]) + sub_f[i][1],
-                ]
-            };
-            let cor = 2.0 * qd[NL + i] * om[i];
-            let ni = if PARENT[i].is_none() {
-                m * (sb * cor) + sub_n[i]
-            } else {
-                let c0 = ei[0] * a0[1] - ei[1] * a0[0];
-                m * ((sa + sb) * c0 + sb * cor) + sub_n[i]
-            };
-            let d0 = if PARENT[i].is_none() {
-                0.0
-            } else {
-                ei[0] * a0[0] + ei[1] * a0[1]
-            };
-            let w2 = om[i] * om[i];
-            let hx = m * (d0 - sb * w2);
             gm[i] = gi;
             jm[i] = ji;
-            h[2 * i] = ni;
-            h[2 * i + 1] = if LEAF[i] {
-                hx
-            } else {
-                hx + (ei[0] * sub_f[i][0] + ei[1] * sub_f[i][1])
-            };
             gv[2 * i] = g * gi[0];
             gv[2 * i + 1] = self.g_mu[i] * ei[1];
             if let Some(par) = PARENT[i] {
@@ -705,9 +666,6 @@ impl PassiveExo5 {
                 sub_g[par][0] += gi[0] + tot * r[0];
                 sub_g[par][1] += gi[1] + tot * r[1];
                 sub_j[par] += ji + 2.0 * (r[0] * gi[0] + r[1] * gi[1]) + tot * len * len;
-                sub_f[par][0] += fi[0];
-                sub_f[par][1] += fi[1];
-                sub_n[par] += ni + (r[0] * fi[1] - r[1] * fi[0]);
             }
         });
         // The mass matrix, lower triangle in dof order.
@@ -739,9 +697,95 @@ impl PassiveExo5 {
         ws.e = e;
         ws.start = start;
         ws.end = end;
-        ws.h = h;
         ws.grad_v = gv;
         ws.e_grav = g * gm[0][1];
+        self.velocity_terms(q, qd, &e, &mut ws.h);
+    }
+
+    /// h(q, q̇), the velocity-product (Coriolis and centrifugal) forces, from the link directions
+    /// `e` of q: the part of an evaluation that depends on the velocities. One pass down the tree
+    /// for the velocity-product accelerations of the hinges, one up for the resultants and
+    /// moments of the parts' forces.
+    #[inline(always)]
+    #[allow(non_upper_case_globals, unused_assignments)]
+    fn velocity_terms(&self, q: &[f64; NQ], qd: &[f64; NQ], e: &[[f64; 2]; NL], h: &mut [f64; NQ]) {
+        let om = [
+            qd[0],
+            qd[0] + qd[1],
+            qd[0] + qd[1] + qd[2],
+            qd[0] + qd[1] + qd[2] + qd[3],
+            qd[0] + qd[1] + qd[4],
+        ];
+        // Down the tree: the velocity-product acceleration of each link's end.
+        let mut acc_end = [[0.0; 2]; NL];
+        unroll!(i in [0, 1, 2, 3, 4] {
+            let ei = e[i];
+            let ni = [-ei[1], ei[0]];
+            let acc0 = match PARENT[i] {
+                None => [0.0; 2],
+                Some(par) => acc_end[par],
+            };
+            let len = self.twice_l[i] + q[NL + i];
+            let w2 = om[i] * om[i];
+            let cor = 2.0 * qd[NL + i] * om[i];
+            acc_end[i] = [
+                acc0[0] + cor * ni[0] - len * w2 * ei[0],
+                acc0[1] + cor * ni[1] - len * w2 * ei[1],
+            ];
+        });
+        // Up the tree: the subtree resultants F and moments N, accumulated into the parent.
+        let mut sub_f = [[0.0; 2]; NL]; // Σ_children F_c
+        let mut sub_n = [0.0; NL]; // Σ_children (N_c + L_i e_i × F_c)
+        unroll!(i in [4, 3, 2, 1, 0] {
+            let m = self.part_mass[i];
+            let ei = e[i];
+            let sa = self.half_l[i];
+            let sb = self.three_half_l[i] + q[NL + i];
+            // The velocity-product accelerations of the part centres, with a0 that of the hinge
+            // and a_end that of the link's end: a_a = a0 − sa ω² e, a_b = a0 + cor n − sb ω² e,
+            // so a_a + a_b = a0 + a_end, e × a_a = e × a0, e × a_b = e × a0 + cor (e × e = 0,
+            // e × n = 1), and e · a_b = e · a0 − sb ω² (e · n = 0).
+            let a0 = match PARENT[i] {
+                None => [0.0; 2],
+                Some(par) => acc_end[par],
+            };
+            let ae = acc_end[i];
+            let fi = if PARENT[i].is_none() {
+                [m * ae[0] + sub_f[i][0], m * ae[1] + sub_f[i][1]]
+            } else {
+                [
+                    m * (a0[0] + ae[0]) + sub_f[i][0],
+                    m * (a0[1] + ae[1]) + sub_f[i][1],
+                ]
+            };
+            let cor = 2.0 * qd[NL + i] * om[i];
+            let ni = if PARENT[i].is_none() {
+                m * (sb * cor) + sub_n[i]
+            } else {
+                let c0 = ei[0] * a0[1] - ei[1] * a0[0];
+                m * ((sa + sb) * c0 + sb * cor) + sub_n[i]
+            };
+            let d0 = if PARENT[i].is_none() {
+                0.0
+            } else {
+                ei[0] * a0[0] + ei[1] * a0[1]
+            };
+            let w2 = om[i] * om[i];
+            let hx = m * (d0 - sb * w2);
+            h[2 * i] = ni;
+            h[2 * i + 1] = if LEAF[i] {
+                hx
+            } else {
+                hx + (ei[0] * sub_f[i][0] + ei[1] * sub_f[i][1])
+            };
+            if let Some(par) = PARENT[i] {
+                let len = self.twice_l[par] + q[NL + par];
+                let r = [len * e[par][0], len * e[par][1]];
+                sub_f[par][0] += fi[0];
+                sub_f[par][1] += fi[1];
+                sub_n[par] += ni + (r[0] * fi[1] - r[1] * fi[0]);
+            }
+        });
     }
 
     /// Input power Σ τ φ̇ + F ξ̇ and damping power Σ d φ̇² + b ξ̇², both in W.
@@ -1257,6 +1301,27 @@ pub(crate) mod simd {
         ws: &mut Workspace,
     ) -> Result<(), ModelError> {
         evaluate_impl(model, q, qd, ws)
+    }
+
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx,fma")]
+    fn velocities_avx(model: &PassiveExo5, q: &[f64; NQ], qd: &[f64; NQ], ws: &mut Workspace) {
+        model.velocity_terms(q, qd, &ws.e, &mut ws.h)
+    }
+
+    #[inline]
+    pub(super) fn velocities(
+        model: &PassiveExo5,
+        q: &[f64; NQ],
+        qd: &[f64; NQ],
+        ws: &mut Workspace,
+    ) {
+        #[cfg(target_arch = "x86_64")]
+        if use_avx() {
+            // SAFETY: the CPU has AVX (checked by use_avx).
+            return unsafe { velocities_avx(model, q, qd, ws) };
+        }
+        model.velocity_terms(q, qd, &ws.e, &mut ws.h)
     }
 
     #[cfg(target_arch = "x86_64")]

@@ -9,16 +9,23 @@
 //!   integrated with the motion, so `E_total(t) − E_total(0) = W_in − W_diss` holds to the
 //!   integrator's tolerance.
 //! - Solver settings are parameters: `solver` (0 auto, 1 Dormand–Prince 5(4), 2 Bogacki–Shampine
-//!   3(2), 3 fixed-step RK4 with step `solver_max_step`), `solver_rtol`, `solver_atol`,
-//!   `solver_max_step`, `solver_max_steps` (per communication step). A tolerance given to
-//!   fmi2SetupExperiment replaces `solver_rtol`. "auto" picks, while it runs, whichever of
-//!   Bogacki–Shampine 3(2) and Dormand–Prince 5(4) costs fewer right-hand-side evaluations per
-//!   simulated second ([`AutoPolicy`]): the 3(2) pair when the communication step, not the
-//!   tolerance, limits the internal steps (three evaluations per step against six), the 5(4) pair
-//!   when the tolerance forces the 3(2) pair into several steps per communication step. That
-//!   choice runs for rtol ≥ 1e-7, starting with the 3(2) pair; below, auto is the 5(4) pair
-//!   throughout (a tight tolerance asks for accuracy, and at equal tolerance the 5(4) pair is the
-//!   more accurate one).
+//!   3(2), 3 fixed-step RK4 with step `solver_max_step`, 4 Runge–Kutta–Nyström 3(2)),
+//!   `solver_rtol`, `solver_atol`, `solver_max_step`, `solver_max_steps` (per communication
+//!   step). A tolerance given to fmi2SetupExperiment replaces `solver_rtol`. "auto" picks, while
+//!   it runs, whichever of the Runge–Kutta–Nyström 3(2) pair ([`RKN32`]) and Dormand–Prince 5(4)
+//!   costs fewer right-hand-side evaluations per simulated second ([`AutoPolicy`]): the 3(2)
+//!   pair when the communication step, not the tolerance, limits the internal steps (three
+//!   evaluations per step against six), the 5(4) pair when the tolerance forces the 3(2) pair
+//!   into several steps per communication step. That choice runs for rtol ≥ 1e-7, starting with
+//!   the 3(2) pair; below, auto is the 5(4) pair throughout (a tight tolerance asks for accuracy,
+//!   and at equal tolerance the 5(4) pair is the more accurate one).
+//! - Why the Nyström pair and not Bogacki–Shampine 3(2): the second and third stages of
+//!   [`RKN32`] sit at one position, and everything expensive in an evaluation (kinematics, M and
+//!   its factorization, gravity and springs) depends on the position alone, so the third stage
+//!   costs only the velocity terms and a solve ([`RhsCache`]). Same stage count, same order, and
+//!   on the reference phase at 1 ms steps it is also the more accurate of the two (4.0e-7 rad
+//!   against 5.7e-7 rad). Evaluations are still counted one each in the statistics and in the
+//!   auto policy's cost, which therefore leans towards Dormand–Prince 5(4) a little.
 //! - `init_equilibrium` (off by default): when on, the link springs start in static equilibrium
 //!   for the start angles; the ξ start values are then only the first guess of the solve.
 //! - Input derivatives (fmi2SetRealInputDerivatives) extrapolate the inputs linearly over the next
@@ -37,7 +44,7 @@ pub use dynamics::{Coords, Params, PassiveExo5, Points, Terms, Workspace, NL, NQ
 
 use crate::error::{IntegratorError, ModelError};
 use crate::ode::{
-    AdaptiveSettings, AdaptiveStepper, Integrator, OdeSystem, Stats, Stepper, BS32, DOPRI5,
+    AdaptiveSettings, AdaptiveStepper, Integrator, OdeSystem, Stats, Stepper, DOPRI5, RKN32,
 };
 use crate::sim::{
     Example, Experiment, InputSignal, ModelInfo, Role, Simulation, StateLayout, TableBuilder,
@@ -312,7 +319,7 @@ pub fn variables() -> Vec<Variable> {
         "",
         0.0,
         Some(0.0),
-        "integrator: 0 auto, 1 Dormand-Prince 5(4), 2 Bogacki-Shampine 3(2), 3 fixed-step RK4"
+        "integrator: 0 auto, 1 Dormand-Prince 5(4), 2 Bogacki-Shampine 3(2), 3 fixed-step RK4, 4 Runge-Kutta-Nystrom 3(2)"
             .into(),
     );
     table.push(
@@ -603,13 +610,8 @@ impl RhsCache {
     pub fn workspace(&mut self, model: &PassiveExo5, x: &State) -> Result<&Workspace, ModelError> {
         let (q, qd) = coords_of(x);
         // Misses differ in the first few entries: the early exit keeps them cheap.
-        let hit = self.valid
-            && self.key[..NQ].iter().zip(q).all(|(k, v)| *k == v.to_bits())
-            && self.key[NQ..]
-                .iter()
-                .zip(qd)
-                .all(|(k, v)| *k == v.to_bits());
-        if !hit {
+        let q_hit = self.valid && self.key[..NQ].iter().zip(q).all(|(k, v)| *k == v.to_bits());
+        if !q_hit {
             self.valid = false;
             model.evaluate_arrays(q, qd, &mut self.ws)?;
             // In two halves of 80 bytes, which the compiler copies inline rather than by a call
@@ -619,6 +621,19 @@ impl RhsCache {
                 *k = v.to_bits();
             }
             for (k, v) in hi.iter_mut().zip(qd) {
+                *k = v.to_bits();
+            }
+            self.valid = true;
+        } else if !self.key[NQ..]
+            .iter()
+            .zip(qd)
+            .all(|(k, v)| *k == v.to_bits())
+        {
+            // Same coordinates, other velocities (the second and third stage of a
+            // Runge–Kutta–Nyström step): only h(q, q̇) changes.
+            self.valid = false;
+            model.update_velocities(q, qd, &mut self.ws)?;
+            for (k, v) in self.key[NQ..].iter_mut().zip(qd) {
                 *k = v.to_bits();
             }
             self.valid = true;
@@ -717,6 +732,8 @@ impl<'a> System<'a> {
 }
 
 impl OdeSystem<NX> for System<'_> {
+    const POSITIONS: usize = NQ;
+
     #[inline]
     fn rhs(&mut self, t: f64, x: &State, dx: &mut State) -> Result<(), ModelError> {
         match &self.held {
@@ -729,8 +746,9 @@ impl OdeSystem<NX> for System<'_> {
     }
 }
 
-/// The run-time choice of `solver = 0` (auto) between Bogacki–Shampine 3(2) and Dormand–Prince
-/// 5(4) for rtol ≥ 1e-7, made after every communication step from what the step cost.
+/// The run-time choice of `solver = 0` (auto) between Runge–Kutta–Nyström 3(2) and
+/// Dormand–Prince 5(4) for rtol ≥ 1e-7, made after every communication step from what the step
+/// cost.
 ///
 /// The cost of a method is the right-hand-side evaluations per simulated second of its last
 /// communication step. The policy switches when the other method's last known cost is more than
@@ -743,7 +761,7 @@ impl OdeSystem<NX> for System<'_> {
 pub struct AutoPolicy {
     /// Proposed step of the method not in use (0: unknown).
     other_h: f64,
-    /// Last measured cost, evaluations per simulated second: [BS32, DOPRI5] (0: unknown).
+    /// Last measured cost, evaluations per simulated second: [RKN32, DOPRI5] (0: unknown).
     rate: [f64; 2],
     /// Communication steps since the last switch.
     since_switch: u32,
@@ -766,7 +784,7 @@ impl AutoPolicy {
         if !(dt > 0.0) {
             return;
         }
-        let cur = if std::ptr::eq(st.method(), &BS32) {
+        let cur = if std::ptr::eq(st.method(), &RKN32) {
             0
         } else {
             1
@@ -777,7 +795,7 @@ impl AutoPolicy {
         let cheaper = self.rate[other] > 0.0 && self.rate[other] < 0.9 * self.rate[cur];
         let untried = self.rate[other] == 0.0 && self.since_switch >= 2;
         if cheaper || untried || self.since_switch >= Self::PROBE_EVERY {
-            let tab = if other == 0 { &BS32 } else { &DOPRI5 };
+            let tab = if other == 0 { &RKN32 } else { &DOPRI5 };
             self.other_h = st.switch_method(tab, self.other_h);
             self.since_switch = 0;
         }
@@ -955,7 +973,7 @@ impl Simulation for PassiveExo5Sim {
             return Err(ModelError::InvalidParameter {
                 name: "solver",
                 value: code,
-                reason: "must be 0 (auto), 1 (Dormand-Prince 5(4)), 2 (Bogacki-Shampine 3(2)) or 3 (RK4)",
+                reason: "must be 0 (auto), 1 (Dormand-Prince 5(4)), 2 (Bogacki-Shampine 3(2)), 3 (RK4) or 4 (Runge-Kutta-Nystrom 3(2))",
             });
         }
         let (_, s) = self.settings(values, None);
@@ -1034,7 +1052,8 @@ impl Simulation for PassiveExo5Sim {
             value: f64::NAN,
             reason: "invalid",
         };
-        self.integrator = Some(Integrator::for_choice(choice, settings, t0, x).map_err(bad)?);
+        self.integrator =
+            Some(Integrator::for_choice(choice, &RKN32, settings, t0, x).map_err(bad)?);
         // Below rtol 1e-7 auto stays with Dormand-Prince 5(4): a tight tolerance asks for accuracy,
         // and at equal tolerance the 5(4) pair is the more accurate one.
         self.auto = (choice == SolverChoice::Auto
@@ -1191,7 +1210,7 @@ impl Simulation for PassiveExo5Sim {
             Some(Integrator::Adaptive(st)) => {
                 let s = st.settings();
                 let method = if self.auto.is_some() {
-                    format!("auto (Bogacki-Shampine 3(2) or Dormand-Prince 5(4), whichever needs fewer evaluations; starting with {})", st.method().name)
+                    format!("auto (Runge-Kutta-Nystrom 3(2) or Dormand-Prince 5(4), whichever needs fewer evaluations; starting with {})", st.method().name)
                 } else {
                     st.method().name.to_string()
                 };
@@ -1336,6 +1355,56 @@ mod tests {
         assert_eq!(at(vr::E_TOTAL), "E_total");
         assert_eq!(at(vr::A_Y + 5), "A_y[6]");
         assert_eq!(at(vr::C_Y + 4), "C_y[5]");
+    }
+
+    #[test]
+    fn new_velocities_at_cached_coordinates_give_the_bits_of_a_full_evaluation() {
+        let model = PassiveExo5::default();
+        let (phi, dphi, _) = reference::ReferenceMotion::new().at(0.1);
+        let mut x = State::zeros();
+        for i in 0..NL {
+            x[i] = phi[i];
+            x[NL + i] = 0.08 + 0.001 * i as f64;
+            x[NQ + i] = dphi[i];
+            x[NQ + NL + i] = 0.03 * (i as f64 - 2.0);
+        }
+        let mut x2 = x;
+        for i in 0..NQ {
+            x2[NQ + i] += 0.1 * (i as f64 + 1.0).sin();
+        }
+        let (tau, f) = ([1.0, -2.0, 0.5, 3.0, -1.0], [10.0, 0.0, -5.0, 2.0, 1.0]);
+        let (mut warm, mut cold) = (RhsCache::default(), RhsCache::default());
+        let (mut d_warm, mut d_cold) = (State::zeros(), State::zeros());
+        model
+            .state_derivative(&mut warm, &x, &tau, &f, &mut d_warm)
+            .unwrap();
+        // Same coordinates, other velocities: only h(q, q̇) is recomputed.
+        model
+            .state_derivative(&mut warm, &x2, &tau, &f, &mut d_warm)
+            .unwrap();
+        model
+            .state_derivative(&mut cold, &x2, &tau, &f, &mut d_cold)
+            .unwrap();
+        assert_eq!(d_warm, d_cold);
+        assert_eq!(warm.ws, cold.ws);
+        assert_ne!(d_warm.fixed_rows::<NQ>(NQ), {
+            let mut d = State::zeros();
+            model
+                .state_derivative(&mut RhsCache::default(), &x, &tau, &f, &mut d)
+                .unwrap();
+            d.fixed_rows::<NQ>(NQ).into_owned()
+        });
+        // A non-finite velocity is refused on that path too, and the cache forgets the state.
+        let mut bad = x2;
+        bad[NQ + 3] = f64::NAN;
+        assert!(matches!(
+            model.state_derivative(&mut warm, &bad, &tau, &f, &mut d_warm),
+            Err(ModelError::NonFinite { what: "velocities" })
+        ));
+        model
+            .state_derivative(&mut warm, &x2, &tau, &f, &mut d_warm)
+            .unwrap();
+        assert_eq!(d_warm, d_cold);
     }
 
     #[test]
