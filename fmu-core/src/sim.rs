@@ -283,6 +283,15 @@ impl<const N: usize> InputSignal<N> {
     /// The inputs at the value references `vrs` of `values`, with their derivatives from
     /// `derivs` (indexed by value reference; zero where it is shorter), from `t0` on.
     pub fn from_values(values: &[f64], derivs: &[f64], vrs: [usize; N], t0: f64) -> Self {
+        // The usual layout, N consecutive value references and derivatives for all of them, as
+        // two block copies.
+        let first = vrs[0];
+        if vrs.iter().enumerate().all(|(i, k)| *k == first + i) && first + N <= derivs.len() {
+            let (mut u0, mut du) = ([0.0; N], [0.0; N]);
+            u0.copy_from_slice(&values[first..first + N]);
+            du.copy_from_slice(&derivs[first..first + N]);
+            return InputSignal { u0, du, t0 };
+        }
         InputSignal {
             u0: vrs.map(|k| values[k]),
             du: vrs.map(|k| derivs.get(k).copied().unwrap_or(0.0)),
@@ -303,11 +312,12 @@ impl<const N: usize> InputSignal<N> {
         self.du.iter().all(|d| *d == 0.0)
     }
 
-    /// Whether a right-hand side evaluated at `t0` with this signal (the last step's) is also
-    /// the one of `next` from `t0` on: both constant and equal there. Then the integrator's FSAL
-    /// stage stays valid.
-    pub fn continues_as(&self, next: &Self, t0: f64) -> bool {
-        self.is_constant() && next.is_constant() && self.at(t0) == next.at(t0)
+    /// Whether a right-hand side evaluated with this signal (the last step's) at the end of its
+    /// step is also the one of `next` from there on: both constant and equal. Then the
+    /// integrator's FSAL stage stays valid. (A constant signal is its u0 everywhere: u0 + 0·dt
+    /// = u0 for the finite values an instance accepts.)
+    pub fn continues_as(&self, next: &Self) -> bool {
+        self.is_constant() && next.is_constant() && self.u0 == next.u0
     }
 
     /// Appends [`InputSignal::WORDS`] words for `signal` (zeros for none).
@@ -364,14 +374,17 @@ mod tests {
         // Derivatives beyond the end of `derivs` are zero.
         let held = InputSignal::<2>::from_values(&values, &derivs[..1], [1, 3], 0.5);
         assert!(held.is_constant() && !u.is_constant());
+        // Consecutive references but too few derivatives: the missing one is zero as well.
+        let short = InputSignal::<2>::from_values(&values, &derivs[..2], [1, 2], 0.5);
+        assert_eq!((short.u0, short.du), ([1.0, 2.0], [0.0, 0.0]));
         let mut same = held;
         same.t0 = 0.7;
-        assert!(held.continues_as(&same, 0.7));
+        assert!(held.continues_as(&same));
         let mut other = same;
         other.u0[1] += 1e-12;
-        assert!(!held.continues_as(&other, 0.7));
+        assert!(!held.continues_as(&other));
         assert!(
-            !u.continues_as(&u, 0.5),
+            !u.continues_as(&u),
             "a ramp never continues: its stage is at t0 only"
         );
         let mut w = Vec::new();

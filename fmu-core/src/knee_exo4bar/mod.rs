@@ -856,7 +856,7 @@ impl Simulation for KneeExo4BarSim {
         };
         let same_inputs = self
             .fsal_inputs
-            .is_some_and(|old| old.continues_as(&inputs, t0));
+            .is_some_and(|old| old.continues_as(&inputs));
         let integ = self
             .integrator
             .as_mut()

@@ -1156,10 +1156,12 @@ impl Workspace {
             }
         }
         self.solve(&mut b);
+        let mut out = [0.0; NQ];
         for i in 0..NL {
-            qdd[i] = b[2 * i];
-            qdd[NL + i] = b[2 * i + 1];
+            out[i] = b[2 * i];
+            out[NL + i] = b[2 * i + 1];
         }
+        *qdd = out;
     }
 
     /// Kinetic energy ½ q̇ᵀ M q̇ = ½ (L q̇)ᵀ D (L q̇) (J) of the state last evaluated.

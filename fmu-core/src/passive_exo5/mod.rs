@@ -1076,7 +1076,7 @@ impl Simulation for PassiveExo5Sim {
         // function over the new step is the same one.
         let same_inputs = self
             .fsal_inputs
-            .is_some_and(|old| old.continues_as(&inputs, t0));
+            .is_some_and(|old| old.continues_as(&inputs));
         let integ = self
             .integrator
             .as_mut()
