@@ -8,6 +8,8 @@
 # Units:
 #   rhs            one full right-hand-side evaluation (fmu-core, examples/perf_probe.rs)
 #   rhs_new_inputs one evaluation at the cached state with new inputs (the first stage of a step)
+#   rhs_new_velocities one evaluation at the cached coordinates with new velocities (the third
+#                  stage of the Runge–Kutta–Nyström pair)
 #   phase          the 0.36 s PI phase in fmu-core directly (360 calls of Simulation::do_step)
 #   FMU step       one communication step through the FMU's C API from the Rust master
 #                  (bench_master: fmi2GetReal of 10 values, fmi2SetReal of 5, fmi2DoStep), per step,
@@ -39,6 +41,7 @@ rows=()
 add() { rows+=("| $1 | $2 | $3 |"); echo "$1: $2 $3" >&2; }
 if v=$(per 1000 "$PROBE" rhs {}); then add "one full right-hand-side evaluation" "$v" "Ir"; fi
 if v=$(per 1000 "$PROBE" rhs_new_inputs {}); then add "one evaluation at the cached state, new inputs" "$v" "Ir"; fi
+if v=$(per 1000 "$PROBE" rhs_new_velocities {}); then add "one evaluation at the cached coordinates, new velocities" "$v" "Ir"; fi
 if v=$(per 1 "$PROBE" phase {} 0 1e-6); then add "0.36 s phase in fmu-core, defaults (auto, rtol 1e-6, atol 1e-8)" "$v" "Ir ($((v / 360)) per 1 ms step)"; fi
 if v=$(per 1 "$PROBE" phase {} 0 1e-6 1e-6); then add "0.36 s phase in fmu-core, rtol = atol = 1e-6" "$v" "Ir ($((v / 360)) per 1 ms step)"; fi
 if [ -x "$MASTER" ] && [ -f "$FMU" ]; then

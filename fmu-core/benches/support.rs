@@ -115,7 +115,8 @@ pub const PHASE_SETTINGS: [Setting; 4] = [
         rtol: 1e-6,
         atol: 0.0,
     },
-    // The equal-accuracy setting of bench/run_bench.py (max angle error 5.7e-7 rad).
+    // The equal-accuracy setting of bench/run_bench.py: auto runs the Runge–Kutta–Nyström pair
+    // there (max angle error 4.0e-7 rad).
     Setting {
         name: "auto_rtol1e-6_atol1e-6",
         solver: 0.0,

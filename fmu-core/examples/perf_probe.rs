@@ -5,6 +5,8 @@
 //! ```text
 //! perf_probe rhs N                 # N full right-hand-side evaluations
 //! perf_probe rhs_new_inputs N      # N evaluations at the same state with new inputs
+//! perf_probe rhs_new_velocities N  # N evaluations at the same coordinates with new velocities
+//!                                  # (the third stage of the Runge–Kutta–Nyström pair)
 //! perf_probe phase N [solver rtol atol] # N runs of the 0.36 s PI phase at 1 ms steps
 //!                                      # (default auto, 1e-6, the FMU's atol)
 //! ```
@@ -61,6 +63,23 @@ fn main() {
             }
             println!("rhs_new_inputs x {n}: {acc:e}");
         }
+        "rhs_new_velocities" => {
+            let mut x = State::zeros();
+            x.fixed_rows_mut::<NQ>(0).copy_from(&q);
+            x.fixed_rows_mut::<NQ>(NQ).copy_from(&qd);
+            let mut cache = fmu_core::passive_exo5::RhsCache::default();
+            let mut dx = State::zeros();
+            let mut acc = 0.0;
+            for k in 0..n {
+                // Alternate between two velocity vectors, so that every call misses on q̇ only.
+                x[NQ] = qd[0] + (k & 1) as f64 * 1e-3;
+                model
+                    .state_derivative(&mut cache, black_box(&x), &ff[100].tau, &f, &mut dx)
+                    .unwrap();
+                acc += dx[NQ];
+            }
+            println!("rhs_new_velocities x {n}: {acc:e}");
+        }
         "phase" => {
             let solver: f64 = args.get(3).map_or(0.0, |s| s.parse().unwrap());
             let rtol: f64 = args.get(4).map_or(1e-6, |s| s.parse().unwrap());
@@ -82,6 +101,6 @@ fn main() {
                 last.1, last.0
             );
         }
-        other => panic!("unknown mode {other}: rhs, rhs_new_inputs or phase"),
+        other => panic!("unknown mode {other}: rhs, rhs_new_inputs, rhs_new_velocities or phase"),
     }
 }
