@@ -1561,6 +1561,87 @@ mod tests {
         assert_eq!(st.t(), 0.0);
     }
 
+    /// The classical two-stage Runge–Kutta–Nyström method of order 3 for q'' = a(q) (c_2 = 2/3,
+    /// ā_21 = 2/9, b̄ = (1/4, 1/4), b = (1/4, 3/4)), not FSAL, with Euler as its embedded
+    /// method: a user tableau, so it takes the general stepper and the non-FSAL Nyström path.
+    static RKN3_CLASSICAL: Tableau = Tableau {
+        name: "classical RKN3",
+        stages: 2,
+        a: [
+            [0.0; 7],
+            [2.0 / 3.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0],
+            [0.0; 7],
+            [0.0; 7],
+            [0.0; 7],
+            [0.0; 7],
+            [0.0; 7],
+        ],
+        b: [1.0 / 4.0, 3.0 / 4.0, 0.0, 0.0, 0.0, 0.0, 0.0],
+        e: [1.0 / 4.0 - 1.0, 3.0 / 4.0, 0.0, 0.0, 0.0, 0.0, 0.0],
+        c: [0.0, 2.0 / 3.0, 0.0, 0.0, 0.0, 0.0, 0.0],
+        order: 3,
+        embedded_order: 1,
+        fsal: false,
+        nystrom: Some(Nystrom {
+            abar: [
+                [0.0; 7],
+                [2.0 / 9.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0],
+                [0.0; 7],
+                [0.0; 7],
+                [0.0; 7],
+                [0.0; 7],
+                [0.0; 7],
+            ],
+            bbar: [1.0 / 4.0, 1.0 / 4.0, 0.0, 0.0, 0.0, 0.0, 0.0],
+        }),
+    };
+
+    /// The pendulum q'' = −sin q, x = (q, v).
+    struct Pendulum;
+    impl OdeSystem<2> for Pendulum {
+        fn rhs(
+            &mut self,
+            _t: f64,
+            x: &SVector<f64, 2>,
+            dx: &mut SVector<f64, 2>,
+        ) -> Result<(), ModelError> {
+            dx[0] = x[1];
+            dx[1] = -x[0].sin();
+            Ok(())
+        }
+        const POSITIONS: usize = 1;
+    }
+
+    #[test]
+    fn a_user_nystrom_tableau_without_fsal_reaches_its_order() {
+        let x0 = SVector::<f64, 2>::new(1.2, 0.0);
+        let tight = AdaptiveSettings {
+            rtol: 1e-13,
+            atol: 1e-13,
+            ..Default::default()
+        };
+        let mut r = AdaptiveStepper::new(&DOPRI5, tight, 0.0, x0).unwrap();
+        r.advance_to(&mut Pendulum, 3.0).unwrap();
+        let err = |h: f64| {
+            let fixed = AdaptiveSettings {
+                rtol: 1e10,
+                atol: 1e10,
+                max_step: h,
+                max_steps: 1_000_000,
+            };
+            let mut st = AdaptiveStepper::new(&RKN3_CLASSICAL, fixed, 0.0, x0).unwrap();
+            st.h_next = h;
+            st.advance_to(&mut Pendulum, 3.0).unwrap();
+            assert_eq!(st.t(), 3.0);
+            (st.x() - r.x()).abs()
+        };
+        let (coarse, fine) = (err(0.05), err(0.025));
+        for i in 0..2 {
+            let p = observed_order(coarse[i], fine[i]);
+            assert!((p - 3.0).abs() < 0.3, "component {i}: observed order {p}");
+        }
+    }
+
     #[test]
     fn tighter_tolerance_costs_more_and_is_more_accurate() {
         let run = |rtol: f64| {
