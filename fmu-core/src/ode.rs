@@ -855,10 +855,11 @@ impl<const N: usize> AdaptiveStepper<N> {
             if err.is_finite() && err <= 1.0 {
                 self.stats.accepted += 1;
                 self.t = if last { t_end } else { self.t + h };
-                std::mem::swap(&mut self.x, &mut self.y);
+                // Copies, not swaps: `y` and the last stage are scratch from here on.
+                self.x = self.y;
                 if tab.fsal {
                     // k[s-1] = f(t + h, x_new) is the next step's first stage.
-                    self.k.swap(0, s - 1);
+                    self.k[0] = self.k[s - 1];
                 } else {
                     self.fsal_valid = false;
                 }
