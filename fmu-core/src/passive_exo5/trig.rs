@@ -7,9 +7,13 @@
 //! below 1 ulp) give sin and cos of r + y, and k mod 4 picks and signs them. The reduction is
 //! valid for |x| < 2^19·π/2; beyond that (never for a physical posture) the libm functions are
 //! used. A test holds the results within 2 ulp of libm's.
+//!
+//! The other constants are fdlibm's decimal literals as published (more digits than an f64
+//! holds, each rounding to the intended double), hence the `excessive_precision` allowance.
+#![allow(clippy::excessive_precision)]
 
-/// 2/π.
-const TWO_OVER_PI: f64 = 6.36619772367581382433e-01;
+/// 2/π (fdlibm's `invpio2`, the same double as the standard constant).
+const TWO_OVER_PI: f64 = std::f64::consts::FRAC_2_PI;
 /// 1.5·2^52: adding and subtracting it rounds to the nearest integer.
 const SHIFTER: f64 = 6755399441055744.0;
 /// First 33 bits of π/2 (k·PIO2_1 is exact for |k| < 2^20).
@@ -138,9 +142,13 @@ mod tests {
                 check(f64::from_bits((c + d).to_bits() + 1));
             }
         }
-        for x in [
-            0.0, -0.0, 1e-300, -1e-300, 0.785398, 0.7854, 2.356194, 1e6, -3e7, 1e300,
-        ] {
+        // Arguments just either side of π/4 and near 3π/4 on purpose (where the kernels switch).
+        #[allow(clippy::approx_constant)]
+        let near_quarters = [0.785398, 0.7854, 2.356194];
+        for x in [0.0, -0.0, 1e-300, -1e-300, 1e6, -3e7, 1e300]
+            .into_iter()
+            .chain(near_quarters)
+        {
             check(x);
         }
         assert!(worst.0 <= 2, "{} ulp at x = {:e}", worst.0, worst.1);
