@@ -48,7 +48,8 @@ pub fn feedforward() -> Vec<Row> {
 pub const KP: [f64; 5] = [120.0, 75.0, 20.0, 6.0, 35.0];
 pub const KI: [f64; 5] = [1200.0, 750.0, 200.0, 60.0, 350.0];
 
-/// Solver settings of one phase run: `solver` code (0 auto, 1 DOPRI5, 2 BS32, 3 RK4), rtol.
+/// Solver settings of one phase run: `solver` code (0 auto, 1 DOPRI5, 2 BS32, 3 RK4, 4 RKN32),
+/// rtol.
 #[derive(Clone, Copy)]
 pub struct Setting {
     pub name: &'static str,

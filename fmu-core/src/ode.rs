@@ -223,16 +223,18 @@ const BS32_TAB: Tableau = Tableau {
 /// A Runge–Kutta–Nyström 3(2) pair, FSAL, 4 stages, whose stages 2 and 3 sit at one position,
 /// for a mechanical system q' = v, v' = a(t, q, v) ([`OdeSystem::POSITIONS`]). Where evaluating a
 /// depends mostly on the position (the mass matrix and its factorization, the kinematics), the
-/// third stage costs little more than a solve, so a step costs two position evaluations and three
-/// solves instead of Bogacki–Shampine's three and three.
+/// third stage costs the velocity terms and a solve, so a step costs two position evaluations
+/// instead of Bogacki–Shampine's three (and, with the first stage's solve at the cached state,
+/// four solves in both).
 ///
 /// The coefficients (derived in docs/DESIGN.md, checked in the tests): nodes c = (0, 2/3, 2/3, 1);
 /// positions Q_2 = Q_3 = q + (2/3) h v + (2/9) h² a_1 and q_new = q + h v + h² (a_1/4 + a_2/8 +
 /// a_3/8), which for a = a(q) is the classical two-stage RKN method of order 3; velocities by
 /// Nyström's third-order Runge–Kutta weights, v_2 = v + (2/3) h a_1, v_3 = v + (2/3) h a_2,
 /// v_new = v + h (a_1/4 + 3 a_2/8 + 3 a_3/8). The embedded second-order solution takes v̂ = v + h
-/// (3 a_1/8 + 3 a_2/16 + 3 a_3/16 + a_4/4) and q̂ = q + h v + h² (3 a_1/16 + a_2/8 + a_3/8 + a_4/16)
-/// with a_4 the FSAL stage at the new state.
+/// (5 a_1/16 + 9 a_2/32 + 9 a_3/32 + a_4/8), with a_4 the FSAL stage at the new state (the same
+/// leading error coefficient as Bogacki–Shampine's estimate); the positions' error estimate is
+/// h Σ_j (b_j − b̂_j) v_j over the stage velocities, as for a first-order pair.
 pub static RKN32: Tableau = RKN32_TAB;
 
 /// The coefficients of [`RKN32`] as a constant (see [`DOPRI5_TAB`]).

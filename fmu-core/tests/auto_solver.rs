@@ -1,4 +1,4 @@
-//! `solver = 0` (auto) picks, while it runs, the cheaper of Bogacki–Shampine 3(2) and
+//! `solver = 0` (auto) picks, while it runs, the cheaper of Runge–Kutta–Nyström 3(2) and
 //! Dormand–Prince 5(4) (fmu_core::passive_exo5::AutoPolicy): checked on the reference PI phase at
 //! two tolerances where the cheaper method differs, and a saved and restored simulation continues
 //! bit for bit.
@@ -44,20 +44,26 @@ fn run(solver: f64, atol: Option<f64>, steps: usize) -> (PassiveExo5Sim, Vec<f64
 #[test]
 fn auto_costs_about_what_the_cheaper_pair_costs() {
     for atol in [None, Some(1e-6)] {
-        let (_, _, auto) = run(0.0, atol, 360);
+        let (auto_sim, _, auto) = run(0.0, atol, 360);
         let (_, _, dopri) = run(1.0, atol, 360);
-        let (_, _, bs) = run(2.0, atol, 360);
-        let best = dopri.min(bs);
+        let (_, _, rkn) = run(4.0, atol, 360);
+        let best = dopri.min(rkn);
         // Probing the other pair every 64 steps costs a few per cent at most.
         assert!(
             (auto as f64) < 1.05 * best as f64,
-            "atol {atol:?}: auto {auto}, Dormand-Prince {dopri}, Bogacki-Shampine {bs}"
+            "atol {atol:?}: auto {auto}, Dormand-Prince {dopri}, Runge-Kutta-Nystrom {rkn}"
+        );
+        // The pairs auto chooses between are these two (Bogacki-Shampine is not one of them).
+        let summary = auto_sim.solver_summary();
+        assert!(
+            summary.contains("Runge-Kutta-Nystrom 3(2) or Dormand-Prince 5(4)"),
+            "{summary}"
         );
         // And the two settings do pick different pairs: the test is not trivial.
         if atol.is_none() {
-            assert!(dopri < bs, "default atol: {dopri} vs {bs}");
+            assert!(dopri < rkn, "default atol: {dopri} vs {rkn}");
         } else {
-            assert!(bs < dopri, "atol 1e-6: {bs} vs {dopri}");
+            assert!(rkn < dopri, "atol 1e-6: {rkn} vs {dopri}");
         }
     }
 }

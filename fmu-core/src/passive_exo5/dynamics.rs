@@ -590,7 +590,7 @@ impl PassiveExo5 {
     /// q alone. Gives bit for bit what a full evaluation at (q, qd) would. `q` must be the
     /// coordinates `ws` was evaluated at (the caller's cache checks it).
     #[inline]
-    pub fn update_velocities(
+    pub(crate) fn update_velocities(
         &self,
         q: &[f64; NQ],
         qd: &[f64; NQ],
