@@ -322,7 +322,7 @@ pub mod master {
             "start values",
         )?;
         let (tc0, ts0, th0) = (start[0], start[1], start[2]);
-        let out_vrs: Vec<u32> = OUTPUTS.iter().map(|n| fmu.vr(n)).collect();
+        let out_vrs: Vec<u32> = fmu.vrs(&OUTPUTS);
         let k_wc = OUTPUTS.iter().position(|n| *n == "w_crank").unwrap();
         let k_wt = OUTPUTS.iter().position(|n| *n == "w_torso").unwrap();
         let tau_vrs = [fmu.vr("tau_crank"), fmu.vr("tau_stab")];

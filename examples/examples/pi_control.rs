@@ -63,7 +63,7 @@ fn run(cli: Cli) -> Result<(), String> {
     let n = 360;
     call(inst.setup_experiment(Some(1e-6), 0.0, Some(0.36)))?;
     let names = |p: &str| (1..=5).map(|i| format!("{p}[{i}]")).collect::<Vec<_>>();
-    let vrs = |p: &str| names(p).iter().map(|n| fmu.vr(n)).collect::<Vec<u32>>();
+    let vrs = |p: &str| fmu.vrs(&names(p));
     let r0 = &ff[0];
     call(inst.set_real(&vrs("phi"), &r0.phi_ref))?;
     call(inst.set_real(&vrs("dphi"), &r0.dphi_ref))?;

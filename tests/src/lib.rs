@@ -385,6 +385,11 @@ impl Fmu {
             .value_reference
     }
 
+    /// The value references of `names`, in order (panics on an unknown name, like [`Fmu::vr`]).
+    pub fn vrs<S: AsRef<str>>(&self, names: &[S]) -> Vec<u32> {
+        names.iter().map(|n| self.vr(n.as_ref())).collect()
+    }
+
     /// A `file:` URI of the unpacked resources folder.
     pub fn resource_uri(&self) -> String {
         format!("file://{}/resources", self.dir.path.display())

@@ -178,10 +178,7 @@ fn run(i: &Instance, from: f64, steps: usize, names: &[u32]) -> Vec<f64> {
 fn states_round_trip_bit_identically_in_memory_and_serialized() {
     let f = fmu();
     let i = initialized(&f);
-    let names: Vec<u32> = ["phi[1]", "phi[3]", "xi[1]", "dphi[4]", "E_total", "W_in"]
-        .iter()
-        .map(|n| f.vr(n))
-        .collect();
+    let names: Vec<u32> = f.vrs(&["phi[1]", "phi[3]", "xi[1]", "dphi[4]", "E_total", "W_in"]);
     i.set_real(&[f.vr("tau[3]")], &[2.0]).unwrap();
     run(&i, 0.0, 50, &names);
     let s = i.get_state().unwrap();
@@ -218,10 +215,7 @@ fn states_round_trip_bit_identically_in_memory_and_serialized() {
 fn reset_returns_to_the_instantiated_state_time_included() {
     let f = fmu();
     let i = initialized(&f);
-    let names: Vec<u32> = ["phi[2]", "xi[5]", "E_total"]
-        .iter()
-        .map(|n| f.vr(n))
-        .collect();
+    let names: Vec<u32> = f.vrs(&["phi[2]", "xi[5]", "E_total"]);
     i.set_real(&[f.vr("tau[2]")], &[3.0]).unwrap();
     let first = run(&i, 0.0, 100, &names);
     i.reset().unwrap();
@@ -305,12 +299,9 @@ fn step_with_inputs(
 #[test]
 fn outputs_computed_when_read_belong_to_the_step_they_follow() {
     let f = fmu();
-    let names: Vec<u32> = [
+    let names: Vec<u32> = f.vrs(&[
         "E_total", "E_kin", "W_in", "ddphi[3]", "ddxi[1]", "A_x[5]", "C_y[4]",
-    ]
-    .iter()
-    .map(|n| f.vr(n))
-    .collect();
+    ]);
     let mut got = vec![0.0; names.len()];
     // Reference: the outputs read after every one of 30 steps.
     let r = initialized(&f);

@@ -22,7 +22,7 @@ fn start(fmu: &Fmu, i: &Instance, k: usize) {
 }
 
 fn steps(fmu: &Fmu, i: &Instance, from: usize, n: usize, k: usize) -> Vec<u64> {
-    let vrs: Vec<u32> = OUTS.iter().map(|n| fmu.vr(n)).collect();
+    let vrs: Vec<u32> = fmu.vrs(&OUTS);
     let mut y = vec![0.0; vrs.len()];
     let mut out = Vec::new();
     for s in from..from + n {
@@ -130,7 +130,7 @@ fn serialize_deserialize_and_continue_equals_running_straight_through() {
 }
 
 fn const_steps(fmu: &Fmu, i: &Instance, from: usize, n: usize) -> Vec<u64> {
-    let vrs: Vec<u32> = OUTS.iter().map(|n| fmu.vr(n)).collect();
+    let vrs: Vec<u32> = fmu.vrs(&OUTS);
     let mut y = vec![0.0; vrs.len()];
     let mut out = Vec::new();
     for s in from..from + n {

@@ -339,12 +339,9 @@ fn normal_run(fmu: &Fmu, inst: &Instance) -> Vec<f64> {
         .unwrap();
     inst.enter_initialization_mode().unwrap();
     inst.exit_initialization_mode().unwrap();
-    let outs: Vec<u32> = [
+    let outs: Vec<u32> = fmu.vrs(&[
         "phi[1]", "phi[3]", "xi[2]", "dphi[4]", "E_total", "W_in", "A_x[5]",
-    ]
-    .iter()
-    .map(|n| fmu.vr(n))
-    .collect();
+    ]);
     let mut all = Vec::new();
     let mut y = vec![0.0; outs.len()];
     for k in 0..20 {

@@ -257,7 +257,7 @@ fn the_default_experiment_stands_still_to_stop_time() {
     i.enter_initialization_mode().unwrap();
     i.exit_initialization_mode().unwrap();
     let q_names = ["x_hip", "y_hip", "theta_torso", "theta_thigh", "phi_crank"];
-    let vrs: Vec<u32> = q_names.iter().map(|n| fmu.vr(n)).collect();
+    let vrs: Vec<u32> = fmu.vrs(&q_names);
     let mut q0 = [0.0; 5];
     i.get_real(&vrs, &mut q0).unwrap();
     for k in 0..1500 {
@@ -288,10 +288,7 @@ fn a_restored_fmu_state_continues_bit_identically() {
     i.set_real(&[fmu.vr("contra_extension")], &[0.035]).unwrap();
     i.enter_initialization_mode().unwrap();
     i.exit_initialization_mode().unwrap();
-    let vrs: Vec<u32> = ["phi_crank", "theta_thigh", "y_hip", "W_in", "W_diss"]
-        .iter()
-        .map(|n| fmu.vr(n))
-        .collect();
+    let vrs: Vec<u32> = fmu.vrs(&["phi_crank", "theta_thigh", "y_hip", "W_in", "W_diss"]);
     let tau = [fmu.vr("tau_crank"), fmu.vr("tau_stab")];
     let drive = |k: usize| [3.0 * (k as f64 * 0.01).sin(), 2.0];
     for k in 0..300 {

@@ -10,12 +10,9 @@ fn main() {
     i.setup_experiment(Some(1e-6), 0.0, Some(0.36)).unwrap();
     i.enter_initialization_mode().unwrap();
     i.exit_initialization_mode().unwrap();
-    let outs: Vec<u32> = [
+    let outs: Vec<u32> = fmu.vrs(&[
         "phi[1]", "phi[2]", "phi[3]", "phi[4]", "phi[5]", "xi[1]", "E_total",
-    ]
-    .iter()
-    .map(|n| fmu.vr(n))
-    .collect();
+    ]);
     let mut y = vec![0.0; outs.len()];
     for s in 0..50 {
         i.set_real(&[fmu.vr("tau[2]")], &[(s as f64 * 0.1).cos() * 5.0])
