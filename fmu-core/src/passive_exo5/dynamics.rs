@@ -695,8 +695,6 @@ impl PassiveExo5 {
             gv[2 * i + 1] += p.k_link[i] * (q[NL + i] - p.xi_rest[i]);
         }
         ws.e = e;
-        ws.start = start;
-        ws.end = end;
         ws.grad_v = gv;
         ws.e_grav = g * gm[0][1];
         self.velocity_terms(q, qd, &e, &mut ws.h);
@@ -1003,10 +1001,6 @@ fn forward<const K: usize>(f: &[[f64; NQ]; NQ], b: &mut [f64; NQ]) {
 pub struct Workspace {
     /// Link directions e_i (unit vectors, ground frame).
     e: [[f64; 2]; NL],
-    /// First hinge point of each link (m).
-    start: [[f64; 2]; NL],
-    /// Last hinge point of each link (m).
-    end: [[f64; 2]; NL],
     /// The mass matrix (lower triangle) as the kernel writes it, then in place its factorization
     /// M = Lᵀ D L: L strictly below the diagonal, D on it.
     fac: [[f64; NQ]; NQ],
@@ -1024,8 +1018,6 @@ impl Default for Workspace {
     fn default() -> Self {
         Workspace {
             e: [[0.0; 2]; NL],
-            start: [[0.0; 2]; NL],
-            end: [[0.0; 2]; NL],
             fac: [[0.0; NQ]; NQ],
             inv_d: [0.0; NQ],
             h: [0.0; NQ],
@@ -1196,25 +1188,27 @@ impl Workspace {
         e
     }
 
-    /// The drawing points of the state last evaluated, whose coordinates are `q`.
+    /// The drawing points of the state last evaluated, whose coordinates are `q`: the hinge
+    /// points down the tree from the link directions (not kept by the kernel, which would cost
+    /// every evaluation twenty stores for what only the outputs use).
     pub fn points(&self, model: &PassiveExo5, q: &Coords) -> Points {
         let v = |p: [f64; 2]| Vector2::new(p[0], p[1]);
+        let mut start = [Vector2::zeros(); NL];
+        let mut end = [Vector2::zeros(); NL];
         let mut b = [Vector2::zeros(); NL];
         let mut c = [Vector2::zeros(); NL];
         for i in 0..NL {
             let e = v(self.e[i]);
-            b[i] = v(self.start[i]) + e * model.params.l_part[i];
+            start[i] = match PARENT[i] {
+                None => Vector2::zeros(),
+                Some(par) => end[par],
+            };
+            end[i] = start[i] + e * (model.twice_l[i] + q[NL + i]);
+            b[i] = start[i] + e * model.params.l_part[i];
             c[i] = b[i] + e * q[NL + i];
         }
         Points {
-            a: [
-                v(self.start[0]),
-                v(self.start[1]),
-                v(self.start[2]),
-                v(self.start[3]),
-                v(self.end[3]),
-                v(self.end[4]),
-            ],
+            a: [start[0], start[1], start[2], start[3], end[3], end[4]],
             b,
             c,
         }
