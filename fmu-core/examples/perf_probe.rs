@@ -80,6 +80,24 @@ fn main() {
             }
             println!("rhs_new_velocities x {n}: {acc:e}");
         }
+        "rhs_chain" => {
+            // Each evaluation waits on the last one (x[0] takes a term of its result that is
+            // below half an ulp, so the state keeps its bits): latency rather than throughput.
+            let mut x = State::zeros();
+            x.fixed_rows_mut::<NQ>(0).copy_from(&q);
+            x.fixed_rows_mut::<NQ>(NQ).copy_from(&qd);
+            let x0 = x[0];
+            let mut cache = fmu_core::passive_exo5::RhsCache::default();
+            let mut dx = State::zeros();
+            for _ in 0..n {
+                cache.invalidate();
+                model
+                    .state_derivative(&mut cache, black_box(&x), &ff[100].tau, &f, &mut dx)
+                    .unwrap();
+                x[0] = x0 + dx[NQ + 9] * 1e-300;
+            }
+            println!("rhs_chain x {n}: {:e}", x[0]);
+        }
         "phase" => {
             let solver: f64 = args.get(3).map_or(0.0, |s| s.parse().unwrap());
             let rtol: f64 = args.get(4).map_or(1e-6, |s| s.parse().unwrap());
