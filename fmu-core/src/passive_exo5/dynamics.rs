@@ -1075,6 +1075,11 @@ impl Workspace {
         for k in 0..NQ {
             b[k] *= self.inv_d[k];
         }
+        // The forward pass reads L again through an opaque copy of the reference: otherwise
+        // the compiler keeps the entries the backward pass loaded, and with too few registers
+        // copies them to the stack, a store per entry where a second load from the workspace
+        // costs none.
+        let f = std::hint::black_box(f);
         forward::<1>(f, b);
         forward::<2>(f, b);
         forward::<3>(f, b);
