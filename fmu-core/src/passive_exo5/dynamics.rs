@@ -1322,7 +1322,7 @@ pub(crate) mod simd {
             // SAFETY: the CPU has AVX (checked by use_avx).
             return unsafe { velocities_avx(model, q, qd, ws) };
         }
-        model.velocity_terms(q, qd, &ws.e, &mut ws.h)
+        velocities_baseline(model, q, qd, ws)
     }
 
     #[cfg(target_arch = "x86_64")]
@@ -1377,7 +1377,36 @@ pub(crate) mod simd {
             // SAFETY: the CPU has AVX (checked by use_avx).
             return unsafe { evaluate_avx(model, q, qd, ws) };
         }
+        evaluate_baseline(model, q, qd, ws)
+    }
+
+    // The baseline versions out of line on x86-64, where they run only without AVX: inlined,
+    // they made every caller of the dispatch (the right-hand side) too large to inline itself.
+    #[cfg_attr(target_arch = "x86_64", inline(never))]
+    fn evaluate_baseline(
+        model: &PassiveExo5,
+        q: &[f64; NQ],
+        qd: &[f64; NQ],
+        ws: &mut Workspace,
+    ) -> Result<(), ModelError> {
         evaluate_impl(model, q, qd, ws)
+    }
+
+    #[cfg_attr(target_arch = "x86_64", inline(never))]
+    fn velocities_baseline(model: &PassiveExo5, q: &[f64; NQ], qd: &[f64; NQ], ws: &mut Workspace) {
+        model.velocity_terms(q, qd, &ws.e, &mut ws.h)
+    }
+
+    #[cfg_attr(target_arch = "x86_64", inline(never))]
+    fn accelerations_baseline(
+        ws: &Workspace,
+        model: &PassiveExo5,
+        qd: &[f64; NQ],
+        tau: &[f64; NL],
+        force: &[f64; NL],
+        qdd: &mut [f64; NQ],
+    ) {
+        ws.accelerations_impl(model, qd, tau, force, qdd)
     }
 
     #[inline]
@@ -1394,7 +1423,7 @@ pub(crate) mod simd {
             // SAFETY: the CPU has AVX (checked by use_avx).
             return unsafe { accelerations_avx(ws, model, qd, tau, force, qdd) };
         }
-        ws.accelerations_impl(model, qd, tau, force, qdd)
+        accelerations_baseline(ws, model, qd, tau, force, qdd)
     }
 
     /// Both versions, for the test that they agree bit for bit.
