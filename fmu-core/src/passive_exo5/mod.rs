@@ -708,7 +708,7 @@ fn advance_avx(
 /// PassiveExo5 with its inputs, as an ODE system of the 22 integrated states.
 struct System<'a> {
     model: &'a PassiveExo5,
-    inputs: Inputs,
+    inputs: &'a Inputs,
     /// The inputs split into (τ, F) when they are constant over the step (no input
     /// derivatives), so that a stage need not evaluate them.
     held: Option<([f64; NL], [f64; NL])>,
@@ -716,7 +716,7 @@ struct System<'a> {
 }
 
 impl<'a> System<'a> {
-    fn new(model: &'a PassiveExo5, inputs: Inputs, cache: &'a mut RhsCache) -> Self {
+    fn new(model: &'a PassiveExo5, inputs: &'a Inputs, cache: &'a mut RhsCache) -> Self {
         let held = inputs
             .du
             .iter()
@@ -1071,12 +1071,15 @@ impl Simulation for PassiveExo5Sim {
     ) -> Result<(), IntegratorError> {
         let t0 = self.time();
         let inputs = inputs_from_values(values, input_derivatives, t0);
-        let mut sys = System::new(&self.model, inputs, &mut self.cache);
         // The cached FSAL stage is f(t0, x) with the old inputs: still valid only if the input
         // function over the new step is the same one.
         let same_inputs = self
             .fsal_inputs
             .is_some_and(|old| old.continues_as(&inputs));
+        // The new inputs are the FSAL stage's from here on (whatever the step's outcome); the
+        // system reads them there rather than from a copy of its own.
+        let inputs = &*self.fsal_inputs.insert(inputs);
+        let mut sys = System::new(&self.model, inputs, &mut self.cache);
         let integ = self
             .integrator
             .as_mut()
@@ -1103,7 +1106,6 @@ impl Simulation for PassiveExo5Sim {
                 r
             }
         };
-        self.fsal_inputs = Some(inputs);
         // The outputs are left to step_outputs: computed when an importer reads one, for the
         // state in `values` (the new one, or after a failure the last successful one).
         result
@@ -1125,7 +1127,7 @@ impl Simulation for PassiveExo5Sim {
         let t = self.time();
         let inputs = inputs_from_values(values, input_derivatives, t);
         let x = state_from_values(values);
-        let mut sys = System::new(&self.model, inputs, &mut self.cache);
+        let mut sys = System::new(&self.model, &inputs, &mut self.cache);
         let mut dx = State::zeros();
         sys.rhs(t, &x, &mut dx)?;
         for i in 0..2 * NQ {
