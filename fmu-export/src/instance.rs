@@ -503,7 +503,33 @@ impl Instance {
     }
 
     /// Values of `vrs` of base type `ty` (as f64), written through `put`.
+    #[inline]
     pub fn get_values(
+        &mut self,
+        vrs: &[u32],
+        ty: VarType,
+        fname: &str,
+        mut put: impl FnMut(usize, f64),
+    ) -> FmiResult {
+        // One pass in the usual case: known value references of this type, and no output whose
+        // value is still to be computed. Anything else (a refusal, or outputs to compute first)
+        // starts over on the checked path, which writes every value again.
+        let ready = self.outputs_valid || self.state == MachineState::Instantiated;
+        for (i, &vr) in vrs.iter().enumerate() {
+            match (self.slots.get(vr as usize), self.values.get(vr as usize)) {
+                (Some(s), Some(&x)) if s.ty == ty && (ready || s.class != Class::Output) => {
+                    put(i, x)
+                }
+                _ => return self.get_values_checked(vrs, ty, fname, put),
+            }
+        }
+        Ok(())
+    }
+
+    /// [`Self::get_values`] with the checks first: the refusal of an unknown value reference
+    /// or a wrong type, and the outputs computed before any is read.
+    #[inline(never)]
+    fn get_values_checked(
         &mut self,
         vrs: &[u32],
         ty: VarType,
@@ -531,8 +557,61 @@ impl Instance {
     }
 
     /// Sets `vrs` of base type `ty` to `vals` (already as f64), applying the causality and
-    /// variability rules. All-or-nothing: the values are checked before any is written.
+    /// variability rules. All-or-nothing: nothing is written unless every value is accepted.
+    #[inline]
     pub fn set_values(&mut self, vrs: &[u32], vals: &[f64], ty: VarType, fname: &str) -> FmiResult {
+        // One pass in the usual case (a few values, all accepted): each is checked and written,
+        // its old value kept; the first one refused puts the old values back and leaves the
+        // refusal to the checked path.
+        const FAST: usize = 16;
+        if vrs.len() > FAST || vals.len() < vrs.len() {
+            return self.set_values_checked(vrs, vals, ty, fname);
+        }
+        let before_init_end = matches!(
+            self.state,
+            MachineState::Instantiated | MachineState::InitializationMode
+        );
+        let mut old = [0.0; FAST];
+        for (i, (&vr, &x)) in vrs.iter().zip(vals).enumerate() {
+            let accepted = match (self.slots.get(vr as usize), self.values.get_mut(vr as usize)) {
+                (Some(s), Some(v)) => {
+                    let role_ok = match s.class {
+                        Class::Input => true,
+                        Class::Parameter | Class::State => before_init_end,
+                        Class::Output => false,
+                    };
+                    if s.ty == ty && role_ok && x.is_finite() && !(x < s.min) {
+                        old[i] = std::mem::replace(v, x);
+                        true
+                    } else {
+                        false
+                    }
+                }
+                _ => false,
+            };
+            if !accepted {
+                for (j, &vr) in vrs[..i].iter().enumerate().rev() {
+                    self.values[vr as usize] = old[j];
+                }
+                return self.set_values_checked(vrs, vals, ty, fname);
+            }
+        }
+        // Outputs with direct feedthrough (the accelerations) follow new inputs at the next get;
+        // computed lazily, so a master that sets inputs and steps pays nothing for it.
+        self.outputs_valid = false;
+        self.outputs_after_step = false;
+        Ok(())
+    }
+
+    /// [`Self::set_values`] with every check before any write, and the refusal's message.
+    #[inline(never)]
+    fn set_values_checked(
+        &mut self,
+        vrs: &[u32],
+        vals: &[f64],
+        ty: VarType,
+        fname: &str,
+    ) -> FmiResult {
         let before_init_end = matches!(
             self.state,
             MachineState::Instantiated | MachineState::InitializationMode
