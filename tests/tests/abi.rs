@@ -140,6 +140,26 @@ fn bad_values_and_references_are_refused_with_the_variable_named() {
     let mut after = [0.0; 2];
     i.get_real(&[tau1, f.vr("tau[2]")], &mut after).unwrap();
     assert_eq!(before, after);
+    // Also when the refused value comes after a reference set twice (the accepted values are
+    // put back in reverse order), and for a batch longer than the one-pass path takes.
+    assert!(i
+        .set_real(&[tau1, tau1, f.vr("tau[2]")], &[5.0, 6.0, f64::NAN])
+        .is_err());
+    let mut long_vrs = vec![tau1; 20];
+    long_vrs.push(f.vr("tau[2]"));
+    let mut long_vals = vec![7.0; 20];
+    long_vals.push(f64::INFINITY);
+    assert!(i.set_real(&long_vrs, &long_vals).is_err());
+    i.get_real(&[tau1, f.vr("tau[2]")], &mut after).unwrap();
+    assert_eq!(before, after);
+    // The accepted batch of either length is written.
+    i.set_real(&[tau1, tau1, f.vr("tau[2]")], &[5.0, 6.0, 7.0]).unwrap();
+    i.get_real(&[tau1, f.vr("tau[2]")], &mut after).unwrap();
+    assert_eq!(after, [6.0, 7.0]);
+    long_vals[20] = 8.0;
+    i.set_real(&long_vrs, &long_vals).unwrap();
+    i.get_real(&[tau1, f.vr("tau[2]")], &mut after).unwrap();
+    assert_eq!(after, [7.0, 8.0]);
 }
 
 #[test]
