@@ -274,6 +274,7 @@ impl Instance {
     }
 
     /// Logs a call in category logCalls, formatting only when it will be sent.
+    #[inline]
     pub fn log_call(&self, f: impl FnOnce() -> String) {
         if self.logging_on && self.categories[cat::CALLS] && self.callbacks.logger.is_some() {
             self.log(Status::Ok, cat::CALLS, &f());
@@ -281,15 +282,22 @@ impl Instance {
     }
 
     /// Checks the state machine for `call` (named `fname` in the message).
+    #[inline]
     pub fn check_state(&self, call: Call, fname: &str) -> FmiResult {
         if call.allowed_in(self.state) {
             Ok(())
         } else {
-            Err(Refusal::error(format!(
-                "{fname}: not allowed in state {}",
-                self.state.name()
-            )))
+            Err(self.state_refusal(fname))
         }
+    }
+
+    #[cold]
+    #[inline(never)]
+    fn state_refusal(&self, fname: &str) -> Refusal {
+        Refusal::error(format!(
+            "{fname}: not allowed in state {}",
+            self.state.name()
+        ))
     }
 
     /// Moves to the error state (after an internal failure).
