@@ -519,17 +519,23 @@ impl Instance {
         fname: &str,
         mut put: impl FnMut(usize, f64),
     ) -> FmiResult {
-        // One pass in the usual case: known value references of this type, and no output whose
-        // value is still to be computed. Anything else (a refusal, or outputs to compute first)
-        // starts over on the checked path, which writes every value again.
+        // The usual case, in two short passes: every value reference known, of this type, and
+        // no output whose value is still to be computed; then the copies. Anything else (a
+        // refusal, or outputs to compute first) takes the checked path. Nothing is written
+        // through `put` before the checks pass.
         let ready = self.outputs_valid || self.state == MachineState::Instantiated;
-        for (i, &vr) in vrs.iter().enumerate() {
-            match (self.slots.get(vr as usize), self.values.get(vr as usize)) {
-                (Some(s), Some(&x)) if s.ty == ty && (ready || s.class != Class::Output) => {
-                    put(i, x)
-                }
-                _ => return self.get_values_checked(vrs, ty, fname, put),
+        let n = self.values.len().min(self.slots.len());
+        let fast = vrs.iter().all(|&vr| {
+            (vr as usize) < n && {
+                let s = &self.slots[vr as usize];
+                s.ty == ty && (ready || s.class != Class::Output)
             }
+        });
+        if !fast {
+            return self.get_values_checked(vrs, ty, fname, put);
+        }
+        for (i, &vr) in vrs.iter().enumerate() {
+            put(i, self.values[vr as usize]);
         }
         Ok(())
     }
