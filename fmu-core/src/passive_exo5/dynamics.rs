@@ -192,6 +192,8 @@ pub struct PassiveExo5 {
     sub_tot: [f64; NL],
     mu: [f64; NL],
     g_mu: [f64; NL],
+    /// 1/μ_i: the pivot of a leaf link's slide is μ_i itself (nothing below it to eliminate).
+    inv_mu: [f64; NL],
     /// Every hinge and link damping coefficient is zero (the default): the solves skip them.
     undamped: bool,
 }
@@ -341,6 +343,7 @@ impl PassiveExo5 {
             sub_tot,
             mu,
             g_mu: mu.map(|m| p.g * m),
+            inv_mu: mu.map(|m| 1.0 / m),
             undamped: p.d_hinge.iter().chain(&p.b_link).all(|&c| c == 0.0),
             params,
             part_mass,
@@ -694,6 +697,11 @@ impl PassiveExo5 {
             gv[2 * i] += p.c_hinge[i] * (q[i] - p.phi_rest[i]);
             gv[2 * i + 1] += p.k_link[i] * (q[NL + i] - p.xi_rest[i]);
         }
+        for l in 0..NL {
+            if DOF_IS_LEAF[2 * l + 1] {
+                ws.inv_d[2 * l + 1] = self.inv_mu[l];
+            }
+        }
         ws.e = e;
         ws.grad_v = gv;
         ws.e_grav = g * gm[0][1];
@@ -915,6 +923,19 @@ const DOF_PARENT: [Option<usize>; NQ] = [
     Some(8),
 ];
 
+/// Whether a dof has no descendants (the slides of the leaf links).
+const DOF_IS_LEAF: [bool; NQ] = {
+    let mut leaf = [true; NQ];
+    let mut k = 0;
+    while k < NQ {
+        if let Some(p) = DOF_PARENT[k] {
+            leaf[p] = false;
+        }
+        k += 1;
+    }
+    leaf
+};
+
 /// The ancestors of each dof, nearest first (the chain of [`DOF_PARENT`]), and their number.
 const DOF_ANC: [[usize; NQ - 1]; NQ] = {
     let mut anc = [[0; NQ - 1]; NQ];
@@ -954,7 +975,9 @@ fn eliminate<const K: usize>(f: &mut [[f64; NQ]; NQ], inv_d: &mut [f64; NQ]) -> 
     let anc = &DOF_ANC[K];
     let n = DOF_DEPTH[K];
     let d = f[K][K];
-    let inv = 1.0 / d;
+    // A leaf's pivot is its entry of M, μ of its link, whose reciprocal the kernel wrote
+    // (the same division, done once per model instead of at the head of the pivot chain).
+    let inv = if DOF_IS_LEAF[K] { inv_d[K] } else { 1.0 / d };
     inv_d[K] = inv;
     let mut r = [0.0; NQ - 1];
     for p in 0..n {
