@@ -1316,22 +1316,49 @@ pub(crate) mod simd {
         ws.factor()
     }
 
-    #[cfg(target_arch = "x86_64")]
-    #[target_feature(enable = "avx,fma")]
-    fn evaluate_avx(
+    /// Defines `$avx`, compiled with AVX + FMA (x86-64 only), and `$base`, the baseline, with one
+    /// signature and body. The baseline is out of line on x86-64, where it runs only without AVX:
+    /// inlined next to the AVX call, it made every caller of the dispatch (the right-hand side) too
+    /// large to inline itself.
+    macro_rules! two_versions {
+        ($avx:ident, $base:ident, fn($($arg:ident: $ty:ty),*) $(-> $ret:ty)? $body:block) => {
+            #[cfg(target_arch = "x86_64")]
+            #[target_feature(enable = "avx,fma")]
+            fn $avx($($arg: $ty),*) $(-> $ret)? $body
+
+            #[cfg_attr(target_arch = "x86_64", inline(never))]
+            fn $base($($arg: $ty),*) $(-> $ret)? $body
+        };
+    }
+
+    two_versions!(evaluate_avx, evaluate_baseline, fn(
         model: &PassiveExo5,
         q: &[f64; NQ],
         qd: &[f64; NQ],
-        ws: &mut Workspace,
+        ws: &mut Workspace
     ) -> Result<(), ModelError> {
         evaluate_impl(model, q, qd, ws)
-    }
+    });
 
-    #[cfg(target_arch = "x86_64")]
-    #[target_feature(enable = "avx,fma")]
-    fn velocities_avx(model: &PassiveExo5, q: &[f64; NQ], qd: &[f64; NQ], ws: &mut Workspace) {
+    two_versions!(velocities_avx, velocities_baseline, fn(
+        model: &PassiveExo5,
+        q: &[f64; NQ],
+        qd: &[f64; NQ],
+        ws: &mut Workspace
+    ) {
         model.velocity_terms(q, qd, &ws.e, &mut ws.h)
-    }
+    });
+
+    two_versions!(accelerations_avx, accelerations_baseline, fn(
+        ws: &Workspace,
+        model: &PassiveExo5,
+        qd: &[f64; NQ],
+        tau: &[f64; NL],
+        force: &[f64; NL],
+        qdd: &mut [f64; NQ]
+    ) {
+        ws.accelerations_impl(model, qd, tau, force, qdd)
+    });
 
     #[inline]
     pub(super) fn velocities(
@@ -1346,19 +1373,6 @@ pub(crate) mod simd {
             return unsafe { velocities_avx(model, q, qd, ws) };
         }
         velocities_baseline(model, q, qd, ws)
-    }
-
-    #[cfg(target_arch = "x86_64")]
-    #[target_feature(enable = "avx,fma")]
-    fn accelerations_avx(
-        ws: &Workspace,
-        model: &PassiveExo5,
-        qd: &[f64; NQ],
-        tau: &[f64; NL],
-        force: &[f64; NL],
-        qdd: &mut [f64; NQ],
-    ) {
-        ws.accelerations_impl(model, qd, tau, force, qdd)
     }
 
     /// Whether the AVX + FMA versions run (detected once; `EXO_FMU_NO_AVX` in the environment at the
@@ -1403,34 +1417,7 @@ pub(crate) mod simd {
         evaluate_baseline(model, q, qd, ws)
     }
 
-    // The baseline versions out of line on x86-64, where they run only without AVX: inlined,
-    // they made every caller of the dispatch (the right-hand side) too large to inline itself.
-    #[cfg_attr(target_arch = "x86_64", inline(never))]
-    fn evaluate_baseline(
-        model: &PassiveExo5,
-        q: &[f64; NQ],
-        qd: &[f64; NQ],
-        ws: &mut Workspace,
-    ) -> Result<(), ModelError> {
-        evaluate_impl(model, q, qd, ws)
-    }
 
-    #[cfg_attr(target_arch = "x86_64", inline(never))]
-    fn velocities_baseline(model: &PassiveExo5, q: &[f64; NQ], qd: &[f64; NQ], ws: &mut Workspace) {
-        model.velocity_terms(q, qd, &ws.e, &mut ws.h)
-    }
-
-    #[cfg_attr(target_arch = "x86_64", inline(never))]
-    fn accelerations_baseline(
-        ws: &Workspace,
-        model: &PassiveExo5,
-        qd: &[f64; NQ],
-        tau: &[f64; NL],
-        force: &[f64; NL],
-        qdd: &mut [f64; NQ],
-    ) {
-        ws.accelerations_impl(model, qd, tau, force, qdd)
-    }
 
     #[inline]
     pub(super) fn accelerations(
