@@ -587,7 +587,10 @@ impl Instance {
         );
         let mut old = [0.0; FAST];
         for (i, (&vr, &x)) in vrs.iter().zip(vals).enumerate() {
-            let accepted = match (self.slots.get(vr as usize), self.values.get_mut(vr as usize)) {
+            let accepted = match (
+                self.slots.get(vr as usize),
+                self.values.get_mut(vr as usize),
+            ) {
                 (Some(s), Some(v)) => {
                     let role_ok = match s.class {
                         Class::Input => true,

@@ -153,7 +153,8 @@ fn bad_values_and_references_are_refused_with_the_variable_named() {
     i.get_real(&[tau1, f.vr("tau[2]")], &mut after).unwrap();
     assert_eq!(before, after);
     // The accepted batch of either length is written.
-    i.set_real(&[tau1, tau1, f.vr("tau[2]")], &[5.0, 6.0, 7.0]).unwrap();
+    i.set_real(&[tau1, tau1, f.vr("tau[2]")], &[5.0, 6.0, 7.0])
+        .unwrap();
     i.get_real(&[tau1, f.vr("tau[2]")], &mut after).unwrap();
     assert_eq!(after, [6.0, 7.0]);
     long_vals[20] = 8.0;

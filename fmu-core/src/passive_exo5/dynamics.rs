@@ -1417,8 +1417,6 @@ pub(crate) mod simd {
         evaluate_baseline(model, q, qd, ws)
     }
 
-
-
     #[inline]
     pub(super) fn accelerations(
         ws: &Workspace,
