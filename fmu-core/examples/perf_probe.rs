@@ -7,6 +7,7 @@
 //! perf_probe rhs_new_inputs N      # N evaluations at the same state with new inputs
 //! perf_probe rhs_new_velocities N  # N evaluations at the same coordinates with new velocities
 //!                                  # (the third stage of the Runge–Kutta–Nyström pair)
+//! perf_probe rhs_chain N           # N full evaluations, each waiting on the last (latency)
 //! perf_probe phase N [solver rtol atol] # N runs of the 0.36 s PI phase at 1 ms steps
 //!                                      # (default auto, 1e-6, the FMU's atol)
 //! ```
@@ -16,7 +17,7 @@ mod support;
 
 use std::hint::black_box;
 
-use fmu_core::passive_exo5::{PassiveExo5, State, NL, NQ};
+use fmu_core::passive_exo5::{PassiveExo5, RhsCache, State, NL, NQ};
 use support::*;
 
 fn main() {
@@ -26,14 +27,15 @@ fn main() {
     let ff = feedforward();
     let model = PassiveExo5::default();
     let (q, qd) = generic_state(&ff);
+    // The probes' state: (q, q̇) of a generic posture, zero energies.
+    let mut x0 = State::zeros();
+    x0.fixed_rows_mut::<NQ>(0).copy_from(&q);
+    x0.fixed_rows_mut::<NQ>(NQ).copy_from(&qd);
     let f = [0.0; NL];
     match mode {
         "rhs" => {
-            let mut x = State::zeros();
-            x.fixed_rows_mut::<NQ>(0).copy_from(&q);
-            x.fixed_rows_mut::<NQ>(NQ).copy_from(&qd);
-            let mut cache = fmu_core::passive_exo5::RhsCache::default();
-            let mut dx = State::zeros();
+            let x = x0;
+            let (mut cache, mut dx) = (RhsCache::default(), State::zeros());
             let mut acc = 0.0;
             for k in 0..n {
                 let mut tau = ff[100].tau;
@@ -47,11 +49,8 @@ fn main() {
             println!("rhs x {n}: {acc:e}");
         }
         "rhs_new_inputs" => {
-            let mut x = State::zeros();
-            x.fixed_rows_mut::<NQ>(0).copy_from(&q);
-            x.fixed_rows_mut::<NQ>(NQ).copy_from(&qd);
-            let mut cache = fmu_core::passive_exo5::RhsCache::default();
-            let mut dx = State::zeros();
+            let x = x0;
+            let (mut cache, mut dx) = (RhsCache::default(), State::zeros());
             let mut acc = 0.0;
             for k in 0..n {
                 let mut tau = ff[100].tau;
@@ -64,11 +63,8 @@ fn main() {
             println!("rhs_new_inputs x {n}: {acc:e}");
         }
         "rhs_new_velocities" => {
-            let mut x = State::zeros();
-            x.fixed_rows_mut::<NQ>(0).copy_from(&q);
-            x.fixed_rows_mut::<NQ>(NQ).copy_from(&qd);
-            let mut cache = fmu_core::passive_exo5::RhsCache::default();
-            let mut dx = State::zeros();
+            let mut x = x0;
+            let (mut cache, mut dx) = (RhsCache::default(), State::zeros());
             let mut acc = 0.0;
             for k in 0..n {
                 // Alternate between two velocity vectors, so that every call misses on q̇ only.
@@ -83,18 +79,15 @@ fn main() {
         "rhs_chain" => {
             // Each evaluation waits on the last one (x[0] takes a term of its result that is
             // below half an ulp, so the state keeps its bits): latency rather than throughput.
-            let mut x = State::zeros();
-            x.fixed_rows_mut::<NQ>(0).copy_from(&q);
-            x.fixed_rows_mut::<NQ>(NQ).copy_from(&qd);
-            let x0 = x[0];
-            let mut cache = fmu_core::passive_exo5::RhsCache::default();
-            let mut dx = State::zeros();
+            let mut x = x0;
+            let phi1 = x[0];
+            let (mut cache, mut dx) = (RhsCache::default(), State::zeros());
             for _ in 0..n {
                 cache.invalidate();
                 model
                     .state_derivative(&mut cache, black_box(&x), &ff[100].tau, &f, &mut dx)
                     .unwrap();
-                x[0] = x0 + dx[NQ + 9] * 1e-300;
+                x[0] = phi1 + dx[NQ + 9] * 1e-300;
             }
             println!("rhs_chain x {n}: {:e}", x[0]);
         }
