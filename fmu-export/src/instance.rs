@@ -71,6 +71,19 @@ impl Slot {
             },
         }
     }
+
+    /// Whether a set of `x` as a `ty` value is accepted (before the end of initialization when
+    /// `before_init_end`): exactly what the checked path of `set_values` accepts, without its
+    /// messages.
+    #[inline(always)]
+    fn accepts(&self, ty: VarType, x: f64, before_init_end: bool) -> bool {
+        let role_ok = match self.class {
+            Class::Input => true,
+            Class::Parameter | Class::State => before_init_end,
+            Class::Output => false,
+        };
+        self.ty == ty && role_ok && x.is_finite() && !(x < self.min)
+    }
 }
 
 /// Marker to recognise an instance pointer.
@@ -591,18 +604,9 @@ impl Instance {
                 self.slots.get(vr as usize),
                 self.values.get_mut(vr as usize),
             ) {
-                (Some(s), Some(v)) => {
-                    let role_ok = match s.class {
-                        Class::Input => true,
-                        Class::Parameter | Class::State => before_init_end,
-                        Class::Output => false,
-                    };
-                    if s.ty == ty && role_ok && x.is_finite() && !(x < s.min) {
-                        old[i] = std::mem::replace(v, x);
-                        true
-                    } else {
-                        false
-                    }
+                (Some(s), Some(v)) if s.accepts(ty, x, before_init_end) => {
+                    old[i] = std::mem::replace(v, x);
+                    true
                 }
                 _ => false,
             };
@@ -636,15 +640,12 @@ impl Instance {
         for (&vr, &x) in vrs.iter().zip(vals) {
             // The fast path accepts exactly what the checks below accept; anything else goes
             // through them for its refusal message.
-            if let Some(s) = self.slots.get(vr as usize) {
-                let role_ok = match s.class {
-                    Class::Input => true,
-                    Class::Parameter | Class::State => before_init_end,
-                    Class::Output => false,
-                };
-                if s.ty == ty && role_ok && x.is_finite() && !(x < s.min) {
-                    continue;
-                }
+            if self
+                .slots
+                .get(vr as usize)
+                .is_some_and(|s| s.accepts(ty, x, before_init_end))
+            {
+                continue;
             }
             let v = self.variable(vr, ty, fname)?;
             match v.role {
