@@ -161,6 +161,16 @@ fn bad_values_and_references_are_refused_with_the_variable_named() {
     i.set_real(&long_vrs, &long_vals).unwrap();
     i.get_real(&[tau1, f.vr("tau[2]")], &mut after).unwrap();
     assert_eq!(after, [7.0, 8.0]);
+    // A refused get writes nothing into the caller's array, also when the bad reference (or
+    // the wrong type) comes after good ones.
+    let mut out = [-123.0; 3];
+    assert!(i.get_real(&[tau1, f.vr("tau[2]"), 9999], &mut out).is_err());
+    assert_eq!(out, [-123.0; 3]);
+    let mut ints = [-7; 2];
+    let vrs = [f.vr("solver"), tau1];
+    let status = unsafe { (f.api.get_integer)(i.c, vrs.as_ptr(), 2, ints.as_mut_ptr()) };
+    assert_eq!(status, fmi2Error);
+    assert_eq!(ints, [-7; 2]);
 }
 
 #[test]
