@@ -9,7 +9,7 @@
 #   rhs            one full right-hand-side evaluation (fmu-core, examples/perf_probe.rs)
 #   rhs_new_inputs one evaluation at the cached state with new inputs (the first stage of a step)
 #   rhs_new_velocities one evaluation at the cached coordinates with new velocities (the third
-#                  stage of the Runge–Kutta–Nyström pair)
+#                  stage of the Runge–Kutta–Nyström pair, the first of the Kutta–Nyström pair)
 #   phase          the 0.36 s PI phase in fmu-core directly (360 calls of Simulation::do_step)
 #   FMU step       one communication step through the FMU's C API from the Rust master
 #                  (bench_master: fmi2GetReal of 10 values, fmi2SetReal of 5, fmi2DoStep), per step,

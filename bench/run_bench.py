@@ -174,6 +174,8 @@ def ladder_ours():
     for r in (1e-3, 1e-4, 1e-5, 1e-6, 1e-7, 1e-8):
         out.append(("auto, default atol 1e-8", 0, r, None, None, f"rtol {r:g}"))
     for r in (1e-3, 1e-4, 1e-5, 1e-6, 1e-7, 1e-8):
+        out.append(("Kutta-Nystrom 3(2), atol = rtol", 5, r, r, None, f"tol {r:g}"))
+    for r in (1e-3, 1e-4, 1e-5, 1e-6, 1e-7, 1e-8):
         out.append(("Runge-Kutta-Nystrom 3(2), atol = rtol", 4, r, r, None, f"tol {r:g}"))
     for r in (1e-3, 1e-4, 1e-5, 1e-6, 1e-7, 1e-8):
         out.append(("Bogacki-Shampine 3(2), atol = rtol", 2, r, r, None, f"tol {r:g}"))
@@ -613,26 +615,36 @@ def write_markdown(res) -> None:
     L.append(f"- At the FMU's defaults (solver auto, rtol 1e-6, atol 1e-8) the Rust master runs the phase in "
              f"{fmt_t(d['phase_s'])} ({T_PHASE / d['phase_s']:.0f}× real time, {d['rhs_evals']} right-hand-side "
              f"evaluations, error {d['err']:.1e} rad): the default atol 1e-8 asks for far more accuracy than "
-             f"1e-6 rad, and auto answers with Dormand–Prince 5(4), one step of six evaluations per "
-             f"communication step.")
-    r6 = next((r for r in rows if r["peer"] == "our FMU, Rust master" and r["solver"] == 4
+             f"1e-6 rad; there Kutta–Nyström 3(2) needs several steps per communication step and costs "
+             f"about what Dormand–Prince 5(4) (one step of six evaluations) costs, and auto runs either.")
+    r6 = next((r for r in rows if r["peer"] == "our FMU, Rust master" and r["solver"] == 5
+               and r["rtol"] == 1e-6), None)
+    n6 = next((r for r in rows if r["peer"] == "our FMU, Rust master" and r["solver"] == 4
                and r["rtol"] == 1e-6), None)
     b6 = next((r for r in rows if r["peer"] == "our FMU, Rust master" and r["solver"] == 2
                and r["rtol"] == 1e-6), None)
     if r6:
-        L.append(f"- At rtol 1e-6 with atol 1e-6 (Runge–Kutta–Nyström 3(2), what auto runs there): "
-                 f"{fmt_t(r6['phase_s'])}, {T_PHASE / r6['phase_s']:.0f}× real time, error {r6['err']:.1e} rad "
+        L.append(f"- At rtol 1e-6 with atol 1e-6 (Kutta–Nyström 3(2), what auto runs there): "
+                 f"{fmt_t(r6['phase_s'])}, {T_PHASE / r6['phase_s']:.0f}× real time, error {r6['err']:.1e} rad, "
+                 f"{r6['rhs_evals']} evaluations in {r6['steps']} steps "
                  f"(target of issue 7: ≥ 1000× at rtol 1e-6).")
+    if n6:
+        L.append(f"- Runge–Kutta–Nyström 3(2) at the same tolerance: {fmt_t(n6['phase_s'])}, "
+                 f"{T_PHASE / n6['phase_s']:.0f}× real time, error {n6['err']:.1e} rad, {n6['rhs_evals']} "
+                 f"evaluations in {n6['steps']} steps: per step the same two full evaluations and one velocity "
+                 f"update, plus an update for the new inputs and a fourth solve.")
     if b6:
         L.append(f"- Bogacki–Shampine 3(2) at the same tolerance: {fmt_t(b6['phase_s'])}, "
-                 f"{T_PHASE / b6['phase_s']:.0f}× real time, error {b6['err']:.1e} rad, the same "
-                 f"{b6['rhs_evals']} evaluations: its third stage is a full evaluation where the Nyström "
-                 f"pair's is a velocity update at the position of its second.")
+                 f"{T_PHASE / b6['phase_s']:.0f}× real time, error {b6['err']:.1e} rad, "
+                 f"{b6['rhs_evals']} evaluations: its three new stages are full evaluations.")
+    how = {5: "With the Kutta–Nyström pair a step is two full evaluations (stages 2 and 3, stage 3 at the new "
+                 "position) and the first stage, at stage 3's coordinates with new velocities and inputs: the "
+                 "velocity terms and a solve.",
+           4: "With the Runge–Kutta–Nyström pair a step is two full evaluations (stages 2 and 4), one velocity "
+                 "update (stage 3, at stage 2's position) and the first stage, which reuses the cached "
+                 "factorization of the state (only the inputs changed)."}.get(best["solver"], "")
     L.append(f"- Our FMU at the equal-accuracy setting: {best['rhs_evals']} right-hand-side evaluations in "
-             f"{best['steps']} steps for 360 communication steps, i.e. one step per communication step. "
-             f"With the Nyström pair that is two full evaluations (stages 2 and 4), one velocity update "
-             f"(stage 3, at stage 2's position) and the first stage, which reuses the cached "
-             f"factorization of the state (only the inputs changed).\n")
+             f"{best['steps']} steps for 360 communication steps. {how}\n")
 
     L.append("![work-precision](work_precision.png)\n")
     L.append("## Every setting (work–precision)\n")

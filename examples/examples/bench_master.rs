@@ -79,7 +79,7 @@ struct Common {
     #[arg(long)]
     feedforward: Option<PathBuf>,
     /// The FMU's `solver` parameter: 0 auto, 1 Dormand-Prince 5(4), 2 Bogacki-Shampine 3(2), 3 RK4,
-    /// 4 Runge-Kutta-Nystrom 3(2).
+    /// 4 Runge-Kutta-Nystrom 3(2), 5 Kutta-Nystrom 3(2).
     #[arg(long, default_value_t = 0)]
     solver: i32,
     /// Relative tolerance (fmi2SetupExperiment).

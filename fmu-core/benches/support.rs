@@ -48,7 +48,8 @@ pub fn feedforward() -> Vec<Row> {
 pub const KP: [f64; 5] = [120.0, 75.0, 20.0, 6.0, 35.0];
 pub const KI: [f64; 5] = [1200.0, 750.0, 200.0, 60.0, 350.0];
 
-/// Solver settings of one phase run: `solver` code (0 auto, 1 DOPRI5, 2 BS32, 3 RK4, 4 RKN32),
+/// Solver settings of one phase run: `solver` code (0 auto, 1 DOPRI5, 2 BS32, 3 RK4, 4 RKN32,
+/// 5 KN32),
 /// rtol.
 #[derive(Clone, Copy)]
 pub struct Setting {
@@ -116,8 +117,8 @@ pub const PHASE_SETTINGS: [Setting; 4] = [
         rtol: 1e-6,
         atol: 0.0,
     },
-    // The equal-accuracy setting of bench/run_bench.py: auto runs the Runge–Kutta–Nyström pair
-    // there (max angle error 4.0e-7 rad).
+    // The equal-accuracy setting of bench/run_bench.py: auto runs the Kutta–Nyström pair there
+    // (max angle error 1.2e-7 rad).
     Setting {
         name: "auto_rtol1e-6_atol1e-6",
         solver: 0.0,

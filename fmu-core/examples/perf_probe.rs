@@ -6,7 +6,8 @@
 //! perf_probe rhs N                 # N full right-hand-side evaluations
 //! perf_probe rhs_new_inputs N      # N evaluations at the same state with new inputs
 //! perf_probe rhs_new_velocities N  # N evaluations at the same coordinates with new velocities
-//!                                  # (the third stage of the Runge–Kutta–Nyström pair)
+//!                                  # (the third stage of the Runge–Kutta–Nyström pair, the
+//!                                  # first of the Kutta–Nyström pair)
 //! perf_probe rhs_chain N           # N full evaluations, each waiting on the last (latency)
 //! perf_probe phase N [solver rtol atol] # N runs of the 0.36 s PI phase at 1 ms steps
 //!                                      # (default auto, 1e-6, the FMU's atol)

@@ -5,7 +5,8 @@
 //!   equations of motion ([`passive_exo5::dynamics`]), inverse dynamics, static equilibrium of the
 //!   link springs, energies and drawing points, and the reference single-support motion;
 //! - [`ode`]: steppers that land exactly on a requested time: adaptive Dormand–Prince 5(4),
-//!   Bogacki–Shampine 3(2) and, for mechanical systems, Runge–Kutta–Nyström 3(2); fixed-step RK4;
+//!   Bogacki–Shampine 3(2) and, for mechanical systems, Runge–Kutta–Nyström 3(2) and
+//!   Kutta–Nyström 3(2); fixed-step RK4;
 //! - [`sim`]: the neutral variable table and [`sim::Simulation`] interface an exporter drives.
 //!
 //! Units are SI throughout (m, kg, s, rad, N, N·m, J); every public physical quantity states its

@@ -2,10 +2,10 @@
 //!
 //! Two kinds of stepper share one interface, [`Stepper::advance_to`]:
 //! - [`AdaptiveStepper`]: an embedded explicit Runge–Kutta pair with error control
-//!   (Dormand–Prince 5(4), Bogacki–Shampine 3(2), or for a mechanical system the
-//!   Runge–Kutta–Nyström 3(2) pair [`RKN32`], all FSAL), relative and absolute tolerance,
-//!   a maximum step, a maximum step count per call, and a typed error when the step size
-//!   underflows;
+//!   (Dormand–Prince 5(4) and Bogacki–Shampine 3(2), FSAL, or for a mechanical system the
+//!   Runge–Kutta–Nyström 3(2) pair [`RKN32`], FSAL, and the Kutta–Nyström 3(2) pair [`KN32`]),
+//!   relative and absolute tolerance, a maximum step, a maximum step count per call, and a typed
+//!   error when the step size underflows;
 //! - [`Rk4Stepper`]: the classical fixed-step fourth-order Runge–Kutta method.
 //!
 //! A stepper owns the state `x(t)` and moves it to `t_end` exactly: the last internal step is
@@ -275,6 +275,67 @@ const RKN32_TAB: Tableau = Tableau {
             [0.0; 7],
         ],
         bbar: [1.0 / 4.0, 1.0 / 8.0, 1.0 / 8.0, 0.0, 0.0, 0.0, 0.0],
+    }),
+};
+
+/// Kutta's third-order Runge–Kutta method in Nyström form, with an embedded second-order
+/// solution: a 3(2) pair of 3 stages, not FSAL, whose last stage sits at the position of the new
+/// state, for a mechanical system q' = v, v' = a(t, q, v) ([`OdeSystem::POSITIONS`]).
+///
+/// The third stage is at (q_new, v_3) and the next step's first stage at (q_new, v_new): where an
+/// evaluation depends mostly on the position (the mass matrix and its factorization, the
+/// kinematics), that first stage costs the velocity terms and a solve. A step then costs two
+/// position evaluations, one velocity update and three solves, where [`RKN32`] needs two position
+/// evaluations, two partial ones (new inputs, new velocities) and four solves. The first stage is
+/// evaluated when the step starts, so an importer's new inputs do not make it be evaluated twice.
+///
+/// The coefficients (derived in docs/DESIGN.md, checked in the tests): nodes c = (0, 1/2, 1);
+/// velocities by Kutta's weights, v_2 = v + h a_1 / 2, v_3 = v + h (2 a_2 − a_1), v_new = v +
+/// h (a_1 + 4 a_2 + a_3)/6; positions Q_2 = q + h v / 2 + h² a_1 / 8 and Q_3 = q_new = q + h v +
+/// h² (a_1/6 + a_2/3). The embedded solution v̂ = v + h (a_1 + 10 a_2 + a_3)/12 is of second order,
+/// with the same leading error coefficient as Bogacki–Shampine's estimate (−1/48 for a quadrature);
+/// the positions' error estimate is h Σ_j (b_j − b̂_j) v_j over the stage velocities, as for a
+/// first-order pair.
+pub static KN32: Tableau = KN32_TAB;
+
+/// The coefficients of [`KN32`] as a constant (see [`DOPRI5_TAB`]).
+const KN32_TAB: Tableau = Tableau {
+    name: "Kutta-Nystrom 3(2)",
+    stages: 3,
+    a: [
+        [0.0; 7],
+        [1.0 / 2.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0],
+        [-1.0, 2.0, 0.0, 0.0, 0.0, 0.0, 0.0],
+        [0.0; 7],
+        [0.0; 7],
+        [0.0; 7],
+        [0.0; 7],
+    ],
+    b: [1.0 / 6.0, 2.0 / 3.0, 1.0 / 6.0, 0.0, 0.0, 0.0, 0.0],
+    e: [
+        1.0 / 6.0 - 1.0 / 12.0,
+        2.0 / 3.0 - 5.0 / 6.0,
+        1.0 / 6.0 - 1.0 / 12.0,
+        0.0,
+        0.0,
+        0.0,
+        0.0,
+    ],
+    c: [0.0, 1.0 / 2.0, 1.0, 0.0, 0.0, 0.0, 0.0],
+    order: 3,
+    embedded_order: 2,
+    fsal: false,
+    nystrom: Some(Nystrom {
+        abar: [
+            [0.0; 7],
+            [1.0 / 8.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0],
+            [1.0 / 6.0, 1.0 / 3.0, 0.0, 0.0, 0.0, 0.0, 0.0],
+            [0.0; 7],
+            [0.0; 7],
+            [0.0; 7],
+            [0.0; 7],
+        ],
+        bbar: [1.0 / 6.0, 1.0 / 3.0, 0.0, 0.0, 0.0, 0.0, 0.0],
     }),
 };
 
@@ -677,6 +738,8 @@ impl<const N: usize> Stepper<N> for AdaptiveStepper<N> {
             self.advance_with::<S, 7>(sys, t_end, &DOPRI5_TAB)
         } else if std::ptr::eq(self.method, &RKN32) {
             self.advance_with::<S, 4>(sys, t_end, &RKN32_TAB)
+        } else if std::ptr::eq(self.method, &KN32) {
+            self.advance_with::<S, 3>(sys, t_end, &KN32_TAB)
         } else {
             let tab = self.method;
             self.advance_with::<S, 0>(sys, t_end, tab)
@@ -878,7 +941,10 @@ impl<const N: usize> AdaptiveStepper<N> {
                     h * fac
                 };
                 last_model_error = None;
-                if !tab.fsal {
+                // The next step's first stage f(t, x): evaluated here when another step of this
+                // call follows; after the call's last step at the start of the next call, where
+                // an importer's new inputs would otherwise make it be evaluated twice.
+                if !tab.fsal && !last {
                     let (t, x) = (self.t, self.x);
                     self.eval(sys, t, &x, 0)
                         .map_err(|source| IntegratorError::Model { t, source })?;
@@ -1027,8 +1093,8 @@ pub enum Integrator<const N: usize> {
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum SolverChoice {
     /// A lower-order pair to start with for rtol ≥ [`SolverChoice::AUTO_BS32_MIN_RTOL`]
-    /// (Bogacki–Shampine 3(2), or Runge–Kutta–Nyström 3(2) where the model says; a model may
-    /// then switch by cost; its docs say), else Dormand–Prince 5(4).
+    /// (Bogacki–Shampine 3(2), or Kutta–Nyström 3(2) where the model says; a model may then
+    /// switch by cost; its docs say), else Dormand–Prince 5(4).
     Auto = 0,
     /// Dormand–Prince 5(4).
     Dopri5 = 1,
@@ -1038,6 +1104,8 @@ pub enum SolverChoice {
     Rk4 = 3,
     /// The Runge–Kutta–Nyström 3(2) pair [`RKN32`] (a mechanical system only).
     Rkn32 = 4,
+    /// The Kutta–Nyström 3(2) pair [`KN32`] (a mechanical system only).
+    Kn32 = 5,
 }
 
 impl SolverChoice {
@@ -1046,7 +1114,7 @@ impl SolverChoice {
     /// when the lower-order pair was always Bogacki–Shampine's.)
     pub const AUTO_BS32_MIN_RTOL: f64 = 1e-7;
 
-    /// From the Integer parameter value; None for anything but 0, 1, 2, 3, 4.
+    /// From the Integer parameter value; None for anything but 0, 1, 2, 3, 4, 5.
     pub fn from_code(code: f64) -> Option<Self> {
         if code.fract() != 0.0 {
             return None;
@@ -1057,6 +1125,7 @@ impl SolverChoice {
             2 => Some(SolverChoice::Bs32),
             3 => Some(SolverChoice::Rk4),
             4 => Some(SolverChoice::Rkn32),
+            5 => Some(SolverChoice::Kn32),
             _ => None,
         }
     }
@@ -1068,7 +1137,7 @@ impl<const N: usize> Integrator<N> {
     pub const WORDS: usize = 2 * N + 11;
 
     /// The stepper `choice` asks for, at `(t0, x0)`: RK4 with the step `settings.max_step`;
-    /// `Auto` starts with the lower-order pair `auto_low` ([`BS32`], or [`RKN32`] for a model
+    /// `Auto` starts with the lower-order pair `auto_low` ([`BS32`], or [`KN32`] for a model
     /// whose evaluations reuse their position part) for rtol ≥
     /// [`SolverChoice::AUTO_BS32_MIN_RTOL`] and Dormand–Prince 5(4) below.
     pub fn for_choice(
@@ -1088,6 +1157,9 @@ impl<const N: usize> Integrator<N> {
             }
             SolverChoice::Rkn32 => {
                 Integrator::Adaptive(AdaptiveStepper::new(&RKN32, settings, t0, x0)?)
+            }
+            SolverChoice::Kn32 => {
+                Integrator::Adaptive(AdaptiveStepper::new(&KN32, settings, t0, x0)?)
             }
             SolverChoice::Auto => {
                 let tab = if settings.rtol >= SolverChoice::AUTO_BS32_MIN_RTOL {
@@ -1117,7 +1189,7 @@ impl<const N: usize> Integrator<N> {
     }
 
     /// Appends the complete state ([`Integrator::WORDS`] words; kind 1 Dormand–Prince 5(4),
-    /// 2 Bogacki–Shampine 3(2), 3 RK4, 4 Runge–Kutta–Nyström 3(2)).
+    /// 2 Bogacki–Shampine 3(2), 3 RK4, 4 Runge–Kutta–Nyström 3(2), 5 Kutta–Nyström 3(2)).
     pub fn save_words(&self, out: &mut Vec<f64>) {
         match self {
             Integrator::Adaptive(st) => {
@@ -1126,6 +1198,8 @@ impl<const N: usize> Integrator<N> {
                     1.0
                 } else if std::ptr::eq(st.method(), &RKN32) {
                     4.0
+                } else if std::ptr::eq(st.method(), &KN32) {
+                    5.0
                 } else {
                     2.0
                 });
@@ -1184,11 +1258,13 @@ impl<const N: usize> Integrator<N> {
             max_step: c[2],
             max_steps: c[3] as u64,
         };
-        if kind == 1.0 || kind == 2.0 || kind == 4.0 {
+        if kind == 1.0 || kind == 2.0 || kind == 4.0 || kind == 5.0 {
             let tab = if kind == 1.0 {
                 &DOPRI5
             } else if kind == 4.0 {
                 &RKN32
+            } else if kind == 5.0 {
+                &KN32
             } else {
                 &BS32
             };
@@ -1564,6 +1640,105 @@ mod tests {
         assert_eq!(st.t(), 0.0);
     }
 
+    #[test]
+    fn kn32_reaches_third_order_on_a_nonlinear_mechanical_system() {
+        let reference = mech_reference();
+        let err = |h: f64| {
+            let fixed = AdaptiveSettings {
+                rtol: 1e10,
+                atol: 1e10,
+                max_step: h,
+                max_steps: 1_000_000,
+            };
+            let (x, stats) = mech_run(&KN32, fixed, h);
+            // The first stage of each step (after the first, evaluated before the loop) is
+            // evaluated after the step before, within one call: three evaluations a step.
+            assert_eq!(stats.rhs_evals, 3 * stats.accepted, "3 stages a step");
+            (x - reference).abs()
+        };
+        // Position 0 has a small error coefficient at t = 2 (its error nearly cancels): it is in
+        // its asymptotic range only from about h = 0.01 (observed orders 2.0, 2.7, 2.9 from
+        // h = 0.04 on; the other components are at 3.0 throughout).
+        let (coarse, fine) = (err(0.01), err(0.005));
+        for i in 0..5 {
+            let p = observed_order(coarse[i], fine[i]);
+            assert!((p - 3.0).abs() < 0.3, "component {i}: observed order {p}");
+        }
+    }
+
+    #[test]
+    fn kn32_puts_its_third_stage_at_the_new_position_and_defers_the_next_first_stage() {
+        let mut sys = Mech {
+            seen: Some(Vec::new()),
+        };
+        let fixed = AdaptiveSettings {
+            rtol: 1e10,
+            atol: 1e10,
+            max_step: 0.1,
+            max_steps: 100,
+        };
+        let mut st =
+            AdaptiveStepper::new(&KN32, fixed, 0.0, SVector::<f64, 5>::from(MECH_X0)).unwrap();
+        st.h_next = 0.1;
+        st.advance_to(&mut sys, 0.3).unwrap();
+        // f(x0); stages 2 and 3 of each step; the first stage of steps 2 and 3; none after the
+        // call's last step: the next call evaluates it (with whatever inputs hold then).
+        let seen = sys.seen.take().unwrap();
+        assert_eq!(seen.len(), 1 + 2 + 3 + 3);
+        assert!(st.fsal_stage().is_none());
+        let x_after = *st.x();
+        sys.seen = Some(Vec::new());
+        st.advance_to(&mut sys, 0.4).unwrap();
+        let next = sys.seen.take().unwrap();
+        assert_eq!(
+            next[0], x_after,
+            "the next call starts by evaluating its first stage"
+        );
+        let firsts: Vec<_> = [seen[3], seen[6], next[0]].into();
+        for (step, first) in firsts.iter().enumerate() {
+            let s3 = seen[2 + 3 * step];
+            assert_eq!(
+                s3.fixed_rows::<2>(0),
+                first.fixed_rows::<2>(0),
+                "step {step}: the third stage is at the new position, bit for bit"
+            );
+            assert_ne!(
+                s3.fixed_rows::<2>(2),
+                first.fixed_rows::<2>(2),
+                "step {step}: with other velocities"
+            );
+        }
+    }
+
+    #[test]
+    fn kn32_meets_its_tolerance_and_refuses_a_first_order_system() {
+        let reference = mech_reference();
+        let mut last_evals = 0;
+        for rtol in [1e-4, 1e-6, 1e-8] {
+            let settings = AdaptiveSettings {
+                rtol,
+                atol: rtol,
+                ..Default::default()
+            };
+            let (x, stats) = mech_run(&KN32, settings, 0.0);
+            let worst = (x - reference).abs().max();
+            assert!(worst < 50.0 * rtol, "rtol {rtol}: global error {worst}");
+            assert!(
+                stats.rhs_evals > last_evals,
+                "a tighter tolerance costs more"
+            );
+            last_evals = stats.rhs_evals;
+        }
+        let mut st =
+            AdaptiveStepper::new(&KN32, AdaptiveSettings::default(), 0.0, Vector1::new(1.0))
+                .unwrap();
+        assert!(matches!(
+            st.advance_to(&mut Decay { k: 1.0 }, 1.0),
+            Err(IntegratorError::InvalidSettings { .. })
+        ));
+        assert_eq!(st.t(), 0.0);
+    }
+
     /// The classical two-stage Runge–Kutta–Nyström method of order 3 for q'' = a(q) (c_2 = 2/3,
     /// ā_21 = 2/9, b̄ = (1/4, 1/4), b = (1/4, 3/4)), not FSAL, with Euler as its embedded
     /// method: a user tableau, so it takes the general stepper and the non-FSAL Nyström path.
@@ -1766,6 +1941,10 @@ mod tests {
             ),
             Integrator::Adaptive(
                 AdaptiveStepper::new(&RKN32, settings, 0.0, SVector::<f64, 2>::new(1.0, 0.0))
+                    .unwrap(),
+            ),
+            Integrator::Adaptive(
+                AdaptiveStepper::new(&KN32, settings, 0.0, SVector::<f64, 2>::new(1.0, 0.0))
                     .unwrap(),
             ),
             Integrator::Rk4(Rk4Stepper::new(1e-3, 0.0, SVector::<f64, 2>::new(1.0, 0.0)).unwrap()),

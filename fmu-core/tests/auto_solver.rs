@@ -1,7 +1,7 @@
-//! `solver = 0` (auto) picks, while it runs, the cheaper of Runge–Kutta–Nyström 3(2) and
-//! Dormand–Prince 5(4) (fmu_core::passive_exo5::AutoPolicy): checked on the reference PI phase at
-//! two tolerances where the cheaper method differs, and a saved and restored simulation continues
-//! bit for bit.
+//! `solver = 0` (auto) picks, while it runs, the cheaper of Kutta–Nyström 3(2) and
+//! Dormand–Prince 5(4) (fmu_core::passive_exo5::AutoPolicy), by their evaluations at new
+//! coordinates: checked on the reference PI phase at two tolerances where the cheaper method
+//! differs, and a saved and restored simulation continues bit for bit.
 
 use fmu_core::passive_exo5::reference::feedforward_table;
 use fmu_core::passive_exo5::{info, vr, PassiveExo5, PassiveExo5Sim, NL};
@@ -37,33 +37,34 @@ fn run(solver: f64, atol: Option<f64>, steps: usize) -> (PassiveExo5Sim, Vec<f64
         sim.do_step(&mut values, (k + 1) as f64 * 1e-3, &derivs)
             .unwrap();
     }
-    let evals = sim.stats().rhs_evals;
+    let evals = sim.position_evaluations();
     (sim, values, evals)
 }
 
 #[test]
 fn auto_costs_about_what_the_cheaper_pair_costs() {
-    for atol in [None, Some(1e-6)] {
-        let (auto_sim, _, auto) = run(0.0, atol, 360);
-        let (_, _, dopri) = run(1.0, atol, 360);
-        let (_, _, rkn) = run(4.0, atol, 360);
-        let best = dopri.min(rkn);
+    for atol in [1e-6, 1e-11] {
+        let (auto_sim, _, auto) = run(0.0, Some(atol), 360);
+        let (_, _, dopri) = run(1.0, Some(atol), 360);
+        let (_, _, kn) = run(5.0, Some(atol), 360);
+        let best = dopri.min(kn);
+        eprintln!("atol {atol:e}: auto {auto}, Dormand-Prince {dopri}, Kutta-Nystrom {kn}");
         // Probing the other pair every 64 steps costs a few per cent at most.
         assert!(
             (auto as f64) < 1.05 * best as f64,
-            "atol {atol:?}: auto {auto}, Dormand-Prince {dopri}, Runge-Kutta-Nystrom {rkn}"
+            "atol {atol:e}: auto {auto}, Dormand-Prince {dopri}, Kutta-Nystrom {kn}"
         );
         // The pairs auto chooses between are these two (Bogacki-Shampine is not one of them).
         let summary = auto_sim.solver_summary();
         assert!(
-            summary.contains("Runge-Kutta-Nystrom 3(2) or Dormand-Prince 5(4)"),
+            summary.contains("auto (Kutta-Nystrom 3(2) or Dormand-Prince 5(4)"),
             "{summary}"
         );
         // And the two settings do pick different pairs: the test is not trivial.
-        if atol.is_none() {
-            assert!(dopri < rkn, "default atol: {dopri} vs {rkn}");
+        if atol < 1e-6 {
+            assert!(dopri < kn, "atol {atol:e}: {dopri} vs {kn}");
         } else {
-            assert!(rkn < dopri, "atol 1e-6: {rkn} vs {dopri}");
+            assert!(kn < dopri, "atol {atol:e}: {kn} vs {dopri}");
         }
     }
 }

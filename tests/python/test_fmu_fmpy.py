@@ -703,7 +703,8 @@ def test_tighter_tolerance_is_closer_to_tight_reference(fmu_path, tight_referenc
 
 
 @pytest.mark.parametrize("solver,name", [(1, "Dormand-Prince 5(4)"), (2, "Bogacki-Shampine 3(2)"),
-                                         (3, "RK4"), (4, "Runge-Kutta-Nystrom 3(2)")])
+                                         (3, "RK4"), (4, "Runge-Kutta-Nystrom 3(2)"),
+                                         (5, "Kutta-Nystrom 3(2)")])
 def test_every_solver_choice_runs_and_agrees_with_the_tight_reference(fmu_path, tight_reference,
                                                                        solver, name):
     """Each value of the `solver` parameter integrates the default experiment to within its
@@ -713,6 +714,8 @@ def test_every_solver_choice_runs_and_agrees_with_the_tight_reference(fmu_path, 
                  start_values={"solver": solver, "solver_atol": 1e-8, "solver_max_step": 1e-4})
     text = " | ".join(m.message for m in HUB.since(mark, "PassiveExo5") if m.category == "logSolver")
     assert name in text, text
+    if solver == 5:  # "Kutta-Nystrom 3(2)" is also the end of the other pair's name
+        assert "Runge-Kutta-Nystrom" not in text, text
     col, err = worst(column_errors(r, tight_reference, PHI + XI))
     assert err < 1e-6, (solver, col, err)
     assert err > 0.0, "a different method must not give the reference's bits"

@@ -19,10 +19,11 @@
 //!   presets its PI integrators with them for a bumpless start). The input start values are the
 //!   holding torques of the default posture, so the DefaultExperiment is the user standing still.
 //! - Solver settings are parameters as in PassiveExo5 (`solver` 0 auto, 1 Dormand–Prince 5(4),
-//!   2 Bogacki–Shampine 3(2), 3 RK4, 4 Runge–Kutta–Nyström 3(2); `solver_rtol`, `solver_atol`,
-//!   `solver_max_step`, `solver_max_steps`); a tolerance given to fmi2SetupExperiment replaces
-//!   `solver_rtol`. Auto is Bogacki–Shampine 3(2) for rtol ≥ 1e-7 here: an evaluation of this
-//!   model does not reuse its position part, so the Nyström pair would save nothing.
+//!   2 Bogacki–Shampine 3(2), 3 RK4, 4 Runge–Kutta–Nyström 3(2), 5 Kutta–Nyström 3(2);
+//!   `solver_rtol`, `solver_atol`, `solver_max_step`, `solver_max_steps`); a tolerance given to
+//!   fmi2SetupExperiment replaces `solver_rtol`. Auto is Bogacki–Shampine 3(2) for rtol ≥ 1e-7
+//!   here: an evaluation of this model does not reuse its position part, so the Nyström pairs
+//!   would save nothing.
 //! - Input derivatives extrapolate the inputs linearly over the next communication step only.
 
 pub mod adams;
@@ -445,7 +446,7 @@ pub fn variables() -> Vec<Variable> {
         "",
         0.0,
         Some(0.0),
-        "integrator: 0 auto, 1 Dormand-Prince 5(4), 2 Bogacki-Shampine 3(2), 3 fixed-step RK4, 4 Runge-Kutta-Nystrom 3(2)",
+        "integrator: 0 auto, 1 Dormand-Prince 5(4), 2 Bogacki-Shampine 3(2), 3 fixed-step RK4, 4 Runge-Kutta-Nystrom 3(2), 5 Kutta-Nystrom 3(2)",
     );
     param(
         &mut table,
@@ -767,7 +768,7 @@ impl Simulation for KneeExo4BarSim {
             return Err(ModelError::InvalidParameter {
                 name: "solver",
                 value: values[vr::SOLVER as usize],
-                reason: "must be 0 (auto), 1 (Dormand-Prince 5(4)), 2 (Bogacki-Shampine 3(2)), 3 (RK4) or 4 (Runge-Kutta-Nystrom 3(2))",
+                reason: "must be 0 (auto), 1 (Dormand-Prince 5(4)), 2 (Bogacki-Shampine 3(2)), 3 (RK4), 4 (Runge-Kutta-Nystrom 3(2)) or 5 (Kutta-Nystrom 3(2))",
             });
         }
         let (_, s) = Self::settings(values, None);

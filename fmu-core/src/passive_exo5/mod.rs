@@ -9,23 +9,28 @@
 //!   integrated with the motion, so `E_total(t) − E_total(0) = W_in − W_diss` holds to the
 //!   integrator's tolerance.
 //! - Solver settings are parameters: `solver` (0 auto, 1 Dormand–Prince 5(4), 2 Bogacki–Shampine
-//!   3(2), 3 fixed-step RK4 with step `solver_max_step`, 4 Runge–Kutta–Nyström 3(2)),
-//!   `solver_rtol`, `solver_atol`, `solver_max_step`, `solver_max_steps` (per communication
-//!   step). A tolerance given to fmi2SetupExperiment replaces `solver_rtol`. "auto" picks, while
-//!   it runs, whichever of the Runge–Kutta–Nyström 3(2) pair ([`RKN32`]) and Dormand–Prince 5(4)
-//!   costs fewer right-hand-side evaluations per simulated second ([`AutoPolicy`]): the 3(2)
-//!   pair when the communication step, not the tolerance, limits the internal steps (three
-//!   evaluations per step against six), the 5(4) pair when the tolerance forces the 3(2) pair
-//!   into several steps per communication step. That choice runs for rtol ≥ 1e-7, starting with
-//!   the 3(2) pair; below, auto is the 5(4) pair throughout (a tight tolerance asks for accuracy,
-//!   and at equal tolerance the 5(4) pair is the more accurate one).
-//! - Why the Nyström pair and not Bogacki–Shampine 3(2): the second and third stages of
-//!   [`RKN32`] sit at one position, and everything expensive in an evaluation (kinematics, M and
-//!   its factorization, gravity and springs) depends on the position alone, so the third stage
-//!   costs only the velocity terms and a solve ([`RhsCache`]). Same stage count, same order, and
-//!   on the reference phase at 1 ms steps it is also the more accurate of the two (4.0e-7 rad
-//!   against 5.7e-7 rad). Evaluations are still counted one each in the statistics and in the
-//!   auto policy's cost, which therefore leans towards Dormand–Prince 5(4) a little.
+//!   3(2), 3 fixed-step RK4 with step `solver_max_step`, 4 Runge–Kutta–Nyström 3(2), 5
+//!   Kutta–Nyström 3(2)), `solver_rtol`, `solver_atol`, `solver_max_step`, `solver_max_steps`
+//!   (per communication step). A tolerance given to fmi2SetupExperiment replaces `solver_rtol`.
+//!   "auto" picks, while it runs, whichever of the Kutta–Nyström 3(2) pair ([`KN32`]) and
+//!   Dormand–Prince 5(4) costs fewer right-hand-side evaluations per simulated second
+//!   ([`AutoPolicy`]): the 3(2) pair when the communication step, not the tolerance, limits the
+//!   internal steps (three evaluations per step against six or seven), the 5(4) pair when the
+//!   tolerance forces the 3(2) pair into several steps per communication step. That choice runs
+//!   for rtol ≥ 1e-7, starting with the 3(2) pair; below, auto is the 5(4) pair throughout (a
+//!   tight tolerance asks for accuracy, and at equal tolerance the 5(4) pair is the more accurate
+//!   one).
+//! - Why a Nyström pair and not Bogacki–Shampine 3(2): everything expensive in an evaluation
+//!   (kinematics, M and its factorization, gravity and springs) depends on the position alone, and
+//!   a Nyström pair can put stages at one position, where the next costs only the velocity terms
+//!   and a solve ([`RhsCache`]). The third stage of [`KN32`] sits at the new position, so the next
+//!   step's first stage (new velocities, and the importer's new inputs) is such a stage: a step
+//!   costs two position evaluations, one velocity update and three solves. [`RKN32`] (stages 2 and
+//!   3 at one position, FSAL) costs two position evaluations, a velocity update, an update for
+//!   the new inputs and four solves; Bogacki–Shampine three position evaluations. On the
+//!   reference phase at 1 ms steps [`KN32`] is also the most accurate of the three (1.2e-7 rad
+//!   against 4.0e-7 and 5.7e-7 rad). Evaluations are still counted one each in the statistics and
+//!   in the auto policy's cost, which therefore leans towards Dormand–Prince 5(4) a little.
 //! - `init_equilibrium` (off by default): when on, the link springs start in static equilibrium
 //!   for the start angles; the ξ start values are then only the first guess of the solve.
 //! - Input derivatives (fmi2SetRealInputDerivatives) extrapolate the inputs linearly over the next
@@ -44,7 +49,7 @@ pub use dynamics::{Coords, Params, PassiveExo5, Points, Terms, Workspace, NL, NQ
 
 use crate::error::{IntegratorError, ModelError};
 use crate::ode::{
-    AdaptiveSettings, AdaptiveStepper, Integrator, OdeSystem, Stats, Stepper, DOPRI5, RKN32,
+    AdaptiveSettings, AdaptiveStepper, Integrator, OdeSystem, Stats, Stepper, DOPRI5, KN32,
 };
 use crate::sim::{
     Example, Experiment, InputSignal, ModelInfo, Role, Simulation, StateLayout, TableBuilder,
@@ -319,7 +324,7 @@ pub fn variables() -> Vec<Variable> {
         "",
         0.0,
         Some(0.0),
-        "integrator: 0 auto, 1 Dormand-Prince 5(4), 2 Bogacki-Shampine 3(2), 3 fixed-step RK4, 4 Runge-Kutta-Nystrom 3(2)"
+        "integrator: 0 auto, 1 Dormand-Prince 5(4), 2 Bogacki-Shampine 3(2), 3 fixed-step RK4, 4 Runge-Kutta-Nystrom 3(2), 5 Kutta-Nystrom 3(2)"
             .into(),
     );
     table.push(
@@ -596,6 +601,8 @@ pub struct RhsCache {
     key: [u64; 2 * NQ],
     valid: bool,
     ws: Workspace,
+    /// Evaluations at new coordinates so far (the costly ones; the auto policy's cost measure).
+    position_evals: u64,
 }
 
 impl RhsCache {
@@ -613,6 +620,7 @@ impl RhsCache {
         let q_hit = self.valid && self.key[..NQ].iter().zip(q).all(|(k, v)| *k == v.to_bits());
         if !q_hit {
             self.valid = false;
+            self.position_evals += 1;
             model.evaluate_arrays(q, qd, &mut self.ws)?;
             // In two halves of 80 bytes, which the compiler copies inline rather than by a call
             // of memcpy.
@@ -746,12 +754,16 @@ impl OdeSystem<NX> for System<'_> {
     }
 }
 
-/// The run-time choice of `solver = 0` (auto) between Runge–Kutta–Nyström 3(2) and
+/// The run-time choice of `solver = 0` (auto) between Kutta–Nyström 3(2) and
 /// Dormand–Prince 5(4) for rtol ≥ 1e-7, made after every communication step from what the step
 /// cost.
 ///
-/// The cost of a method is the right-hand-side evaluations per simulated second of its last
-/// communication step. The policy switches when the other method's last known cost is more than
+/// The cost of a method is the evaluations at new coordinates (kinematics, M and its
+/// factorization: the costly part of an evaluation, [`RhsCache`]) per simulated second of its last
+/// communication step. Evaluations that reuse the coordinates (new inputs, new velocities) cost a
+/// fifth to two fifths of one and are not counted: Kutta–Nyström 3(2) makes two costly
+/// evaluations per step and one that reuses them, Dormand–Prince 5(4) six and one, and counting
+/// every evaluation alike would make Dormand–Prince look cheaper than it runs. The policy switches when the other method's last known cost is more than
 /// 10 % lower, tries the other method once two steps after a switch if its cost is still unknown,
 /// and again every [`AutoPolicy::PROBE_EVERY`] steps (the dynamics change), so a wrong choice
 /// costs at most one communication step in 64. Switching keeps the state and the FSAL stage; each
@@ -761,7 +773,8 @@ impl OdeSystem<NX> for System<'_> {
 pub struct AutoPolicy {
     /// Proposed step of the method not in use (0: unknown).
     other_h: f64,
-    /// Last measured cost, evaluations per simulated second: [RKN32, DOPRI5] (0: unknown).
+    /// Last measured cost, evaluations at new coordinates per simulated second: [KN32, DOPRI5]
+    /// (0: unknown).
     rate: [f64; 2],
     /// Communication steps since the last switch.
     since_switch: u32,
@@ -779,12 +792,13 @@ impl AutoPolicy {
         }
     }
 
-    /// After a successful communication step of length `dt` that cost `evals` evaluations.
+    /// After a successful communication step of length `dt` that cost `evals` evaluations at new
+    /// coordinates.
     fn after_step(&mut self, st: &mut AdaptiveStepper<NX>, evals: u64, dt: f64) {
         if !(dt > 0.0) {
             return;
         }
-        let cur = if std::ptr::eq(st.method(), &RKN32) {
+        let cur = if std::ptr::eq(st.method(), &KN32) {
             0
         } else {
             1
@@ -795,7 +809,7 @@ impl AutoPolicy {
         let cheaper = self.rate[other] > 0.0 && self.rate[other] < 0.9 * self.rate[cur];
         let untried = self.rate[other] == 0.0 && self.since_switch >= 2;
         if cheaper || untried || self.since_switch >= Self::PROBE_EVERY {
-            let tab = if other == 0 { &RKN32 } else { &DOPRI5 };
+            let tab = if other == 0 { &KN32 } else { &DOPRI5 };
             self.other_h = st.switch_method(tab, self.other_h);
             self.since_switch = 0;
         }
@@ -831,6 +845,14 @@ pub struct PassiveExo5Sim {
     cache: RhsCache,
     /// The method choice of `solver = 0` (auto); None for the other solvers.
     auto: Option<AutoPolicy>,
+}
+
+impl PassiveExo5Sim {
+    /// Right-hand-side evaluations at new coordinates so far (those that compute the kinematics
+    /// and factor M; the others reuse them), over the life of the instance.
+    pub fn position_evaluations(&self) -> u64 {
+        self.cache.position_evals
+    }
 }
 
 impl Default for PassiveExo5Sim {
@@ -973,7 +995,7 @@ impl Simulation for PassiveExo5Sim {
             return Err(ModelError::InvalidParameter {
                 name: "solver",
                 value: code,
-                reason: "must be 0 (auto), 1 (Dormand-Prince 5(4)), 2 (Bogacki-Shampine 3(2)), 3 (RK4) or 4 (Runge-Kutta-Nystrom 3(2))",
+                reason: "must be 0 (auto), 1 (Dormand-Prince 5(4)), 2 (Bogacki-Shampine 3(2)), 3 (RK4), 4 (Runge-Kutta-Nystrom 3(2)) or 5 (Kutta-Nystrom 3(2))",
             });
         }
         let (_, s) = self.settings(values, None);
@@ -1053,7 +1075,7 @@ impl Simulation for PassiveExo5Sim {
             reason: "invalid",
         };
         self.integrator =
-            Some(Integrator::for_choice(choice, &RKN32, settings, t0, x).map_err(bad)?);
+            Some(Integrator::for_choice(choice, &KN32, settings, t0, x).map_err(bad)?);
         // Below rtol 1e-7 auto stays with Dormand-Prince 5(4): a tight tolerance asks for accuracy,
         // and at equal tolerance the 5(4) pair is the more accurate one.
         self.auto = (choice == SolverChoice::Auto
@@ -1070,14 +1092,14 @@ impl Simulation for PassiveExo5Sim {
         input_derivatives: &[f64],
     ) -> Result<(), IntegratorError> {
         let t0 = self.time();
-        let inputs = inputs_from_values(values, input_derivatives, t0);
         // The cached FSAL stage is f(t0, x) with the old inputs: still valid only if the input
-        // function over the new step is the same one.
+        // function over the new step is the same one. The new inputs are the FSAL stage's from
+        // here on (whatever the step's outcome); the system reads them there rather than from a
+        // copy of its own.
+        let inputs = inputs_from_values(values, input_derivatives, t0);
         let same_inputs = self
             .fsal_inputs
             .is_some_and(|old| old.continues_as(&inputs));
-        // The new inputs are the FSAL stage's from here on (whatever the step's outcome); the
-        // system reads them there rather than from a copy of its own.
         let inputs = &*self.fsal_inputs.insert(inputs);
         let mut sys = System::new(&self.model, inputs, &mut self.cache);
         let integ = self
@@ -1091,11 +1113,11 @@ impl Simulation for PassiveExo5Sim {
                 if !same_inputs {
                     st.invalidate_rhs_cache();
                 }
-                let evals = st.stats().rhs_evals;
+                let evals = sys.cache.position_evals;
                 let r = advance(st, &mut sys, t_end);
                 write_state(values, st.x());
                 if let (Ok(()), Some(policy)) = (&r, self.auto.as_mut()) {
-                    let evals = st.stats().rhs_evals - evals;
+                    let evals = sys.cache.position_evals - evals;
                     policy.after_step(st, evals, t_end - t0);
                 }
                 r
@@ -1212,7 +1234,7 @@ impl Simulation for PassiveExo5Sim {
             Some(Integrator::Adaptive(st)) => {
                 let s = st.settings();
                 let method = if self.auto.is_some() {
-                    format!("auto (Runge-Kutta-Nystrom 3(2) or Dormand-Prince 5(4), whichever needs fewer evaluations; starting with {})", st.method().name)
+                    format!("auto (Kutta-Nystrom 3(2) or Dormand-Prince 5(4), whichever needs fewer evaluations; starting with {})", st.method().name)
                 } else {
                     st.method().name.to_string()
                 };

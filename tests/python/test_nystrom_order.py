@@ -1,6 +1,8 @@
-"""The order conditions of the Runge-Kutta-Nystrom 3(2) pair RKN32, checked symbolically with sympy
-on the coefficients as they are written in fmu-core/src/ode.rs (parsed from the source, so that the
-shipped tableau is what is checked, independently of the Rust tests that measure the order).
+"""The order conditions of the two Runge-Kutta-Nystrom pairs, RKN32 (4 stages, FSAL, stages 2 and 3
+at one position) and KN32 (Kutta's third-order method in Nystrom form, 3 stages, its third stage at the
+new position), checked symbolically with sympy on the coefficients as they are written in
+fmu-core/src/ode.rs (parsed from the source, so that the shipped tableaux are what is checked,
+independently of the Rust tests that measure the order).
 
 The test system is a general autonomous mechanical system q'' = f(q, v), v = q', with a first-order
 integral w' = g(q, v) beside it (like the models' W_in and W_diss). f and g are generic polynomials of
@@ -8,7 +10,7 @@ degree 3 in (q, v) with symbolic coefficients: every derivative up to third orde
 expansion of a step to h^3 can involve is then an independent symbol, so agreement of the Taylor
 coefficients is agreement for every smooth f and g.
 
-Run from the repository root:  python -m pytest tests/python/test_rkn32_order.py
+Run from the repository root:  python -m pytest tests/python/test_nystrom_order.py
 """
 
 from __future__ import annotations
@@ -30,7 +32,7 @@ def _rows(block: str, field: str) -> list[list[sp.Rational]]:
     """The rows of `field: [...]` in `block` as exact rationals ("2.0 / 3.0" -> 2/3; "[0.0; 7]" ->
     seven zeros)."""
     m = re.search(rf"\b{field}: \[", block)
-    assert m, f"no field {field} in the RKN32 tableau"
+    assert m, f"no field {field} in the tableau"
     i, depth = m.end() - 1, 0
     for j in range(i, len(block)):
         depth += {"[": 1, "]": -1}.get(block[j], 0)
@@ -46,12 +48,20 @@ def _rows(block: str, field: str) -> list[list[sp.Rational]]:
     return [[num(x) for x in r.split(",") if x.strip()] for r in rows]
 
 
-@pytest.fixture(scope="module")
-def tableau():
+# name of the constant in ode.rs -> (stages, FSAL)
+PAIRS = {"RKN32": (4, True), "KN32": (3, False)}
+
+
+@pytest.fixture(scope="module", params=sorted(PAIRS))
+def tableau(request):
+    name = request.param
     src = ODE_RS.read_text()
-    start = src.index("const RKN32_TAB: Tableau = Tableau {")
+    start = src.index(f"const {name}_TAB: Tableau = Tableau {{")
     block = src[start:src.index("\n};", start)]
+    stages, fsal = PAIRS[name]
     t = {
+        "name": name,
+        "n": stages,
         "a": _rows(block, "a"),
         "b": _rows(block, "b")[0],
         "e": _rows(block, "e")[0],
@@ -59,7 +69,7 @@ def tableau():
         "abar": _rows(block, "abar"),
         "bbar": _rows(block, "bbar")[0],
     }
-    assert "fsal: true" in block and "stages: 4" in block
+    assert f"fsal: {'true' if fsal else 'false'}" in block and f"stages: {stages}" in block
     return t
 
 
@@ -137,7 +147,7 @@ def step(tableau):
     """One step of the pair from (q0, v0, w0) as increments dq, dv, dw, the stage accelerations,
     the embedded velocity increment and the positions' error estimate, to h^ORDER."""
     a, c, abar = tableau["a"], tableau["c"], tableau["abar"]
-    n = 4
+    n = tableau["n"]
     acc, pw, vel = [], [], []
     for i in range(n):
         dqi = V0H * c[i] + sum((acc[j] * abar[i][j] for j in range(i)), S([])).shift(2)
@@ -166,16 +176,38 @@ def exact():
     return _exact()
 
 
-def test_the_fsal_stage_is_the_new_state(tableau):
+def test_rkn32_fsal_stage_is_the_new_state(tableau):
+    if tableau["name"] != "RKN32":
+        pytest.skip("RKN32's structure")
     # Stage 4 sits at (q1, v1): the next step's first stage is this step's last.
     assert tableau["c"][3] == 1
     assert tableau["abar"][3][:3] == tableau["bbar"][:3] and tableau["a"][3][:3] == tableau["b"][:3]
     assert tableau["b"][3] == 0 and tableau["bbar"][3] == 0
 
 
-def test_stages_two_and_three_share_their_position(tableau):
+def test_rkn32_stages_two_and_three_share_their_position(tableau):
+    if tableau["name"] != "RKN32":
+        pytest.skip("RKN32's structure")
     assert tableau["c"][1] == tableau["c"][2]
     assert tableau["abar"][1][:2] == tableau["abar"][2][:2] and tableau["abar"][2][1] == 0
+
+
+def test_kn32_third_stage_is_at_the_new_position(tableau):
+    if tableau["name"] != "KN32":
+        pytest.skip("KN32's structure")
+    # Stage 3 sits at q1 (with other velocities), so the next step's first stage reuses its
+    # position part; the new position does not use stage 3 (it is computed before it).
+    assert tableau["c"][2] == 1
+    assert tableau["abar"][2][:2] == tableau["bbar"][:2] and tableau["bbar"][2] == 0
+    assert tableau["a"][2][:2] != tableau["b"][:2]
+
+
+def test_the_estimate_has_bogacki_shampines_leading_coefficient(tableau):
+    # For a quadrature v' = f(t) the estimate is h^3 f''/2 sum_j e_j c_j^2 + O(h^4); both pairs
+    # take Bogacki-Shampine 3(2)'s magnitude, 1/48.
+    e, c = tableau["e"], tableau["c"]
+    assert sum(e) == 0 and sum(ej * cj for ej, cj in zip(e, c)) == 0
+    assert abs(sum(ej * cj ** 2 for ej, cj in zip(e, c)) / 2) == sp.Rational(1, 48)
 
 
 def test_the_step_is_third_order_in_positions_velocities_and_integrals(step, exact):
