@@ -400,6 +400,8 @@ impl AdaptiveSettings {
 const SAFETY: f64 = 0.9;
 const FAC_MIN: f64 = 0.2;
 const FAC_MAX: f64 = 5.0;
+/// A step lands on the end of the interval when the proposal reaches within this factor of it.
+const STRETCH: f64 = 1.1;
 
 /// An adaptive embedded Runge–Kutta stepper.
 ///
@@ -839,9 +841,11 @@ impl<const N: usize> AdaptiveStepper<N> {
             let remaining = t_end - self.t;
             let mut h = self.h_next.min(self.settings.max_step);
             let unclipped = h;
-            // Land exactly: take the rest when it is within a hair of the proposal, so that no
-            // sliver step of 1e-16 s is left at the end.
-            let last = h >= remaining * (1.0 - 1e-12);
+            // Land exactly: take the rest when the proposal reaches within 10 % of it (as
+            // MATLAB's ode45 does; the step-size factor's safety margin of 0.9 covers the
+            // stretch), so that neither a sliver step nor a second step for the last tenth of
+            // the interval is left. Never beyond the largest step.
+            let last = h * STRETCH >= remaining && remaining <= self.settings.max_step;
             if last {
                 h = remaining;
             }
@@ -934,9 +938,9 @@ impl<const N: usize> AdaptiveStepper<N> {
                     (SAFETY * step_factor(err, tab.embedded_order, expo)).clamp(FAC_MIN, FAC_MAX)
                 };
                 // A final step shortened to land on t_end says little about the step the
-                // solution allows: keep the longer proposal.
+                // solution allows: keep the proposal it was shortened from, when that is longer.
                 self.h_next = if last {
-                    (h * fac).max(unclipped.min(h * FAC_MAX))
+                    (h * fac).max(unclipped)
                 } else {
                     h * fac
                 };
@@ -1737,6 +1741,42 @@ mod tests {
             Err(IntegratorError::InvalidSettings { .. })
         ));
         assert_eq!(st.t(), 0.0);
+    }
+
+    #[test]
+    fn a_proposal_within_a_tenth_of_the_rest_lands_in_one_step_but_never_beyond_max_step() {
+        let loose = AdaptiveSettings {
+            rtol: 1e-3,
+            atol: 1e-3,
+            ..Default::default()
+        };
+        for (max_step, steps) in [(f64::INFINITY, 1), (0.095, 2)] {
+            let settings = AdaptiveSettings { max_step, ..loose };
+            let mut st = AdaptiveStepper::new(&BS32, settings, 0.0, Vector1::new(1.0)).unwrap();
+            st.h_next = 0.095;
+            st.advance_to(&mut Decay { k: 1.0 }, 0.1).unwrap();
+            assert_eq!(st.t(), 0.1);
+            assert_eq!(st.stats().accepted, steps, "max_step {max_step}");
+        }
+        // A proposal short of the rest by more than a tenth takes two steps.
+        let mut st = AdaptiveStepper::new(&BS32, loose, 0.0, Vector1::new(1.0)).unwrap();
+        st.h_next = 0.09;
+        st.advance_to(&mut Decay { k: 1.0 }, 0.1).unwrap();
+        assert_eq!(st.stats().accepted, 2);
+    }
+
+    #[test]
+    fn a_step_shortened_to_land_keeps_the_proposal_it_was_shortened_from() {
+        let loose = AdaptiveSettings {
+            rtol: 1e-3,
+            atol: 1e-3,
+            ..Default::default()
+        };
+        let mut st = AdaptiveStepper::new(&BS32, loose, 0.0, Vector1::new(1.0)).unwrap();
+        st.h_next = 0.3;
+        // A sliver of 0.01 s: its own error says "grow by 5" (0.05 s); the 0.3 s proposal stands.
+        st.advance_to(&mut Decay { k: 1.0 }, 0.01).unwrap();
+        assert_eq!(st.h_next(), 0.3);
     }
 
     /// The classical two-stage Runge–Kutta–Nyström method of order 3 for q'' = a(q) (c_2 = 2/3,
