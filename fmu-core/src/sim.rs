@@ -299,6 +299,31 @@ impl<const N: usize> InputSignal<N> {
         }
     }
 
+    /// Replaces `self` with what [`InputSignal::from_values`] reads, in place, and returns whether
+    /// the old signal [`continues_as`](InputSignal::continues_as) the new one (without building
+    /// the new one beside it and copying it over).
+    pub fn refresh_from_values(
+        &mut self,
+        values: &[f64],
+        derivs: &[f64],
+        vrs: [usize; N],
+        t0: f64,
+    ) -> bool {
+        let first = vrs[0];
+        if vrs.iter().enumerate().all(|(i, k)| *k == first + i) && first + N <= derivs.len() {
+            let (u, d) = (&values[first..first + N], &derivs[first..first + N]);
+            let continues = self.is_constant() && d.iter().all(|x| *x == 0.0) && self.u0 == *u;
+            self.u0.copy_from_slice(u);
+            self.du.copy_from_slice(d);
+            self.t0 = t0;
+            return continues;
+        }
+        let next = Self::from_values(values, derivs, vrs, t0);
+        let continues = self.continues_as(&next);
+        *self = next;
+        continues
+    }
+
     /// u(t).
     #[inline]
     pub fn at(&self, t: f64) -> [f64; N] {
@@ -396,5 +421,37 @@ mod tests {
             InputSignal::<2>::restore(&w[InputSignal::<2>::WORDS..]),
             None
         );
+    }
+
+    #[test]
+    fn refreshing_in_place_reads_what_from_values_reads_and_tells_continues_as() {
+        let values = [9.0, 1.0, 2.0, 3.0];
+        let zero = [0.0; 4];
+        let ramp = [0.0, 0.0, 10.0, 0.0];
+        // (old signal, values, derivatives, references): consecutive and scattered references,
+        // held and ramped inputs, equal and other values.
+        let held = InputSignal::<2>::from_values(&values, &zero, [1, 2], 0.0);
+        let other = InputSignal::<2>::from_values(&values, &zero, [2, 3], 0.0);
+        let ramped = InputSignal::<2>::from_values(&values, &ramp, [1, 2], 0.0);
+        for old in [held, other, ramped] {
+            for derivs in [&zero[..], &ramp[..], &ramp[..1]] {
+                for vrs in [[1, 2], [2, 3], [3, 1]] {
+                    let next = InputSignal::<2>::from_values(&values, derivs, vrs, 0.25);
+                    let mut refreshed = old;
+                    let continues = refreshed.refresh_from_values(&values, derivs, vrs, 0.25);
+                    assert_eq!(refreshed, next, "{old:?} {derivs:?} {vrs:?}");
+                    assert_eq!(
+                        continues,
+                        old.continues_as(&next),
+                        "{old:?} {derivs:?} {vrs:?}"
+                    );
+                }
+            }
+        }
+        // Both answers occur above: a held signal continues as itself, a ramp never does.
+        let mut again = held;
+        assert!(again.refresh_from_values(&values, &zero, [1, 2], 0.5));
+        let mut again = ramped;
+        assert!(!again.refresh_from_values(&values, &ramp, [1, 2], 0.5));
     }
 }

@@ -894,6 +894,31 @@ impl PassiveExo5 {
     }
 }
 
+/// `*dst = *src`, written as 16-byte stores of the pairs (0, 1), (2, 3), …: a later load of
+/// such a pair, or of two consecutive pairs, is then forwarded from the store buffer. (Written
+/// entry by entry, a wide load of entries the solve has just produced waits until the stores
+/// reach the cache.)
+#[inline(always)]
+pub(crate) fn store_pairs<const N: usize>(dst: &mut [f64; N], src: &[f64; N]) {
+    #[cfg(target_arch = "x86_64")]
+    {
+        use std::arch::x86_64::{_mm_set_pd, _mm_storeu_pd};
+        let mut i = 0;
+        while i + 1 < N {
+            // SAFETY: SSE2 is part of x86-64; i + 1 < N keeps both lanes inside `dst`.
+            unsafe { _mm_storeu_pd(dst.as_mut_ptr().add(i), _mm_set_pd(src[i + 1], src[i])) };
+            i += 2;
+        }
+        if i < N {
+            dst[i] = src[i];
+        }
+    }
+    #[cfg(not(target_arch = "x86_64"))]
+    {
+        *dst = *src;
+    }
+}
+
 /// Whether every entry of `v` is finite (its exponent bits are not all ones), by integer masks
 /// and compares that vectorize without a branch per entry: a few cycles after the last entry is
 /// known, where a sum of x·0 would wait on a chain of additions.
@@ -1181,7 +1206,7 @@ impl Workspace {
             out[i] = b[2 * i];
             out[NL + i] = b[2 * i + 1];
         }
-        *qdd = out;
+        store_pairs(qdd, &out);
     }
 
     /// Kinetic energy ½ q̇ᵀ M q̇ = ½ (L q̇)ᵀ D (L q̇) (J) of the state last evaluated.
@@ -1468,6 +1493,18 @@ pub(crate) mod simd {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn store_pairs_copies_every_entry_of_even_and_odd_lengths() {
+        let src: [f64; 7] = std::array::from_fn(|i| i as f64 + 0.5);
+        let mut dst = [f64::NAN; 7];
+        store_pairs(&mut dst, &src);
+        assert_eq!(dst, src);
+        let mut even = [0.0; 10];
+        let src10: [f64; 10] = std::array::from_fn(|i| -(i as f64));
+        store_pairs(&mut even, &src10);
+        assert_eq!(even, src10);
+    }
 
     fn upright() -> Coords {
         let p = Params::default();

@@ -681,8 +681,8 @@ impl PassiveExo5 {
             .accelerations_into(self, qd, tau, f, dqd)?;
         let (p_in, p_diss) = self.powers(qd, tau, f);
         *dq = *qd;
-        rest[0] = p_in;
-        rest[1] = p_diss;
+        let (pw, _) = rest.split_first_chunk_mut::<2>().expect("NX = 2 NQ + 2");
+        dynamics::store_pairs(pw, &[p_in, p_diss]);
         Ok(())
     }
 }
@@ -907,13 +907,19 @@ fn write_state(values: &mut [f64], x: &State) {
 }
 
 fn inputs_from_values(values: &[f64], derivs: &[f64], t0: f64) -> Inputs {
-    Inputs::from_values(
-        values,
-        derivs,
-        std::array::from_fn(|i| vr::TAU as usize + i),
-        t0,
-    )
+    Inputs::from_values(values, derivs, INPUT_VRS, t0)
 }
+
+/// The value references of the inputs, τ then F (consecutive).
+const INPUT_VRS: [usize; 2 * NL] = {
+    let mut v = [0; 2 * NL];
+    let mut i = 0;
+    while i < 2 * NL {
+        v[i] = vr::TAU as usize + i;
+        i += 1;
+    }
+    v
+};
 
 /// Words in a saved state: the integrator's ([`Integrator::WORDS`]), the inputs of its FSAL stage
 /// ([`InputSignal::WORDS`]) and the auto policy (a flag and 4).
@@ -1094,13 +1100,18 @@ impl Simulation for PassiveExo5Sim {
         let t0 = self.time();
         // The cached FSAL stage is f(t0, x) with the old inputs: still valid only if the input
         // function over the new step is the same one. The new inputs are the FSAL stage's from
-        // here on (whatever the step's outcome); the system reads them there rather than from a
-        // copy of its own.
-        let inputs = inputs_from_values(values, input_derivatives, t0);
-        let same_inputs = self
-            .fsal_inputs
-            .is_some_and(|old| old.continues_as(&inputs));
-        let inputs = &*self.fsal_inputs.insert(inputs);
+        // here on (whatever the step's outcome), read into its inputs in place; the system reads
+        // them there rather than from a copy of its own.
+        let (same_inputs, inputs): (bool, &Inputs) = match &mut self.fsal_inputs {
+            Some(old) => (
+                old.refresh_from_values(values, input_derivatives, INPUT_VRS, t0),
+                old,
+            ),
+            slot @ None => (
+                false,
+                slot.insert(inputs_from_values(values, input_derivatives, t0)),
+            ),
+        };
         let mut sys = System::new(&self.model, inputs, &mut self.cache);
         let integ = self
             .integrator
