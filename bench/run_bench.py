@@ -173,6 +173,7 @@ def ladder_ours():
     out = []
     for r in (1e-3, 1e-4, 1e-5, 1e-6, 1e-7, 1e-8):
         out.append(("auto, default atol 1e-8", 0, r, None, None, f"rtol {r:g}"))
+    out.append(("auto, atol = rtol", 0, 1e-6, 1e-6, None, "tol 1e-06"))
     for r in (1e-3, 1e-4, 1e-5, 1e-6, 1e-7, 1e-8):
         out.append(("Kutta-Nystrom 3(2), atol = rtol", 5, r, r, None, f"tol {r:g}"))
     for r in (1e-3, 1e-4, 1e-5, 1e-6, 1e-7, 1e-8):
@@ -628,6 +629,13 @@ def write_markdown(res) -> None:
                  f"{fmt_t(r6['phase_s'])}, {T_PHASE / r6['phase_s']:.0f}× real time, error {r6['err']:.1e} rad, "
                  f"{r6['rhs_evals']} evaluations in {r6['steps']} steps "
                  f"(target of issue 7: ≥ 1000× at rtol 1e-6).")
+    a6 = next((r for r in rows if r["peer"] == "our FMU, Rust master" and r["solver"] == 0
+               and r["rtol"] == 1e-6 and r["atol"] == 1e-6), None)
+    if a6:
+        L.append(f"- Auto (`solver = 0`) at the same setting: {fmt_t(a6['phase_s'])}, "
+                 f"{T_PHASE / a6['phase_s']:.0f}× real time, error {a6['err']:.1e} rad, {a6['rhs_evals']} "
+                 f"evaluations: Kutta–Nyström 3(2), and a step of Dormand–Prince 5(4) every 64 to check "
+                 f"that it is still the dearer one.")
     if n6:
         L.append(f"- Runge–Kutta–Nyström 3(2) at the same tolerance: {fmt_t(n6['phase_s'])}, "
                  f"{T_PHASE / n6['phase_s']:.0f}× real time, error {n6['err']:.1e} rad, {n6['rhs_evals']} "

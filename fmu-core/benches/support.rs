@@ -109,7 +109,7 @@ pub fn open_loop(ff: &[Row], rtol: f64, values0: &[f64], derivs: &[f64]) -> u64 
     sim.stats().rhs_evals
 }
 
-pub const PHASE_SETTINGS: [Setting; 4] = [
+pub const PHASE_SETTINGS: [Setting; 6] = [
     // The FMU's defaults.
     Setting {
         name: "auto_rtol1e-6",
@@ -130,6 +130,18 @@ pub const PHASE_SETTINGS: [Setting; 4] = [
         solver: 1.0,
         rtol: 1e-6,
         atol: 0.0,
+    },
+    Setting {
+        name: "kn32_rtol1e-6_atol1e-6",
+        solver: 5.0,
+        rtol: 1e-6,
+        atol: 1e-6,
+    },
+    Setting {
+        name: "rkn32_rtol1e-6_atol1e-6",
+        solver: 4.0,
+        rtol: 1e-6,
+        atol: 1e-6,
     },
     Setting {
         name: "bs32_rtol1e-6_atol1e-6",
