@@ -1555,10 +1555,11 @@ mod tests {
         mech_run(&DOPRI5, tight, 0.0).0
     }
 
-    #[test]
-    fn rkn32_reaches_third_order_on_a_nonlinear_mechanical_system() {
+    /// The observed order of each component of a Nyström pair at fixed steps `h` and `h/2` on the
+    /// mechanical test system (a huge tolerance accepts every step, max_step fixes it), with
+    /// `evals(accepted)` the evaluations the pair must have made for that many steps.
+    fn nystrom_orders(tab: &'static Tableau, h: f64, evals: fn(u64) -> u64) -> [f64; 5] {
         let reference = mech_reference();
-        // Fixed steps: a huge tolerance accepts every step, max_step fixes it.
         let err = |h: f64| {
             let fixed = AdaptiveSettings {
                 rtol: 1e10,
@@ -1566,24 +1567,28 @@ mod tests {
                 max_step: h,
                 max_steps: 1_000_000,
             };
-            let (x, stats) = mech_run(&RKN32, fixed, h);
-            assert_eq!(
-                stats.rhs_evals,
-                1 + 3 * stats.accepted,
-                "FSAL: 3 new stages a step"
-            );
+            let (x, stats) = mech_run(tab, fixed, h);
+            assert_eq!(stats.rhs_evals, evals(stats.accepted), "{}", tab.name);
             (x - reference).abs()
         };
-        let (coarse, fine) = (err(0.04), err(0.02));
-        // Positions, velocities and the first-order state each converge at third order.
-        for i in 0..5 {
-            let p = observed_order(coarse[i], fine[i]);
-            assert!((p - 3.0).abs() < 0.3, "component {i}: observed order {p}");
+        let (coarse, fine) = (err(h), err(h / 2.0));
+        std::array::from_fn(|i| observed_order(coarse[i], fine[i]))
+    }
+
+    /// Every component of `nystrom_orders` within 0.3 of 3.
+    fn assert_third_order(tab: &'static Tableau, h: f64, evals: fn(u64) -> u64) {
+        for (i, p) in nystrom_orders(tab, h, evals).iter().enumerate() {
+            assert!(
+                (p - 3.0).abs() < 0.3,
+                "{} component {i}: observed order {p}",
+                tab.name
+            );
         }
     }
 
-    #[test]
-    fn rkn32_evaluates_stages_two_and_three_at_one_position() {
+    /// A stepper of `tab` on the mechanical test system, after three fixed steps of 0.1 s in
+    /// one call, and every stage state it evaluated.
+    fn three_recorded_steps(tab: &'static Tableau) -> (AdaptiveStepper<5>, Mech) {
         let mut sys = Mech {
             seen: Some(Vec::new()),
         };
@@ -1594,9 +1599,22 @@ mod tests {
             max_steps: 100,
         };
         let mut st =
-            AdaptiveStepper::new(&RKN32, fixed, 0.0, SVector::<f64, 5>::from(MECH_X0)).unwrap();
+            AdaptiveStepper::new(tab, fixed, 0.0, SVector::<f64, 5>::from(MECH_X0)).unwrap();
         st.h_next = 0.1;
         st.advance_to(&mut sys, 0.3).unwrap();
+        (st, sys)
+    }
+
+    #[test]
+    fn rkn32_reaches_third_order_on_a_nonlinear_mechanical_system() {
+        // FSAL: 3 new stages a step. Positions, velocities and the first-order state each
+        // converge at third order.
+        assert_third_order(&RKN32, 0.04, |steps| 1 + 3 * steps);
+    }
+
+    #[test]
+    fn rkn32_evaluates_stages_two_and_three_at_one_position() {
+        let (_, sys) = three_recorded_steps(&RKN32);
         let seen = sys.seen.unwrap();
         // f(x0), then three stages per step.
         assert_eq!(seen.len(), 1 + 3 * 3);
@@ -1615,8 +1633,9 @@ mod tests {
         }
     }
 
-    #[test]
-    fn rkn32_meets_its_tolerance_and_refuses_a_first_order_system() {
+    /// A Nyström pair meets its tolerance at 1e-4, 1e-6 and 1e-8 on the mechanical test system,
+    /// costs more at a tighter one, and refuses a system without positions.
+    fn assert_meets_its_tolerance_and_refuses_a_first_order_system(tab: &'static Tableau) {
         let reference = mech_reference();
         let mut last_evals = 0;
         for rtol in [1e-4, 1e-6, 1e-8] {
@@ -1625,9 +1644,13 @@ mod tests {
                 atol: rtol,
                 ..Default::default()
             };
-            let (x, stats) = mech_run(&RKN32, settings, 0.0);
+            let (x, stats) = mech_run(tab, settings, 0.0);
             let worst = (x - reference).abs().max();
-            assert!(worst < 50.0 * rtol, "rtol {rtol}: global error {worst}");
+            assert!(
+                worst < 50.0 * rtol,
+                "{} rtol {rtol}: global error {worst}",
+                tab.name
+            );
             assert!(
                 stats.rhs_evals > last_evals,
                 "a tighter tolerance costs more"
@@ -1635,8 +1658,7 @@ mod tests {
             last_evals = stats.rhs_evals;
         }
         let mut st =
-            AdaptiveStepper::new(&RKN32, AdaptiveSettings::default(), 0.0, Vector1::new(1.0))
-                .unwrap();
+            AdaptiveStepper::new(tab, AdaptiveSettings::default(), 0.0, Vector1::new(1.0)).unwrap();
         assert!(matches!(
             st.advance_to(&mut Decay { k: 1.0 }, 1.0),
             Err(IntegratorError::InvalidSettings { .. })
@@ -1645,46 +1667,23 @@ mod tests {
     }
 
     #[test]
+    fn rkn32_meets_its_tolerance_and_refuses_a_first_order_system() {
+        assert_meets_its_tolerance_and_refuses_a_first_order_system(&RKN32);
+    }
+
+    #[test]
     fn kn32_reaches_third_order_on_a_nonlinear_mechanical_system() {
-        let reference = mech_reference();
-        let err = |h: f64| {
-            let fixed = AdaptiveSettings {
-                rtol: 1e10,
-                atol: 1e10,
-                max_step: h,
-                max_steps: 1_000_000,
-            };
-            let (x, stats) = mech_run(&KN32, fixed, h);
-            // The first stage of each step (after the first, evaluated before the loop) is
-            // evaluated after the step before, within one call: three evaluations a step.
-            assert_eq!(stats.rhs_evals, 3 * stats.accepted, "3 stages a step");
-            (x - reference).abs()
-        };
-        // Position 0 has a small error coefficient at t = 2 (its error nearly cancels): it is in
-        // its asymptotic range only from about h = 0.01 (observed orders 2.0, 2.7, 2.9 from
-        // h = 0.04 on; the other components are at 3.0 throughout).
-        let (coarse, fine) = (err(0.01), err(0.005));
-        for i in 0..5 {
-            let p = observed_order(coarse[i], fine[i]);
-            assert!((p - 3.0).abs() < 0.3, "component {i}: observed order {p}");
-        }
+        // The first stage of each step (after the first, evaluated before the loop) is
+        // evaluated after the step before, within one call: three evaluations a step. Position 0
+        // has a small error coefficient at t = 2 (its error nearly cancels): it is in its
+        // asymptotic range only from about h = 0.01 (observed orders 2.0, 2.7, 2.9 from h = 0.04
+        // on; the other components are at 3.0 throughout).
+        assert_third_order(&KN32, 0.01, |steps| 3 * steps);
     }
 
     #[test]
     fn kn32_puts_its_third_stage_at_the_new_position_and_defers_the_next_first_stage() {
-        let mut sys = Mech {
-            seen: Some(Vec::new()),
-        };
-        let fixed = AdaptiveSettings {
-            rtol: 1e10,
-            atol: 1e10,
-            max_step: 0.1,
-            max_steps: 100,
-        };
-        let mut st =
-            AdaptiveStepper::new(&KN32, fixed, 0.0, SVector::<f64, 5>::from(MECH_X0)).unwrap();
-        st.h_next = 0.1;
-        st.advance_to(&mut sys, 0.3).unwrap();
+        let (mut st, mut sys) = three_recorded_steps(&KN32);
         // f(x0); stages 2 and 3 of each step; the first stage of steps 2 and 3; none after the
         // call's last step: the next call evaluates it (with whatever inputs hold then).
         let seen = sys.seen.take().unwrap();
@@ -1716,31 +1715,7 @@ mod tests {
 
     #[test]
     fn kn32_meets_its_tolerance_and_refuses_a_first_order_system() {
-        let reference = mech_reference();
-        let mut last_evals = 0;
-        for rtol in [1e-4, 1e-6, 1e-8] {
-            let settings = AdaptiveSettings {
-                rtol,
-                atol: rtol,
-                ..Default::default()
-            };
-            let (x, stats) = mech_run(&KN32, settings, 0.0);
-            let worst = (x - reference).abs().max();
-            assert!(worst < 50.0 * rtol, "rtol {rtol}: global error {worst}");
-            assert!(
-                stats.rhs_evals > last_evals,
-                "a tighter tolerance costs more"
-            );
-            last_evals = stats.rhs_evals;
-        }
-        let mut st =
-            AdaptiveStepper::new(&KN32, AdaptiveSettings::default(), 0.0, Vector1::new(1.0))
-                .unwrap();
-        assert!(matches!(
-            st.advance_to(&mut Decay { k: 1.0 }, 1.0),
-            Err(IntegratorError::InvalidSettings { .. })
-        ));
-        assert_eq!(st.t(), 0.0);
+        assert_meets_its_tolerance_and_refuses_a_first_order_system(&KN32);
     }
 
     #[test]
