@@ -13,10 +13,10 @@
 //!   Kutta–Nyström 3(2)), `solver_rtol`, `solver_atol`, `solver_max_step`, `solver_max_steps`
 //!   (per communication step). A tolerance given to fmi2SetupExperiment replaces `solver_rtol`.
 //!   "auto" picks, while it runs, whichever of the Kutta–Nyström 3(2) pair ([`KN32`]) and
-//!   Dormand–Prince 5(4) costs fewer right-hand-side evaluations per simulated second
-//!   ([`AutoPolicy`]): the 3(2) pair when the communication step, not the tolerance, limits the
-//!   internal steps (three evaluations per step against six or seven), the 5(4) pair when the
-//!   tolerance forces the 3(2) pair into several steps per communication step. That choice runs
+//!   Dormand–Prince 5(4) costs fewer evaluations at new coordinates (the costly ones) per
+//!   simulated second ([`AutoPolicy`]): the 3(2) pair when the communication step, not the
+//!   tolerance, limits the internal steps (two such evaluations per step against six), the 5(4)
+//!   pair when the tolerance forces the 3(2) pair into several steps per communication step. That choice runs
 //!   for rtol ≥ 1e-7, starting with the 3(2) pair; below, auto is the 5(4) pair throughout (a
 //!   tight tolerance asks for accuracy, and at equal tolerance the 5(4) pair is the more accurate
 //!   one).
@@ -29,8 +29,11 @@
 //!   3 at one position, FSAL) costs two position evaluations, a velocity update, an update for
 //!   the new inputs and four solves; Bogacki–Shampine three position evaluations. On the
 //!   reference phase at 1 ms steps [`KN32`] is also the most accurate of the three (1.2e-7 rad
-//!   against 4.0e-7 and 5.7e-7 rad). Evaluations are still counted one each in the statistics and
-//!   in the auto policy's cost, which therefore leans towards Dormand–Prince 5(4) a little.
+//!   against 4.0e-7 and 5.7e-7 rad). Evaluations are still counted one each in the statistics;
+//!   the auto policy counts only those at new coordinates, which leaves out the velocity and
+//!   input updates (a fifth to two fifths of a full evaluation each) and the stepper's own work,
+//!   so it leans a little towards Kutta–Nyström 3(2); at the FMU's default atol (1e-8) the two
+//!   cost about the same (within 3 % in wall time), and auto runs either.
 //! - `init_equilibrium` (off by default): when on, the link springs start in static equilibrium
 //!   for the start angles; the ξ start values are then only the first guess of the solve.
 //! - Input derivatives (fmi2SetRealInputDerivatives) extrapolate the inputs linearly over the next
@@ -1245,7 +1248,7 @@ impl Simulation for PassiveExo5Sim {
             Some(Integrator::Adaptive(st)) => {
                 let s = st.settings();
                 let method = if self.auto.is_some() {
-                    format!("auto (Kutta-Nystrom 3(2) or Dormand-Prince 5(4), whichever needs fewer evaluations; starting with {})", st.method().name)
+                    format!("auto (Kutta-Nystrom 3(2) or Dormand-Prince 5(4), whichever needs fewer evaluations at new coordinates; starting with {})", st.method().name)
                 } else {
                     st.method().name.to_string()
                 };
