@@ -26,8 +26,9 @@
 //!   and a solve ([`RhsCache`]). The third stage of [`KN32`] sits at the new position, so the next
 //!   step's first stage (new velocities, and the importer's new inputs) is such a stage: a step
 //!   costs two position evaluations, one velocity update and three solves. [`RKN32`] (stages 2 and
-//!   3 at one position, FSAL) costs two position evaluations, a velocity update, an update for
-//!   the new inputs and four solves; Bogacki–Shampine three position evaluations. On the
+//!   3 at one position, FSAL) costs the same within one call, and at each communication step
+//!   (new inputs) a further update for them and a fourth solve; Bogacki–Shampine three position
+//!   evaluations. On the
 //!   reference phase at 1 ms steps [`KN32`] is also the most accurate of the three (1.2e-7 rad
 //!   against 4.0e-7 and 5.7e-7 rad). Evaluations are still counted one each in the statistics;
 //!   the auto policy counts only those at new coordinates, which leaves out the velocity and
@@ -604,7 +605,8 @@ pub struct RhsCache {
     key: [u64; 2 * NQ],
     valid: bool,
     ws: Workspace,
-    /// Evaluations at new coordinates so far (the costly ones; the auto policy's cost measure).
+    /// Evaluations at new coordinates so far (the costly ones), for
+    /// [`PassiveExo5Sim::position_evaluations`]. Not part of any decision: the cache is not saved.
     position_evals: u64,
 }
 
@@ -763,10 +765,15 @@ impl OdeSystem<NX> for System<'_> {
 ///
 /// The cost of a method is the evaluations at new coordinates (kinematics, M and its
 /// factorization: the costly part of an evaluation, [`RhsCache`]) per simulated second of its last
-/// communication step. Evaluations that reuse the coordinates (new inputs, new velocities) cost a
-/// fifth to two fifths of one and are not counted: Kutta–Nyström 3(2) makes two costly
-/// evaluations per step and one that reuses them, Dormand–Prince 5(4) six and one, and counting
-/// every evaluation alike would make Dormand–Prince look cheaper than it runs. The policy switches when the other method's last known cost is more than
+/// communication step, counted as the internal steps it took (accepted and rejected) times the
+/// stages per step that move the coordinates: two for Kutta–Nyström 3(2) (its first stage reuses
+/// the coordinates of the last), six for Dormand–Prince 5(4). Evaluations that reuse the
+/// coordinates (new inputs, new velocities) cost a fifth to two fifths of one and are not
+/// counted; counting every evaluation alike would make Dormand–Prince look cheaper than it runs.
+/// The count comes from the stepper's statistics, which are part of the saved state, not from the
+/// cache, which is not: a restored instance, or one whose importer reads output derivatives
+/// between steps (which evaluates elsewhere), decides exactly as an uninterrupted one. The policy
+/// switches when the other method's last known cost is more than
 /// 10 % lower, tries the other method once two steps after a switch if its cost is still unknown,
 /// and again every [`AutoPolicy::PROBE_EVERY`] steps (the dynamics change), so a wrong choice
 /// costs at most one communication step in 64. Switching keeps the state and the FSAL stage; each
@@ -776,8 +783,8 @@ impl OdeSystem<NX> for System<'_> {
 pub struct AutoPolicy {
     /// Proposed step of the method not in use (0: unknown).
     other_h: f64,
-    /// Last measured cost, evaluations at new coordinates per simulated second: [KN32, DOPRI5]
-    /// (0: unknown).
+    /// Last measured cost, evaluations at new coordinates per simulated second (steps times
+    /// [`AutoPolicy::MOVING_STAGES`]): [KN32, DOPRI5] (0: unknown).
     rate: [f64; 2],
     /// Communication steps since the last switch.
     since_switch: u32,
@@ -795,9 +802,12 @@ impl AutoPolicy {
         }
     }
 
-    /// After a successful communication step of length `dt` that cost `evals` evaluations at new
-    /// coordinates.
-    fn after_step(&mut self, st: &mut AdaptiveStepper<NX>, evals: u64, dt: f64) {
+    /// Stages per step at new coordinates of the two methods, [KN32, DOPRI5].
+    const MOVING_STAGES: [u64; 2] = [2, 6];
+
+    /// After a successful communication step of length `dt` that took `steps` internal steps
+    /// (accepted and rejected).
+    fn after_step(&mut self, st: &mut AdaptiveStepper<NX>, steps: u64, dt: f64) {
         if !(dt > 0.0) {
             return;
         }
@@ -807,7 +817,7 @@ impl AutoPolicy {
             1
         };
         let other = 1 - cur;
-        self.rate[cur] = evals as f64 / dt;
+        self.rate[cur] = (steps * Self::MOVING_STAGES[cur]) as f64 / dt;
         self.since_switch += 1;
         let cheaper = self.rate[other] > 0.0 && self.rate[other] < 0.9 * self.rate[cur];
         let untried = self.rate[other] == 0.0 && self.since_switch >= 2;
@@ -1127,12 +1137,13 @@ impl Simulation for PassiveExo5Sim {
                 if !same_inputs {
                     st.invalidate_rhs_cache();
                 }
-                let evals = sys.cache.position_evals;
+                let steps = |st: &AdaptiveStepper<NX>| st.stats().accepted + st.stats().rejected;
+                let before = steps(st);
                 let r = advance(st, &mut sys, t_end);
                 write_state(values, st.x());
                 if let (Ok(()), Some(policy)) = (&r, self.auto.as_mut()) {
-                    let evals = sys.cache.position_evals - evals;
-                    policy.after_step(st, evals, t_end - t0);
+                    let taken = steps(st) - before;
+                    policy.after_step(st, taken, t_end - t0);
                 }
                 r
             }
