@@ -640,7 +640,8 @@ def write_markdown(res) -> None:
         L.append(f"- Runge–Kutta–Nyström 3(2) at the same tolerance: {fmt_t(n6['phase_s'])}, "
                  f"{T_PHASE / n6['phase_s']:.0f}× real time, error {n6['err']:.1e} rad, {n6['rhs_evals']} "
                  f"evaluations in {n6['steps']} steps: per step the same two full evaluations and one velocity "
-                 f"update, plus an update for the new inputs and a fourth solve.")
+                 f"update, plus, since the inputs change at every communication step, an update of its FSAL "
+                 f"stage for them and a fourth solve.")
     if b6:
         L.append(f"- Bogacki–Shampine 3(2) at the same tolerance: {fmt_t(b6['phase_s'])}, "
                  f"{T_PHASE / b6['phase_s']:.0f}× real time, error {b6['err']:.1e} rad, "

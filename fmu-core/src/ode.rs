@@ -285,15 +285,18 @@ const RKN32_TAB: Tableau = Tableau {
 /// The third stage is at (q_new, v_3) and the next step's first stage at (q_new, v_new): where an
 /// evaluation depends mostly on the position (the mass matrix and its factorization, the
 /// kinematics), that first stage costs the velocity terms and a solve. A step then costs two
-/// position evaluations, one velocity update and three solves, where [`RKN32`] needs two position
-/// evaluations, two partial ones (new inputs, new velocities) and four solves. The first stage is
-/// evaluated when the step starts, so an importer's new inputs do not make it be evaluated twice.
+/// position evaluations, one velocity update and three solves, as a step of [`RKN32`] within one
+/// call does; but where the inputs change at every call (a co-simulation step), [`RKN32`]'s
+/// first stage is its FSAL stage again with the new inputs (a further partial evaluation and a
+/// fourth solve), and this pair's is not: it is evaluated when the step starts, with whatever
+/// inputs hold then, so new inputs do not make it be evaluated twice.
 ///
 /// The coefficients (derived in docs/DESIGN.md, checked in the tests): nodes c = (0, 1/2, 1);
 /// velocities by Kutta's weights, v_2 = v + h a_1 / 2, v_3 = v + h (2 a_2 − a_1), v_new = v +
 /// h (a_1 + 4 a_2 + a_3)/6; positions Q_2 = q + h v / 2 + h² a_1 / 8 and Q_3 = q_new = q + h v +
 /// h² (a_1/6 + a_2/3). The embedded solution v̂ = v + h (a_1 + 10 a_2 + a_3)/12 is of second order,
-/// with the same leading error coefficient as Bogacki–Shampine's estimate (−1/48 for a quadrature);
+/// with the same magnitude of leading error coefficient as Bogacki–Shampine's estimate (1/48 for a
+/// quadrature);
 /// the positions' error estimate is h Σ_j (b_j − b̂_j) v_j over the stage velocities, as for a
 /// first-order pair.
 pub static KN32: Tableau = KN32_TAB;
@@ -844,8 +847,11 @@ impl<const N: usize> AdaptiveStepper<N> {
             // Land exactly: take the rest when the proposal reaches within 10 % of it (as
             // MATLAB's ode45 does; the step-size factor's safety margin of 0.9 covers the
             // stretch), so that neither a sliver step nor a second step for the last tenth of
-            // the interval is left. Never beyond the largest step.
-            let last = h * STRETCH >= remaining && remaining <= self.settings.max_step;
+            // the interval is left. Not beyond the largest step, except by the rounding of an
+            // interval made of max_step-long steps (a hair: a sliver step would follow).
+            let last = h >= remaining * (1.0 - 1e-12)
+                || (h * STRETCH >= remaining
+                    && remaining * (1.0 - 1e-12) <= self.settings.max_step);
             if last {
                 h = remaining;
             }
@@ -1738,6 +1744,41 @@ mod tests {
         st.h_next = 0.09;
         st.advance_to(&mut Decay { k: 1.0 }, 0.1).unwrap();
         assert_eq!(st.stats().accepted, 2);
+    }
+
+    #[test]
+    fn intervals_of_max_step_each_take_one_step_however_time_rounds() {
+        // t accumulates by max_step, so the rest of an interval is often a few ulps more than
+        // max_step: the step must still land (the old hair rule), not leave a sliver or a
+        // zero-length step behind.
+        for (pair, max_step, comm, calls) in [
+            (&BS32, 1e-3, 1e-3, 1000),
+            (&BS32, 1e-4, 1e-3, 200),
+            (&BS32, 0.1, 0.1, 100),
+            (&DOPRI5, 1e-3, 1e-3, 1000),
+        ] {
+            let settings = AdaptiveSettings {
+                rtol: 1e-3,
+                atol: 1e-3,
+                max_step,
+                max_steps: 1000,
+            };
+            let mut st = AdaptiveStepper::new(pair, settings, 0.0, Vector1::new(1.0)).unwrap();
+            // The first call starts from the initial-step estimate; count from the second.
+            st.advance_to(&mut Decay { k: 0.1 }, comm).unwrap();
+            let first = st.stats().accepted;
+            for k in 2..=calls {
+                st.advance_to(&mut Decay { k: 0.1 }, k as f64 * comm)
+                    .unwrap();
+            }
+            let per_call = (comm / max_step).round() as u64;
+            assert_eq!(
+                st.stats().accepted - first,
+                (calls - 1) * per_call,
+                "{} max_step {max_step} interval {comm}",
+                pair.name
+            );
+        }
     }
 
     #[test]
