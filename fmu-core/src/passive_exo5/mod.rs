@@ -772,13 +772,19 @@ impl OdeSystem<NX> for System<'_> {
 /// counted; counting every evaluation alike would make Dormand–Prince look cheaper than it runs.
 /// The count comes from the stepper's statistics, which are part of the saved state, not from the
 /// cache, which is not: a restored instance, or one whose importer reads output derivatives
-/// between steps (which evaluates elsewhere), decides exactly as an uninterrupted one. The policy
-/// switches when the other method's last known cost is more than
-/// 10 % lower, tries the other method once two steps after a switch if its cost is still unknown,
-/// and again every [`AutoPolicy::PROBE_EVERY`] steps (the dynamics change), so a wrong choice
-/// costs at most one communication step in 64. Switching keeps the state and the FSAL stage; each
-/// method keeps its own proposed step size. Deterministic, and part of the saved FMU state, so a
-/// restored instance continues bit-identically.
+/// between steps (which evaluates elsewhere), decides exactly as an uninterrupted one.
+///
+/// The policy switches when the other method's last known cost is more than 10 % lower (the cost
+/// of the method in use is always fresh, so a rise of it is seen at once), tries the other method
+/// once two steps after a switch if its cost is still unknown, and probes it again after
+/// [`AutoPolicy::PROBE_EVERY`] steps, since the dynamics change. A probe that finds the other
+/// method dearer (the first one included) doubles the interval to the next, up to
+/// [`AutoPolicy::PROBE_MAX`]; any switch that sticks brings it back to 64. So a choice that
+/// became wrong while the other method was not in use is found within 512 steps, and probing a
+/// settled choice costs one step in 512 (on the 360 steps of the reference phase: steps 3 and
+/// 132). Switching keeps the
+/// state and the FSAL stage; each method keeps its own proposed step size. Deterministic, and
+/// part of the saved FMU state, so a restored instance continues bit-identically.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct AutoPolicy {
     /// Proposed step of the method not in use (0: unknown).
@@ -788,17 +794,25 @@ pub struct AutoPolicy {
     rate: [f64; 2],
     /// Communication steps since the last switch.
     since_switch: u32,
+    /// Steps from a switch to the next probe of the other method.
+    probe_every: u32,
+    /// The last switch was a probe, and this method has not been measured since.
+    probing: bool,
 }
 
 impl AutoPolicy {
-    /// Steps between two probes of the method not in use.
+    /// Steps from a switch to the first probe of the method not in use.
     pub const PROBE_EVERY: u32 = 64;
+    /// The longest interval between probes.
+    pub const PROBE_MAX: u32 = 512;
 
     fn new() -> Self {
         AutoPolicy {
             other_h: 0.0,
             rate: [0.0; 2],
             since_switch: 0,
+            probe_every: Self::PROBE_EVERY,
+            probing: false,
         }
     }
 
@@ -819,14 +833,32 @@ impl AutoPolicy {
         let other = 1 - cur;
         self.rate[cur] = (steps * Self::MOVING_STAGES[cur]) as f64 / dt;
         self.since_switch += 1;
+        let probed = std::mem::take(&mut self.probing);
         let cheaper = self.rate[other] > 0.0 && self.rate[other] < 0.9 * self.rate[cur];
         let untried = self.rate[other] == 0.0 && self.since_switch >= 2;
-        if cheaper || untried || self.since_switch >= Self::PROBE_EVERY {
+        let probe = untried || self.since_switch >= self.probe_every;
+        if cheaper {
+            // Straight back from a probe: the other method is still the cheaper one, probe it
+            // less often. Otherwise the dynamics changed: probe at the base rate again.
+            self.probe_every = if probed {
+                (2 * self.probe_every).min(Self::PROBE_MAX)
+            } else {
+                Self::PROBE_EVERY
+            };
+        } else if probed {
+            // The probed method is no dearer than the one it replaced: it stays.
+            self.probe_every = Self::PROBE_EVERY;
+        }
+        if cheaper || probe {
+            self.probing = !cheaper;
             let tab = if other == 0 { &KN32 } else { &DOPRI5 };
             self.other_h = st.switch_method(tab, self.other_h);
             self.since_switch = 0;
         }
     }
+
+    /// Words [`AutoPolicy::save`] writes.
+    const WORDS: usize = 7;
 
     fn save(&self, out: &mut Vec<f64>) {
         out.extend([
@@ -835,6 +867,8 @@ impl AutoPolicy {
             self.rate[0],
             self.rate[1],
             self.since_switch as f64,
+            self.probe_every as f64,
+            if self.probing { 1.0 } else { 0.0 },
         ]);
     }
 
@@ -843,6 +877,8 @@ impl AutoPolicy {
             other_h: w[1],
             rate: [w[2], w[3]],
             since_switch: w[4] as u32,
+            probe_every: (w[5] as u32).clamp(1, Self::PROBE_MAX),
+            probing: w[6] != 0.0,
         })
     }
 }
@@ -935,8 +971,8 @@ const INPUT_VRS: [usize; 2 * NL] = {
 };
 
 /// Words in a saved state: the integrator's ([`Integrator::WORDS`]), the inputs of its FSAL stage
-/// ([`InputSignal::WORDS`]) and the auto policy (a flag and 4).
-const SAVE_WORDS: usize = Integrator::<NX>::WORDS + Inputs::WORDS + 5;
+/// ([`InputSignal::WORDS`]) and the auto policy (a flag and 6).
+const SAVE_WORDS: usize = Integrator::<NX>::WORDS + Inputs::WORDS + AutoPolicy::WORDS;
 
 impl PassiveExo5Sim {
     /// A simulation with default parameters; call `load_parameters` and `initialize` before
@@ -1215,7 +1251,7 @@ impl Simulation for PassiveExo5Sim {
         Inputs::save(self.fsal_inputs.as_ref(), out);
         match &self.auto {
             Some(p) => p.save(out),
-            None => out.extend([0.0; 5]),
+            None => out.extend([0.0; AutoPolicy::WORDS]),
         }
         debug_assert_eq!(out.len() - start, SAVE_WORDS);
     }
@@ -1274,6 +1310,40 @@ impl Simulation for PassiveExo5Sim {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// Which method auto runs at each of `n` communication steps of 1 ms when a step of
+    /// Kutta–Nyström costs `kn` internal steps and one of Dormand–Prince `dopri` (true: KN32).
+    fn auto_choices(n: usize, kn: impl Fn(usize) -> u64, dopri: u64) -> Vec<bool> {
+        let mut st =
+            AdaptiveStepper::new(&KN32, AdaptiveSettings::default(), 0.0, State::zeros()).unwrap();
+        let mut policy = AutoPolicy::new();
+        (0..n)
+            .map(|k| {
+                let on_kn = std::ptr::eq(st.method(), &KN32);
+                policy.after_step(&mut st, if on_kn { kn(k) } else { dopri }, 1e-3);
+                on_kn
+            })
+            .collect()
+    }
+
+    #[test]
+    fn auto_probes_a_dearer_method_less_and_less_often_and_follows_a_change_at_once() {
+        // KN32 one step per communication step (2 costly stages), Dormand-Prince one (6).
+        let runs = auto_choices(3000, |_| 1, 1);
+        let probes: Vec<usize> = (0..runs.len()).filter(|&k| !runs[k]).collect();
+        // The untried method after two steps; each probe finds it dearer, so the next comes
+        // after 128, 256, then 512 steps (plus the probe step itself), and every 512 from then on.
+        let gaps: Vec<usize> = probes.windows(2).map(|w| w[1] - w[0]).collect();
+        assert_eq!(probes[0], 2, "{probes:?}");
+        assert_eq!(&gaps[..5], &[129, 257, 513, 513, 513], "{probes:?}");
+        // Once KN32 needs four steps per communication step (8 costly stages against 6), auto
+        // leaves it at the next step and stays on Dormand-Prince, probing KN32 again after 64
+        // steps, then 128, 256.
+        let runs = auto_choices(1500, |k| if k < 1000 { 1 } else { 4 }, 1);
+        assert!(runs[1000] && !runs[1001], "switches right after the change");
+        let back: Vec<usize> = (1001..1500).filter(|&k| runs[k]).collect();
+        assert_eq!(back, [1001 + 64, 1001 + 64 + 129, 1001 + 64 + 129 + 257]);
+    }
 
     fn sim_with(edit: impl FnOnce(&mut Vec<f64>)) -> (PassiveExo5Sim, Vec<f64>) {
         let info = info();
