@@ -634,8 +634,8 @@ def write_markdown(res) -> None:
     if a6:
         L.append(f"- Auto (`solver = 0`) at the same setting: {fmt_t(a6['phase_s'])}, "
                  f"{T_PHASE / a6['phase_s']:.0f}× real time, error {a6['err']:.1e} rad, {a6['rhs_evals']} "
-                 f"evaluations: Kutta–Nyström 3(2), and a step of Dormand–Prince 5(4) every 64 to check "
-                 f"that it is still the dearer one.")
+                 f"evaluations: Kutta–Nyström 3(2), and a step of Dormand–Prince 5(4) now and then (after 2, "
+                 f"then 128, 256, 512 steps) to check that it is still the dearer one.")
     if n6:
         L.append(f"- Runge–Kutta–Nyström 3(2) at the same tolerance: {fmt_t(n6['phase_s'])}, "
                  f"{T_PHASE / n6['phase_s']:.0f}× real time, error {n6['err']:.1e} rad, {n6['rhs_evals']} "
