@@ -896,14 +896,6 @@ pub struct PassiveExo5Sim {
     auto: Option<AutoPolicy>,
 }
 
-impl PassiveExo5Sim {
-    /// Right-hand-side evaluations at new coordinates so far (those that compute the kinematics
-    /// and factor M; the others reuse them), over the life of the instance.
-    pub fn position_evaluations(&self) -> u64 {
-        self.cache.position_evals
-    }
-}
-
 impl Default for PassiveExo5Sim {
     fn default() -> Self {
         Self::new()
@@ -990,6 +982,12 @@ impl PassiveExo5Sim {
     /// The model with the parameters last loaded.
     pub fn model(&self) -> &PassiveExo5 {
         &self.model
+    }
+
+    /// Right-hand-side evaluations at new coordinates so far (those that compute the kinematics
+    /// and factor M; the others reuse them), over the life of the instance.
+    pub fn position_evaluations(&self) -> u64 {
+        self.cache.position_evals
     }
 
     /// Writes the calculated outputs at the state `x` with inputs (τ, F).
