@@ -280,13 +280,18 @@ impl<const N: usize> InputSignal<N> {
     /// Words [`InputSignal::save`] writes: a presence flag, u0, du, t0.
     pub const WORDS: usize = 2 * N + 2;
 
+    /// The first of `vrs` when they are the usual layout, N consecutive value references with
+    /// derivatives for all of them, which are read as two blocks.
+    fn block(vrs: &[usize; N], derivs: &[f64]) -> Option<usize> {
+        let first = *vrs.first()?;
+        (vrs.iter().enumerate().all(|(i, k)| *k == first + i) && first + N <= derivs.len())
+            .then_some(first)
+    }
+
     /// The inputs at the value references `vrs` of `values`, with their derivatives from
     /// `derivs` (indexed by value reference; zero where it is shorter), from `t0` on.
     pub fn from_values(values: &[f64], derivs: &[f64], vrs: [usize; N], t0: f64) -> Self {
-        // The usual layout, N consecutive value references and derivatives for all of them, as
-        // two block copies.
-        let first = vrs[0];
-        if vrs.iter().enumerate().all(|(i, k)| *k == first + i) && first + N <= derivs.len() {
+        if let Some(first) = Self::block(&vrs, derivs) {
             let (mut u0, mut du) = ([0.0; N], [0.0; N]);
             u0.copy_from_slice(&values[first..first + N]);
             du.copy_from_slice(&derivs[first..first + N]);
@@ -309,8 +314,7 @@ impl<const N: usize> InputSignal<N> {
         vrs: [usize; N],
         t0: f64,
     ) -> bool {
-        let first = vrs[0];
-        if vrs.iter().enumerate().all(|(i, k)| *k == first + i) && first + N <= derivs.len() {
+        if let Some(first) = Self::block(&vrs, derivs) {
             let (u, d) = (&values[first..first + N], &derivs[first..first + N]);
             let continues = self.is_constant() && d.iter().all(|x| *x == 0.0) && self.u0 == *u;
             self.u0.copy_from_slice(u);
