@@ -1,4 +1,4 @@
-"""What every peer of the benchmark shares: MODEL.md's parameters, the feed-forward table, the reference
+"""What every peer of the benchmark shares: docs/MODEL.md §1's parameters, the feed-forward table, the reference
 PI + feed-forward controller and the error measure.
 
 The controller is the one of examples/python/pi_control.py and tests/src/control.rs, with the floating-point
@@ -21,7 +21,7 @@ N_STEPS = 360
 KP = (120.0, 75.0, 20.0, 6.0, 35.0)  # N.m.s/rad
 KI = tuple(10.0 * kp for kp in KP)  # N.m/rad
 
-# MODEL.md §1 defaults.
+# docs/MODEL.md §1 defaults.
 PARAMS = dict(
     g=9.81,
     mass_factor=1.5,

@@ -1,5 +1,5 @@
 """PassiveExo5 as a MuJoCo model: the same chain with hinge and slide joints and joint springs, which is
-exactly MODEL.md §1's model, stepped under the same PI + feed-forward controller.
+exactly docs/MODEL.md §1's model, stepped under the same PI + feed-forward controller.
 
 Each link i is two bodies on one line, in a frame whose x axis points along the link:
 - body "l{i}a": the near rigid part, hinge joint phi_i about z at the link's first hinge A_i

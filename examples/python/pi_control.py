@@ -3,7 +3,7 @@
 
 Module and script. The master imports ``PassiveExo5.fmu`` (FMI 2.0 Co-Simulation, built by
 ``cargo run --release -q -p fmu-export -- build --out dist``) through fmpy, closes one velocity-PI loop per
-hinge around it and makes the exoskeleton walk the reference single-support motion of MODEL.md §1.
+hinge around it and makes the exoskeleton walk the reference single-support motion of docs/MODEL.md §1.
 
     python examples/python/pi_control.py --fmu dist/PassiveExo5.fmu --out out/
 
@@ -14,7 +14,7 @@ Controller
 ==========
 Loop form (seed 001, the ADAMS-Simulink co-simulation): the plant reports angular VELOCITIES; the error
 between the desired and the measured velocity feeds a PI controller whose output is the joint torque. Here one
-such loop per hinge, plus the inverse-dynamics feed-forward torque of the reference motion (MODEL.md §1:
+such loop per hinge, plus the inverse-dynamics feed-forward torque of the reference motion (docs/MODEL.md §1:
 the phi rows of M q'' + h + dV/dq along the reference, link springs in static equilibrium), tabulated every
 1 ms in ``examples/data/passive_exo5_feedforward.csv`` (columns time, phi_ref[i] rad, dphi_ref[i] rad/s,
 xi_eq[i] m, tau_ff[i] N.m). Since the integral of the velocity error is the angle error (up to its start
@@ -41,8 +41,8 @@ floating-point operations are spelled out in their order):
 
 Gains and their reasoning:
 
-- MODEL.md reports that an independent simulation of this loop with these gains tracks the motion at 1 ms
-  steps to under 0.3 deg RMS; this master gets 0.12 to 0.29 deg RMS (below).
+- These are the gains of docs/MODEL.md §1.6; with them this master tracks the motion at 1 ms steps to 0.12 to
+  0.29 deg RMS (below).
 - Ki = 10 Kp: integral time constant Kp/Ki = 0.1 s, shorter than the 0.36 s phase, so the integral
   (angle) action removes drift within the step.
 - Kp graded with the inertia each hinge drives: the diagonal of the phi block of M along the reference is
@@ -115,7 +115,7 @@ TAU_BOUND_MARGIN = 5.0  # N.m
 FEEDBACK_BOUND = (15.0, 6.0, 5.0, 4.0, 9.0)  # N.m, bound on |tau - tau_ff| over rows 0..359
 ENERGY_REL_LIMIT = 1e-6
 
-# MODEL.md defaults, used by the drawings (the master runs the FMU with its default parameters).
+# docs/MODEL.md §1 defaults, used by the drawings (the master runs the FMU with its default parameters).
 L_PART = (0.15, 0.20, 0.20, 0.15, 0.30)  # m
 XI_REST = (0.085, 0.077, 0.077, 0.085, 0.171)  # m
 
@@ -444,7 +444,7 @@ def _segments_from_result(row) -> dict:
 
 
 def posture(phi, xi, l_part=L_PART) -> dict:
-    """Forward kinematics of MODEL.md §1: hinge points A1..A6 and spring ends B_i, C_i (m)."""
+    """Forward kinematics of docs/MODEL.md §1: hinge points A1..A6 and spring ends B_i, C_i (m)."""
     th = np.zeros(NL)
     th[0] = phi[0]
     th[1] = th[0] + phi[1]

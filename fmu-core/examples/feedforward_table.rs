@@ -1,5 +1,5 @@
 //! Writes the inverse-dynamics feed-forward table of PassiveExo5 along the reference
-//! single-support motion (MODEL.md §1) as CSV: the "control torques" a master in any language
+//! single-support motion (docs/MODEL.md §1) as CSV: the "control torques" a master in any language
 //! reads (examples/data/passive_exo5_feedforward.csv is this program's output).
 //!
 //! Columns: time (s), phi_ref[1..5] (rad), dphi_ref[1..5] (rad/s), xi_eq[1..5] (m, link springs

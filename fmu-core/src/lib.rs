@@ -1,7 +1,7 @@
 //! # fmu-core: exoskeleton models and ODE steppers
 //!
 //! The physics of the project, with no knowledge of FMI:
-//! - [`passive_exo5`]: the planar passive exoskeleton of seed 000 (MODEL.md §1), with its
+//! - [`passive_exo5`]: the planar passive exoskeleton of seed 000 (docs/MODEL.md §1), with its
 //!   equations of motion ([`passive_exo5::dynamics`]), inverse dynamics, static equilibrium of the
 //!   link springs, energies and drawing points, and the reference single-support motion;
 //! - [`ode`]: steppers that land exactly on a requested time: adaptive Dormand–Prince 5(4),

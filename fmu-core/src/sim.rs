@@ -55,7 +55,7 @@ pub struct Variable {
     pub ty: VarType,
     /// Role.
     pub role: Role,
-    /// Unit string as in MODEL.md (`""` for none).
+    /// Unit string as in docs/MODEL.md (`""` for none).
     pub unit: &'static str,
     /// Start value (states, inputs, parameters).
     pub start: f64,

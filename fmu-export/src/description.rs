@@ -38,7 +38,7 @@ pub const LOG_CATEGORIES: [(&str, &str); 6] = [
     ("logSolver", "integrator choice and step statistics"),
 ];
 
-/// The SI decomposition of a unit string of MODEL.md, and its quantity name.
+/// The SI decomposition of a unit string of docs/MODEL.md, and its quantity name.
 fn unit_definition(name: &str) -> Option<(BaseUnit, &'static str)> {
     let b = |kg: i32, m: i32, s: i32, rad: i32| BaseUnit {
         kg,

@@ -1,6 +1,6 @@
 """Independent symbolic referee for the PassiveExo5 equations of motion.
 
-Derived only from /work/shared/design/MODEL.md, section 1 (not from the Rust code):
+Derived only from docs/MODEL.md §1 (not from the Rust code):
 
 * q = (phi_1..phi_5, xi_1..xi_5), relative hinge angles and spring-section lengths.
 * theta_1 = phi_1, theta_2 = theta_1 + phi_2, theta_3 = theta_2 + pi + phi_3,
@@ -60,7 +60,7 @@ _DEFAULTS = {
 
 
 def default_params() -> np.ndarray:
-    """MODEL.md table defaults as a 47-vector in protocol order."""
+    """docs/MODEL.md §1.4 table defaults as a 47-vector in protocol order."""
     return params_to_vector(_DEFAULTS)
 
 

@@ -55,7 +55,7 @@ from fmpy.logging import addLoggerProxy
 from fmpy.validation import validate_fmu
 
 # ----------------------------------------------------------------------------------------------
-# Constants of the model interface (MODEL.md section 1, fmu-core/src/passive_exo5/mod.rs)
+# Constants of the model interface (docs/MODEL.md §1, fmu-core/src/passive_exo5/mod.rs)
 # ----------------------------------------------------------------------------------------------
 
 STOP = 0.36
@@ -77,7 +77,7 @@ ENERGIES = ["E_kin", "E_pot", "E_total", "W_in", "W_diss"]
 DRAWING = names("A_x", 6) + names("A_y", 6) + names("B_x") + names("B_y") + names("C_x") + names("C_y")
 OUTPUTS = STATES + ACCELERATIONS + ENERGIES + DRAWING
 
-#: MODEL.md: "Unit strings, exactly as they appear in modelDescription.xml".
+#: docs/MODEL.md: "Unit strings, exactly as they appear in modelDescription.xml".
 MODEL_MD_UNITS = ["rad", "m", "rad/s", "m/s", "N.m", "N", "J", "kg", "kg.m2", "N/m", "N.s/m",
                   "N.m/rad", "N.m.s/rad", "m/s2", "s", "1"]
 
@@ -104,7 +104,7 @@ EXPECTED_UNITS = {
     "t_step": "s",
 }
 
-#: MODEL.md parameter table defaults.
+#: docs/MODEL.md §1.4 parameter table defaults.
 MODEL_MD_DEFAULTS = {
     "g": 9.81, "mass_factor": 1.5,
     **dict(zip(names("m"), [2.91, 8.93, 8.93, 2.91, 28.93])),

@@ -1,5 +1,5 @@
 """The fmpy co-simulation master of examples/python/pi_control.py: velocity-PI + feed-forward control of
-PassiveExo5.fmu along the reference single-support motion (MODEL.md §1), and its agreement with the Rust
+PassiveExo5.fmu along the reference single-support motion (docs/MODEL.md §1), and its agreement with the Rust
 master (examples/examples/pi_control.rs).
 
 Run from the repository root:  .venv/bin/python -m pytest tests/python/test_pi_control.py
@@ -90,7 +90,7 @@ def test_start_state(result_on, table):
         assert r0[f"dxi[{i}]"] == 0.0
         assert abs(r0[f"xi[{i}]"] - table[f"xi_eq[{i}]"][0]) < 1e-9, i
     shin = pc.XI_REST[0] - r0["xi[1]"]
-    assert 0.015 < shin < 0.023, f"stance shin compression {shin * 1e3:.1f} mm, MODEL.md says about 19 mm"
+    assert 0.015 < shin < 0.023, f"stance shin compression {shin * 1e3:.1f} mm, docs/MODEL.md says 18.8 mm"
 
 
 def test_tracking(result_on):

@@ -328,12 +328,12 @@ def test_sympy_standing_upright_static():
         assert gV[5 + i] == pytest.approx(sign[i] * g * beyond[i], rel=1e-13), i
         # translational inertia of the spring coordinate = mass carried beyond it
         assert M[5 + i, 5 + i] == pytest.approx(beyond[i], rel=1e-13), i
-    # equilibrium compression of the stance shin under the gravity load (MODEL.md: about 19 mm)
+    # equilibrium compression of the stance shin under the gravity load (docs/MODEL.md §1: 18.8 mm)
     assert 0.015 < g * beyond[0] / d["k_link"][0] < 0.023
 
 
 def test_sympy_h_structure():
-    """h is quadratic in q' and holds no xi'xi' terms (MODEL.md): h = 0 when only the springs move."""
+    """h is quadratic in q' and holds no xi'xi' terms (docs/MODEL.md §1.3): h = 0 when only the springs move."""
     for k, (p, q, qd) in enumerate(CASES[::7]):
         M, h, gV, T, V = ref.evaluate(p, q, qd)
         h2 = ref.evaluate(p, q, 2 * qd)[1]

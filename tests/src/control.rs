@@ -9,14 +9,15 @@
 //! `examples/data/passive_exo5_feedforward.csv` (fmu-core's `feedforward_table` example writes it).
 //!
 //! # Gains
-//! Kp = (120, 75, 20, 6, 35) N·m·s/rad, Ki = 10·Kp N·m/rad (MODEL.md, checked there by an
-//! independent simulation). Kp is ordered like the inertia each hinge drives (the diagonal of the
-//! angle block of M: about 76, 36, 2.9, 0.23 and 9 kg·m²; the ankle moves the whole body, the
-//! stance knee everything above it), but not proportional to it: Kp/I is about 1.6, 2.1, 7, 26
-//! and 3.9 1/s, so the light swing knee has the stiffest loop and the stance loops are slow; the
-//! feed-forward does most of the work and the PI removes what it leaves. Ki = 10 Kp puts the integral corner at 10 rad/s (time constant 0.1 s),
-//! well inside the 0.36 s phase, so the integral removes the drift the feed-forward leaves
-//! (springs not exactly at equilibrium, model mismatch) without making the loop oscillate.
+//! Kp = (120, 75, 20, 6, 35) N·m·s/rad, Ki = 10·Kp N·m/rad (docs/MODEL.md §1.6). Kp is
+//! ordered like the inertia each hinge drives (the diagonal of the angle block of M: about 76,
+//! 36, 2.9, 0.23 and 9 kg·m²; the ankle moves the whole body, the stance knee everything above
+//! it), but not proportional to it: Kp/I is about 1.6, 2.1, 7, 26 and 3.9 1/s, so the light
+//! swing knee has the stiffest loop and the stance loops are slow; the feed-forward does most of
+//! the work and the PI removes what it leaves. Ki = 10 Kp puts the integral corner at 10 rad/s
+//! (time constant 0.1 s), well inside the 0.36 s phase, so the integral removes the drift the
+//! feed-forward leaves (springs not exactly at equilibrium, model mismatch) without making the
+//! loop oscillate.
 
 use std::path::Path;
 

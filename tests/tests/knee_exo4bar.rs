@@ -1,4 +1,4 @@
-//! KneeExo4Bar (issue 6, MODEL.md §2): the four-bar's kinematics under the seed's STEP drive,
+//! KneeExo4Bar (docs/MODEL.md §2): the four-bar's kinematics under the seed's STEP drive,
 //! the gravity balance, the packaged FMU (interface, DefaultExperiment, FMU states), and the
 //! seed's co-simulation (two PI loops, with and without the spring) run by the Rust master of
 //! examples/examples/knee_pi_control.rs, whose `master` module is compiled into this test.

@@ -1,7 +1,7 @@
 """PassiveExo5 written in Python for PythonFMU: the comparison peer of bench/run_bench.py (built by the
 benchmark with `pythonfmu build`, never shipped).
 
-The same model as the Rust FMU (MODEL.md §1) coded the way a Python user would: the 2x10 Jacobians of the
+The same model as the Rust FMU (docs/MODEL.md §1) coded the way a Python user would: the 2x10 Jacobians of the
 ten part centres built along the chain with numpy, M = sum m J^T J + I_c w^T w, h = sum m J^T (Jdot qdot),
 the gravity gradient sum m g dy/dq, springs, and numpy.linalg.solve. Inside fmi2DoStep a fixed-step
 integrator: classical RK4 (method 0) or the explicit midpoint rule (method 1) with `substeps` steps per

@@ -1,4 +1,4 @@
-//! Equations of motion of KneeExo4Bar (MODEL.md §2; the design is in docs/KNEE_EXO4BAR.md).
+//! Equations of motion of KneeExo4Bar (docs/MODEL.md §2; the design is in docs/KNEE_EXO4BAR.md).
 //!
 //! # Conventions
 //! - Planar (sagittal) frame: x forward, y up, gravity `g` along −y, the floor is y = 0. All

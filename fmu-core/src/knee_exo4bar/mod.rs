@@ -1,4 +1,4 @@
-//! KneeExo4Bar: the knee exoskeleton of seed 001 (MODEL.md §2). A single actuator on the hip
+//! KneeExo4Bar: the knee exoskeleton of seed 001 (docs/MODEL.md §2). A single actuator on the hip
 //! belt drives the knee through a Grashof crank-rocker four-bar whose frame is the thigh and
 //! whose rocker is fixed to the shank; a zero-free-length spring balances the thigh; the torso
 //! is on a planar joint with a stability torque; the feet touch the floor through Adams' IMPACT
@@ -10,7 +10,7 @@
 //! - [`dynamics`]: the 5-DOF equations of motion (Lagrange with the closure substituted);
 //! - this module: the FMU variable table and the [`Simulation`] that integrates the model.
 //!
-//! # Decisions where MODEL.md is silent
+//! # Decisions where docs/MODEL.md is silent
 //! - Integrated state `x = (q, q̇, W_in, W_diss)`, 12 values; the works are integrated with the
 //!   motion, so `E_total(t) − E_total(0) = W_in − W_diss` to the integrator's tolerance.
 //! - `init_equilibrium` (on by default): at initialization the FMU keeps the start values of

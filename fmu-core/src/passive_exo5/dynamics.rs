@@ -1,4 +1,4 @@
-//! Equations of motion of PassiveExo5 (MODEL.md §1).
+//! Equations of motion of PassiveExo5 (docs/MODEL.md §1).
 //!
 //! # Conventions
 //! - Planar (sagittal) frame: x forward, y up, gravity `g` along −y. The stance ankle A1 is a hinge
@@ -95,7 +95,7 @@ macro_rules! unroll {
     };
 }
 
-/// The physical parameters of MODEL.md §1, with its defaults.
+/// The physical parameters of docs/MODEL.md §1, with its defaults.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Params {
     /// Gravitational acceleration in m/s², acting along −y.
@@ -1729,7 +1729,7 @@ mod tests {
             g * mp[3] / k,
             -g * mp[4] / k,
         ];
-        // The stance shin compresses by about 19 mm (MODEL.md).
+        // The stance shin compresses by about 19 mm (docs/MODEL.md §1).
         assert!(
             (expected_change[0] + 0.0188).abs() < 0.0005,
             "{}",

@@ -1,10 +1,10 @@
 //! PassiveExo5: the planar passive exoskeleton of seed 000, five variable-length links (10 DOF),
-//! torsion springs in the hinges and compression springs in the links (MODEL.md §1).
+//! torsion springs in the hinges and compression springs in the links (docs/MODEL.md §1).
 //!
 //! [`dynamics`] holds the equations of motion; this module adds the variable table of the FMU
 //! interface and the [`Simulation`] that integrates them.
 //!
-//! # Decisions where MODEL.md is silent
+//! # Decisions where docs/MODEL.md is silent
 //! - The integrated state is `x = (φ, ξ, φ̇, ξ̇, W_in, W_diss)` (22 values): the two works are
 //!   integrated with the motion, so `E_total(t) − E_total(0) = W_in − W_diss` holds to the
 //!   integrator's tolerance.

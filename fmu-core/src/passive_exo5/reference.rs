@@ -1,4 +1,4 @@
-//! The reference single-support motion of MODEL.md §1 (normative sagittal joint angles mapped onto
+//! The reference single-support motion of docs/MODEL.md §1 (normative sagittal joint angles mapped onto
 //! the model's relative angles, torso kept upright, 16 % to 50 % of the gait cycle), interpolated
 //! by a natural cubic spline per angle, so that angle, velocity and acceleration are continuous.
 //! Also the inverse-dynamics feed-forward torques along it.
@@ -103,7 +103,7 @@ impl Default for ReferenceMotion {
 }
 
 impl ReferenceMotion {
-    /// Splines through MODEL.md's knots (converted to rad).
+    /// Splines through the knots of docs/MODEL.md §1 (converted to rad).
     pub fn new() -> Self {
         let splines = (0..NL)
             .map(|j| {
