@@ -1,5 +1,5 @@
 #!/usr/bin/env python3
-"""The benchmark of issue 7, in one invocation, side by side on this machine:
+"""The performance benchmark, in one invocation, side by side on this machine:
 
     .venv/bin/python bench/run_bench.py            # about 5 minutes; writes bench/results/
     .venv/bin/python bench/run_bench.py --quick    # fewer repetitions and no scaling runs (a smoke test)

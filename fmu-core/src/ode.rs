@@ -1120,8 +1120,9 @@ pub enum SolverChoice {
 
 impl SolverChoice {
     /// Below this relative tolerance `Auto` uses Dormand–Prince 5(4): a tight tolerance asks for
-    /// accuracy, and at equal tolerance the 5(4) pair is the more accurate one. (The name is from
-    /// when the lower-order pair was always Bogacki–Shampine's.)
+    /// accuracy, and at equal tolerance the 5(4) pair is the more accurate one. At and above it
+    /// `Auto` starts on a lower-order pair: Bogacki–Shampine 3(2) (hence the name) in KneeExo4Bar,
+    /// Kutta–Nyström 3(2) in PassiveExo5.
     pub const AUTO_BS32_MIN_RTOL: f64 = 1e-7;
 
     /// From the Integer parameter value; None for anything but 0, 1, 2, 3, 4, 5.
@@ -1749,8 +1750,8 @@ mod tests {
     #[test]
     fn intervals_of_max_step_each_take_one_step_however_time_rounds() {
         // t accumulates by max_step, so the rest of an interval is often a few ulps more than
-        // max_step: the step must still land (the old hair rule), not leave a sliver or a
-        // zero-length step behind.
+        // max_step: the step must still land (a proposal within 1e-12 relative of the rest
+        // takes the rest), not leave a sliver or a zero-length step behind.
         for (pair, max_step, comm, calls) in [
             (&BS32, 1e-3, 1e-3, 1000),
             (&BS32, 1e-4, 1e-3, 200),

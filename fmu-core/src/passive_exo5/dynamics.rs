@@ -33,7 +33,7 @@
 //! (tests/python/passive_exo5_sympy.py) checks M, h and ∂V/∂q to 1e-9 relative, and the unit tests
 //! check them against a direct Jacobian implementation (`terms_reference`) to 1e-12.
 //!
-//! # Speed (issue 7; bench/results/callgrind.md)
+//! # Speed (measured in bench/results/callgrind.md)
 //! - The five sines and cosines are computed together, branch-free (fdlibm's polynomials), so
 //!   that they vectorize; within 2 ulp of libm's (a test checks it).
 //! - The kinematics loops are unrolled per link (`unroll!`), the LᵀDL steps per dof (const
@@ -1343,8 +1343,8 @@ pub(crate) mod simd {
 
     /// Defines `$avx`, compiled with AVX + FMA (x86-64 only), and `$base`, the baseline, with one
     /// signature and body. The baseline is out of line on x86-64, where it runs only without AVX:
-    /// inlined next to the AVX call, it made every caller of the dispatch (the right-hand side) too
-    /// large to inline itself.
+    /// inlined next to the AVX call, it would make every caller of the dispatch (the right-hand
+    /// side) too large to inline itself.
     macro_rules! two_versions {
         ($avx:ident, $base:ident, fn($($arg:ident: $ty:ty),*) $(-> $ret:ty)? $body:block) => {
             #[cfg(target_arch = "x86_64")]
