@@ -48,7 +48,6 @@ fn main() {
             c_hinge: five(&v[32..]),
             phi_rest: five(&v[37..]),
             d_hinge: five(&v[42..]),
-            t_step: 0.36,
         };
         let model = PassiveExo5::new(p).unwrap_or_else(|e| panic!("line {}: {e}", lineno + 1));
         let q = Coords::from_column_slice(&v[47..57]);

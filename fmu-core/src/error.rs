@@ -89,6 +89,15 @@ pub enum IntegratorError {
 }
 
 impl IntegratorError {
+    /// Whether the simulation can go on after this failure. Only a spent step budget
+    /// ([`IntegratorError::MaxStepsExceeded`]) leaves a sound state from which the same settings
+    /// get further: a shorter communication step from a restored state spends less of the budget
+    /// per call. A collapsed or non-physical state, a non-finite value and a step size that
+    /// underflowed mean the model cannot be integrated on from where it stopped.
+    pub fn is_recoverable(&self) -> bool {
+        matches!(self, IntegratorError::MaxStepsExceeded { .. })
+    }
+
     /// Time of the last accepted state, where the error carries one.
     pub fn last_successful_time(&self) -> Option<f64> {
         match *self {

@@ -33,6 +33,8 @@ pub enum Role {
     State {
         /// Value reference of the variable this is the time derivative of.
         derivative_of: Option<u32>,
+        /// Whether initialization keeps the start value or may replace it.
+        init: StateInit,
     },
     /// A computed output (a function of states, inputs and parameters, or an integral kept
     /// by the model such as a work).
@@ -40,6 +42,20 @@ pub enum Role {
         /// Value reference of the state this output is the time derivative of.
         derivative_of: Option<u32>,
         /// Value references of the states and inputs this output depends on directly.
+        depends_on: Vec<u32>,
+    },
+}
+
+/// What initialization does with the start value of a state.
+#[derive(Debug, Clone, PartialEq)]
+pub enum StateInit {
+    /// The state starts exactly at its start value (FMI initial="exact").
+    Exact,
+    /// Initialization may replace the start value, which is then a first guess (FMI
+    /// initial="approx"), for example by solving a static equilibrium.
+    Approx {
+        /// Value references of the parameters, inputs and exact states the value after
+        /// initialization depends on.
         depends_on: Vec<u32>,
     },
 }
@@ -220,6 +236,13 @@ impl TableBuilder {
             max: None,
             description,
         });
+    }
+
+    /// Sets the inclusive maximum of the variable pushed last.
+    pub fn set_max(&mut self, max: f64) {
+        if let Some(v) = self.vars.last_mut() {
+            v.max = Some(max);
+        }
     }
 
     /// The table.

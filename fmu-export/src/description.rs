@@ -5,14 +5,15 @@
 //! |---|---|---|---|---|
 //! | Parameter | parameter | fixed | exact | yes |
 //! | Input | input | continuous (Real) | – | yes |
-//! | State | output | continuous | exact | yes |
+//! | State (kept) | output | continuous | exact | yes |
+//! | State (initialization may replace it) | output | continuous | approx | yes (first guess) |
 //! | Output | output | continuous | calculated | no |
 //!
 //! Integer and Boolean variables are discrete where they are not parameters. ModelStructure
 //! indices are 1-based positions in ModelVariables; since `variables[i].vr == i`, the index of a
 //! variable is its value reference + 1.
 
-use fmu_core::sim::{ModelInfo, Role, VarType, Variable};
+use fmu_core::sim::{ModelInfo, Role, StateInit, VarType, Variable};
 use model_description::{
     BaseUnit, Causality, CoSimulation, DefaultExperiment, DisplayUnit, Initial, LogCategory,
     ModelDescription, ModelStructure, ScalarVariable, SimpleType, SimpleTypeKind, Unit, Unknown,
@@ -20,7 +21,7 @@ use model_description::{
 };
 
 /// Log categories of every model, with their meaning.
-pub const LOG_CATEGORIES: [(&str, &str); 6] = [
+pub const LOG_CATEGORIES: [(&str, &str); 7] = [
     ("logStatusWarning", "calls that returned fmi2Warning"),
     (
         "logStatusDiscard",
@@ -36,6 +37,10 @@ pub const LOG_CATEGORIES: [(&str, &str); 6] = [
         "every fmi2 call by name (fmi2Instantiate and fmi2SetupExperiment with their arguments)",
     ),
     ("logSolver", "integrator choice and step statistics"),
+    (
+        "logInitialization",
+        "start values that initialization replaced (states with initial=\"approx\", such as a static equilibrium), with the old and new values",
+    ),
 ];
 
 /// The SI decomposition of a unit string of docs/MODEL.md, and its quantity name.
@@ -103,10 +108,13 @@ fn scalar_variable(v: &Variable, unit_types: &[(String, String)]) -> ScalarVaria
         ),
         (Role::Input, VarType::Real) => (Causality::Input, Variability::Continuous, None),
         (Role::Input, _) => (Causality::Input, Variability::Discrete, None),
-        (Role::State { .. }, _) => (
+        (Role::State { init, .. }, _) => (
             Causality::Output,
             Variability::Continuous,
-            Some(Initial::Exact),
+            Some(match init {
+                StateInit::Exact => Initial::Exact,
+                StateInit::Approx { .. } => Initial::Approx,
+            }),
         ),
         (Role::Output { .. }, VarType::Real) => (
             Causality::Output,
@@ -121,7 +129,7 @@ fn scalar_variable(v: &Variable, unit_types: &[(String, String)]) -> ScalarVaria
     };
     let has_start = !matches!(v.role, Role::Output { .. });
     let derivative = match &v.role {
-        Role::State { derivative_of } | Role::Output { derivative_of, .. } => {
+        Role::State { derivative_of, .. } | Role::Output { derivative_of, .. } => {
             derivative_of.map(index_of)
         }
         _ => None,
@@ -235,7 +243,10 @@ pub fn model_description(info: &ModelInfo) -> Result<ModelDescription, Descripti
     for v in &info.variables {
         let idx = index_of(v.vr);
         match &v.role {
-            Role::State { derivative_of } => {
+            Role::State {
+                derivative_of,
+                init,
+            } => {
                 // A state output at a communication point depends on itself only: no direct
                 // feedthrough from any input.
                 structure.outputs.push(Unknown::dependent_on(idx, [idx]));
@@ -243,6 +254,14 @@ pub fn model_description(info: &ModelInfo) -> Result<ModelDescription, Descripti
                     structure
                         .derivatives
                         .push(Unknown::dependent_on(idx, [idx]));
+                }
+                // A state whose start value initialization may replace is an initial unknown,
+                // with the knowns it is computed from.
+                if let StateInit::Approx { depends_on } = init {
+                    structure.initial_unknowns.push(Unknown::dependent_on(
+                        idx,
+                        depends_on.iter().map(|d| index_of(*d)),
+                    ));
                 }
             }
             Role::Output {

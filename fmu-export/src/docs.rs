@@ -42,7 +42,8 @@ fn default_run(
             matches!(
                 v.role,
                 Role::State {
-                    derivative_of: None
+                    derivative_of: None,
+                    ..
                 }
             ) && v.unit == "rad"
         })

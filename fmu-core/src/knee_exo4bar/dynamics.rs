@@ -168,8 +168,6 @@ pub struct Params {
     pub d_knee: f64,
     /// Foot–floor contact law (also for the contralateral foot).
     pub contact: ContactLaw,
-    /// Duration of the seed's co-simulation, s (the default stop time; the dynamics do not use it).
-    pub t_end: f64,
     /// Extension of the contralateral leg during the weight shift, m: the healthy leg takes the
     /// body's weight so that the exoskeleton leg can swing (0: no weight shift).
     pub contra_extension: f64,
@@ -267,7 +265,6 @@ impl Default for Params {
                 v_stiction: 0.01,
                 v_friction: 0.1,
             },
-            t_end: 1.5,
             contra_extension: 0.0,
             shift_time: 0.25,
             return_time: 1.25,
@@ -579,7 +576,6 @@ impl KneeExo4Bar {
             ("contact_stiffness", p.contact.stiffness),
             ("contact_depth", p.contact.depth),
             ("v_stiction", p.contact.v_stiction),
-            ("t_end", p.t_end),
             ("shift_duration", p.shift_duration),
         ] {
             positive(n, v)?;

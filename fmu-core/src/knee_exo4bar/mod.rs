@@ -33,12 +33,13 @@ pub mod fourbar;
 use nalgebra::SVector;
 
 pub use dynamics::{Coords, Eval, KneeExo4Bar, Params, Points, DEFAULT_KNEE_STANDING, NQ};
+use dynamics::{QB, QP, QT, QX, QY};
 
 use crate::error::{IntegratorError, ModelError};
 use crate::ode::{AdaptiveSettings, Integrator, OdeSystem, Stats, Stepper, BS32};
 use crate::sim::{
-    Experiment, InputSignal, ModelInfo, Role, Simulation, StateLayout, TableBuilder, VarType,
-    Variable,
+    Experiment, InputSignal, ModelInfo, Role, Simulation, StateInit, StateLayout, TableBuilder,
+    VarType, Variable,
 };
 
 /// Size of the integrated state (q, q̇, W_in, W_diss).
@@ -48,9 +49,13 @@ pub type State = SVector<f64, NX>;
 /// Number of inputs.
 pub const NU: usize = 2;
 
+/// Duration of seed 001's co-simulation in s: the default experiment's stop time. The dynamics do
+/// not depend on it.
+pub const SEED_DURATION: f64 = 1.5;
+
 /// Names of the parameters, in table order (value references 0..). Every physical parameter
 /// of [`Params`], then the solver settings.
-pub const PARAMETERS: [(&str, &str, &str); 53] = [
+pub const PARAMETERS: [(&str, &str, &str); 52] = [
     ("g", "m/s2", "gravitational acceleration, along -y"),
     ("l_thigh", "m", "hip-knee length (seed Table 1); also the frame link of the four-bar"),
     ("l_shank", "m", "knee-ankle length (seed Table 1)"),
@@ -99,7 +104,6 @@ pub const PARAMETERS: [(&str, &str, &str); 53] = [
     ("mu_dynamic", "1", "dynamic friction coefficient foot-floor (seed: 0.5)"),
     ("v_stiction", "m/s", "stiction transition velocity (friction coefficient reaches mu_static)"),
     ("v_friction", "m/s", "friction transition velocity (above it the coefficient is mu_dynamic)"),
-    ("t_end", "s", "duration of the seed's co-simulation (the default stop time; the dynamics do not use it)"),
     ("contra_extension", "m", "extension of the contralateral leg during the weight shift: the healthy leg takes the weight so that the exoskeleton leg swings (0: no weight shift)"),
     ("shift_time", "s", "start of the weight shift onto the contralateral leg"),
     ("return_time", "s", "start of the weight return onto the exoskeleton leg"),
@@ -268,7 +272,6 @@ pub fn param_values(p: &Params) -> [f64; PARAMETERS.len()] {
         c.mu_dynamic,
         c.v_stiction,
         c.v_friction,
-        p.t_end,
         p.contra_extension,
         p.shift_time,
         p.return_time,
@@ -336,7 +339,6 @@ pub fn params_from_values(values: &[f64]) -> Params {
             v_stiction: n(),
             v_friction: n(),
         },
-        t_end: n(),
         contra_extension: n(),
         shift_time: n(),
         return_time: n(),
@@ -402,6 +404,9 @@ pub fn variables() -> Vec<Variable> {
             min,
             (*what).into(),
         );
+        if ty == VarType::Integer {
+            table.set_max(1.0);
+        }
     }
     let param = |p: &mut TableBuilder,
                  name: &str,
@@ -448,6 +453,7 @@ pub fn variables() -> Vec<Variable> {
         Some(0.0),
         "integrator: 0 auto, 1 Dormand-Prince 5(4), 2 Bogacki-Shampine 3(2), 3 fixed-step RK4, 4 Runge-Kutta-Nystrom 3(2), 5 Kutta-Nystrom 3(2)",
     );
+    table.set_max(5.0);
     param(
         &mut table,
         "solver_max_steps",
@@ -460,12 +466,29 @@ pub fn variables() -> Vec<Variable> {
     param(&mut table, "init_equilibrium", VarType::Boolean, "", 1.0, None, "at initialization keep x_hip, theta_torso, phi_crank, solve y_hip and theta_thigh for static equilibrium and report the holding torques in tau_crank_static and tau_stab_static");
     table.push("tau_crank".into(), VarType::Real, Role::Input, "N.m", tau_c, None, "crank torque of the motor on the hip belt, acting on the crank (the reaction acts on the torso), counter-clockwise positive; start value: the holding torque of the default posture".into());
     table.push("tau_stab".into(), VarType::Real, Role::Input, "N.m", tau_s, None, "stability torque on the torso about its planar joint (from the ground), counter-clockwise positive; start value: the holding torque of the default posture".into());
+    // init_equilibrium solves y_hip and theta_thigh: their values after initialization depend
+    // on the physical parameters and the positions it keeps.
+    let mut equilibrium_knowns: Vec<u32> = (vr::G..vr::N_PARAM).collect();
+    equilibrium_knowns.extend([
+        vr::INIT_EQUILIBRIUM,
+        vr::Q + QX as u32,
+        vr::Q + QT as u32,
+        vr::Q + QP as u32,
+    ]);
     for (k, (name, unit, _, what)) in STATE_NAMES.iter().enumerate() {
+        let init = if k == QY || k == QB {
+            StateInit::Approx {
+                depends_on: equilibrium_knowns.clone(),
+            }
+        } else {
+            StateInit::Exact
+        };
         table.push(
             (*name).into(),
             VarType::Real,
             Role::State {
                 derivative_of: None,
+                init,
             },
             unit,
             q_stand[k],
@@ -479,6 +502,7 @@ pub fn variables() -> Vec<Variable> {
             VarType::Real,
             Role::State {
                 derivative_of: Some(vr::Q + k as u32),
+                init: StateInit::Exact,
             },
             VEL_UNITS[k],
             0.0,
@@ -577,7 +601,7 @@ pub fn info() -> ModelInfo {
         variables: variables(),
         experiment: Experiment {
             start: 0.0,
-            stop: Params::default().t_end,
+            stop: SEED_DURATION,
             step: 1e-3,
             tolerance: 1e-6,
         },

@@ -120,9 +120,6 @@ pub struct Params {
     pub phi_rest: [f64; NL],
     /// Hinge viscous damping in N·m·s/rad.
     pub d_hinge: [f64; NL],
-    /// Duration of the single-support phase in s (the seed's t_k). It sets the default stop time;
-    /// the dynamics do not depend on it.
-    pub t_step: f64,
 }
 
 impl Default for Params {
@@ -139,7 +136,6 @@ impl Default for Params {
             c_hinge: [50.0, 60.0, 30.0, 60.0, 30.0],
             phi_rest: [PI / 2.0, 0.0, 0.0, 0.0, 0.0],
             d_hinge: [0.0; NL],
-            t_step: 0.36,
         }
     }
 }
@@ -295,7 +291,6 @@ impl PassiveExo5 {
         let p = &params;
         check_non_negative("g", p.g)?;
         check_positive("mass_factor", p.mass_factor)?;
-        check_positive("t_step", p.t_step)?;
         let mut part_mass = [0.0; NL];
         let mut part_inertia_c = [0.0; NL];
         for i in 0..NL {

@@ -56,9 +56,13 @@ use crate::ode::{
     AdaptiveSettings, AdaptiveStepper, Integrator, OdeSystem, Stats, Stepper, DOPRI5, KN32,
 };
 use crate::sim::{
-    Example, Experiment, InputSignal, ModelInfo, Role, Simulation, StateLayout, TableBuilder,
-    VarType, Variable,
+    Example, Experiment, InputSignal, ModelInfo, Role, Simulation, StateInit, StateLayout,
+    TableBuilder, VarType, Variable,
 };
+
+/// Duration of the single-support phase the model describes (seed 000: half the walking period),
+/// in s: the default experiment's stop time. The dynamics do not depend on it.
+pub const PHASE_DURATION: f64 = 0.36;
 
 /// Size of the integrated state (φ, ξ, φ̇, ξ̇, W_in, W_diss).
 pub const NX: usize = 22;
@@ -89,10 +93,8 @@ pub mod vr {
     pub const PHI_REST: u32 = C_HINGE + 5;
     /// d_hinge[1..5] (N.m.s/rad).
     pub const D_HINGE: u32 = PHI_REST + 5;
-    /// t_step (s).
-    pub const T_STEP: u32 = D_HINGE + 5;
     /// solver_rtol (1).
-    pub const SOLVER_RTOL: u32 = T_STEP + 1;
+    pub const SOLVER_RTOL: u32 = D_HINGE + 5;
     /// solver_atol.
     pub const SOLVER_ATOL: u32 = SOLVER_RTOL + 1;
     /// solver_max_step (s).
@@ -301,7 +303,6 @@ pub fn variables() -> Vec<Variable> {
             format!("viscous damping, hinge {}: {}", i + 1, HINGE_NAMES[i]),
         );
     }
-    table.push("t_step".into(), VarType::Real, Role::Parameter, "s", p.t_step, Some(0.0), "duration of the single-support phase (sets the default stop time; the dynamics do not use it)".into());
     table.push("solver_rtol".into(), VarType::Real, Role::Parameter, "1", 1e-6, Some(0.0), "relative tolerance of the adaptive integrator (replaced by the fmi2SetupExperiment tolerance when the importer gives one)".into());
     table.push(
         "solver_atol".into(),
@@ -331,6 +332,7 @@ pub fn variables() -> Vec<Variable> {
         "integrator: 0 auto, 1 Dormand-Prince 5(4), 2 Bogacki-Shampine 3(2), 3 fixed-step RK4, 4 Runge-Kutta-Nystrom 3(2), 5 Kutta-Nystrom 3(2)"
             .into(),
     );
+    table.set_max(5.0);
     table.push(
         "solver_max_steps".into(),
         VarType::Integer,
@@ -372,12 +374,21 @@ pub fn variables() -> Vec<Variable> {
         );
     }
     let phi_start = [PI / 2.0, 0.0, 0.0, 0.0, 0.0];
+    // What the static equilibrium of the link springs depends on: the gravity load (g, the
+    // masses and the geometry of the chain), the springs, the angles and the link forces; with
+    // init_equilibrium off, the start values themselves.
+    let mut equilibrium_knowns = vec![vr::INIT_EQUILIBRIUM, vr::G, vr::MASS_FACTOR];
+    for first in [vr::M, vr::L_PART, vr::XI_REST, vr::K_LINK, vr::F, vr::PHI] {
+        equilibrium_knowns.extend(first..first + NL as u32);
+    }
+    equilibrium_knowns.sort_unstable();
     for i in 0..NL {
         table.push(
             format!("phi[{}]", i + 1),
             VarType::Real,
             Role::State {
                 derivative_of: None,
+                init: StateInit::Exact,
             },
             "rad",
             phi_start[i],
@@ -395,11 +406,14 @@ pub fn variables() -> Vec<Variable> {
             VarType::Real,
             Role::State {
                 derivative_of: None,
+                init: StateInit::Approx {
+                    depends_on: equilibrium_knowns.clone(),
+                },
             },
             "m",
             p.xi_rest[i],
             Some(0.0),
-            format!("spring section length, link {} ({})", i + 1, LINK_NAMES[i]),
+            format!("spring section length, link {} ({}); with init_equilibrium the start value is the first guess of the static equilibrium that initialization solves", i + 1, LINK_NAMES[i]),
         );
     }
     for i in 0..NL {
@@ -408,6 +422,7 @@ pub fn variables() -> Vec<Variable> {
             VarType::Real,
             Role::State {
                 derivative_of: Some(vr::PHI + i as u32),
+                init: StateInit::Exact,
             },
             "rad/s",
             0.0,
@@ -421,6 +436,7 @@ pub fn variables() -> Vec<Variable> {
             VarType::Real,
             Role::State {
                 derivative_of: Some(vr::XI + i as u32),
+                init: StateInit::Exact,
             },
             "m/s",
             0.0,
@@ -555,7 +571,7 @@ pub fn info() -> ModelInfo {
         description: "Planar passive exoskeleton with five variable-length links (10 DOF), torsion springs in the hinges and compression springs in the links",
         documentation: DOC,
         variables: variables(),
-        experiment: Experiment { start: 0.0, stop: Params::default().t_step, step: 1e-3, tolerance: 1e-6 },
+        experiment: Experiment { start: 0.0, stop: PHASE_DURATION, step: 1e-3, tolerance: 1e-6 },
         example: Some(example()),
     }
 }
@@ -927,7 +943,6 @@ pub fn params_from_values(values: &[f64]) -> Params {
         c_hinge: arr5(values, vr::C_HINGE),
         phi_rest: arr5(values, vr::PHI_REST),
         d_hinge: arr5(values, vr::D_HINGE),
-        t_step: values[vr::T_STEP as usize],
     }
 }
 
