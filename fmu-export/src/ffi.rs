@@ -15,7 +15,8 @@ use std::ptr;
 use fmi::*;
 use fmu_core::sim::VarType;
 
-use crate::instance::{FmiResult, Instance, Refusal, Snapshot, MAGIC};
+use crate::instance::{FmiResult, Instance, Refusal, Snapshot};
+use crate::live;
 use crate::registry::models;
 use crate::serialize;
 use crate::state::Call;
@@ -74,17 +75,28 @@ fn guard(
     fname: &'static str,
     f: impl FnOnce(&mut Instance) -> FmiResult<fmi2Status>,
 ) -> fmi2Status {
-    if c.is_null() {
+    guard_logged(c, call, fname, || fname.to_string(), f)
+}
+
+/// [`guard`] with the line it logs in category logCalls (formatted only when it is sent): one
+/// line per call, with the call's arguments where they say something.
+fn guard_logged(
+    c: fmi2Component,
+    call: Call,
+    fname: &'static str,
+    describe: impl FnOnce() -> String,
+    f: impl FnOnce(&mut Instance) -> FmiResult<fmi2Status>,
+) -> fmi2Status {
+    // A component that names no live instance (null, freed, foreign) is refused before any
+    // memory it points to is read; there is no logger to tell.
+    let Some(p) = live::get(c) else {
         return fmi2Error;
-    }
-    // SAFETY: a non-null component is the pointer fmi2Instantiate returned (the importer's
-    // contract); the magic value catches the most common misuse (a freed or foreign pointer).
-    let inst = unsafe { &mut *(c as *mut Instance) };
-    if inst.magic != MAGIC {
-        return fmi2Error;
-    }
+    };
+    // SAFETY: the table holds only live instances, and the importer does not call one instance
+    // from two threads at once (FMI 2.0, section 2.1.5).
+    let inst = unsafe { &mut *p };
     let outcome = catch_unwind(AssertUnwindSafe(|| {
-        inst.log_call(|| fname.to_string());
+        inst.log_call(describe);
         inst.check_state(call, fname)?;
         f(inst)
     }));
@@ -225,7 +237,7 @@ pub unsafe extern "C" fn fmi2Instantiate(
         let info = (entry.info)();
         let cb = *functions;
         let inst = Box::new(Instance::new(
-            name,
+            name.clone(),
             guid,
             info,
             entry,
@@ -237,22 +249,28 @@ pub unsafe extern "C" fn fmi2Instantiate(
             let path = file_uri_to_path(&loc);
             inst.log_call(|| format!("fmi2Instantiate: resource location {loc} (path {path:?}); this model needs no resources"));
         }
-        Box::into_raw(inst) as fmi2Component
+        match live::insert(inst) {
+            Ok(c) => c,
+            Err(inst) => {
+                let msg = format!(
+                    "fmi2Instantiate: {} instances are alive in this process, the most this library serves at once; free one with fmi2FreeInstance first",
+                    live::CAPACITY
+                );
+                drop(inst);
+                fail(msg)
+            }
+        }
     }));
     r.unwrap_or(ptr::null_mut())
 }
 
-/// fmi2FreeInstance: tolerates null; frees the instance and every FMU state it still owns.
+/// fmi2FreeInstance: frees the instance and every FMU state it still owns. A null, freed or
+/// foreign component is ignored without reading the memory it points to.
 #[no_mangle]
 pub unsafe extern "C" fn fmi2FreeInstance(c: fmi2Component) {
-    if c.is_null() {
-        return;
+    if let Some(inst) = live::remove(c) {
+        let _ = catch_unwind(AssertUnwindSafe(|| drop(inst)));
     }
-    let inst = c as *mut Instance;
-    if (*inst).magic != MAGIC {
-        return;
-    }
-    let _ = catch_unwind(AssertUnwindSafe(|| drop(Box::from_raw(inst))));
 }
 
 /// fmi2SetDebugLogging.
@@ -279,15 +297,22 @@ pub extern "C" fn fmi2SetupExperiment(
     stopTimeDefined: fmi2Boolean,
     stopTime: fmi2Real,
 ) -> fmi2Status {
-    guard(c, Call::SetupExperiment, "fmi2SetupExperiment", |i| {
-        i.log_call(|| format!("fmi2SetupExperiment(toleranceDefined={toleranceDefined}, tolerance={tolerance}, startTime={startTime}, stopTimeDefined={stopTimeDefined}, stopTime={stopTime})"));
-        i.setup_experiment(
-            (toleranceDefined != fmi2False).then_some(tolerance),
-            startTime,
-            (stopTimeDefined != fmi2False).then_some(stopTime),
-        )
-        .map(ok)
-    })
+    guard_logged(
+        c,
+        Call::SetupExperiment,
+        "fmi2SetupExperiment",
+        || {
+            format!("fmi2SetupExperiment(toleranceDefined={toleranceDefined}, tolerance={tolerance}, startTime={startTime}, stopTimeDefined={stopTimeDefined}, stopTime={stopTime})")
+        },
+        |i| {
+            i.setup_experiment(
+                (toleranceDefined != fmi2False).then_some(tolerance),
+                startTime,
+                (stopTimeDefined != fmi2False).then_some(stopTime),
+            )
+            .map(ok)
+        },
+    )
 }
 
 /// fmi2EnterInitializationMode.
@@ -685,7 +710,8 @@ pub unsafe extern "C" fn fmi2SetRealInputDerivatives(
             let vrs = slice(vr, n, "vr")?;
             let ord = slice(order, n, "order")?;
             let vals = slice(value, n, "value")?;
-            i.set_real_input_derivatives(vrs, ord, vals).map(ok)
+            i.set_real_input_derivatives(vrs, ord, vals)
+                .map(|s| s.code())
         },
     )
 }
@@ -737,7 +763,17 @@ pub extern "C" fn fmi2CancelStep(c: fmi2Component) -> fmi2Status {
     )
 }
 
-/// fmi2GetStatus: fmi2DoStepStatus gives the status of the last step.
+/// A status kind this slave cannot answer for a query of `fname`: fmi2Discard with the reason
+/// (FMI 2.0.4, section 4.2.3: "If the slave is not able to return the requested status
+/// information, fmi2Discard is returned").
+fn cannot_answer(fname: &str, s: fmi2StatusKind, answered: &str) -> Refusal {
+    Refusal::discard(format!(
+        "{fname}: status kind {s} cannot be answered by this slave (it answers {answered})"
+    ))
+}
+
+/// fmi2GetStatus: fmi2DoStepStatus gives the status of the last step; other kinds are
+/// fmi2Discard.
 #[no_mangle]
 pub unsafe extern "C" fn fmi2GetStatus(
     c: fmi2Component,
@@ -749,14 +785,14 @@ pub unsafe extern "C" fn fmi2GetStatus(
             return Err(Refusal::error("fmi2GetStatus: value is a null pointer"));
         }
         if s != fmi2DoStepStatus {
-            return Err(Refusal::error(format!("fmi2GetStatus: status kind {s} is not defined for fmi2GetStatus (only fmi2DoStepStatus = 0)")));
+            return Err(cannot_answer("fmi2GetStatus", s, "fmi2DoStepStatus = 0"));
         }
         *value = i.do_step_status().code();
         Ok(fmi2OK)
     })
 }
 
-/// fmi2GetRealStatus: fmi2LastSuccessfulTime.
+/// fmi2GetRealStatus: fmi2LastSuccessfulTime; other kinds are fmi2Discard.
 #[no_mangle]
 pub unsafe extern "C" fn fmi2GetRealStatus(
     c: fmi2Component,
@@ -768,28 +804,40 @@ pub unsafe extern "C" fn fmi2GetRealStatus(
             return Err(Refusal::error("fmi2GetRealStatus: value is a null pointer"));
         }
         if s != fmi2LastSuccessfulTime {
-            return Err(Refusal::error(format!("fmi2GetRealStatus: status kind {s} is not defined for Real (only fmi2LastSuccessfulTime = 2)")));
+            return Err(cannot_answer(
+                "fmi2GetRealStatus",
+                s,
+                "fmi2LastSuccessfulTime = 2",
+            ));
         }
         *value = i.last_successful_time();
         Ok(fmi2OK)
     })
 }
 
-/// fmi2GetIntegerStatus: no Integer status kind is defined by FMI 2.0.
+/// fmi2GetIntegerStatus: no status kind has an Integer answer here, so every query is
+/// fmi2Discard.
 #[no_mangle]
 pub unsafe extern "C" fn fmi2GetIntegerStatus(
     c: fmi2Component,
     s: fmi2StatusKind,
-    _value: *mut fmi2Integer,
+    value: *mut fmi2Integer,
 ) -> fmi2Status {
     guard(c, Call::GetStatus, "fmi2GetIntegerStatus", |_| {
-        Err(Refusal::error(format!(
-            "fmi2GetIntegerStatus: status kind {s}: FMI 2.0 defines no Integer status"
-        )))
+        if value.is_null() {
+            return Err(Refusal::error(
+                "fmi2GetIntegerStatus: value is a null pointer",
+            ));
+        }
+        Err(cannot_answer(
+            "fmi2GetIntegerStatus",
+            s,
+            "no Integer status",
+        ))
     })
 }
 
-/// fmi2GetBooleanStatus: fmi2Terminated.
+/// fmi2GetBooleanStatus: fmi2Terminated; other kinds are fmi2Discard.
 #[no_mangle]
 pub unsafe extern "C" fn fmi2GetBooleanStatus(
     c: fmi2Component,
@@ -803,14 +851,19 @@ pub unsafe extern "C" fn fmi2GetBooleanStatus(
             ));
         }
         if s != fmi2Terminated {
-            return Err(Refusal::error(format!("fmi2GetBooleanStatus: status kind {s} is not defined for Boolean (only fmi2Terminated = 3)")));
+            return Err(cannot_answer(
+                "fmi2GetBooleanStatus",
+                s,
+                "fmi2Terminated = 3",
+            ));
         }
         *value = if i.terminated() { fmi2True } else { fmi2False };
         Ok(fmi2OK)
     })
 }
 
-/// fmi2GetStringStatus: fmi2PendingStatus answers that nothing is pending.
+/// fmi2GetStringStatus: fmi2PendingStatus answers that nothing is pending; other kinds are
+/// fmi2Discard.
 #[no_mangle]
 pub unsafe extern "C" fn fmi2GetStringStatus(
     c: fmi2Component,
@@ -824,7 +877,11 @@ pub unsafe extern "C" fn fmi2GetStringStatus(
             ));
         }
         if s != fmi2PendingStatus {
-            return Err(Refusal::error(format!("fmi2GetStringStatus: status kind {s} is not defined for String (only fmi2PendingStatus = 1)")));
+            return Err(cannot_answer(
+                "fmi2GetStringStatus",
+                s,
+                "fmi2PendingStatus = 1",
+            ));
         }
         *value = c"no asynchronous step is pending: this FMU is synchronous".as_ptr();
         Ok(fmi2OK)

@@ -8,7 +8,7 @@
 use std::ffi::CString;
 
 use fmi::{fmi2CallbackFunctions, fmi2String, Status};
-use fmu_core::sim::{ModelInfo, Role, Simulation, VarType};
+use fmu_core::sim::{ModelInfo, Role, Simulation, StateInit, VarType};
 use fmu_core::IntegratorError;
 
 use crate::description::LOG_CATEGORIES;
@@ -32,6 +32,14 @@ impl Refusal {
             message: message.into(),
         }
     }
+
+    /// A refusal with fmi2Discard.
+    pub fn discard(message: impl Into<String>) -> Self {
+        Refusal {
+            status: Status::Discard,
+            message: message.into(),
+        }
+    }
 }
 
 /// Result of a safe method.
@@ -43,8 +51,12 @@ pub type FmiResult<T = ()> = Result<T, Refusal>;
 struct Slot {
     ty: VarType,
     class: Class,
-    /// Inclusive minimum of a Real (−∞ when there is none).
+    /// Whether initialization may replace the start value (a state with initial="approx").
+    approx: bool,
+    /// Inclusive minimum (−∞ when there is none).
     min: f64,
+    /// Inclusive maximum (+∞ when there is none).
+    max: f64,
 }
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -65,10 +77,15 @@ impl Slot {
                 Role::State { .. } => Class::State,
                 Role::Output { .. } => Class::Output,
             },
-            min: match (v.ty, v.min) {
-                (VarType::Real, Some(m)) => m,
-                _ => f64::NEG_INFINITY,
-            },
+            approx: matches!(
+                v.role,
+                Role::State {
+                    init: StateInit::Approx { .. },
+                    ..
+                }
+            ),
+            min: v.min.unwrap_or(f64::NEG_INFINITY),
+            max: v.max.unwrap_or(f64::INFINITY),
         }
     }
 
@@ -82,12 +99,9 @@ impl Slot {
             Class::Parameter | Class::State => before_init_end,
             Class::Output => false,
         };
-        self.ty == ty && role_ok && x.is_finite() && !(x < self.min)
+        self.ty == ty && role_ok && x.is_finite() && !(x < self.min) && !(x > self.max)
     }
 }
-
-/// Marker to recognise an instance pointer.
-pub const MAGIC: u64 = 0x4558_4f46_4d55_3230; // "EXOFMU20"
 
 /// A saved FMU state (fmi2GetFMUstate), owned by the instance that made it.
 pub struct Snapshot {
@@ -95,6 +109,8 @@ pub struct Snapshot {
     pub(crate) time: f64,
     pub(crate) values: Vec<f64>,
     pub(crate) input_derivs: Vec<f64>,
+    /// See [`Instance`]'s field of the same name.
+    pub(crate) ramp_from: Option<f64>,
     pub(crate) start_time: f64,
     pub(crate) stop_time: Option<f64>,
     pub(crate) tolerance: Option<f64>,
@@ -107,7 +123,6 @@ pub struct Snapshot {
 
 /// One instance of a model.
 pub struct Instance {
-    pub(crate) magic: u64,
     pub(crate) name: CString,
     pub(crate) guid: String,
     pub(crate) info: ModelInfo,
@@ -125,6 +140,13 @@ pub struct Instance {
     input_derivs: Vec<f64>,
     /// Whether `input_derivs` may hold a non-zero value (so that a step clears it only then).
     input_derivs_set: bool,
+    /// The start of the last step while its input ramp still describes the inputs at the
+    /// current time: each input is then `values + input_derivs · (time − ramp_from)`, which is
+    /// what the outputs, their derivatives and the directional derivatives see. None when the
+    /// derivatives in `input_derivs` (if any) are set for the next step and apply from now.
+    ramp_from: Option<f64>,
+    /// The values at the current time when a ramp applies ([`Instance::fill_now`]).
+    now: Vec<f64>,
     /// Base type, role class and minimum of every value reference: the get/set fast path.
     slots: Vec<Slot>,
     scratch: Vec<f64>,
@@ -187,15 +209,18 @@ pub mod cat {
     pub const CALLS: usize = category_index("logCalls");
     /// logSolver.
     pub const SOLVER: usize = category_index("logSolver");
+    /// logInitialization.
+    pub const INITIALIZATION: usize = category_index("logInitialization");
 }
 
-const CATEGORY_CSTR: [&std::ffi::CStr; 6] = [
+const CATEGORY_CSTR: [&std::ffi::CStr; LOG_CATEGORIES.len()] = [
     c"logStatusWarning",
     c"logStatusDiscard",
     c"logStatusError",
     c"logStatusFatal",
     c"logCalls",
     c"logSolver",
+    c"logInitialization",
 ];
 
 /// Relative closeness used for communication points and the stop time (FMI-PITFALLS 12).
@@ -216,7 +241,6 @@ impl Instance {
         let values = info.start_values();
         let n = values.len();
         Instance {
-            magic: MAGIC,
             name,
             guid,
             entry,
@@ -231,6 +255,8 @@ impl Instance {
             tolerance: None,
             input_derivs: vec![0.0; n],
             input_derivs_set: false,
+            ramp_from: None,
+            now: vec![0.0; n],
             slots: info.variables.iter().map(Slot::of).collect(),
             scratch: vec![0.0; n],
             scratch2: vec![0.0; n],
@@ -414,6 +440,7 @@ impl Instance {
         self.sim
             .initialize(&mut self.scratch, self.start_time, self.tolerance)
             .map_err(|e| Refusal::error(format!("fmi2ExitInitializationMode: {e}")))?;
+        self.check_start_values_kept()?;
         self.values.copy_from_slice(&self.scratch);
         self.time = self.start_time;
         self.state = MachineState::StepComplete;
@@ -426,6 +453,39 @@ impl Instance {
             cat::SOLVER,
             &format!("initialized at t = {} s; integrator: {summary}", self.time),
         );
+        Ok(())
+    }
+
+    /// Compares the values after initialization (in `scratch`) with those the importer set (in
+    /// `values`): a parameter, an input or a state with initial="exact" must keep its start
+    /// value bit for bit; the states initialization replaced (initial="approx") are logged with
+    /// their old and new values.
+    fn check_start_values_kept(&self) -> FmiResult {
+        let mut replaced = Vec::new();
+        for (k, s) in self.slots.iter().enumerate() {
+            let (old, new) = (self.values[k], self.scratch[k]);
+            if s.class == Class::Output || old.to_bits() == new.to_bits() {
+                continue;
+            }
+            let name = &self.info.variables[k].name;
+            if !s.approx {
+                return Err(Refusal::error(format!(
+                    "fmi2ExitInitializationMode: initialization changed {name} from {old} to {new}, but its start value is exact; this is a defect of the model {}",
+                    self.info.name
+                )));
+            }
+            replaced.push(format!("{name} {old} -> {new}"));
+        }
+        if !replaced.is_empty() {
+            self.log(
+                Status::Ok,
+                cat::INITIALIZATION,
+                &format!(
+                    "fmi2ExitInitializationMode: initialization replaced the start values (initial=\"approx\") of {}",
+                    replaced.join(", ")
+                ),
+            );
+        }
         Ok(())
     }
 
@@ -449,6 +509,8 @@ impl Instance {
     pub fn reset(&mut self) -> FmiResult {
         self.values = self.info.start_values();
         self.input_derivs.iter_mut().for_each(|d| *d = 0.0);
+        self.input_derivs_set = false;
+        self.ramp_from = None;
         self.sim = (self.entry.create)();
         self.state = MachineState::Instantiated;
         self.time = 0.0;
@@ -511,7 +573,19 @@ impl Instance {
         } else {
             Ok(())
         }
-        .and_then(|_| self.sim.compute_outputs(&mut self.values));
+        .and_then(|_| {
+            if !self.fill_now() {
+                return self.sim.compute_outputs(&mut self.values);
+            }
+            // A restored state whose step ramped the inputs: the outputs of the inputs now.
+            self.sim.compute_outputs(&mut self.now)?;
+            for ((v, n), s) in self.values.iter_mut().zip(&self.now).zip(&self.slots) {
+                if s.class == Class::Output {
+                    *v = *n;
+                }
+            }
+            Ok(())
+        });
         match r {
             Ok(()) => {
                 self.outputs_valid = true;
@@ -621,6 +695,9 @@ impl Instance {
         // computed lazily, so a master that sets inputs and steps pays nothing for it.
         self.outputs_valid = false;
         self.outputs_after_step = false;
+        if self.ramp_from.is_some() {
+            self.end_ramp();
+        }
         Ok(())
     }
 
@@ -658,7 +735,7 @@ impl Instance {
                 }
                 Role::State { .. } if !before_init_end => {
                     return Err(Refusal::error(format!(
-                        "{fname}: {} is a state with initial=\"exact\"; it can be set only before fmi2ExitInitializationMode (use fmi2SetFMUstate to change the state later)",
+                        "{fname}: {} is a state; its start value can be set only before fmi2ExitInitializationMode (use fmi2SetFMUstate to change the state later)",
                         v.name
                     )))
                 }
@@ -673,15 +750,17 @@ impl Instance {
                     v.name
                 )));
             }
-            if v.ty == VarType::Real {
-                if let Some(min) = v.min {
-                    if x < min {
-                        return Err(Refusal::error(format!(
-                            "{fname}: {} = {x} is below its minimum {min}",
-                            v.name
-                        )));
-                    }
-                }
+            if let Some(min) = v.min.filter(|m| x < *m) {
+                return Err(Refusal::error(format!(
+                    "{fname}: {} = {x} is below its minimum {min}",
+                    v.name
+                )));
+            }
+            if let Some(max) = v.max.filter(|m| x > *m) {
+                return Err(Refusal::error(format!(
+                    "{fname}: {} = {x} is above its maximum {max}",
+                    v.name
+                )));
             }
         }
         for (&vr, &x) in vrs.iter().zip(vals) {
@@ -691,6 +770,9 @@ impl Instance {
         // computed lazily, so a master that sets inputs and steps pays nothing for it.
         self.outputs_valid = false;
         self.outputs_after_step = false;
+        if self.ramp_from.is_some() {
+            self.end_ramp();
+        }
         Ok(())
     }
 
@@ -741,12 +823,16 @@ impl Instance {
                 "fmi2DoStep: step size {h} is too small to advance the time {t}"
             )));
         }
+        let t0 = self.time;
+        // Derivatives that ramped the inputs over the last step do not apply to this one.
+        if self.ramp_from.is_some() {
+            self.end_ramp();
+        }
         let result = self
             .sim
             .do_step(&mut self.values, t_end, &self.input_derivs);
-        if std::mem::take(&mut self.input_derivs_set) {
-            self.input_derivs.iter_mut().for_each(|d| *d = 0.0);
-        }
+        // After the step its ramp describes the inputs at the new time, until the next set.
+        self.ramp_from = self.input_derivs_set.then_some(t0);
         match result {
             Ok(()) => {
                 self.time = t_end;
@@ -762,32 +848,32 @@ impl Instance {
                 self.last_step_status = Status::Discard;
                 self.outputs_valid = !self.sim.lazy_outputs();
                 self.outputs_after_step = true;
-                self.wants_terminate = true;
-                Err(Refusal {
-                    status: Status::Discard,
-                    message: discard_message(&e, t, t_end, self.time),
-                })
+                self.wants_terminate = !e.is_recoverable();
+                Err(Refusal::discard(discard_message(&e, t, t_end, self.time)))
             }
         }
     }
 
-    /// fmi2SetRealInputDerivatives (order 1 only: inputs are extrapolated linearly over the next
-    /// communication step).
+    /// fmi2SetRealInputDerivatives: first derivatives extrapolate the inputs linearly over the
+    /// next communication step. Derivatives of order 2 and higher are accepted and ignored, with
+    /// fmi2Warning and a logged reason (the FMU declares canInterpolateInputs, which allows any
+    /// order, and uses only the first).
     pub fn set_real_input_derivatives(
         &mut self,
         vrs: &[u32],
         orders: &[i32],
         vals: &[f64],
-    ) -> FmiResult {
+    ) -> FmiResult<Status> {
         const F: &str = "fmi2SetRealInputDerivatives";
+        let mut ignored = 0;
         for ((&vr, &order), &x) in vrs.iter().zip(orders).zip(vals) {
             let v = self.variable(vr, VarType::Real, F)?;
             if v.role != Role::Input {
                 return Err(Refusal::error(format!("{F}: {} is not an input", v.name)));
             }
-            if order != 1 {
+            if order < 1 {
                 return Err(Refusal::error(format!(
-                    "{F}: derivative order {order} for {}: only order 1 is supported",
+                    "{F}: derivative order {order} for {}: the order of a derivative is at least 1",
                     v.name
                 )));
             }
@@ -797,12 +883,67 @@ impl Instance {
                     v.name
                 )));
             }
+            ignored += usize::from(order > 1);
         }
-        for (&vr, &x) in vrs.iter().zip(vals) {
-            self.input_derivs[vr as usize] = x;
-            self.input_derivs_set = true;
+        // Derivatives of the last step's ramp give way to those set for the next step.
+        if self.ramp_from.is_some() {
+            self.end_ramp();
         }
-        Ok(())
+        for ((&vr, &order), &x) in vrs.iter().zip(orders).zip(vals) {
+            if order == 1 {
+                self.input_derivs[vr as usize] = x;
+                self.input_derivs_set = true;
+            }
+        }
+        if ignored == 0 {
+            return Ok(Status::Ok);
+        }
+        let names: Vec<String> = vrs
+            .iter()
+            .zip(orders)
+            .filter(|(_, &o)| o > 1)
+            .map(|(&vr, &o)| format!("order {o} of {}", self.info.variables[vr as usize].name))
+            .collect();
+        self.log(
+            Status::Warning,
+            cat::WARNING,
+            &format!(
+                "{F}: ignored {} (this FMU extrapolates its inputs with their first derivatives only)",
+                names.join(", ")
+            ),
+        );
+        Ok(Status::Warning)
+    }
+
+    /// Ends the last step's input ramp: its derivatives no longer apply, and outputs computed
+    /// for its end give way to those of the values as they are set.
+    fn end_ramp(&mut self) {
+        self.ramp_from = None;
+        if std::mem::take(&mut self.input_derivs_set) {
+            self.input_derivs.iter_mut().for_each(|d| *d = 0.0);
+        }
+        if self.outputs_after_step {
+            self.outputs_valid = false;
+            self.outputs_after_step = false;
+        }
+    }
+
+    /// Writes the values at the current time into `now` and returns true when the last step's
+    /// ramp still applies (the inputs are then where it brought them); false when `values`
+    /// holds them as they are.
+    fn fill_now(&mut self) -> bool {
+        let Some(t0) = self.ramp_from else {
+            return false;
+        };
+        let dt = self.time - t0;
+        self.now.copy_from_slice(&self.values);
+        for ((x, s), d) in self.now.iter_mut().zip(&self.slots).zip(&self.input_derivs) {
+            if s.class == Class::Input {
+                // The form of the models' input signals, u0 + du·(t − t0), so the same bits.
+                *x += d * dt;
+            }
+        }
+        true
     }
 
     /// fmi2GetRealOutputDerivatives (order 1).
@@ -825,8 +966,13 @@ impl Instance {
                 )));
             }
         }
+        let values = if self.fill_now() {
+            &self.now
+        } else {
+            &self.values
+        };
         self.sim
-            .output_derivatives(&self.values, &self.input_derivs, &mut self.scratch)
+            .output_derivatives(values, &self.input_derivs, &mut self.scratch)
             .map_err(|e| Refusal::error(format!("{F}: {e}")))?;
         for (i, &vr) in vrs.iter().enumerate() {
             out[i] = self.scratch[vr as usize];
@@ -876,12 +1022,18 @@ impl Instance {
             out.iter_mut().for_each(|o| *o = 0.0);
             return Ok(());
         }
+        // The outputs at the current time: with the inputs where a ramp has brought them.
+        let base = if self.fill_now() {
+            &self.now
+        } else {
+            &self.values
+        };
         let scale = knowns
             .iter()
-            .fold(1.0f64, |a, &vr| a.max(self.values[vr as usize].abs()));
+            .fold(1.0f64, |a, &vr| a.max(base[vr as usize].abs()));
         let eps = 1e-6 * scale / norm;
-        self.scratch.copy_from_slice(&self.values);
-        self.scratch2.copy_from_slice(&self.values);
+        self.scratch.copy_from_slice(base);
+        self.scratch2.copy_from_slice(base);
         for (&vr, &d) in knowns.iter().zip(dv) {
             self.scratch[vr as usize] += eps * d;
             self.scratch2[vr as usize] -= eps * d;
@@ -910,8 +1062,9 @@ impl Instance {
         self.time
     }
 
-    /// fmi2GetBooleanStatus(fmi2Terminated): true after a discarded step (the slave cannot go on
-    /// from its current state; fmi2SetFMUstate or fmi2Reset can bring it back).
+    /// fmi2GetBooleanStatus(fmi2Terminated): true after a discarded step the model cannot go on
+    /// from (see [`IntegratorError::is_recoverable`]); false after one a restored FMU state and
+    /// shorter steps get past (the step budget ran out).
     pub fn terminated(&self) -> bool {
         self.wants_terminate
     }
@@ -934,6 +1087,7 @@ impl Instance {
             time: self.time,
             values: self.values.clone(),
             input_derivs: self.input_derivs.clone(),
+            ramp_from: self.ramp_from,
             start_time: self.start_time,
             stop_time: self.stop_time,
             tolerance: self.tolerance,
@@ -950,6 +1104,7 @@ impl Instance {
         dst.time = self.time;
         dst.values.clone_from(&self.values);
         dst.input_derivs.clone_from(&self.input_derivs);
+        dst.ramp_from = self.ramp_from;
         dst.start_time = self.start_time;
         dst.stop_time = self.stop_time;
         dst.tolerance = self.tolerance;
@@ -969,6 +1124,7 @@ impl Instance {
         self.values.clone_from(&s.values);
         self.input_derivs.clone_from(&s.input_derivs);
         self.input_derivs_set = true;
+        self.ramp_from = s.ramp_from;
         self.start_time = s.start_time;
         self.stop_time = s.stop_time;
         self.tolerance = s.tolerance;
@@ -992,9 +1148,14 @@ impl Instance {
 }
 
 fn discard_message(e: &IntegratorError, t: f64, t_end: f64, t_ok: f64) -> String {
+    let next = if e.is_recoverable() {
+        "fmi2Terminated is false: restore a saved FMU state and take shorter communication steps, or reset the instance"
+    } else {
+        "the model cannot go on from this state, so fmi2Terminated is true: call fmi2Terminate, or restore an earlier FMU state or reset the instance and change the inputs"
+    };
     format!(
         "fmi2DoStep from {t} s to {t_end} s failed: {e}. The state is kept at the last successful time {t_ok} s \
-         (fmi2GetRealStatus(fmi2LastSuccessfulTime)); restore a saved FMU state or reset the instance to go on"
+         (fmi2GetRealStatus(fmi2LastSuccessfulTime)); {next}"
     )
 }
 
@@ -1005,6 +1166,5 @@ impl Drop for Instance {
             // or in fmi2FreeFMUstate, which removes it from the list first.
             drop(unsafe { Box::from_raw(p) });
         }
-        self.magic = 0;
     }
 }

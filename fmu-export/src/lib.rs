@@ -11,11 +11,13 @@
 //! - null pointers, unknown value references, wrong states, NaN/Inf inputs and bad step sizes are
 //!   refused with fmi2Error and a logged reason, and a refused call changes nothing;
 //! - every refusal is logged through the importer's logger, also with logging off;
-//! - instances share nothing: no globals, no threads, no change of working directory.
+//! - instances share nothing but the table of live instances ([`live`]), read without locks: no
+//!   threads, no change of working directory; a freed or foreign component is refused unread.
 
 pub mod description;
 pub mod ffi;
 pub mod instance;
+pub mod live;
 pub mod platform;
 pub mod registry;
 pub mod serialize;

@@ -4,8 +4,9 @@
 //! Layout (little endian):
 //! ```text
 //! magic "EXOSTATE" (8) | format version u32 | GUID length u32 | GUID bytes
-//! | machine state u8 | flags u8 (bit0 stop time defined, bit1 tolerance defined, bit2 terminated, bit3 outputs computed)
-//! | time f64 | start time f64 | stop time f64 | tolerance f64
+//! | machine state u8 | flags u8 (bit0 stop time defined, bit1 tolerance defined, bit2 terminated,
+//!   bit3 outputs computed, bit4 the last step's input ramp applies)
+//! | time f64 | start time f64 | stop time f64 | tolerance f64 | start of the ramp's step f64
 //! | n_values u32 | values f64 × n | input derivatives f64 × n
 //! | n_model u32 | model words f64 × n_model | FNV-1a 64 checksum of everything before it (u64)
 //! ```
@@ -15,7 +16,7 @@ use crate::state::MachineState;
 
 const MAGIC: &[u8; 8] = b"EXOSTATE";
 /// Version of the layout; bump it when the layout changes.
-pub const FORMAT_VERSION: u32 = 1;
+pub const FORMAT_VERSION: u32 = 2;
 
 fn fnv1a(data: &[u8]) -> u64 {
     let mut h: u64 = 0xcbf2_9ce4_8422_2325;
@@ -39,13 +40,15 @@ pub fn to_bytes(inst: &Instance, s: &Snapshot) -> Vec<u8> {
     let flags = (s.stop_time.is_some() as u8)
         | ((s.tolerance.is_some() as u8) << 1)
         | ((s.wants_terminate as u8) << 2)
-        | ((s.outputs_valid as u8) << 3);
+        | ((s.outputs_valid as u8) << 3)
+        | ((s.ramp_from.is_some() as u8) << 4);
     out.push(flags);
     for x in [
         s.time,
         s.start_time,
         s.stop_time.unwrap_or(0.0),
         s.tolerance.unwrap_or(0.0),
+        s.ramp_from.unwrap_or(0.0),
     ] {
         out.extend_from_slice(&x.to_le_bytes());
     }
@@ -128,13 +131,14 @@ pub fn from_bytes(inst: &Instance, data: &[u8]) -> Result<Snapshot, String> {
     let state =
         MachineState::from_code(r.u8("machine state")?).ok_or("unknown machine state code")?;
     let flags = r.u8("flags")?;
-    if flags & !0b1111 != 0 {
+    if flags & !0b1_1111 != 0 {
         return Err(format!("unknown flags {flags:#x}"));
     }
     let time = r.f64("time")?;
     let start_time = r.f64("start time")?;
     let stop = r.f64("stop time")?;
     let tol = r.f64("tolerance")?;
+    let ramp_from = r.f64("start of the ramp's step")?;
     let n = r.u32("number of values")? as usize;
     if n != inst.values.len() {
         return Err(format!(
@@ -167,7 +171,7 @@ pub fn from_bytes(inst: &Instance, data: &[u8]) -> Result<Snapshot, String> {
             body.len() - r.pos
         ));
     }
-    if [time, start_time, stop, tol]
+    if [time, start_time, stop, tol, ramp_from]
         .iter()
         .chain(&values)
         .chain(&input_derivs)
@@ -192,6 +196,7 @@ pub fn from_bytes(inst: &Instance, data: &[u8]) -> Result<Snapshot, String> {
         time,
         values,
         input_derivs,
+        ramp_from: (flags & 16 != 0).then_some(ramp_from),
         start_time,
         stop_time: (flags & 1 != 0).then_some(stop),
         tolerance: (flags & 2 != 0).then_some(tol),

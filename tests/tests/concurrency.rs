@@ -161,7 +161,9 @@ fn a_tolerance_too_tight_for_the_step_budget_is_a_discard_the_instance_recovers_
     assert_eq!(i.do_step_status(t, 1e-2), fmi2Discard);
     let last = i.last_successful_time().unwrap();
     assert!(last >= t && last < t + 1e-2, "{last}");
-    assert!(i.terminated().unwrap());
+    // A spent step budget leaves a sound state that shorter steps get past: the slave does not
+    // ask to terminate.
+    assert!(!i.terminated().unwrap());
     let msg = i.messages().last().unwrap().clone();
     assert_eq!(msg.status, fmi2Discard);
     assert!(

@@ -54,6 +54,29 @@ fn ten_thousand_cycles_under_valgrind_lose_no_byte() {
     );
 }
 
+/// A host that frees an instance twice, calls it after freeing it and calls with pointers that
+/// never were instances: every call is refused, and valgrind sees no read of freed or foreign
+/// memory.
+#[test]
+fn calls_after_free_and_with_foreign_pointers_read_no_freed_memory() {
+    let out = Command::new("valgrind")
+        .args(["--error-exitcode=33", "--leak-check=no"])
+        .arg(env!("CARGO_BIN_EXE_after_free"))
+        .arg(built_fmu("PassiveExo5"))
+        .output()
+        .expect("valgrind runs (Debian's valgrind package; scripts/setup.sh installs it)");
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    assert!(
+        out.status.success(),
+        "valgrind or the host failed ({:?}):\n{stderr}",
+        out.status
+    );
+    assert!(stdout.contains("refused 40"), "{stdout}");
+    assert!(!stderr.contains("Invalid read"), "{stderr}");
+    assert!(stderr.contains("ERROR SUMMARY: 0 errors"), "{stderr}");
+}
+
 #[test]
 fn peak_memory_does_not_grow_with_the_number_of_cycles() {
     let out = Command::new(env!("CARGO_BIN_EXE_leak_cycles"))
