@@ -52,9 +52,9 @@ def _rows(block: str, field: str) -> list[list[sp.Rational]]:
 PAIRS = {"RKN32": (4, True), "KN32": (3, False)}
 
 
-@pytest.fixture(scope="module", params=sorted(PAIRS))
-def tableau(request):
-    name = request.param
+def load_tableau(name: str) -> dict:
+    """The tableau `{name}_TAB` of ode.rs as exact rationals, with its stage count and FSAL flag
+    checked against PAIRS."""
     src = ODE_RS.read_text()
     start = src.index(f"const {name}_TAB: Tableau = Tableau {{")
     block = src[start:src.index("\n};", start)]
@@ -71,6 +71,22 @@ def tableau(request):
     }
     assert f"fsal: {'true' if fsal else 'false'}" in block and f"stages: {stages}" in block
     return t
+
+
+@pytest.fixture(scope="module", params=sorted(PAIRS))
+def tableau(request):
+    """Each pair in turn, for the checks that apply to both."""
+    return load_tableau(request.param)
+
+
+@pytest.fixture(scope="module")
+def rkn32():
+    return load_tableau("RKN32")
+
+
+@pytest.fixture(scope="module")
+def kn32():
+    return load_tableau("KN32")
 
 
 class S:
@@ -176,30 +192,24 @@ def exact():
     return _exact()
 
 
-def test_rkn32_fsal_stage_is_the_new_state(tableau):
-    if tableau["name"] != "RKN32":
-        pytest.skip("RKN32's structure")
+def test_rkn32_fsal_stage_is_the_new_state(rkn32):
     # Stage 4 sits at (q1, v1): the next step's first stage is this step's last.
-    assert tableau["c"][3] == 1
-    assert tableau["abar"][3][:3] == tableau["bbar"][:3] and tableau["a"][3][:3] == tableau["b"][:3]
-    assert tableau["b"][3] == 0 and tableau["bbar"][3] == 0
+    assert rkn32["c"][3] == 1
+    assert rkn32["abar"][3][:3] == rkn32["bbar"][:3] and rkn32["a"][3][:3] == rkn32["b"][:3]
+    assert rkn32["b"][3] == 0 and rkn32["bbar"][3] == 0
 
 
-def test_rkn32_stages_two_and_three_share_their_position(tableau):
-    if tableau["name"] != "RKN32":
-        pytest.skip("RKN32's structure")
-    assert tableau["c"][1] == tableau["c"][2]
-    assert tableau["abar"][1][:2] == tableau["abar"][2][:2] and tableau["abar"][2][1] == 0
+def test_rkn32_stages_two_and_three_share_their_position(rkn32):
+    assert rkn32["c"][1] == rkn32["c"][2]
+    assert rkn32["abar"][1][:2] == rkn32["abar"][2][:2] and rkn32["abar"][2][1] == 0
 
 
-def test_kn32_third_stage_is_at_the_new_position(tableau):
-    if tableau["name"] != "KN32":
-        pytest.skip("KN32's structure")
+def test_kn32_third_stage_is_at_the_new_position(kn32):
     # Stage 3 sits at q1 (with other velocities), so the next step's first stage reuses its
     # position part; the new position does not use stage 3 (it is computed before it).
-    assert tableau["c"][2] == 1
-    assert tableau["abar"][2][:2] == tableau["bbar"][:2] and tableau["bbar"][2] == 0
-    assert tableau["a"][2][:2] != tableau["b"][:2]
+    assert kn32["c"][2] == 1
+    assert kn32["abar"][2][:2] == kn32["bbar"][:2] and kn32["bbar"][2] == 0
+    assert kn32["a"][2][:2] != kn32["b"][:2]
 
 
 def test_the_estimate_has_bogacki_shampines_leading_coefficient(tableau):
