@@ -28,7 +28,11 @@ sys.path.insert(0, str(HERE))
 import passive_exo5_sympy as ref  # noqa: E402
 
 BIN = REPO / "target" / "release" / "examples" / "dump_dynamics"
-RTOL = 1e-9
+#: Agreement of the Rust dynamics with the referee, relative to the largest entry of each of M, h,
+#: gradV and to |T|, |V| (with the floors of relative_errors): the README's and DESIGN.md's "to 1e-13
+#: relative". Observed at the 60 states: at most 1.3e-15 (h, a perturbed case), M 4.2e-16, gradV
+#: 2.1e-16, T 8.9e-16, V 4.2e-16; medians 1e-17 to 3e-16. So the margin is about 80.
+RTOL = 1e-13
 N_CASES = 60  # half default parameters, half perturbed
 SEED = 20240611
 N_OUT = 100 + 10 + 10 + 2
@@ -209,7 +213,8 @@ def test_rust_matches_sympy(reference, rust_results):
 
 
 def test_comparison_detects_small_error_in_rust_output(reference, rust_results):
-    """The referee is not vacuous: a 1e-6 relative change of one M entry must be flagged."""
+    """The referee is not vacuous: a 1e-6 relative change of one M entry must be flagged, and so
+    must a change of 1e-12 of the largest entry (ten times RTOL)."""
     k = 0
     p, q, qd = CASES[k]
     M, h, gV, T, V = rust_results[k]
@@ -219,6 +224,11 @@ def test_comparison_detects_small_error_in_rust_output(reference, rust_results):
     M_bad[i, j] *= 1.0 + 1e-6
     ok, err = compare(p, qd, reference[k], (M_bad, h, gV, T, V))
     assert not ok, f"perturbing M[{i},{j}] by 1e-6 was not detected: {err}"
+    i, j = np.unravel_index(np.argmax(np.abs(M)), M.shape)
+    M_bad = M.copy()
+    M_bad[i, j] *= 1.0 + 10 * RTOL
+    ok, err = compare(p, qd, reference[k], (M_bad, h, gV, T, V))
+    assert not ok, f"perturbing M[{i},{j}] by {10 * RTOL:g} was not detected: {err}"
     ok_h, _ = compare(p, qd, reference[k], (M, h * (1 + 1e-6 * (np.arange(10) == 3)), gV, T, V))
     assert not ok_h, "perturbing h[3] by 1e-6 was not detected"
 
@@ -328,8 +338,9 @@ def test_sympy_standing_upright_static():
         assert gV[5 + i] == pytest.approx(sign[i] * g * beyond[i], rel=1e-13), i
         # translational inertia of the spring coordinate = mass carried beyond it
         assert M[5 + i, 5 + i] == pytest.approx(beyond[i], rel=1e-13), i
-    # equilibrium compression of the stance shin under the gravity load (MODEL.md: about 19 mm)
-    assert 0.015 < g * beyond[0] / d["k_link"][0] < 0.023
+    # equilibrium compression of the stance shin under the gravity load (MODEL.md: about 19 mm;
+    # DESIGN.md: 18.8 mm, asserted at that rounding; the value is 18.82 mm)
+    assert g * beyond[0] / d["k_link"][0] == pytest.approx(0.0188, abs=0.05e-3)
 
 
 def test_sympy_h_structure():
