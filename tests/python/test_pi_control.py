@@ -6,13 +6,14 @@ Run from the repository root:  .venv/bin/python -m pytest tests/python/test_pi_c
 
 The FMU comes from the session fixture `fmu_path` of conftest.py when there is one; otherwise this module
 builds it itself with `cargo run --release -q -p fmu-export -- build --out <tmpdir>`.
-The limits are the documented ones of pi_control.py (RMS_LIMIT_DEG, MAX_LIMIT_DEG, torque_bounds,
-FEEDBACK_BOUND, OFF_MIN_ERROR_DEG, ENERGY_REL_LIMIT).
+The limits are the documented ones of pi_control.py (RMS_LIMIT_DEG, torque_bounds, FEEDBACK_BOUND,
+OFF_MIN_ERROR_DEG, ENERGY_REL_LIMIT), except the largest tracking error, which is the README's figure
+(MAX_ERROR_DEG below), and the agreement of the two masters, which is bit for bit (the README's
+"identical trajectories").
 """
 
 from __future__ import annotations
 
-import math
 import subprocess
 import sys
 from pathlib import Path
@@ -27,7 +28,11 @@ sys.path.insert(0, str(REPO / "examples" / "python"))
 import pi_control as pc  # noqa: E402
 
 RUST_EXAMPLE = REPO / "examples" / "examples" / "pi_control.rs"
-AGREE_ABS = 1e-9
+#: The README: "both track the reference within 0.7° at every hinge". Observed max |phi - phi_ref|
+#: (deg): 0.268, 0.214, 0.438, 0.687, 0.409 (the swing knee is the largest). The integrator's error
+#: at tolerance 1e-6 is about 1e-5 deg, so the figure moves only when the model, the reference, the
+#: feed-forward or the controller do, and then the README's figure must be checked again.
+MAX_ERROR_DEG = 0.7
 COMPARED = ["phi", "xi", "dphi", "dxi", "tau"]
 
 
@@ -96,8 +101,8 @@ def test_start_state(result_on, table):
 def test_tracking(result_on):
     rms, mx = pc.tracking_errors(result_on)
     report = ", ".join(f"{pc.HINGE_NAMES[i]}: RMS {rms[i]:.3f} max {mx[i]:.3f}" for i in range(5))
-    bad = [pc.HINGE_NAMES[i] for i in range(5) if not (rms[i] < pc.RMS_LIMIT_DEG and mx[i] < pc.MAX_LIMIT_DEG)]
-    assert not bad, f"tracking fails at {bad} (deg; limits RMS {pc.RMS_LIMIT_DEG}, max {pc.MAX_LIMIT_DEG}): {report}"
+    bad = [pc.HINGE_NAMES[i] for i in range(5) if not (rms[i] < pc.RMS_LIMIT_DEG and mx[i] < MAX_ERROR_DEG)]
+    assert not bad, f"tracking fails at {bad} (deg; limits RMS {pc.RMS_LIMIT_DEG}, max {MAX_ERROR_DEG}): {report}"
 
 
 def test_velocity_tracking(result_on):
@@ -201,13 +206,14 @@ def test_drawing_kinematics_match_fmu(result_on):
 
 @pytest.mark.parametrize("which", ["on", "off"])
 def test_rust_master_agrees(which, fmu, result_on, result_off, tmp_path):
-    """The Rust master (cargo example pi_control) and this fmpy master agree to 1e-9 absolute.
+    """The Rust master (cargo example pi_control) and this fmpy master give the same record bit for
+    bit: both perform the same floating-point operations in the same order (pi_control.py's
+    docstring) on a deterministic FMU, and the Rust CSV prints every double so that it reads back
+    exactly. The README states it ("identical trajectories"); the largest difference is reported.
 
-    Skipped only while examples/examples/pi_control.rs does not exist; once it exists, any failure to
-    build or run it fails this test.
+    Any failure to build or run the Rust master fails this test.
     """
-    if not RUST_EXAMPLE.is_file():
-        pytest.skip(f"Rust master not written yet: {RUST_EXAMPLE} does not exist")
+    assert RUST_EXAMPLE.is_file(), f"the Rust master {RUST_EXAMPLE} is missing"
     out = tmp_path / f"passive_exo5_pi_rust_{which}.csv"
     cmd = ["cargo", "run", "--release", "-q", "-p", "exo-examples", "--example", "pi_control", "--",
            "--fmu", str(fmu), "--out", str(out)]
@@ -220,20 +226,18 @@ def test_rust_master_agrees(which, fmu, result_on, result_off, tmp_path):
     py = result_on if which == "on" else result_off
     assert rust.dtype.names[0] == "time", rust.dtype.names[:3]
     assert len(rust) == len(py), f"{len(rust)} rows from Rust, {len(py)} from fmpy"
-    np.testing.assert_allclose(rust["time"], py["time"], rtol=0, atol=1e-12)
-    worst = []
-    missing = []
-    for base in COMPARED:
-        for n in _n(base):
-            if n not in rust.dtype.names:
-                missing.append(n)
-                continue
-            d = np.abs(rust[n] - py[n])
-            k = int(np.argmax(d))
-            worst.append((float(d[k]), n, k))
+    missing = [n for base in COMPARED for n in _n(base) if n not in rust.dtype.names]
     assert not missing, f"the Rust CSV lacks the columns {missing}"
-    worst.sort(reverse=True)
-    d, n, k = worst[0]
-    assert d <= AGREE_ABS and all(math.isfinite(w[0]) for w in worst), (
-        f"Rust and fmpy masters differ by {d:.3e} in {n} at row {k} (t = {k * pc.H:.3f} s); "
-        f"next: {worst[1:4]}")
+    unknown = [n for n in rust.dtype.names if n not in py.dtype.names]
+    assert not unknown, f"the Rust CSV has columns the fmpy master does not record: {unknown}"
+    differ = []
+    for n in rust.dtype.names:  # every column the Rust master writes, time included
+        if not np.array_equal(rust[n], py[n]):
+            d = np.abs(rust[n] - py[n])
+            k = int(np.argmax(np.nan_to_num(d, nan=np.inf)))
+            differ.append((float(d[k]), n, k))
+    differ.sort(reverse=True)
+    assert not differ, (
+        f"Rust and fmpy masters differ in {len(differ)} of {len(rust.dtype.names)} columns; the most "
+        f"by {differ[0][0]:.3e} in {differ[0][1]} at row {differ[0][2]} (t = {differ[0][2] * pc.H:.3f} s); "
+        f"next: {differ[1:4]}")

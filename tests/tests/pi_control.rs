@@ -101,9 +101,12 @@ fn the_rust_master_tracks_the_reference_motion() {
     let ff = feedforward();
     let r = run(true);
     let (rms, max) = errors_deg(&r, &ff);
+    // The README: "both track the reference within 0.7° at every hinge". Observed max errors
+    // (deg): 0.268, 0.214, 0.438, 0.687, 0.409; the integrator's share at tolerance 1e-6 is about
+    // 1e-5 deg, so only a change of the model, the reference or the controller moves them.
     for j in 0..5 {
         assert!(
-            rms[j] < 1.0 && max[j] < 3.0,
+            rms[j] < 1.0 && max[j] < 0.7,
             "hinge {}: rms {} deg, max {} deg",
             j + 1,
             rms[j],
