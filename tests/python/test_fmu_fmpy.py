@@ -1381,7 +1381,8 @@ def test_fmi_sim_runs_the_fmu_like_fmpy(fmu_path, fmpy_default, tmp_path):
     np.testing.assert_allclose(data["time"], fmpy_default["time"], rtol=0, atol=1e-12)
     # fmi-sim steps from n*h, fmpy from the previous end point (the FMU integrates to
     # currentCommunicationPoint + h), so the step ends differ in the last bits. Observed: phi
-    # 1e-27, xi 7e-15, dxi 8e-14 relative to the group's largest value.
+    # 1e-31, xi 2e-15, dphi 2e-27, dxi 1.5e-13 relative to the group's largest value; the bound is
+    # the README's 1e-12.
     for group in (PHI, XI, DPHI, DXI):
         scale = max(1e-3, max(float(np.max(np.abs(fmpy_default[c]))) for c in group))
         for c in group:

@@ -11,8 +11,9 @@ through the importer's own API; and the same with the fixed parameter solver_rto
 
 Two assertions per importer and setting:
 
-1. the trajectory equals fmpy's simulate_fmu of the same setting to 1e-9 relative to each group's
-   largest value (observed: at most 2e-13);
+1. the trajectory equals fmpy's simulate_fmu of the same setting to 1e-12 relative to each group's
+   largest value (the README's figure; observed at most 1.0e-13, libcosim's dxi in the default
+   setting, 8.7e-14 for ecos);
 2. replaying the importer's own communication points (currentCommunicationPoint, step size) and
    its way of setting up the experiment through fmpy's low-level FMU2Slave gives the importer's
    trajectory bit for bit. So the small residual of 1. comes only from how each importer rounds
@@ -77,8 +78,13 @@ CASES = {
     "tau3_solver_rtol": ({"tau[3]": 5.0, "solver_rtol": 1e-9}, {"relative_tolerance": 1e-9}),
 }
 
-#: Agreement with fmpy, relative to the largest |value| of each group (floor 1e-3).
-REL_TOL = 1e-9
+#: Agreement with fmpy, relative to the largest |value| of each group (floor 1e-3): the README's
+#: "to 1e-12". Observed at most 1.0e-13 (ecos 8.7e-14, libcosim 1.0e-13, both in dxi of the default
+#: setting). The residual is only the rounding of the communication points (test 2 below): ecos
+#: accumulates t += h (up to 2.8e-16 off n*h), libcosim converts integer nanoseconds (5.6e-17), fmpy
+#: passes n*h; the FMU lands each step on t + h exactly, so the adaptive integrator sees step ends a
+#: few ulps apart and nothing else.
+REL_TOL = 1e-12
 
 SETUP_HINT = "run scripts/setup.sh --fmi-sim (or `.venv/bin/pip install -r tests/python/requirements.txt`)"
 
@@ -273,8 +279,9 @@ def test_the_cases_give_different_trajectories(runs):
         assert len(r["time"]) == N_STEPS + 1 and r["time"][-1] == pytest.approx(STOP, abs=1e-12)
     assert max(e for e, _, _ in group_errors(tau, d).values()) > 0.1, "tau[3] = 5 N.m should matter"
     assert np.ptp(tau["phi[3]"]) > 0.1, "tau[3] should swing the hip"
-    # the tolerance moves the trajectory far more than REL_TOL, so solver_rtol is checked too
-    assert max(e for e, _, _ in group_errors(rtol, tau).values()) > 1e3 * REL_TOL
+    # the tolerance moves the trajectory far more than REL_TOL (observed 1.5e-6, in dxi), so
+    # agreeing with the right reference checks that solver_rtol reached the FMU
+    assert max(e for e, _, _ in group_errors(rtol, tau).values()) > 1e5 * REL_TOL
 
 
 # ==============================================================================================
