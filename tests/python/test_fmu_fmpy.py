@@ -892,6 +892,17 @@ def test_communication_point_drift_of_a_few_ulps_is_accepted(new_exo):
     assert e.time() == pytest.approx(49 * DT, rel=1e-12)
 
 
+def test_communication_point_bound_is_1e_9(new_exo):
+    """The bound GUARANTEES.md states: a communication point within 1e-9 * max(1, |t|) of the FMU's
+    time is taken as that time, one further off is refused."""
+    e = new_exo().setup()
+    e.run(10)
+    refused(e.fmu.doStep, e.t + 2e-9, DT, exo=e, expect=["currentCommunicationPoint"])
+    refused(e.fmu.doStep, e.t - 2e-9, DT, exo=e, expect=["currentCommunicationPoint"])
+    e.fmu.doStep(e.t + 5e-10, DT)
+    assert e.time() == pytest.approx(e.t + 5e-10 + DT, abs=1e-15)
+
+
 # ==============================================================================================
 # 4. Discard
 # ==============================================================================================
