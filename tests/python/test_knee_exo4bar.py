@@ -13,6 +13,7 @@ from __future__ import annotations
 import csv
 import math
 import os
+import re
 import shutil
 import subprocess
 import sys
@@ -70,18 +71,20 @@ def test_the_default_experiment_runs_to_stop_time_without_discard(knee_fmu):
     assert r["Fn_foot"][0] == pytest.approx(76.5 * 9.81, rel=1e-9)
 
 
-def _fmi_sim() -> str | None:
+def _fmi_sim() -> str:
+    """The fmi-sim executable; a required tool, so its absence fails the test with the install command."""
     found = shutil.which("fmi-sim")
     if found:
         return found
     home = Path.home() / ".cargo" / "bin" / "fmi-sim"
-    return str(home) if home.is_file() else None
+    if not home.is_file():
+        pytest.fail("fmi-sim is not installed (neither on PATH nor in ~/.cargo/bin): install it with "
+                    "`scripts/setup.sh --fmi-sim` or `cargo install fmi-sim --version 0.7.0 --locked`")
+    return str(home)
 
 
 def test_fmi_sim_runs_it(knee_fmu, tmp_path):
     exe = _fmi_sim()
-    if exe is None:
-        pytest.skip("fmi-sim is not installed (scripts/setup.sh --fmi-sim installs it)")
     out = tmp_path / "fmi_sim.csv"
     res = subprocess.run([exe, "--model", str(knee_fmu), "-o", str(out), "co-simulation", "--output-interval",
                           "1e-3", "-f", "1.5"], capture_output=True, text=True, timeout=300)
@@ -178,6 +181,38 @@ def test_the_seed_co_simulation_figures(figures):
     s, n = figures["spring"], figures["nospring"]
     assert s["hip_max"] > n["hip_max"] + 0.3
     assert s["hip_min"] > n["hip_min"]
+
+
+#: The README's KneeExo4Bar table (section "KneeExo4Bar: seed 001's loops with the FMU in place of
+#: ADAMS"), as written there: run -> metric -> the figure's text. Each is asserted to the rounding of
+#: its last digit. Observed (spring / no spring): knee ROM 23.356 / 22.802 deg, hip ROM 11.260 /
+#: 10.952 deg, hip excursion -10.181 .. +1.079 / -10.521 .. +0.431 deg, crank torque standing 7.405 /
+#: 7.190 N.m, bearing the weight (at the return, 1.37 s) 14.257 / 14.747 N.m, swing 0.829 / 0.873 N.m.
+README_KNEE_TABLE = {
+    "spring": {"knee_rom": "23.4", "hip_rom": "11.3", "hip_min": "-10.2", "hip_max": "1.1",
+               "crank_standing": "7.4", "crank_bearing": "14.3", "crank_swing": "0.83"},
+    "nospring": {"knee_rom": "22.8", "hip_rom": "11.0", "hip_min": "-10.5", "hip_max": "0.4",
+                 "crank_standing": "7.2", "crank_bearing": "14.7", "crank_swing": "0.87"},
+}
+
+
+def test_the_readme_table_states_the_figures_to_their_last_digit(figures):
+    # README_KNEE_TABLE is the README's table: every figure stands in the table's rows.
+    text = (REPO / "README.md").read_text()
+    rows = text[text.index("| knee range of motion |"):]
+    rows = rows[:rows.index("\n\n")].replace("\u2212", "-").replace("+", "")
+    for table in README_KNEE_TABLE.values():
+        for figure in table.values():
+            assert re.search(rf"(?<![\d.-]){re.escape(figure)}(°| N·m)", rows), \
+                f"{figure} is not in the README's KneeExo4Bar table:\n{rows}"
+    bad = []
+    for name, table in README_KNEE_TABLE.items():
+        for metric, text in table.items():
+            half = 0.5 * 10.0 ** -len(text.partition(".")[2])
+            got = figures[name][metric]
+            if not abs(got - float(text)) <= half * (1 + 1e-9):
+                bad.append(f"{name} {metric}: README {text}, measured {got:.4f}")
+    assert not bad, "the README's KneeExo4Bar table is off: " + "; ".join(bad)
 
 
 def test_the_foot_is_off_the_floor_during_the_crank_motion(results):
