@@ -241,3 +241,46 @@ def test_rust_master_agrees(which, fmu, result_on, result_off, tmp_path):
         f"Rust and fmpy masters differ in {len(differ)} of {len(rust.dtype.names)} columns; the most "
         f"by {differ[0][0]:.3e} in {differ[0][1]} at row {differ[0][2]} (t = {differ[0][2] * pc.H:.3f} s); "
         f"next: {differ[1:4]}")
+
+
+# ----------------------------------------------------------------------------------------------------------
+# accuracy of the integrators on this phase (the README's "1.2e-7 rad accuracy", DESIGN.md's figures)
+
+#: solver -> (max angle error as the README / DESIGN.md write it, accepted internal steps or None) at
+#: rtol = atol = 1e-6, against Dormand-Prince 5(4) at rtol = atol = 1e-13 (bench/results/RESULTS.md's
+#: accuracy). Observed: 1.16e-7 rad in 373 steps (Kutta-Nystrom 3(2)), 3.98e-7 rad in 361 (Runge-Kutta-
+#: Nystrom 3(2)), 5.75e-7 rad in 361 (Bogacki-Shampine 3(2)), 1.16e-7 rad (auto).
+ACCURACY = {5: ("1.2e-7", 373), 4: ("4.0e-7", 361), 2: ("5.7e-7", 361), 0: ("1.2e-7", None)}
+
+
+def _bench_phase(fmu, tmp_path, solver, tol):
+    """(phi at the 361 communication points, integrator statistics) of the bench's Rust master
+    (examples/examples/bench_master.rs: this controller, the FMU's logged statistics)."""
+    import json
+
+    traj = tmp_path / f"traj_{solver}_{tol:g}.csv"
+    cmd = ["cargo", "run", "--release", "-q", "-p", "exo-examples", "--example", "bench_master", "--",
+           "phase", "--fmu", str(fmu), "--solver", str(solver), "--rtol", repr(tol), "--atol", repr(tol),
+           "--reps", "1", "--traj", str(traj), "--stats"]
+    r = subprocess.run(cmd, cwd=REPO, capture_output=True, text=True, timeout=1800)
+    assert r.returncode == 0, f"{' '.join(cmd)} failed:\n{r.stdout}\n{r.stderr[-4000:]}"
+    out = json.loads(r.stdout.strip().splitlines()[-1])
+    phi = np.loadtxt(traj, delimiter=",", skiprows=1)
+    assert phi.shape == (pc.N_STEPS + 1, 6), phi.shape
+    return phi[:, 1:], out["stats"]
+
+
+@pytest.fixture(scope="module")
+def accurate_phase(fmu, tmp_path_factory):
+    return _bench_phase(fmu, tmp_path_factory.mktemp("accurate"), 1, 1e-13)[0]
+
+
+@pytest.mark.parametrize("solver", sorted(ACCURACY))
+def test_accuracy_at_rtol_atol_1e6_is_the_documented_figure(solver, fmu, accurate_phase, tmp_path):
+    text, steps = ACCURACY[solver]
+    phi, stats = _bench_phase(fmu, tmp_path, solver, 1e-6)
+    err = float(np.max(np.abs(phi - accurate_phase)))
+    half = 0.05 * 10.0 ** int(text.partition("e")[2])  # the rounding of the figure's last digit
+    assert abs(err - float(text)) <= half, f"solver {solver}: max angle error {err:.3e} rad, documented {text}"
+    if steps is not None:
+        assert stats["accepted"] == steps, f"solver {solver}: {stats}"
