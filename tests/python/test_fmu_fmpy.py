@@ -555,11 +555,15 @@ def test_variable_table(md):
         assert (v.type, v.causality, v.variability, v.initial) == \
             ("Real", "parameter", "fixed", "exact"), n
         assert float(v.start) == pytest.approx(x, rel=1e-15), n
-    for n, ty in [("solver_rtol", "Real"), ("solver_atol", "Real"), ("solver_max_step", "Real"),
-                  ("solver", "Integer"), ("solver_max_steps", "Integer"),
-                  ("init_equilibrium", "Boolean")]:
+    # the README's variable table: types and defaults of the solver settings
+    parse = {"Real": float, "Integer": int, "Boolean": lambda x: {"true": True, "false": False}[x]}
+    for n, ty, start in [("solver_rtol", "Real", 1e-6), ("solver_atol", "Real", 1e-8),
+                         ("solver_max_step", "Real", 0.01), ("solver", "Integer", 0),
+                         ("solver_max_steps", "Integer", 10000),
+                         ("init_equilibrium", "Boolean", False)]:
         v = by_name[n]
         assert (v.type, v.causality, v.variability) == (ty, "parameter", "fixed"), n
+        assert parse[ty](v.start) == start, f"{n}: start {v.start!r}, the README says {start}"
     outputs = [v.name for v in md.modelVariables if v.causality == "output"]
     assert outputs == OUTPUTS
 

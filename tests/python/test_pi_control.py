@@ -128,6 +128,13 @@ def test_torques_finite_and_bounded(result_on, table):
         assert result_on[n][-1] == result_on[n][-2]
 
 
+def test_the_gains_are_the_readme_ones():
+    """README: "Gains Kp = (120, 75, 20, 6, 35) N·m·s/rad, Ki = 10 Kp" (the Rust master's are the
+    same: test_rust_master_agrees compares the records bit for bit)."""
+    assert pc.KP == (120.0, 75.0, 20.0, 6.0, 35.0)
+    assert pc.KI == tuple(10.0 * k for k in pc.KP)
+
+
 def test_controller_implementation(result_on):
     """Recompute the torques from the recorded velocities with the documented formula, bit for bit."""
     r = result_on
