@@ -555,11 +555,15 @@ def test_variable_table(md):
         assert (v.type, v.causality, v.variability, v.initial) == \
             ("Real", "parameter", "fixed", "exact"), n
         assert float(v.start) == pytest.approx(x, rel=1e-15), n
-    for n, ty in [("solver_rtol", "Real"), ("solver_atol", "Real"), ("solver_max_step", "Real"),
-                  ("solver", "Integer"), ("solver_max_steps", "Integer"),
-                  ("init_equilibrium", "Boolean")]:
+    # the README's variable table: types and defaults of the solver settings
+    parse = {"Real": float, "Integer": int, "Boolean": lambda x: {"true": True, "false": False}[x]}
+    for n, ty, start in [("solver_rtol", "Real", 1e-6), ("solver_atol", "Real", 1e-8),
+                         ("solver_max_step", "Real", 0.01), ("solver", "Integer", 0),
+                         ("solver_max_steps", "Integer", 10000),
+                         ("init_equilibrium", "Boolean", False)]:
         v = by_name[n]
         assert (v.type, v.causality, v.variability) == (ty, "parameter", "fixed"), n
+        assert parse[ty](v.start) == start, f"{n}: start {v.start!r}, the README says {start}"
     outputs = [v.name for v in md.modelVariables if v.causality == "output"]
     assert outputs == OUTPUTS
 
@@ -890,6 +894,17 @@ def test_communication_point_drift_of_a_few_ulps_is_accepted(new_exo):
     for n in range(1, 50):
         e.fmu.doStep((n - 1) * DT * (1 + 1e-13), DT)
     assert e.time() == pytest.approx(49 * DT, rel=1e-12)
+
+
+def test_communication_point_bound_is_1e_9(new_exo):
+    """The bound GUARANTEES.md states: a communication point within 1e-9 * max(1, |t|) of the FMU's
+    time is taken as that time, one further off is refused."""
+    e = new_exo().setup()
+    e.run(10)
+    refused(e.fmu.doStep, e.t + 2e-9, DT, exo=e, expect=["currentCommunicationPoint"])
+    refused(e.fmu.doStep, e.t - 2e-9, DT, exo=e, expect=["currentCommunicationPoint"])
+    e.fmu.doStep(e.t + 5e-10, DT)
+    assert e.time() == pytest.approx(e.t + 5e-10 + DT, abs=1e-15)
 
 
 # ==============================================================================================
@@ -1381,7 +1396,8 @@ def test_fmi_sim_runs_the_fmu_like_fmpy(fmu_path, fmpy_default, tmp_path):
     np.testing.assert_allclose(data["time"], fmpy_default["time"], rtol=0, atol=1e-12)
     # fmi-sim steps from n*h, fmpy from the previous end point (the FMU integrates to
     # currentCommunicationPoint + h), so the step ends differ in the last bits. Observed: phi
-    # 1e-27, xi 7e-15, dxi 8e-14 relative to the group's largest value.
+    # 1e-31, xi 2e-15, dphi 2e-27, dxi 1.5e-13 relative to the group's largest value; the bound is
+    # the README's 1e-12.
     for group in (PHI, XI, DPHI, DXI):
         scale = max(1e-3, max(float(np.max(np.abs(fmpy_default[c]))) for c in group))
         for c in group:
