@@ -101,7 +101,6 @@ EXPECTED_UNITS = {
     **{n: "m" for n in names("xi_rest")}, **{n: "N/m" for n in names("k_link")},
     **{n: "N.s/m" for n in names("b_link")}, **{n: "N.m/rad" for n in names("c_hinge")},
     **{n: "rad" for n in names("phi_rest")}, **{n: "N.m.s/rad" for n in names("d_hinge")},
-    "t_step": "s",
 }
 
 #: docs/MODEL.md §1.4 parameter table defaults.
@@ -114,7 +113,7 @@ MODEL_MD_DEFAULTS = {
     **dict(zip(names("k_link"), [40000.0] * 5)), **dict(zip(names("b_link"), [0.0] * 5)),
     **dict(zip(names("c_hinge"), [50.0, 60.0, 30.0, 60.0, 30.0])),
     **dict(zip(names("phi_rest"), [math.pi / 2, 0.0, 0.0, 0.0, 0.0])),
-    **dict(zip(names("d_hinge"), [0.0] * 5)), "t_step": 0.36,
+    **dict(zip(names("d_hinge"), [0.0] * 5)),
 }
 
 #: A configuration away from the upright default (for derivative checks).
@@ -543,8 +542,10 @@ def test_variable_table(md):
                       + [0.0] * 10))
     for n in STATES:
         v = by_name[n]
+        # xi is replaced by the static equilibrium when init_equilibrium is on
+        initial = "approx" if n.startswith("xi[") else "exact"
         assert (v.type, v.causality, v.variability, v.initial) == \
-            ("Real", "output", "continuous", "exact"), n
+            ("Real", "output", "continuous", initial), n
         assert float(v.start) == pytest.approx(starts[n], abs=1e-15), n
     for n in ACCELERATIONS + ENERGIES + DRAWING:
         v = by_name[n]
@@ -611,9 +612,15 @@ def test_model_structure_indices_are_one_based_positions(md, xml_root):
     assert deps("A_x[3]") == POSITIONS
     assert deps("W_in") == [] and deps("W_diss") == []
 
-    # InitialUnknowns: the calculated outputs
-    init = [name_at[int(u.get("index"))] for u in ms.find("InitialUnknowns").findall("Unknown")]
-    assert init == ACCELERATIONS + ENERGIES + DRAWING
+    # InitialUnknowns: the states initialization may replace, then the calculated outputs; xi
+    # after initialization depends on the knowns of the static equilibrium.
+    unknowns = ms.find("InitialUnknowns").findall("Unknown")
+    init = [name_at[int(u.get("index"))] for u in unknowns]
+    assert init == XI + ACCELERATIONS + ENERGIES + DRAWING
+    xi1 = [name_at[int(k)] for k in unknowns[0].get("dependencies").split()]
+    assert sorted(xi1) == sorted(
+        ["init_equilibrium", "g", "mass_factor"] + names("m") + names("l_part") + names("xi_rest")
+        + names("k_link") + names("F") + POSITIONS[:5]), xi1
 
 
 # ==============================================================================================
@@ -765,8 +772,8 @@ REFUSALS = [
     ("doStep point NaN", lambda e: e.fmu.doStep(NAN, DT), ["currentCommunicationPoint"]),
     ("doStep past stopTime", lambda e: e.fmu.doStep(e.t, STOP - e.t + 1e-3), ["stopTime"]),
     ("doStep slightly past stopTime", lambda e: e.fmu.doStep(e.t, STOP - e.t + 1e-7), ["stopTime"]),
-    ("setRealInputDerivatives order 2",
-     lambda e: e.fmu.setRealInputDerivatives([e.vr("tau[1]")], [2], [1.0]), ["order 2"]),
+    ("setRealInputDerivatives order 0",
+     lambda e: e.fmu.setRealInputDerivatives([e.vr("tau[1]")], [0], [1.0]), ["order 0"]),
     ("setRealInputDerivatives on a state",
      lambda e: e.fmu.setRealInputDerivatives([e.vr("phi[1]")], [1], [1.0]), ["phi[1]"]),
     ("setRealInputDerivatives NaN",
@@ -787,9 +794,6 @@ REFUSALS = [
     ("enterInitializationMode again", lambda e: e.fmu.enterInitializationMode(), ["StepComplete"]),
     ("exitInitializationMode again", lambda e: e.fmu.exitInitializationMode(), ["StepComplete"]),
     ("setupExperiment after init", lambda e: e.fmu.setupExperiment(None, 0.0, 1.0), ["StepComplete"]),
-    ("getRealStatus wrong kind", lambda e: e.fmu.getRealStatus(fmi2DoStepStatus), ["fmi2GetRealStatus"]),
-    ("getBooleanStatus wrong kind", lambda e: e.fmu.getBooleanStatus(fmi2LastSuccessfulTime),
-     ["fmi2GetBooleanStatus"]),
     ("cancelStep", lambda e: e.fmu.cancelStep(), ["fmi2CancelStep"]),
 ]
 
@@ -865,11 +869,25 @@ def test_parameters_can_be_set_before_exit_initialization(new_exo):
     assert e.get(["dxi[1]"])[0] == 0.0, "without gravity the upright pose at rest stays at rest"
 
 
+def test_status_kinds_the_slave_cannot_answer_are_discard(new_exo):
+    """FMI 2.0.4 section 4.2.3: a status the slave cannot return is fmi2Discard."""
+    e = new_exo().setup()
+    e.run(3)
+    refused(e.fmu.getRealStatus, fmi2DoStepStatus, status=FMI_DISCARD, exo=e,
+            expect=["fmi2GetRealStatus", "cannot be answered"])
+    refused(e.fmu.getBooleanStatus, fmi2LastSuccessfulTime, status=FMI_DISCARD, exo=e,
+            expect=["fmi2GetBooleanStatus"])
+    assert e.fmu.getBooleanStatus(fmi2Terminated) is False
+    e.step()
+
+
 def test_invalid_parameter_refused_at_initialization(new_exo):
     e = new_exo().setup(exit=False)
     refused(e.fmu.setReal, [e.vr("m[1]")], [-1.0], exo=e, expect=["m[1]"])  # min="0"
-    e.set({"solver": 7})
-    refused(e.fmu.exitInitializationMode, exo=e, expect=["solver"])
+    refused(e.fmu.setInteger, [e.vr("solver")], [7], exo=e, expect=["solver", "maximum 5"])
+    # solver_rtol = 0 passes its min="0" but is not a usable tolerance
+    e.set({"solver_rtol": 0.0})
+    refused(e.fmu.exitInitializationMode, exo=e, expect=["solver_rtol"])
 
 
 def test_last_step_ending_at_stop_time_plus_rounding_is_accepted(new_exo):
@@ -917,7 +935,10 @@ def test_discard_when_the_integrator_needs_too_many_steps(new_exo):
     text = refused(e.fmu.doStep, 0.0, DT, status=FMI_DISCARD, exo=e,
                    expect=["maximum number of steps"])
     assert "fmi2GetRealStatus(fmi2LastSuccessfulTime)" in text
-    assert e.fmu.getBooleanStatus(fmi2Terminated) is True
+    # A spent step budget is recoverable (restore a state, take shorter steps): the slave does
+    # not ask to terminate.
+    assert e.fmu.getBooleanStatus(fmi2Terminated) is False
+    assert "fmi2Terminated is false" in text
     lst = e.time()
     assert 0.0 <= lst < DT, lst
     if lst == 0.0:
@@ -975,13 +996,26 @@ def test_outputs_after_discard_belong_to_the_last_successful_time(new_exo):
                      f"fmi2LastSuccessfulTime = {e.time()}: {sorted(bad.items(), key=lambda x: -x[1])[:6]}")
 
 
-def test_simulate_fmu_ends_cleanly_on_discard(fmu_path):
-    """fmpy retries a discarded step forever unless fmi2Terminated is true."""
+def test_simulate_fmu_ends_cleanly_on_a_discard_the_model_cannot_go_on_from(fmu_path):
+    """A collapsing link spring: fmi2Terminated is true, so fmpy records the last successful
+    time and stops."""
     mark = HUB.mark()
-    r = simulate(fmu_path, relative_tolerance=1e-12, timeout=30, logger=True,
+    r = simulate(fmu_path, timeout=30, logger=True, start_values={"F[1]": -1e7})
+    assert r["time"][-1] < 0.36, r["time"][-5:]
+    assert any(x.status == FMI_DISCARD and "fmi2Terminated is true" in x.message
+               for x in HUB.since(mark, "PassiveExo5"))
+
+
+def test_simulate_fmu_reports_a_recoverable_discard(fmu_path):
+    """A spent step budget: fmi2Terminated is false, so fmpy (which does not restore states)
+    calls fmi2DoStep again, which the state machine refuses; the user sees why in the log."""
+    mark = HUB.mark()
+    with pytest.raises(FMICallException):
+        simulate(fmu_path, relative_tolerance=1e-12, timeout=30, logger=True,
                  start_values={"solver_max_steps": 1, "solver_atol": 1e-14})
-    assert r["time"][-1] < DT, r["time"][-5:]
-    assert any(x.status == FMI_DISCARD for x in HUB.since(mark, "PassiveExo5"))
+    log = HUB.since(mark, "PassiveExo5")
+    assert any(x.status == FMI_DISCARD and "maximum number of steps" in x.message for x in log)
+    assert any(x.status == FMI_ERROR and "StepFailed" in x.message for x in log)
 
 
 # ==============================================================================================
@@ -1039,7 +1073,7 @@ def _state_layout(blob: bytes):
     glen = struct.unpack_from("<I", blob, 12)[0]
     off_state = 16 + glen
     off_time = off_state + 2
-    off_n = off_time + 32
+    off_n = off_time + 40  # time, start time, stop time, tolerance, start of the ramp's step
     n = struct.unpack_from("<I", blob, off_n)[0]
     off_nm = off_n + 4 + 16 * n
     return glen, off_state, off_time, off_n, n, off_nm
