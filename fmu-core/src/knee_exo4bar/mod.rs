@@ -33,7 +33,7 @@ pub mod fourbar;
 use nalgebra::SVector;
 
 pub use dynamics::{Coords, Eval, KneeExo4Bar, Params, Points, DEFAULT_KNEE_STANDING, NQ};
-use dynamics::{QB, QP, QT, QX, QY};
+use dynamics::{QB, QP, QT, QY};
 
 use crate::error::{IntegratorError, ModelError};
 use crate::ode::{AdaptiveSettings, Integrator, OdeSystem, Stats, Stepper, BS32};
@@ -466,15 +466,40 @@ pub fn variables() -> Vec<Variable> {
     param(&mut table, "init_equilibrium", VarType::Boolean, "", 1.0, None, "at initialization keep x_hip, theta_torso, phi_crank, solve y_hip and theta_thigh for static equilibrium and report the holding torques in tau_crank_static and tau_stab_static");
     table.push("tau_crank".into(), VarType::Real, Role::Input, "N.m", tau_c, None, "crank torque of the motor on the hip belt, acting on the crank (the reaction acts on the torso), counter-clockwise positive; start value: the holding torque of the default posture".into());
     table.push("tau_stab".into(), VarType::Real, Role::Input, "N.m", tau_s, None, "stability torque on the torso about its planar joint (from the ground), counter-clockwise positive; start value: the holding torque of the default posture".into());
-    // init_equilibrium solves y_hip and theta_thigh: their values after initialization depend
-    // on the physical parameters and the positions it keeps.
-    let mut equilibrium_knowns: Vec<u32> = (vr::G..vr::N_PARAM).collect();
-    equilibrium_knowns.extend([
-        vr::INIT_EQUILIBRIUM,
-        vr::Q + QX as u32,
-        vr::Q + QT as u32,
-        vr::Q + QP as u32,
-    ]);
+    // init_equilibrium solves y_hip and theta_thigh at rest, with the holding torques as the
+    // other unknowns, on the exoskeleton leg's foot: they depend on the parameters of the
+    // statics (geometry, masses, the spring, the contact's elastic law) and on theta_torso and
+    // phi_crank, which it keeps. Not on inertias, dampings and friction (nothing moves),
+    // s_torso and l_torso (the stability torque holds the torso whatever its centre of mass;
+    // l_torso is for drawing), the contralateral leg, or x_hip (the floor is level).
+    const NOT_IN_STATICS: [&str; 19] = [
+        "l_contra",
+        "contra_extension",
+        "shift_time",
+        "return_time",
+        "shift_duration",
+        "s_torso",
+        "i_thigh",
+        "i_shank",
+        "i_foot",
+        "i_torso",
+        "l_torso",
+        "i_motor",
+        "d_hip",
+        "d_knee",
+        "contact_damping",
+        "mu_static",
+        "mu_dynamic",
+        "v_stiction",
+        "v_friction",
+    ];
+    let mut equilibrium_knowns: Vec<u32> = PARAMETERS
+        .iter()
+        .enumerate()
+        .filter(|(_, (name, _, _))| !NOT_IN_STATICS.contains(name))
+        .map(|(k, _)| vr::G + k as u32)
+        .collect();
+    equilibrium_knowns.extend([vr::INIT_EQUILIBRIUM, vr::Q + QT as u32, vr::Q + QP as u32]);
     for (k, (name, unit, _, what)) in STATE_NAMES.iter().enumerate() {
         let init = if k == QY || k == QB {
             StateInit::Approx {

@@ -374,14 +374,32 @@ pub fn variables() -> Vec<Variable> {
         );
     }
     let phi_start = [PI / 2.0, 0.0, 0.0, 0.0, 0.0];
-    // What the static equilibrium of the link springs depends on: the gravity load (g, the
-    // masses and the geometry of the chain), the springs, the angles and the link forces; with
-    // init_equilibrium off, the start values themselves.
-    let mut equilibrium_knowns = vec![vr::INIT_EQUILIBRIUM, vr::G, vr::MASS_FACTOR];
-    for first in [vr::M, vr::L_PART, vr::XI_REST, vr::K_LINK, vr::F, vr::PHI] {
-        equilibrium_knowns.extend(first..first + NL as u32);
-    }
-    equilibrium_knowns.sort_unstable();
+    // What xi[i] in static equilibrium depends on: k_link[i] (xi[i] − xi_rest[i]) = F[i] plus
+    // the weight beyond the spring section of link i along the link, which is g, mass_factor
+    // and the masses of that link's outer part and of the links it carries, times the sine of
+    // the link's direction (the angles from the ankle to it). The part lengths and the other
+    // springs do not enter: moving the load along the link does not change its weight's
+    // component along the link. With init_equilibrium off, xi[i] keeps its start value.
+    let equilibrium_knowns = |i: usize| -> Vec<u32> {
+        // Links carried by link i (itself included) and the hinges that set its direction.
+        let (carried, hinges): (&[usize], &[usize]) = match i {
+            0 => (&[0, 1, 2, 3, 4], &[0]),
+            1 => (&[1, 2, 3, 4], &[0, 1]),
+            2 => (&[2, 3], &[0, 1, 2]),
+            3 => (&[3], &[0, 1, 2, 3]),
+            _ => (&[4], &[0, 1, 4]),
+        };
+        let mut k = vec![vr::INIT_EQUILIBRIUM, vr::G, vr::MASS_FACTOR];
+        k.extend(carried.iter().map(|&j| vr::M + j as u32));
+        k.extend([
+            vr::XI_REST + i as u32,
+            vr::K_LINK + i as u32,
+            vr::F + i as u32,
+        ]);
+        k.extend(hinges.iter().map(|&j| vr::PHI + j as u32));
+        k.sort_unstable();
+        k
+    };
     for i in 0..NL {
         table.push(
             format!("phi[{}]", i + 1),
@@ -407,7 +425,7 @@ pub fn variables() -> Vec<Variable> {
             Role::State {
                 derivative_of: None,
                 init: StateInit::Approx {
-                    depends_on: equilibrium_knowns.clone(),
+                    depends_on: equilibrium_knowns(i),
                 },
             },
             "m",
