@@ -38,7 +38,7 @@
 //! - `init_equilibrium` (off by default): when on, the link springs start in static equilibrium
 //!   for the start angles; the ξ start values are then only the first guess of the solve.
 //! - Input derivatives (fmi2SetRealInputDerivatives) extrapolate the inputs linearly over the next
-//!   communication step only; they are cleared after each step.
+//!   communication step only; the next step does not reuse them.
 //! - E_pot takes gravity with y = 0 at the stance ankle and the springs at their rest values.
 
 pub mod dynamics;
