@@ -6,9 +6,15 @@
 //! Each FMU holds modelDescription.xml (generated from the model's variable table, the same table
 //! the library dispatches through), this crate's cdylib for the platform the packager runs on
 //! (`binaries/linux64/<Model>.so` here; `win64/<Model>.dll` or `darwin64/<Model>.dylib` when run
-//! there, see [`fmu_export::platform`]), and `documentation/index.html`. Needs only cargo: no
-//! Python, no network.
+//! there, see [`fmu_export::platform`]), and `documentation/index.html`.
+//!
+//! On x86-64 Linux the library is linked against glibc 2.17 with `cargo zigbuild` when that tool
+//! is in the workspace's `.venv/bin` or on PATH (scripts/setup.sh installs it from PyPI), so that
+//! the FMU loads on RHEL 8, Ubuntu 20.04 and Debian 11 too ([`baseline`]). Without it the packager
+//! needs only cargo (no Python, no network) and packages cargo's own build, saying which glibc
+//! that one needs.
 
+mod baseline;
 mod docs;
 
 use std::fs;
@@ -39,11 +45,17 @@ enum Command {
         /// Output directory; created if missing, other files in it are left alone.
         #[arg(long, value_name = "DIR")]
         out: PathBuf,
-        /// The FMU library to package (default: libfmu_export.so, fmu_export.dll or
+        /// The FMU library to package. Default on x86-64 Linux: the library linked against glibc
+        /// 2.17, which the packager builds with `cargo zigbuild` when cargo-zigbuild is in
+        /// .venv/bin or on PATH; otherwise (and elsewhere) libfmu_export.so, fmu_export.dll or
         /// libfmu_export.dylib next to this executable, which `cargo build --release -p
-        /// fmu-export` produces).
-        #[arg(long, value_name = "PATH")]
+        /// fmu-export` produces.
+        #[arg(long, value_name = "PATH", conflicts_with = "native")]
         lib: Option<PathBuf>,
+        /// Package the library cargo built for this machine (next to this executable, linked
+        /// against this machine's glibc) even where cargo-zigbuild is available.
+        #[arg(long)]
+        native: bool,
         /// Package only this model (repeatable). Default: every model.
         #[arg(long = "model", value_name = "NAME")]
         models: Vec<String>,
@@ -125,11 +137,75 @@ fn write_fmu(path: &Path, xml: &str, lib: &[u8], lib_entry: &str, doc: &str) -> 
     Ok(())
 }
 
-fn build(out: &Path, lib: Option<PathBuf>, only: &[String]) -> Result<(), String> {
+/// Where the library to package came from.
+enum Source {
+    /// `--lib PATH`.
+    Given,
+    /// Cargo's build for this machine, asked for with `--native` or where FMI names no baseline.
+    Native,
+    /// Cargo's build for this machine because the baseline could not be built: why.
+    Fallback(String),
+    /// Built against the glibc baseline by `cargo zigbuild`.
+    Baseline,
+}
+
+/// The library to package when no --lib is given (see [`baseline`]).
+fn library(platform: &Platform, native: bool) -> Result<(PathBuf, Source), String> {
+    let native_lib = default_lib(platform)?;
+    let target = match platform.glibc_baseline_target {
+        Some(t) if !native => t,
+        _ => return Ok((native_lib, Source::Native)),
+    };
+    let root = baseline::workspace_root();
+    let zigbuild = baseline::find_zigbuild(root.as_deref());
+    let (zigbuild, root) = match (zigbuild, root) {
+        _ if baseline::nested() => {
+            let why = "started by the packager's own cargo zigbuild".to_owned();
+            return Ok((native_lib, Source::Fallback(why)));
+        }
+        (None, _) => {
+            let why =
+                "cargo-zigbuild is neither on PATH nor in .venv/bin (scripts/setup.sh installs it)";
+            return Ok((native_lib, Source::Fallback(why.into())));
+        }
+        (Some(_), None) => {
+            let why = format!(
+                "the workspace this packager was built from is no longer at {}",
+                Path::new(env!("CARGO_MANIFEST_DIR")).display()
+            );
+            return Ok((native_lib, Source::Fallback(why)));
+        }
+        (Some(z), Some(r)) => (z, r),
+    };
+    let profile_dir = native_lib
+        .parent()
+        .ok_or("the packager executable has no parent directory; pass --lib PATH")?;
+    eprintln!(
+        "fmu-export: building the library against glibc {} with {}",
+        baseline::GLIBC_BASELINE,
+        zigbuild.display()
+    );
+    let lib = baseline::build_library(&zigbuild, &root, profile_dir, target, platform.lib_file)?;
+    Ok((lib, Source::Baseline))
+}
+
+fn build(out: &Path, lib: Option<PathBuf>, only: &[String], native: bool) -> Result<(), String> {
     let platform = platform::host()?;
-    let lib_path = match lib {
-        Some(p) => p,
-        None => default_lib(&platform)?,
+    let all = models();
+    let names: Vec<&str> = all.iter().map(|m| (m.info)().name).collect();
+    for n in only {
+        if !names.contains(&n.as_str()) {
+            return Err(format!(
+                "unknown model {n:?} in --model; the models are {}",
+                names.join(", ")
+            ));
+        }
+    }
+    fs::create_dir_all(out)
+        .map_err(|e| format!("cannot create the output directory {}: {e}", out.display()))?;
+    let (lib_path, source) = match lib {
+        Some(p) => (p, Source::Given),
+        None => library(&platform, native)?,
     };
     let lib_bytes = fs::read(&lib_path).map_err(|e| {
         format!(
@@ -146,18 +222,21 @@ fn build(out: &Path, lib: Option<PathBuf>, only: &[String]) -> Result<(), String
             platform.lib_file
         ));
     }
-    let all = models();
-    let names: Vec<&str> = all.iter().map(|m| (m.info)().name).collect();
-    for n in only {
-        if !names.contains(&n.as_str()) {
+    // The glibc the library needs (ELF platforms only: elsewhere there is no glibc to name).
+    let need = lib_bytes
+        .starts_with(b"\x7fELF")
+        .then(|| baseline::glibc_needed(&lib_bytes));
+    if let (Source::Baseline, Some(Ok(Some(v)))) = (&source, &need) {
+        if *v > baseline::GLIBC_BASELINE {
             return Err(format!(
-                "unknown model {n:?} in --model; the models are {}",
-                names.join(", ")
+                "{} needs glibc {v}, above the {} baseline it was linked against: check the \
+                 cargo-zigbuild and ziglang of .venv (scripts/setup.sh), or package this \
+                 machine's build with --native",
+                lib_path.display(),
+                baseline::GLIBC_BASELINE
             ));
         }
     }
-    fs::create_dir_all(out)
-        .map_err(|e| format!("cannot create the output directory {}: {e}", out.display()))?;
     let date = date_time_utc(now_secs());
     for entry in all {
         let info = (entry.info)();
@@ -183,13 +262,35 @@ fn build(out: &Path, lib: Option<PathBuf>, only: &[String]) -> Result<(), String
         write_fmu(&path, &xml, &lib_bytes, &entry_name, &doc)?;
         println!("wrote {} (GUID {})", path.display(), md.guid);
     }
+    if let Some(need) = need {
+        let needs = baseline::describe(&need);
+        let lib = lib_path.display();
+        match source {
+            Source::Baseline => println!(
+                "library: {lib}, linked against glibc {} by cargo-zigbuild: needs {needs}",
+                baseline::GLIBC_BASELINE
+            ),
+            Source::Given => println!("library: {lib} (--lib): needs {needs}"),
+            Source::Native => println!("library: {lib}, this machine's build: needs {needs}"),
+            Source::Fallback(why) => eprintln!(
+                "fmu-export: warning: packaged this machine's build {lib}, which needs {needs} \
+                 (not glibc {}): {why}",
+                baseline::GLIBC_BASELINE
+            ),
+        }
+    }
     Ok(())
 }
 
 fn main() -> ExitCode {
     let cli = Cli::parse();
     let result = match cli.command {
-        Command::Build { out, lib, models } => build(&out, lib, &models),
+        Command::Build {
+            out,
+            lib,
+            models,
+            native,
+        } => build(&out, lib, &models, native),
         Command::List => {
             for entry in models() {
                 let info = (entry.info)();

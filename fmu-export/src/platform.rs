@@ -17,6 +17,11 @@ pub struct Platform {
     pub kind: &'static str,
     /// Accepted first bytes of such a library (a quick check that --lib is the right file).
     pub magic: &'static [&'static [u8]],
+    /// The `cargo zigbuild` target that links the library against an old glibc (x86-64 Linux:
+    /// glibc 2.17, the baseline of RHEL 7 and of the manylinux2014 Python wheels), so that it loads
+    /// on the distributions MATLAB and OpenModelica users run; `None` where the packager packages
+    /// cargo's own build (see `main.rs`, module `baseline`).
+    pub glibc_baseline_target: Option<&'static str>,
 }
 
 const ELF: &[&[u8]] = &[b"\x7fELF"];
@@ -33,16 +38,20 @@ pub fn platform(os: &str, arch: &str) -> Option<Platform> {
             extension,
             kind,
             magic,
+            glibc_baseline_target: None,
         })
     };
     match (os, arch) {
-        ("linux", "x86_64") => p(
-            "linux64",
-            "libfmu_export.so",
-            "so",
-            "an ELF shared library",
-            ELF,
-        ),
+        ("linux", "x86_64") => Some(Platform {
+            glibc_baseline_target: Some("x86_64-unknown-linux-gnu.2.17"),
+            ..p(
+                "linux64",
+                "libfmu_export.so",
+                "so",
+                "an ELF shared library",
+                ELF,
+            )?
+        }),
         ("linux", "x86") => p(
             "linux32",
             "libfmu_export.so",
@@ -99,6 +108,10 @@ mod tests {
         let l = platform("linux", "x86_64").unwrap();
         assert_eq!(l.entry("PassiveExo5"), "binaries/linux64/PassiveExo5.so");
         assert!(l.looks_like_library(b"\x7fELF\x02\x01") && !l.looks_like_library(b"MZ\x90"));
+        assert_eq!(
+            l.glibc_baseline_target,
+            Some("x86_64-unknown-linux-gnu.2.17")
+        );
         let w = platform("windows", "x86_64").unwrap();
         assert_eq!(w.entry("PassiveExo5"), "binaries/win64/PassiveExo5.dll");
         assert_eq!(w.lib_file, "fmu_export.dll");
