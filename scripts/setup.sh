@@ -1,21 +1,35 @@
 #!/usr/bin/env bash
-# Installs what the tests and the demonstration need, idempotently:
-#  - a Python venv at .venv with fmpy, pytest and friends (from PyPI, tests/python/requirements.txt);
-#  - with --fmi-sim (the test command): the independent importer fmi-sim (crates.io), which needs
-#    Debian's libclang-dev; valgrind for the leak test; libtbb12 for ecospy.
+# Installs what a command needs, idempotently (a second run checks and installs nothing):
+#  - the demonstration (scripts/demo.sh, no argument): a Python venv at .venv with what
+#    examples/python/*.py import (fmpy, numpy, matplotlib, pillow) and the packager's glibc-2.17
+#    linker (cargo-zigbuild, ziglang), from PyPI (scripts/requirements-demo.txt);
+#  - the tests (scripts/test.sh: --fmi-sim): that plus pytest, sympy and the independent importers
+#    ecospy and libcosimpy (tests/python/requirements.txt), the importer fmi-sim (crates.io), which
+#    needs Debian's libclang-dev, valgrind for the leak test and libtbb12 for ecospy.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 
 want_fmi_sim=0
 [ "${1:-}" = "--fmi-sim" ] && want_fmi_sim=1
 
-# Every package of tests/python/requirements.txt must be importable (find_spec does not load them,
-# so ecospy's native library is not needed for this check).
-have_all='import importlib.util, sys; sys.exit(any(importlib.util.find_spec(m) is None for m in ["fmpy", "pytest", "numpy", "sympy", "matplotlib", "PIL", "ecospy", "libcosimpy"]))'
-if [ ! -x .venv/bin/python ] || ! .venv/bin/python -c "$have_all" 2>/dev/null; then
-  echo "setup: installing the Python venv .venv (tests/python/requirements.txt: fmpy, pytest, numpy, sympy, matplotlib, pillow, ecospy, libcosimpy)"
+# Import names of the requirements (find_spec does not load them, so ecospy's native library is not
+# needed for this check); cargo-zigbuild is a program, checked apart.
+if [ "$want_fmi_sim" = 1 ]; then
+  requirements=tests/python/requirements.txt
+  modules="fmpy numpy matplotlib PIL ziglang pytest sympy ecospy libcosimpy"
+  what="fmpy, numpy, matplotlib, pillow, cargo-zigbuild, ziglang, pytest, sympy, ecospy, libcosimpy"
+else
+  requirements=scripts/requirements-demo.txt
+  modules="fmpy numpy matplotlib PIL ziglang"
+  what="fmpy, numpy, matplotlib, pillow, cargo-zigbuild, ziglang"
+fi
+have_all='import importlib.util, sys; sys.exit(any(importlib.util.find_spec(m) is None for m in sys.argv[1:]))'
+# shellcheck disable=SC2086 # $modules is a list of words
+if [ ! -x .venv/bin/python ] || [ ! -x .venv/bin/cargo-zigbuild ] \
+  || ! .venv/bin/python -c "$have_all" $modules 2>/dev/null; then
+  echo "setup: installing into the Python venv .venv ($requirements: $what)"
   [ -x .venv/bin/python ] || python3 -m venv .venv
-  .venv/bin/pip install --quiet --disable-pip-version-check -r tests/python/requirements.txt
+  .venv/bin/pip install --quiet --disable-pip-version-check -r "$requirements"
 fi
 
 apt_install() {
