@@ -141,3 +141,148 @@ fn errors_name_the_file_and_the_fix() {
     let h = String::from_utf8_lossy(&r.stdout);
     assert!(r.status.success() && h.contains("build"), "{h}");
 }
+
+/// The glibc versions (`GLIBC_2.2.5` as `[2, 2, 5]`) that the library at `so` asks for, read by
+/// binutils' readelf from its `.gnu.version_r` section (independently of the packager's own ELF
+/// reader, whose one-line report is checked against it).
+fn glibc_versions(so: &Path) -> Vec<Vec<u32>> {
+    let r = match Command::new("readelf")
+        .args(["-V", "--wide"])
+        .arg(so)
+        .output()
+    {
+        Ok(r) => r,
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => panic!(
+            "readelf is not installed, so the glibc versions of {} cannot be read: install \
+             binutils (`apt-get install binutils` on Debian and Ubuntu, `dnf install binutils` \
+             on RHEL)",
+            so.display()
+        ),
+        Err(e) => panic!("cannot run readelf: {e}"),
+    };
+    assert!(
+        r.status.success(),
+        "readelf -V {}: {}",
+        so.display(),
+        String::from_utf8_lossy(&r.stderr)
+    );
+    String::from_utf8_lossy(&r.stdout)
+        .split_whitespace()
+        .filter_map(|w| w.strip_prefix("GLIBC_"))
+        .filter_map(|v| v.split('.').map(|p| p.parse().ok()).collect())
+        .collect()
+}
+
+fn dotted(v: &[u32]) -> String {
+    v.iter().map(u32::to_string).collect::<Vec<_>>().join(".")
+}
+
+/// The packaged library loads on glibc 2.17 and newer (RHEL 8's 2.28, Ubuntu 20.04's and Debian
+/// 11's 2.31 included): the packager links it with `cargo zigbuild` against glibc 2.17, which
+/// scripts/setup.sh installs into .venv. Without cargo-zigbuild the packager ships this machine's
+/// build (Debian 12: GLIBC_2.34) and this test fails.
+#[cfg(all(target_os = "linux", target_arch = "x86_64"))]
+#[test]
+fn the_linux_library_needs_at_most_glibc_2_17() {
+    let out = scratch("glibc");
+    let r = packager()
+        .args(["build", "--out"])
+        .arg(&out)
+        .output()
+        .unwrap();
+    let (stdout, stderr) = (
+        String::from_utf8_lossy(&r.stdout),
+        String::from_utf8_lossy(&r.stderr),
+    );
+    assert!(r.status.success(), "{stderr}");
+    for model in ["PassiveExo5", "KneeExo4Bar"] {
+        let mut z =
+            zip::ZipArchive::new(std::fs::File::open(out.join(format!("{model}.fmu"))).unwrap())
+                .unwrap();
+        let mut lib = Vec::new();
+        std::io::Read::read_to_end(
+            &mut z.by_name(&format!("binaries/linux64/{model}.so")).unwrap(),
+            &mut lib,
+        )
+        .unwrap();
+        let so = out.join(format!("{model}.so"));
+        std::fs::write(&so, &lib).unwrap();
+        let needs = glibc_versions(&so);
+        let newest = needs
+            .iter()
+            .max()
+            .expect("the library asks for versioned glibc symbols");
+        assert!(
+            *newest <= vec![2, 17],
+            "{model}.so needs GLIBC_{}, above GLIBC_2.17, so it does not load on RHEL 8, Ubuntu \
+             20.04 or Debian 11: install cargo-zigbuild and ziglang (`scripts/setup.sh`, or \
+             `.venv/bin/pip install -r scripts/requirements-demo.txt`) so that the packager \
+             links against glibc 2.17. Packager output:\n{stdout}{stderr}",
+            dotted(newest)
+        );
+        // The packager's own report of what the library needs agrees with readelf.
+        assert!(
+            stdout.contains(&format!("needs glibc {} or newer", dotted(newest)))
+                && stdout.contains("cargo-zigbuild"),
+            "{stdout}"
+        );
+    }
+}
+
+/// Runs `model` for `steps` steps of 1 ms and returns the bits of every Real variable after each.
+fn trajectory_bits(fmu: &Path, model: &str, steps: usize) -> Vec<u64> {
+    let fmu = exo_tests::Fmu::load(fmu).unwrap();
+    let reals: Vec<u32> = fmu
+        .md
+        .model_variables
+        .iter()
+        .filter(|v| matches!(v.kind, model_description::VariableKind::Real { .. }))
+        .map(|v| v.value_reference)
+        .collect();
+    let c = fmu.instantiate("bits").unwrap();
+    c.setup_experiment(Some(1e-6), 0.0, None).unwrap();
+    if model == "PassiveExo5" {
+        c.set_real(&[fmu.vr("tau[3]")], &[5.0]).unwrap();
+        c.set_boolean(&[fmu.vr("init_equilibrium")], &[true])
+            .unwrap();
+    }
+    c.enter_initialization_mode().unwrap();
+    c.exit_initialization_mode().unwrap();
+    let mut bits = Vec::new();
+    let mut v = vec![0.0; reals.len()];
+    for k in 0..steps {
+        c.do_step(k as f64 * 1e-3, 1e-3).unwrap();
+        c.get_real(&reals, &mut v).unwrap();
+        bits.extend(v.iter().map(|x| x.to_bits()));
+    }
+    bits
+}
+
+/// Linking against glibc 2.17 changes no bit of the results: the code is the same compiler's
+/// (only the link step differs), the `fma` of the baseline kernels is compiler-builtins' in both
+/// libraries, and the libm functions called (sin, sincos, acos, atan2, pow) are the host's at run
+/// time in both.
+#[cfg(all(target_os = "linux", target_arch = "x86_64"))]
+#[test]
+fn the_glibc_2_17_library_computes_the_same_bits_as_this_machines_build() {
+    let (portable, native) = (scratch("bits-2.17"), scratch("bits-native"));
+    for (dir, extra) in [(&portable, None), (&native, Some("--native"))] {
+        let r = packager()
+            .args(["build", "--out"])
+            .arg(dir)
+            .args(extra)
+            .output()
+            .unwrap();
+        assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
+    }
+    for (model, steps) in [("PassiveExo5", 360), ("KneeExo4Bar", 300)] {
+        let fmu = format!("{model}.fmu");
+        let (a, b) = (
+            trajectory_bits(&portable.join(&fmu), model, steps),
+            trajectory_bits(&native.join(&fmu), model, steps),
+        );
+        assert_eq!(a.len(), b.len());
+        let first = a.iter().zip(&b).position(|(x, y)| x != y);
+        assert_eq!(first, None, "{model}: the two builds differ");
+    }
+}
