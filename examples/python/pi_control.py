@@ -21,8 +21,8 @@ xi_eq[i] m, tau_ff[i] N.m). Since the integral of the velocity error is the angl
 value, zero here because the start state is the reference start), the velocity-PI is a PD on the angle
 error: the Kp term damps, the Ki term pulls the angle back.
 
-The algorithm, exactly (a Rust master implements the same and must agree with this one to 1e-9, so the
-floating-point operations are spelled out in their order):
+The algorithm, exactly (a Rust master implements the same and gives the same trajectory bit for bit,
+so the floating-point operations are spelled out in their order):
 
 - h = 1e-3 s, N = 360 communication steps, t_k = k * h (k * 1e-3 as a double), k = 0..360.
 - Start: instantiate, fmi2SetupExperiment(tolerance 1e-6, start 0, stop 0.36); start values
@@ -60,7 +60,7 @@ Results and documented bounds (fmpy 0.3.32, default parameters, tolerance 1e-6):
 
 - Tracking error phi[i] - phi_ref[i] over the 361 samples, deg:
   RMS (0.134, 0.123, 0.186, 0.292, 0.197), max (0.268, 0.214, 0.438, 0.687, 0.409).
-  The tests require RMS < 1 deg and max < 3 deg per hinge (``RMS_LIMIT_DEG``, ``MAX_LIMIT_DEG``).
+  The tests require RMS < 1 deg and max < 0.7 deg per hinge (``RMS_LIMIT_DEG``, ``MAX_LIMIT_DEG``).
 - Torques, N.m: tau ranges [-172.9, 241.2], [-135.6, 141.4], [-24.0, 33.3], [-66.7, 0.54], [-48.4, 49.2]
   against the feed-forward [-173.2, 244.8], [-134.9, 142.6], [-24.0, 36.3], [-66.0, 1.42], [-48.8, 48.8].
   Bound (``torque_bounds``): |tau_i| <= TAU_BOUND_FACTOR * max_t |tau_ff_i| + TAU_BOUND_MARGIN
@@ -108,7 +108,7 @@ KP = (120.0, 75.0, 20.0, 6.0, 35.0)  # N.m.s/rad
 KI = tuple(10.0 * kp for kp in KP)  # N.m/rad
 
 RMS_LIMIT_DEG = 1.0
-MAX_LIMIT_DEG = 3.0
+MAX_LIMIT_DEG = 0.7
 OFF_MIN_ERROR_DEG = 10.0
 TAU_BOUND_FACTOR = 1.25
 TAU_BOUND_MARGIN = 5.0  # N.m
