@@ -617,10 +617,13 @@ def test_model_structure_indices_are_one_based_positions(md, xml_root):
     unknowns = ms.find("InitialUnknowns").findall("Unknown")
     init = [name_at[int(u.get("index"))] for u in unknowns]
     assert init == XI + ACCELERATIONS + ENERGIES + DRAWING
-    xi1 = [name_at[int(k)] for k in unknowns[0].get("dependencies").split()]
-    assert sorted(xi1) == sorted(
-        ["init_equilibrium", "g", "mass_factor"] + names("m") + names("l_part") + names("xi_rest")
-        + names("k_link") + names("F") + POSITIONS[:5]), xi1
+    def init_deps(k):
+        return sorted(name_at[int(i)] for i in unknowns[k].get("dependencies").split())
+    # xi[1] carries the whole body above the stance shin's spring; xi[4] the swing shin's lower part
+    assert init_deps(0) == sorted(["init_equilibrium", "g", "mass_factor"] + names("m")
+                                  + ["xi_rest[1]", "k_link[1]", "F[1]", "phi[1]"])
+    assert init_deps(3) == sorted(["init_equilibrium", "g", "mass_factor", "m[4]", "xi_rest[4]",
+                                   "k_link[4]", "F[4]", "phi[1]", "phi[2]", "phi[3]", "phi[4]"])
 
 
 # ==============================================================================================
