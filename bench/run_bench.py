@@ -14,13 +14,25 @@ with the link springs in static equilibrium. The peers:
 3. a does-nothing FMU stepped by fmpy (bench/nullfmu/NullFmu.c, compiled here with gcc): fmpy's own cost;
 4. the same model written in Python as a PythonFMU FMU (bench/peers/pythonfmu/PassiveExo5Py.py, built here
    with `pythonfmu build`, not shipped), stepped by fmpy;
-5. the same chain in MuJoCo (bench/peers/mujoco_exo5.py): hinge and slide joints with springs.
+5. the same chain in MuJoCo (bench/peers/mujoco_exo5.py): hinge and slide joints with springs, stepped from
+   the same Python loop through MuJoCo's Python bindings;
+6. the same MuJoCo model stepped from a compiled loop through MuJoCo's C API (bench/peers/mujoco_exo5.c,
+   compiled here with gcc against the headers and libmujoco.so of the `mujoco` wheel): the counterpart of 1.
+
+Two harnesses, and each ratio is taken on one of them: compiled loops (1 against 6) and Python loops (2
+against 5, and 2 against 4, both through fmpy). The controller, its gains, the feed-forward table and the
+start state are the same numbers everywhere (bench/peers/common.py; the C loop reads them from a file written
+here), and the C loop's trajectories are checked against the Python loop's, setting by setting.
 
 Accuracy first: a tight-tolerance reference (our FMU, Dormand-Prince 5(4) at rtol = atol = 1e-13), against
 which MuJoCo's and PythonFMU's trajectories are checked at fine steps before anything is timed. Then every
 peer runs a ladder of solver settings (work-precision), and each is reported at the cheapest setting whose
 maximum angle error over the 361 communication points is at most 1e-6 rad. Cost is the median wall time of
 the stepping loop of one phase (first fmi2DoStep to last; instantiation and initialization reported apart).
+
+The ratios of each equal-harness pair are then measured again in interleaved rounds (A, B, A, B, ...),
+one ratio per round, so that both sides of a ratio see the same load of a shared machine; the median of the
+rounds and their spread are reported.
 
 Then the scaling runs: 1,000 parameter sets (k_link and c_hinge scaled in [0.5, 2]) in one process on
 1 and 2 threads (Rust master), and on a dask.distributed LocalCluster of 2 fmpy worker processes
@@ -106,6 +118,12 @@ def build_all() -> dict[str, Path]:
     shutil.make_archive(str(BUILD / "NullFmu"), "zip", nd)
     (BUILD / "NullFmu.zip").rename(null_fmu)
 
+    log("building the MuJoCo C-API peer (gcc, against the mujoco wheel's headers and libmujoco)")
+    inc, lib = mujoco_c_paths()
+    mj_c = BUILD / "mujoco_exo5"
+    run(["gcc", "-O2", "-Wall", "-Wextra", "-ffp-contract=off", "-I", str(inc), "-o", str(mj_c),
+         str(PEERS / "mujoco_exo5.c"), str(lib), f"-Wl,-rpath,{lib.parent}"])
+
     log("building the PythonFMU peer (pythonfmu build)")
     pd = BUILD / "pythonfmu"
     shutil.rmtree(pd, ignore_errors=True)
@@ -113,7 +131,20 @@ def build_all() -> dict[str, Path]:
     run([sys.executable, "-m", "pythonfmu", "build", "-f", str(PEERS / "pythonfmu" / "PassiveExo5Py.py"),
          "-d", str(pd), "--no-external-tool"], stdout=subprocess.DEVNULL)
     return {"master": master, "fmu": BUILD / "dist" / "PassiveExo5.fmu", "null": null_fmu,
-            "pyfmu": pd / "PassiveExo5Py.fmu"}
+            "pyfmu": pd / "PassiveExo5Py.fmu", "mujoco_c": mj_c}
+
+
+def mujoco_c_paths() -> tuple[Path, Path]:
+    """(include directory, libmujoco.so) of the installed `mujoco` wheel: the library its Python bindings
+    load, so that both MuJoCo peers run the same build of MuJoCo."""
+    import mujoco
+
+    base = Path(mujoco.__file__).resolve().parent
+    inc = base / "include"
+    libs = sorted(base.glob("libmujoco.so*"), key=lambda p: len(p.name))
+    if not (inc / "mujoco" / "mujoco.h").is_file() or not libs:
+        raise SystemExit(f"run_bench: no include/mujoco/mujoco.h or libmujoco.so* in {base}")
+    return inc, libs[-1]
 
 
 # ----------------------------------------------------------------------------------------------------------
@@ -140,6 +171,34 @@ def rust_phase(paths, solver: int, rtol: float, atol: float | None = None, max_s
     return json.loads(out), read_traj(traj_path)
 
 
+def write_mujoco_c_input(common, ff, xi0) -> Path:
+    """The numbers the C loop reads (see bench/peers/mujoco_exo5.c): the gains, the start state and the
+    feed-forward rows of common.py, in repr so that they come back bit for bit."""
+    path = BUILD / "mujoco_c_input.txt"
+    rows = [f"{common.N_STEPS} {common.H!r}",
+            " ".join(repr(float(x)) for x in list(common.KP) + list(common.KI)),
+            " ".join(repr(float(x)) for x in list(ff["phi_ref"][0]) + list(ff["dphi_ref"][0]) + list(xi0))]
+    for k in range(common.N_STEPS):
+        rows.append(" ".join(repr(float(x)) for x in list(ff["dphi_ref"][k]) + list(ff["tau_ff"][k])))
+    path.write_text("\n".join(rows) + "\n")
+    return path
+
+
+def mujoco_c_phase(paths, integrator: str, substeps: int, reps: int):
+    """The C-API peer at one setting: (its JSON line, phi at every communication point of its last run).
+    The model is mujoco_exo5.mjcf(), the string the Python peer compiles, written to a file."""
+    from mujoco_exo5 import mjcf
+    import common
+
+    model = BUILD / f"mujoco_{integrator}_{substeps}.xml"
+    model.write_text(mjcf(common.PARAMS, integrator, common.H / substeps))
+    traj_path = BUILD / "traj_mujoco_c.csv"
+    out = run([str(paths["mujoco_c"]), "--model", str(model), "--input", str(paths["mujoco_c_input"]),
+               "--substeps", str(substeps), "--reps", str(reps), "--traj", str(traj_path)],
+              capture_output=True).stdout.strip().splitlines()[-1]
+    return json.loads(out), read_traj(traj_path)
+
+
 def fmu_start(ff, extra: dict | None = None, with_xi: bool = True) -> dict:
     start = {}
     for i in range(5):
@@ -149,6 +208,16 @@ def fmu_start(ff, extra: dict | None = None, with_xi: bool = True) -> dict:
             start[f"xi[{i + 1}]"] = ff["xi_eq"][0][i]
     start.update(extra or {})
     return start
+
+
+def fmpy_start_of(ff, row) -> dict:
+    """The start values that give our FMU through fmpy the setting of a Rust-master row."""
+    extra = {"init_equilibrium": True, "solver": row["solver"]}
+    if row["atol"] is not None:
+        extra["solver_atol"] = row["atol"]
+    if row["max_step"] is not None:
+        extra["solver_max_step"] = row["max_step"]
+    return fmu_start(ff, extra)
 
 
 def time_python(fn, reps: int):
@@ -166,6 +235,12 @@ def time_python(fn, reps: int):
 
 # ----------------------------------------------------------------------------------------------------------
 # the benchmark
+
+OURS_RUST = "our FMU, Rust master"
+OURS_FMPY = "our FMU, fmpy"
+MJ_PY = "MuJoCo (Python bindings)"
+MJ_C = "MuJoCo (C API, compiled loop)"
+PYFMU = "PythonFMU (numpy), fmpy"
 
 
 def ladder_ours():
@@ -222,7 +297,7 @@ def main(argv=None) -> None:
     load_before = os.getloadavg()
     paths = build_all()
     ff = common.load_feedforward()
-    res: dict = {"started": started.isoformat(timespec="seconds"), "rows": [], "checks": {}}
+    res: dict = {"started": started.isoformat(timespec="seconds"), "quick": quick, "rows": [], "checks": {}}
 
     # --- reference and cross-checks -------------------------------------------------------------------
     log("reference: our FMU, Dormand-Prince 5(4), rtol = atol = 1e-13")
@@ -236,9 +311,14 @@ def main(argv=None) -> None:
     xi0 = _initial_xi(probe, ff)
     res["checks"]["xi0"] = xi0
 
-    log("MuJoCo: check that it integrates the same model (RK4, 10 us steps)")
+    log("MuJoCo: check that it integrates the same model (RK4, 10 us steps), from Python and from C")
+    paths["mujoco_c_input"] = write_mujoco_c_input(common, ff, xi0)
     mj_fine, _ = MujocoExo5("RK4", 100).run(ff, xi0)
     res["checks"]["mujoco_rk4_10us_vs_reference"] = common.max_angle_error(mj_fine, ref)
+    _, mj_c_fine = mujoco_c_phase(paths, "RK4", 100, reps=1)
+    res["checks"]["mujoco_c_rk4_10us_vs_reference"] = common.max_angle_error(mj_c_fine, ref)
+    # The largest |phi_C - phi_Python| over the 361 points and 5 hinges, per setting (filled below).
+    res["checks"]["mujoco_c_vs_python"] = {"RK4, h 0.01 ms": common.max_angle_error(mj_c_fine, mj_fine)}
 
     log("PythonFMU: check against our FMU with the same integrator (RK4, 1 ms)")
     pyfmu = FmpySlave(paths["pyfmu"])
@@ -275,12 +355,7 @@ def main(argv=None) -> None:
     start_null = fmu_start(ff, with_xi=False)
     null_runs = []
     for tag, row in (("equal accuracy", best), ("defaults", default)):
-        extra = {"init_equilibrium": True, "solver": row["solver"]}
-        if row["atol"] is not None:
-            extra["solver_atol"] = row["atol"]
-        if row["max_step"] is not None:
-            extra["solver_max_step"] = row["max_step"]
-        start = fmu_start(ff, extra)
+        start = fmpy_start_of(ff, row)
         # Interleaved with the does-nothing FMU, so that both see the same load of the machine.
         ours_fmpy.run(ff, start, tolerance=row["rtol"])
         null.run(ff, start_null)
@@ -309,7 +384,7 @@ def main(argv=None) -> None:
         st = dict(start_py, method=method, substeps=sub)
         med, mn, run_s, traj = time_python(lambda: pyfmu.run(ff, st), reps_pf)
         name = "RK4" if method == 0 else "explicit midpoint"
-        res["rows"].append(dict(peer="PythonFMU (numpy), fmpy", series=f"{name}, fixed step",
+        res["rows"].append(dict(peer=PYFMU, series=f"{name}, fixed step", method=method, substeps=sub,
                                 label=f"h {1 / sub:g} ms", err=common.max_angle_error(traj, ref), phase_s=med,
                                 phase_s_min=mn, run_s=run_s))
 
@@ -317,7 +392,8 @@ def main(argv=None) -> None:
     reps_mj = 3 if quick else 20
     settings_mj = [("RK4", 1), ("RK4", 2), ("RK4", 4), ("Euler", 1), ("Euler", 10), ("Euler", 100),
                    ("implicitfast", 1), ("implicitfast", 10), ("implicitfast", 100)]
-    log(f"MuJoCo: {len(settings_mj)} settings x {reps_mj} runs")
+    log(f"MuJoCo, Python bindings: {len(settings_mj)} settings x {reps_mj} runs")
+    py_traj = {}
     for integ, sub in settings_mj:
         sim = MujocoExo5(integ, sub)
         r = max(1, reps_mj // (1 if sub < 10 else sub // 5))
@@ -329,9 +405,30 @@ def main(argv=None) -> None:
 
         med, mn, run_s, traj = time_python(once, r)
         steps_only = statistics.median(sim.stepping_only(xi0, ff) for _ in range(max(3, r)))
-        res["rows"].append(dict(peer="MuJoCo (Python bindings)", series=f"{integ}", label=f"h {1 / sub:g} ms",
-                                err=common.max_angle_error(traj, ref), phase_s=med, phase_s_min=mn,
-                                run_s=run_s, mj_step_only_s=steps_only))
+        res["rows"].append(dict(peer=MJ_PY, series=f"{integ}", label=f"h {1 / sub:g} ms", integrator=integ,
+                                substeps=sub, err=common.max_angle_error(traj, ref), phase_s=med,
+                                phase_s_min=mn, run_s=run_s, mj_step_only_s=steps_only))
+        py_traj[(integ, sub)] = traj
+
+    # --- MuJoCo through its C API, compiled loop -------------------------------------------------------
+    log(f"MuJoCo, C API from a compiled loop: the same {len(settings_mj)} settings x {reps} runs")
+    for integ, sub in settings_mj:
+        r = reps if sub < 10 else max(5, reps // (sub // 5))
+        info, traj = mujoco_c_phase(paths, integ, sub, reps=r)
+        label = f"h {1 / sub:g} ms"
+        res["checks"]["mujoco_c_vs_python"][f"{integ}, {label}"] = common.max_angle_error(traj,
+                                                                                         py_traj[(integ, sub)])
+        res["rows"].append(dict(peer=MJ_C, series=f"{integ}", label=label, integrator=integ, substeps=sub,
+                                err=common.max_angle_error(traj, ref), phase_s=info["phase_s_median"],
+                                phase_s_min=info["phase_s_min"], run_s=info["run_s_median"],
+                                mj_step_only_s=info["step_only_s_median"], reps=r))
+    res["mujoco_c_version"] = info["mujoco"]
+
+    # --- equal-harness ratios, interleaved rounds ---------------------------------------------------------
+    res["rounds"] = ratio_rounds(paths, res, ff, start_py, xi0, ours_fmpy, pyfmu, quick)
+    ir = instructions_compiled(paths, res)
+    if ir:
+        res["instructions"] = ir
 
     # --- scaling ------------------------------------------------------------------------------------------
     if not (quick or args.skip_scale):
@@ -342,12 +439,176 @@ def main(argv=None) -> None:
     res["env"] = environment()
     res["finished"] = datetime.datetime.now(datetime.timezone.utc).isoformat(timespec="seconds")
     RESULTS.mkdir(exist_ok=True)
+    res["history"] = carry_history(RESULTS / "results.json")
     (RESULTS / "results.json").write_text(json.dumps(res, indent=1, default=float) + "\n")
     plot_work_precision(res)
     if "scale" in res:
         plot_scaling(res)
     write_markdown(res)
     log(f"wrote {RESULTS / 'RESULTS.md'}")
+
+
+def ratio_rounds(paths, res, ff, start_py, xi0, ours_fmpy, pyfmu, quick) -> list[dict]:
+    """Each equal-harness pair again, in rounds that alternate the two sides (A B, then B A, ...): per round
+    the median stepping time of a few runs of each side and their ratio B / A, so that both sides of one ratio
+    see the same load of the machine. Every side at its cheapest setting within 1e-6 rad."""
+    from mujoco_exo5 import MujocoExo5
+
+    rows = res["rows"]
+    best = res["ours_best"]
+    fm_start = fmpy_start_of(ff, best)
+    n_rounds = 3 if quick else 9
+    out = []
+
+    def rounds(pair, harness, a_name, a_setting, a_fn, b_name, b_setting, b_fn, n):
+        a_s, b_s = [], []
+        for i in range(n):
+            if i % 2 == 0:
+                a_s.append(a_fn())
+                b_s.append(b_fn())
+            else:
+                b_s.append(b_fn())
+                a_s.append(a_fn())
+        ratios = [b / a for a, b in zip(a_s, b_s)]
+        out.append(dict(pair=pair, harness=harness, a=a_name, a_setting=a_setting, b=b_name,
+                        b_setting=b_setting, a_s=a_s, b_s=b_s, ratios=ratios,
+                        median=statistics.median(ratios), min=min(ratios), max=max(ratios)))
+        log(f"  {pair} ({harness}): {statistics.median(ratios):.2f}x "
+            f"(rounds {min(ratios):.2f} to {max(ratios):.2f})")
+
+    def setting(r):
+        return f"{r['series']}, {r['label']}"
+
+    def fmpy_ours(n):
+        def fn():
+            return statistics.median(ours_fmpy.run(ff, fm_start, tolerance=best["rtol"])[1] for _ in range(n))
+        return fn
+
+    mjc = cheapest([r for r in rows if r["peer"] == MJ_C])
+    if mjc:
+        reps = 10 if quick else 30
+        log(f"ratio rounds, compiled loops: {n_rounds} rounds of {reps} runs a side")
+
+        def ours_rust():
+            return rust_phase(paths, best["solver"], best["rtol"], best["atol"], best["max_step"], reps=reps,
+                              stats=False)[0]["phase_s_median"]
+
+        def mj_c():
+            return mujoco_c_phase(paths, mjc["integrator"], mjc["substeps"], reps)[0]["phase_s_median"]
+
+        rounds("MuJoCo / our FMU", "both driven from a compiled loop (C API of MuJoCo; FMI C API of the FMU "
+               "from Rust)", OURS_RUST, setting(best), ours_rust, MJ_C, setting(mjc), mj_c, n_rounds)
+
+    mjp = cheapest([r for r in rows if r["peer"] == MJ_PY])
+    if mjp:
+        n = 3 if quick else 10
+        log(f"ratio rounds, Python loops: {n_rounds} rounds of {n} runs a side")
+        sim = MujocoExo5(mjp["integrator"], mjp["substeps"])
+
+        def mj_py():
+            return statistics.median(sim.run(ff, xi0)[1] for _ in range(n))
+
+        rounds("MuJoCo / our FMU", "both driven from a Python loop (MuJoCo's bindings; fmpy for the FMU)",
+               OURS_FMPY, setting(best), fmpy_ours(n), MJ_PY, setting(mjp), mj_py, n_rounds)
+
+    pf = cheapest([r for r in rows if r["peer"] == PYFMU])
+    if pf:
+        n_pf = 2 if quick else 5
+        log(f"ratio rounds, both through fmpy: {n_pf} rounds (PythonFMU: one run a round)")
+        st = dict(start_py, method=pf["method"], substeps=pf["substeps"])
+
+        def py_fmu():
+            return pyfmu.run(ff, st)[1]
+
+        rounds("PythonFMU / our FMU", "both through fmpy", OURS_FMPY, setting(best), fmpy_ours(5), PYFMU,
+               setting(pf), py_fmu, n_pf)
+    return out
+
+
+def headline(res) -> dict:
+    """The figures of one run that the README quotes, each ratio named by its harness (None where a run
+    did not measure it; runs before the C-API peer have no compiled MuJoCo figure and no rounds)."""
+    rows = res["rows"]
+    best = res["ours_best"]
+
+    def pick(peer):
+        return cheapest([r for r in rows if r["peer"] == peer])
+
+    fm = next((r for r in rows if r["peer"] == OURS_FMPY and "equal accuracy" in r["series"]), None)
+    mjc, mjp, pf = pick(MJ_C), pick(MJ_PY), pick(PYFMU)
+    rounds = {(r["pair"], r["harness"].split(" (")[0]): r["median"] for r in res.get("rounds", [])}
+
+    def ratio(b, a):
+        return b["phase_s"] / a["phase_s"] if a and b else None
+
+    return {
+        "started": res["started"],
+        "ours_rust_rtf": T_PHASE / best["phase_s"],
+        "mujoco_compiled": rounds.get(("MuJoCo / our FMU", "both driven from a compiled loop"),
+                                      ratio(mjc, best)),
+        "mujoco_python": rounds.get(("MuJoCo / our FMU", "both driven from a Python loop"), ratio(mjp, fm)),
+        "pythonfmu_fmpy": rounds.get(("PythonFMU / our FMU", "both through fmpy"), ratio(pf, fm)),
+        "mujoco_python_vs_rust": ratio(mjp, best),
+        "pythonfmu_fmpy_vs_rust": ratio(pf, best),
+        "from_rounds": bool(rounds),
+    }
+
+
+def carry_history(path: Path) -> list[dict]:
+    """The headline figures of earlier runs: those results.json carried, and the run it holds now unless
+    that was a --quick smoke test."""
+    if not path.is_file():
+        return []
+    try:
+        old = json.loads(path.read_text())
+        hist = list(old.get("history", []))
+        if not old.get("quick"):
+            hist.append(headline(old))
+    except (ValueError, KeyError, TypeError, ZeroDivisionError):
+        return []
+    return hist[-12:]
+
+
+def instructions_compiled(paths, res) -> dict | None:
+    """Instructions per run of the two compiled loops under callgrind (valgrind), each the difference of
+    runs with 2 and 4 repetitions, halved, so that start-up, loading and compiling the model cancel: a
+    measure of the compiled pair that the load of a shared machine does not move. Ours per run: instantiate
+    ... free through the FMI C API; MuJoCo's per run: mj_resetData, mj_forward and the loop. None without
+    valgrind."""
+    if shutil.which("valgrind") is None:
+        log("no valgrind: no instruction counts of the compiled pair")
+        return None
+    best = res["ours_best"]
+    mjc = cheapest([r for r in res["rows"] if r["peer"] == MJ_C])
+    if not mjc:
+        return None
+    log("instruction counts of the compiled pair (callgrind, 2 and 4 runs a side)")
+
+    def ir(cmd: list[str]) -> int:
+        out = subprocess.run(["valgrind", "--tool=callgrind", "--callgrind-out-file=/dev/null"] + cmd,
+                             capture_output=True, text=True, check=True).stderr
+        return int(next(line for line in out.splitlines() if "Collected" in line).split()[-1])
+
+    def ours(n):
+        cmd = [str(paths["master"]), "phase", "--fmu", str(paths["fmu"]), "--solver", str(best["solver"]),
+               "--rtol", repr(best["rtol"]), "--reps", str(n)]
+        if best["atol"] is not None:
+            cmd += ["--atol", repr(best["atol"])]
+        if best["max_step"] is not None:
+            cmd += ["--max-step", repr(best["max_step"])]
+        return ir(cmd)
+
+    def mj(n):
+        model = BUILD / f"mujoco_{mjc['integrator']}_{mjc['substeps']}.xml"
+        return ir([str(paths["mujoco_c"]), "--model", str(model), "--input", str(paths["mujoco_c_input"]),
+                   "--substeps", str(mjc["substeps"]), "--reps", str(n), "--step-only-reps", "0"])
+
+    o = (ours(4) - ours(2)) // 2
+    m = (mj(4) - mj(2)) // 2
+    vg = subprocess.run(["valgrind", "--version"], capture_output=True, text=True).stdout.strip()
+    log(f"  per run: our FMU {o:,} Ir, MuJoCo {m:,} Ir: {m / o:.2f}x")
+    return dict(valgrind=vg, ours_per_run=o, mujoco_per_run=m, ratio=m / o, ours_setting=best["label"],
+                mujoco_setting=f"{mjc['series']}, {mjc['label']}")
 
 
 def _initial_xi(slave, ff) -> list[float]:
@@ -434,7 +695,7 @@ def plot_work_precision(res) -> None:
         if not (r["err"] == r["err"]) or r["peer"] == "our FMU, fmpy":
             continue
         series.setdefault((r["peer"], r["series"]), []).append(r)
-    markers = {"our FMU, Rust master": "o", "PythonFMU (numpy), fmpy": "s", "MuJoCo (Python bindings)": "^"}
+    markers = {OURS_RUST: "o", PYFMU: "s", MJ_PY: "^", MJ_C: "v"}
     for (peer, name), rows in series.items():
         # In the order of the ladder (loose to tight), so each line runs from cheap to accurate.
         x = [r["phase_s"] * 1e3 for r in rows]
@@ -555,7 +816,7 @@ def write_markdown(res) -> None:
     L.append("# Benchmark: PassiveExo5 against its peers\n")
     L.append(f"Measured by `.venv/bin/python bench/run_bench.py` on {res['started']} (UTC): {env['cpu']}, "
              f"{env['logical_cpus']} logical CPUs, Linux {env['kernel']}; {env['rustc']}, Python {env['python']}, "
-             f"fmpy {env['fmpy']}, MuJoCo {env['mujoco']}, PythonFMU {env['pythonfmu']}, dask {env['dask']}, "
+             f"fmpy {env['fmpy']}, MuJoCo {env['mujoco']} (the wheel's libmujoco under both MuJoCo peers), PythonFMU {env['pythonfmu']}, dask {env['dask']}, "
              f"numpy {env['numpy']}. Load average before/after: "
              f"{' '.join(f'{x:.2f}' for x in res['load_before'])} / "
              f"{' '.join(f'{x:.2f}' for x in res['load_after'])} (a shared machine: the wall times carry that "
@@ -568,50 +829,107 @@ def write_markdown(res) -> None:
     c = res["checks"]
     L.append("## Same model, checked first\n")
     L.append(f"- MuJoCo chain (RK4, 10 µs steps) against the reference: max angle difference "
-             f"{c['mujoco_rk4_10us_vs_reference']:.1e} rad.")
+             f"{c['mujoco_rk4_10us_vs_reference']:.1e} rad from the Python loop"
+             + (f", {c['mujoco_c_rk4_10us_vs_reference']:.1e} rad from the C loop."
+                if "mujoco_c_rk4_10us_vs_reference" in c else "."))
+    cvp = c.get("mujoco_c_vs_python")
+    if cvp:
+        worst = max(cvp.values())
+        same = "bit for bit the same trajectories" if worst == 0 else f"at most {worst:.1e} rad apart"
+        L.append(f"- MuJoCo through its C API from the compiled loop against MuJoCo through its Python bindings "
+                 f"from the Python loop, the same MJCF, controller, gains, table and start state: {same} at "
+                 f"every setting ({len(cvp)} settings, largest |Δφ| over the 361 points and 5 hinges: "
+                 + ", ".join(f"{k} {v:.1e}" for k, v in cvp.items()) + ").")
     L.append(f"- PythonFMU model with RK4 at 1 ms against our FMU with RK4 at 1 ms (the same algorithm): "
              f"{c['pythonfmu_rk4_vs_our_rk4']:.1e} rad.")
     L.append(f"- The reference against our FMU with RK4 at 0.1 ms: {c['reference_vs_rk4_0.1ms']:.1e} rad.\n")
 
+    fm = next(r for r in rows if r["peer"] == OURS_FMPY and "equal accuracy" in r["series"])
+    null = next(r for r in rows if r["peer"] == "does-nothing FMU, fmpy")
+    mj = pick(MJ_PY)
+    mjc = pick(MJ_C)
+    pf = pick(PYFMU)
+    compiled = "compiled loop"
+    harness = {OURS_RUST: (compiled, "Rust, FMI C API"), MJ_C: (compiled, "C, MuJoCo C API"),
+               OURS_FMPY: ("Python loop", "fmpy"), "does-nothing FMU, fmpy": ("Python loop", "fmpy"),
+               PYFMU: ("Python loop", "fmpy"), MJ_PY: ("Python loop", "MuJoCo's bindings")}
+
     L.append("## At equal accuracy (max angle error ≤ 1e-6 rad)\n")
     L.append("Each peer at the cheapest setting of its ladder that reaches 1e-6 rad (all settings below; "
-             "cheapest by the minimum over the repetitions).\n")
-    L.append("| peer | setting | max angle error (rad) | wall per phase (median / min) | real-time factor | "
-             "× our FMU (Rust master) |")
-    L.append("|---|---|---|---|---|---|")
+             "cheapest by the minimum over the repetitions). Two harnesses: a compiled loop (our FMU through its "
+             "FMI C API from the Rust master, MuJoCo through its C API from C) and a Python loop (fmpy for the "
+             "FMUs, MuJoCo's bindings); the last column compares each peer with our FMU on its own harness "
+             "(from these medians; the interleaved rounds below are the better measure of a ratio).\n")
+    L.append("| peer | harness | setting | max angle error (rad) | wall per phase (median / min) | "
+             "real-time factor | × our FMU, same harness |")
+    L.append("|---|---|---|---|---|---|---|")
 
-    def line(r, name=None, setting=None):
+    def line(r, setting=None):
         err = "—" if r["err"] != r["err"] else f"{r['err']:.1e}"
-        L.append(f"| {name or r['peer']} | {setting or (r['series'] + ', ' + r['label']).strip(', ')} | {err} | "
+        kind, how = harness[r["peer"]]
+        base = best if kind == compiled else fm
+        L.append(f"| {r['peer']} | {kind} ({how}) | "
+                 f"{setting or (r['series'] + ', ' + r['label']).strip(', ')} | {err} | "
                  f"{fmt_t(r['phase_s'])} / {fmt_t(r['phase_s_min'])} | {rtf(r['phase_s'])} | "
-                 f"{r['phase_s'] / ref_t:.2f} |")
+                 f"{r['phase_s'] / base['phase_s']:.2f} |")
 
     line(best)
-    for r in rows:
-        if r["peer"] == "our FMU, fmpy" and "equal accuracy" in r["series"]:
-            line(r, setting=f"{best['series']}, {best['label']}")
-    null = next(r for r in rows if r["peer"] == "does-nothing FMU, fmpy")
+    if mjc:
+        line(mjc)
+    line(fm, setting=f"{best['series']}, {best['label']}")
     line(null, setting="(does nothing: fmpy's own cost)")
-    for peer in ("PythonFMU (numpy), fmpy", "MuJoCo (Python bindings)"):
-        r = pick(peer)
+    for r in (pf, mj):
         if r:
             line(r)
-    fm = next(r for r in rows if r["peer"] == "our FMU, fmpy" and "equal accuracy" in r["series"])
-    mj = pick("MuJoCo (Python bindings)")
-    pf = pick("PythonFMU (numpy), fmpy")
     L.append("")
+
+    rounds = res.get("rounds", [])
+    if rounds:
+        L.append("## Ratios, each on one harness\n")
+        L.append("Each pair measured again in rounds that alternate its two sides (A B, B A, ...), one ratio B / A "
+                 "per round from the medians of the round's runs, so that both sides of a ratio see the same "
+                 "load of this shared machine.\n")
+        L.append("| ratio | harness | A (setting) | B (setting) | rounds | median of the rounds | spread |")
+        L.append("|---|---|---|---|---|---|---|")
+        for r in rounds:
+            L.append(f"| {r['pair']} | {r['harness']} | {r['a']} ({r['a_setting']}) | {r['b']} "
+                     f"({r['b_setting']}) | {len(r['ratios'])} | {r['median']:.2f}× | "
+                     f"{r['min']:.2f}–{r['max']:.2f}× |")
+        ir = res.get("instructions")
+        if ir:
+            L.append(f"Instruction counts of the compiled pair (callgrind, {ir['valgrind']}; per run, the "
+                     f"difference of 4 and 2 runs halved): our FMU {ir['ours_per_run']:,} (instantiate … free "
+                     f"through the FMI C API), MuJoCo {ir['mujoco_per_run']:,} (reset, `mj_forward` and the "
+                     f"loop): {ir['ratio']:.1f}×. Instructions are not time (MuJoCo's may retire faster or "
+                     f"slower per cycle than ours), but no load of the machine moves them.\n")
+        L.append("")
+
     L.append(f"- Through fmpy our FMU costs {fm['phase_s'] / null['phase_s']:.2f}× fmpy stepping the "
              f"does-nothing FMU (target ≤ 1.5×; runs interleaved, medians; minima "
              f"{fm['phase_s_min'] / null['phase_s_min']:.2f}×): fmpy's own cost, about "
              f"{null['phase_s'] / 360 * 1e6:.0f} µs per communication step, dominates.")
+    h = headline(res)
+    if mjc:
+        L.append(f"- Both driven from a compiled loop, MuJoCo costs {h['mujoco_compiled']:.1f}× our FMU "
+                 f"(target of issue 7: ≥ 10×; these medians: {mjc['phase_s'] / ref_t:.1f}×): its "
+                 f"360 × {mjc['label'].split()[1]} ms of `mj_step` alone (inputs held, no controller) take "
+                 f"{fmt_t(mjc['mj_step_only_s'])} (the loop around them only reads φ, φ̇ and writes τ); our "
+                 f"FMU's loop goes through the FMI C API (fmi2GetReal, fmi2SetReal, fmi2DoStep per step).")
     if mj:
-        L.append(f"- MuJoCo costs {mj['phase_s'] / ref_t:.1f}× our FMU through the Rust master (target ≥ 10×); "
-                 f"its 360 × {mj['label'].split()[1]} ms of `mj_step` alone (inputs held, no Python controller) "
-                 f"take {fmt_t(mj['mj_step_only_s'])}, {mj['mj_step_only_s'] / ref_t:.1f}× our whole "
-                 f"co-simulation; the rest is the Python loop around it.")
+        L.append(f"- Both driven from a Python loop (the same controller code, common.Controller), MuJoCo through "
+                 f"its bindings costs {h['mujoco_python']:.2f}× our FMU through fmpy: there the loop costs more "
+                 f"than either model (MuJoCo's `mj_step` alone: {fmt_t(mj['mj_step_only_s'])} for the 360 steps; "
+                 f"fmpy stepping a does-nothing FMU: {fmt_t(null['phase_s'])}).")
     if pf:
-        L.append(f"- PythonFMU costs {pf['phase_s'] / ref_t:.0f}× our FMU through the Rust master (target ≥ 100×), "
-                 f"{pf['phase_s'] / fm['phase_s']:.0f}× our FMU through fmpy (the same importer).")
+        L.append(f"- Both through fmpy, PythonFMU costs {h['pythonfmu_fmpy']:.0f}× our FMU (issue 7's target of "
+                 f"≥ 100× was set against the Rust master, where it is {pf['phase_s'] / ref_t:.0f}×).")
+    if mj or pf:
+        L.append("- Across harnesses (the README's figures before the equal-harness comparison, kept for "
+                 "continuity; they mix a compiled loop for our FMU with a Python loop for the peer): "
+                 + "; ".join(x for x in (
+                     f"MuJoCo from Python {mj['phase_s'] / ref_t:.1f}× our FMU from the Rust master" if mj else "",
+                     f"PythonFMU through fmpy {pf['phase_s'] / ref_t:.0f}× our FMU from the Rust master"
+                     if pf else "") if x) + ".")
     d = res["ours_default"]
     L.append(f"- At the FMU's defaults (solver auto, rtol 1e-6, atol 1e-8) the Rust master runs the phase in "
              f"{fmt_t(d['phase_s'])} ({T_PHASE / d['phase_s']:.0f}× real time, {d['rhs_evals']} right-hand-side "
@@ -697,6 +1015,24 @@ def write_markdown(res) -> None:
             r36 = next((r for r in rows if abs(r["t_end"] - 0.36) < 1e-9 and r["runs"] == 1000), None)
             L.append(f"| {label} | {fmt_t(fixed)} | {fmt_t(per_s)} | {fmt_t(r36['wall_s']) if r36 else ''} |")
         L.append("\n![scaling](scaling.png)\n")
+    hist = res.get("history", [])
+    if hist:
+        def x(v, digits=1):
+            return "—" if v is None else f"{v:.{digits}f}×"
+
+        L.append("## Earlier runs\n")
+        L.append("The headline figures of the runs before this one (carried in results.json from run to run). "
+                 "Runs before the C-API peer have no compiled MuJoCo figure, and their equal-harness ratios come "
+                 "from the ladder's medians, not from interleaved rounds.\n")
+        L.append("| run (UTC) | our FMU, Rust master: real-time factor | MuJoCo / ours, both compiled | "
+                 "MuJoCo / ours, both Python | PythonFMU / ours, both fmpy | MuJoCo (Python) / ours (Rust) | "
+                 "PythonFMU (fmpy) / ours (Rust) |")
+        L.append("|---|---|---|---|---|---|---|")
+        for e in hist + [dict(headline(res), started=f"{res['started']} (this run)")]:
+            L.append(f"| {e['started']} | {e['ours_rust_rtf']:.0f}× | {x(e['mujoco_compiled'])} | "
+                     f"{x(e['mujoco_python'], 2)} | {x(e['pythonfmu_fmpy'], 0)} | "
+                     f"{x(e['mujoco_python_vs_rust'])} | {x(e['pythonfmu_fmpy_vs_rust'], 0)} |")
+        L.append("")
     L.append("Reproduce: `.venv/bin/python bench/run_bench.py` (installs its peers from bench/requirements.txt "
              "on first use). The criterion benchmarks of fmu-core alone: `cargo bench -p fmu-core --bench "
              "passive_exo5` → [criterion_fmu_core.md](criterion_fmu_core.md).")
