@@ -449,9 +449,10 @@ def main(argv=None) -> None:
 
 
 def ratio_rounds(paths, res, ff, start_py, xi0, ours_fmpy, pyfmu, quick) -> list[dict]:
-    """Each equal-harness pair again, in rounds that alternate the two sides (A B, then B A, ...): per round
-    the median stepping time of a few runs of each side and their ratio B / A, so that both sides of one ratio
-    see the same load of the machine. Every side at its cheapest setting within 1e-6 rad."""
+    """Each equal-harness pair again, in rounds that alternate the two sides (A B, then B A, ...), so that
+    both sides of one ratio see the same load of the machine. Per round a few runs of each side, and two
+    ratios B / A: of the minima (the runs least disturbed by other processes, as `cheapest` ranks settings;
+    the figure reported) and of the medians. Every side at its cheapest setting within 1e-6 rad."""
     from mujoco_exo5 import MujocoExo5
 
     rows = res["rows"]
@@ -461,7 +462,7 @@ def ratio_rounds(paths, res, ff, start_py, xi0, ours_fmpy, pyfmu, quick) -> list
     out = []
 
     def rounds(pair, harness, a_name, a_setting, a_fn, b_name, b_setting, b_fn, n):
-        a_s, b_s = [], []
+        a_s, b_s = [], []  # (median, min) of each round's runs
         for i in range(n):
             if i % 2 == 0:
                 a_s.append(a_fn())
@@ -469,19 +470,24 @@ def ratio_rounds(paths, res, ff, start_py, xi0, ours_fmpy, pyfmu, quick) -> list
             else:
                 b_s.append(b_fn())
                 a_s.append(a_fn())
-        ratios = [b / a for a, b in zip(a_s, b_s)]
+        ratios = [b[1] / a[1] for a, b in zip(a_s, b_s)]
+        ratios_med = [b[0] / a[0] for a, b in zip(a_s, b_s)]
         out.append(dict(pair=pair, harness=harness, a=a_name, a_setting=a_setting, b=b_name,
-                        b_setting=b_setting, a_s=a_s, b_s=b_s, ratios=ratios,
-                        median=statistics.median(ratios), min=min(ratios), max=max(ratios)))
+                        b_setting=b_setting, a_s=a_s, b_s=b_s, ratios=ratios, ratios_of_medians=ratios_med,
+                        median=statistics.median(ratios), min=min(ratios), max=max(ratios),
+                        median_of_medians=statistics.median(ratios_med)))
         log(f"  {pair} ({harness}): {statistics.median(ratios):.2f}x "
-            f"(rounds {min(ratios):.2f} to {max(ratios):.2f})")
+            f"(rounds {min(ratios):.2f} to {max(ratios):.2f}; of medians {statistics.median(ratios_med):.2f}x)")
 
     def setting(r):
         return f"{r['series']}, {r['label']}"
 
+    def med_min(v):
+        return statistics.median(v), min(v)
+
     def fmpy_ours(n):
         def fn():
-            return statistics.median(ours_fmpy.run(ff, fm_start, tolerance=best["rtol"])[1] for _ in range(n))
+            return med_min([ours_fmpy.run(ff, fm_start, tolerance=best["rtol"])[1] for _ in range(n)])
         return fn
 
     mjc = cheapest([r for r in rows if r["peer"] == MJ_C])
@@ -490,11 +496,13 @@ def ratio_rounds(paths, res, ff, start_py, xi0, ours_fmpy, pyfmu, quick) -> list
         log(f"ratio rounds, compiled loops: {n_rounds} rounds of {reps} runs a side")
 
         def ours_rust():
-            return rust_phase(paths, best["solver"], best["rtol"], best["atol"], best["max_step"], reps=reps,
-                              stats=False)[0]["phase_s_median"]
+            info = rust_phase(paths, best["solver"], best["rtol"], best["atol"], best["max_step"], reps=reps,
+                              stats=False)[0]
+            return info["phase_s_median"], info["phase_s_min"]
 
         def mj_c():
-            return mujoco_c_phase(paths, mjc["integrator"], mjc["substeps"], reps)[0]["phase_s_median"]
+            info = mujoco_c_phase(paths, mjc["integrator"], mjc["substeps"], reps)[0]
+            return info["phase_s_median"], info["phase_s_min"]
 
         rounds("MuJoCo / our FMU", "both driven from a compiled loop (C API of MuJoCo; FMI C API of the FMU "
                "from Rust)", OURS_RUST, setting(best), ours_rust, MJ_C, setting(mjc), mj_c, n_rounds)
@@ -506,7 +514,7 @@ def ratio_rounds(paths, res, ff, start_py, xi0, ours_fmpy, pyfmu, quick) -> list
         sim = MujocoExo5(mjp["integrator"], mjp["substeps"])
 
         def mj_py():
-            return statistics.median(sim.run(ff, xi0)[1] for _ in range(n))
+            return med_min([sim.run(ff, xi0)[1] for _ in range(n)])
 
         rounds("MuJoCo / our FMU", "both driven from a Python loop (MuJoCo's bindings; fmpy for the FMU)",
                OURS_FMPY, setting(best), fmpy_ours(n), MJ_PY, setting(mjp), mj_py, n_rounds)
@@ -514,11 +522,11 @@ def ratio_rounds(paths, res, ff, start_py, xi0, ours_fmpy, pyfmu, quick) -> list
     pf = cheapest([r for r in rows if r["peer"] == PYFMU])
     if pf:
         n_pf = 2 if quick else 5
-        log(f"ratio rounds, both through fmpy: {n_pf} rounds (PythonFMU: one run a round)")
+        log(f"ratio rounds, both through fmpy: {n_pf} rounds (PythonFMU: two runs a round)")
         st = dict(start_py, method=pf["method"], substeps=pf["substeps"])
 
         def py_fmu():
-            return pyfmu.run(ff, st)[1]
+            return med_min([pyfmu.run(ff, st)[1] for _ in range(2)])
 
         rounds("PythonFMU / our FMU", "both through fmpy", OURS_FMPY, setting(best), fmpy_ours(5), PYFMU,
                setting(pf), py_fmu, n_pf)
@@ -551,6 +559,9 @@ def headline(res) -> dict:
         "mujoco_python_vs_rust": ratio(mjp, best),
         "pythonfmu_fmpy_vs_rust": ratio(pf, best),
         "from_rounds": bool(rounds),
+        # The rounds' ratio: of the minima since the second run with the C-API peer, of the medians before.
+        "rounds_of": (None if not rounds else
+                      "minima" if all("median_of_medians" in r for r in res["rounds"]) else "medians"),
     }
 
 
@@ -886,15 +897,20 @@ def write_markdown(res) -> None:
     rounds = res.get("rounds", [])
     if rounds:
         L.append("## Ratios, each on one harness\n")
-        L.append("Each pair measured again in rounds that alternate its two sides (A B, B A, ...), one ratio B / A "
-                 "per round from the medians of the round's runs, so that both sides of a ratio see the same "
-                 "load of this shared machine.\n")
-        L.append("| ratio | harness | A (setting) | B (setting) | rounds | median of the rounds | spread |")
-        L.append("|---|---|---|---|---|---|---|")
+        L.append("Each pair measured again in rounds that alternate its two sides (A B, B A, ...), so that both "
+                 "sides of a ratio see the same load of this shared machine. Per round a few runs of each side "
+                 "(30 from the compiled loops, 10 from the Python loops, 5 of ours and 2 of PythonFMU through "
+                 "fmpy) and the ratio B / A of their minima, the runs least disturbed by other processes; the "
+                 "median over the rounds is the figure, with the spread of the rounds and, for comparison, the "
+                 "median of the rounds' ratios of medians.\n")
+        L.append("| ratio | harness | A (setting) | B (setting) | rounds | B / A: median of the rounds | spread | "
+                 "of the medians |")
+        L.append("|---|---|---|---|---|---|---|---|")
         for r in rounds:
+            mm = r.get("median_of_medians")
             L.append(f"| {r['pair']} | {r['harness']} | {r['a']} ({r['a_setting']}) | {r['b']} "
                      f"({r['b_setting']}) | {len(r['ratios'])} | {r['median']:.2f}× | "
-                     f"{r['min']:.2f}–{r['max']:.2f}× |")
+                     f"{r['min']:.2f}–{r['max']:.2f}× | {'' if mm is None else f'{mm:.2f}×'} |")
         ir = res.get("instructions")
         if ir:
             L.append(f"Instruction counts of the compiled pair (callgrind, {ir['valgrind']}; per run, the "
@@ -1023,13 +1039,15 @@ def write_markdown(res) -> None:
         L.append("## Earlier runs\n")
         L.append("The headline figures of the runs before this one (carried in results.json from run to run). "
                  "Runs before the C-API peer have no compiled MuJoCo figure, and their equal-harness ratios come "
-                 "from the ladder's medians, not from interleaved rounds.\n")
+                 "from the ladder's medians, not from interleaved rounds; a run marked 'rounds of medians' took "
+                 "each round's ratio of the medians, not of the minima.\n")
         L.append("| run (UTC) | our FMU, Rust master: real-time factor | MuJoCo / ours, both compiled | "
                  "MuJoCo / ours, both Python | PythonFMU / ours, both fmpy | MuJoCo (Python) / ours (Rust) | "
                  "PythonFMU (fmpy) / ours (Rust) |")
         L.append("|---|---|---|---|---|---|---|")
         for e in hist + [dict(headline(res), started=f"{res['started']} (this run)")]:
-            L.append(f"| {e['started']} | {e['ours_rust_rtf']:.0f}× | {x(e['mujoco_compiled'])} | "
+            of = " (rounds of medians)" if e.get("rounds_of") == "medians" else ""
+            L.append(f"| {e['started']}{of} | {e['ours_rust_rtf']:.0f}× | {x(e['mujoco_compiled'])} | "
                      f"{x(e['mujoco_python'], 2)} | {x(e['pythonfmu_fmpy'], 0)} | "
                      f"{x(e['mujoco_python_vs_rust'])} | {x(e['pythonfmu_fmpy_vs_rust'], 0)} |")
         L.append("")
