@@ -449,10 +449,12 @@ def main(argv=None) -> None:
 
 
 def ratio_rounds(paths, res, ff, start_py, xi0, ours_fmpy, pyfmu, quick) -> list[dict]:
-    """Each equal-harness pair again, in rounds that alternate the two sides (A B, then B A, ...), so that
-    both sides of one ratio see the same load of the machine. Per round a few runs of each side, and two
-    ratios B / A: of the minima (the runs least disturbed by other processes, as `cheapest` ranks settings;
-    the figure reported) and of the medians. Every side at its cheapest setting within 1e-6 rad."""
+    """Each equal-harness pair again, in rounds that alternate the two sides call by call (A B A B ..., the
+    next round B A B A ...), so that both sides of one ratio see the same load of the machine. A call of a
+    compiled side is one process (a warm-up and 30 timed runs: their median and minimum); a call of a Python
+    side is one run. Per round two ratios B / A: of the minima (the runs least disturbed by other processes,
+    as `cheapest` ranks settings; the figure reported) and of the medians. Every side at its cheapest setting
+    within 1e-6 rad."""
     from mujoco_exo5 import MujocoExo5
 
     rows = res["rows"]
@@ -461,39 +463,41 @@ def ratio_rounds(paths, res, ff, start_py, xi0, ours_fmpy, pyfmu, quick) -> list
     n_rounds = 3 if quick else 9
     out = []
 
-    def rounds(pair, harness, a_name, a_setting, a_fn, b_name, b_setting, b_fn, n):
-        a_s, b_s = [], []  # (median, min) of each round's runs
+    def rounds(pair, harness, a_name, a_setting, a_fn, b_name, b_setting, b_fn, n, per_round):
+        a_s, b_s = [], []  # (median, min) of each round
         for i in range(n):
-            if i % 2 == 0:
-                a_s.append(a_fn())
-                b_s.append(b_fn())
-            else:
-                b_s.append(b_fn())
-                a_s.append(a_fn())
+            a_c, b_c = [], []  # (median, min) of each call
+            for j in range(per_round):
+                if (i + j) % 2 == 0:
+                    a_c.append(a_fn())
+                    b_c.append(b_fn())
+                else:
+                    b_c.append(b_fn())
+                    a_c.append(a_fn())
+            for side, calls in ((a_s, a_c), (b_s, b_c)):
+                side.append((statistics.median(c[0] for c in calls), min(c[1] for c in calls)))
         ratios = [b[1] / a[1] for a, b in zip(a_s, b_s)]
         ratios_med = [b[0] / a[0] for a, b in zip(a_s, b_s)]
         out.append(dict(pair=pair, harness=harness, a=a_name, a_setting=a_setting, b=b_name,
-                        b_setting=b_setting, a_s=a_s, b_s=b_s, ratios=ratios, ratios_of_medians=ratios_med,
-                        median=statistics.median(ratios), min=min(ratios), max=max(ratios),
-                        median_of_medians=statistics.median(ratios_med)))
+                        b_setting=b_setting, per_round=per_round, a_s=a_s, b_s=b_s, ratios=ratios,
+                        ratios_of_medians=ratios_med, median=statistics.median(ratios), min=min(ratios),
+                        max=max(ratios), median_of_medians=statistics.median(ratios_med)))
         log(f"  {pair} ({harness}): {statistics.median(ratios):.2f}x "
             f"(rounds {min(ratios):.2f} to {max(ratios):.2f}; of medians {statistics.median(ratios_med):.2f}x)")
 
     def setting(r):
         return f"{r['series']}, {r['label']}"
 
-    def med_min(v):
-        return statistics.median(v), min(v)
+    def one(t):
+        return t, t
 
-    def fmpy_ours(n):
-        def fn():
-            return med_min([ours_fmpy.run(ff, fm_start, tolerance=best["rtol"])[1] for _ in range(n)])
-        return fn
+    def fmpy_ours():
+        return one(ours_fmpy.run(ff, fm_start, tolerance=best["rtol"])[1])
 
     mjc = cheapest([r for r in rows if r["peer"] == MJ_C])
     if mjc:
         reps = 10 if quick else 30
-        log(f"ratio rounds, compiled loops: {n_rounds} rounds of {reps} runs a side")
+        log(f"ratio rounds, compiled loops: {n_rounds} rounds of one process ({reps} runs) a side")
 
         def ours_rust():
             info = rust_phase(paths, best["solver"], best["rtol"], best["atol"], best["max_step"], reps=reps,
@@ -505,31 +509,31 @@ def ratio_rounds(paths, res, ff, start_py, xi0, ours_fmpy, pyfmu, quick) -> list
             return info["phase_s_median"], info["phase_s_min"]
 
         rounds("MuJoCo / our FMU", "both driven from a compiled loop (C API of MuJoCo; FMI C API of the FMU "
-               "from Rust)", OURS_RUST, setting(best), ours_rust, MJ_C, setting(mjc), mj_c, n_rounds)
+               "from Rust)", OURS_RUST, setting(best), ours_rust, MJ_C, setting(mjc), mj_c, n_rounds, 1)
 
     mjp = cheapest([r for r in rows if r["peer"] == MJ_PY])
     if mjp:
         n = 3 if quick else 10
-        log(f"ratio rounds, Python loops: {n_rounds} rounds of {n} runs a side")
+        log(f"ratio rounds, Python loops: {n_rounds} rounds of {n} alternating runs a side")
         sim = MujocoExo5(mjp["integrator"], mjp["substeps"])
 
         def mj_py():
-            return med_min([sim.run(ff, xi0)[1] for _ in range(n)])
+            return one(sim.run(ff, xi0)[1])
 
         rounds("MuJoCo / our FMU", "both driven from a Python loop (MuJoCo's bindings; fmpy for the FMU)",
-               OURS_FMPY, setting(best), fmpy_ours(n), MJ_PY, setting(mjp), mj_py, n_rounds)
+               OURS_FMPY, setting(best), fmpy_ours, MJ_PY, setting(mjp), mj_py, n_rounds, n)
 
     pf = cheapest([r for r in rows if r["peer"] == PYFMU])
     if pf:
         n_pf = 2 if quick else 5
-        log(f"ratio rounds, both through fmpy: {n_pf} rounds (PythonFMU: two runs a round)")
+        log(f"ratio rounds, both through fmpy: {n_pf} rounds of 3 alternating runs a side")
         st = dict(start_py, method=pf["method"], substeps=pf["substeps"])
 
         def py_fmu():
-            return med_min([pyfmu.run(ff, st)[1] for _ in range(2)])
+            return one(pyfmu.run(ff, st)[1])
 
-        rounds("PythonFMU / our FMU", "both through fmpy", OURS_FMPY, setting(best), fmpy_ours(5), PYFMU,
-               setting(pf), py_fmu, n_pf)
+        rounds("PythonFMU / our FMU", "both through fmpy", OURS_FMPY, setting(best), fmpy_ours, PYFMU,
+               setting(pf), py_fmu, n_pf, 3)
     return out
 
 
@@ -559,9 +563,11 @@ def headline(res) -> dict:
         "mujoco_python_vs_rust": ratio(mjp, best),
         "pythonfmu_fmpy_vs_rust": ratio(pf, best),
         "from_rounds": bool(rounds),
-        # The rounds' ratio: of the minima since the second run with the C-API peer, of the medians before.
+        # How the rounds were taken (they changed over the first runs with the C-API peer).
         "rounds_of": (None if not rounds else
-                      "minima" if all("median_of_medians" in r for r in res["rounds"]) else "medians"),
+                      "alternating" if all("per_round" in r for r in res["rounds"]) else
+                      "batches, minima" if all("median_of_medians" in r for r in res["rounds"]) else
+                      "batches, medians"),
     }
 
 
@@ -711,7 +717,7 @@ def plot_work_precision(res) -> None:
         # In the order of the ladder (loose to tight), so each line runs from cheap to accurate.
         x = [r["phase_s"] * 1e3 for r in rows]
         y = [max(r["err"], 1e-16) for r in rows]
-        ax.plot(x, y, marker=markers.get(peer, "x"), label=f"{peer}: {name}")
+        ax.plot(x, y, marker=markers.get(peer, "x"), ls="--" if peer == MJ_C else "-", label=f"{peer}: {name}")
         last = None
         for r, xi, yi in zip(rows, x, y):
             # Points of a series that coincide (the comm step, not the tolerance, limits the
@@ -898,11 +904,11 @@ def write_markdown(res) -> None:
     if rounds:
         L.append("## Ratios, each on one harness\n")
         L.append("Each pair measured again in rounds that alternate its two sides (A B, B A, ...), so that both "
-                 "sides of a ratio see the same load of this shared machine. Per round a few runs of each side "
-                 "(30 from the compiled loops, 10 from the Python loops, 5 of ours and 2 of PythonFMU through "
-                 "fmpy) and the ratio B / A of their minima, the runs least disturbed by other processes; the "
-                 "median over the rounds is the figure, with the spread of the rounds and, for comparison, the "
-                 "median of the rounds' ratios of medians.\n")
+                 "sides of a ratio see the same load of this shared machine: the compiled loops one process "
+                 "(30 runs) a side per round, the Python loops single runs alternating, 10 a side per round "
+                 "(3 against PythonFMU). Per round the ratio B / A of the minima, the runs least disturbed by "
+                 "other processes; the median over the rounds is the figure, with the spread of the rounds and, "
+                 "for comparison, the median of the rounds' ratios of medians.\n")
         L.append("| ratio | harness | A (setting) | B (setting) | rounds | B / A: median of the rounds | spread | "
                  "of the medians |")
         L.append("|---|---|---|---|---|---|---|---|")
@@ -1039,14 +1045,17 @@ def write_markdown(res) -> None:
         L.append("## Earlier runs\n")
         L.append("The headline figures of the runs before this one (carried in results.json from run to run). "
                  "Runs before the C-API peer have no compiled MuJoCo figure, and their equal-harness ratios come "
-                 "from the ladder's medians, not from interleaved rounds; a run marked 'rounds of medians' took "
-                 "each round's ratio of the medians, not of the minima.\n")
+                 "from the ladder's medians, not from interleaved rounds; the first two runs with it took the "
+                 "rounds in batches (all of a side's runs in a row) and are marked so.\n")
         L.append("| run (UTC) | our FMU, Rust master: real-time factor | MuJoCo / ours, both compiled | "
                  "MuJoCo / ours, both Python | PythonFMU / ours, both fmpy | MuJoCo (Python) / ours (Rust) | "
                  "PythonFMU (fmpy) / ours (Rust) |")
         L.append("|---|---|---|---|---|---|---|")
         for e in hist + [dict(headline(res), started=f"{res['started']} (this run)")]:
-            of = " (rounds of medians)" if e.get("rounds_of") == "medians" else ""
+            of = {"batches, medians": " (rounds: batches a side, ratio of medians)",
+                  "medians": " (rounds: batches a side, ratio of medians)",
+                  "batches, minima": " (rounds: batches a side, ratio of minima)"}.get(
+                e.get("rounds_of", "batches, medians" if e.get("from_rounds") else None), "")
             L.append(f"| {e['started']}{of} | {e['ours_rust_rtf']:.0f}× | {x(e['mujoco_compiled'])} | "
                      f"{x(e['mujoco_python'], 2)} | {x(e['pythonfmu_fmpy'], 0)} | "
                      f"{x(e['mujoco_python_vs_rust'])} | {x(e['pythonfmu_fmpy_vs_rust'], 0)} |")
