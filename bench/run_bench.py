@@ -525,15 +525,15 @@ def ratio_rounds(paths, res, ff, start_py, xi0, ours_fmpy, pyfmu, quick) -> list
 
     pf = cheapest([r for r in rows if r["peer"] == PYFMU])
     if pf:
-        n_pf = 2 if quick else 5
-        log(f"ratio rounds, both through fmpy: {n_pf} rounds of 3 alternating runs a side")
+        n_pf, per_pf = (2, 2) if quick else (n_rounds, 4)
+        log(f"ratio rounds, both through fmpy: {n_pf} rounds of {per_pf} alternating runs a side")
         st = dict(start_py, method=pf["method"], substeps=pf["substeps"])
 
         def py_fmu():
             return one(pyfmu.run(ff, st)[1])
 
         rounds("PythonFMU / our FMU", "both through fmpy", OURS_FMPY, setting(best), fmpy_ours, PYFMU,
-               setting(pf), py_fmu, n_pf, 3)
+               setting(pf), py_fmu, n_pf, per_pf)
     return out
 
 
@@ -906,7 +906,7 @@ def write_markdown(res) -> None:
         L.append("Each pair measured again in rounds that alternate its two sides (A B, B A, ...), so that both "
                  "sides of a ratio see the same load of this shared machine: the compiled loops one process "
                  "(30 runs) a side per round, the Python loops single runs alternating, 10 a side per round "
-                 "(3 against PythonFMU). Per round the ratio B / A of the minima, the runs least disturbed by "
+                 "(4 against PythonFMU). Per round the ratio B / A of the minima, the runs least disturbed by "
                  "other processes; the median over the rounds is the figure, with the spread of the rounds and, "
                  "for comparison, the median of the rounds' ratios of medians.\n")
         L.append("| ratio | harness | A (setting) | B (setting) | rounds | B / A: median of the rounds | spread | "
