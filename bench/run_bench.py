@@ -917,6 +917,7 @@ def write_markdown(res) -> None:
             L.append(f"| {r['pair']} | {r['harness']} | {r['a']} ({r['a_setting']}) | {r['b']} "
                      f"({r['b_setting']}) | {len(r['ratios'])} | {r['median']:.2f}× | "
                      f"{r['min']:.2f}–{r['max']:.2f}× | {'' if mm is None else f'{mm:.2f}×'} |")
+        L.append("")
         ir = res.get("instructions")
         if ir:
             L.append(f"Instruction counts of the compiled pair (callgrind, {ir['valgrind']}; per run, the "
@@ -924,7 +925,6 @@ def write_markdown(res) -> None:
                      f"through the FMI C API), MuJoCo {ir['mujoco_per_run']:,} (reset, `mj_forward` and the "
                      f"loop): {ir['ratio']:.1f}×. Instructions are not time (MuJoCo's may retire faster or "
                      f"slower per cycle than ours), but no load of the machine moves them.\n")
-        L.append("")
 
     L.append(f"- Through fmpy our FMU costs {fm['phase_s'] / null['phase_s']:.2f}× fmpy stepping the "
              f"does-nothing FMU (target ≤ 1.5×; runs interleaved, medians; minima "
@@ -933,7 +933,8 @@ def write_markdown(res) -> None:
     h = headline(res)
     if mjc:
         L.append(f"- Both driven from a compiled loop, MuJoCo costs {h['mujoco_compiled']:.1f}× our FMU "
-                 f"(target of issue 7: ≥ 10×; these medians: {mjc['phase_s'] / ref_t:.1f}×): its "
+                 f"(target of issue 7: ≥ 10×; from the ladder's medians above, each side measured at another moment: "
+                 f"{mjc['phase_s'] / ref_t:.1f}×): its "
                  f"360 × {mjc['label'].split()[1]} ms of `mj_step` alone (inputs held, no controller) take "
                  f"{fmt_t(mjc['mj_step_only_s'])} (the loop around them only reads φ, φ̇ and writes τ); our "
                  f"FMU's loop goes through the FMI C API (fmi2GetReal, fmi2SetReal, fmi2DoStep per step).")
