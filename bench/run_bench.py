@@ -933,7 +933,7 @@ def write_markdown(res) -> None:
     h = headline(res)
     if mjc:
         L.append(f"- Both driven from a compiled loop, MuJoCo costs {h['mujoco_compiled']:.1f}× our FMU "
-                 f"(target of issue 7: ≥ 10×; from the ladder's medians above, each side measured at another moment: "
+                 f"(target: ≥ 10×; from the ladder's medians above, each side measured at another moment: "
                  f"{mjc['phase_s'] / ref_t:.1f}×): its "
                  f"360 × {mjc['label'].split()[1]} ms of `mj_step` alone (inputs held, no controller) take "
                  f"{fmt_t(mjc['mj_step_only_s'])} (the loop around them only reads φ, φ̇ and writes τ); our "
@@ -944,7 +944,7 @@ def write_markdown(res) -> None:
                  f"than either model (MuJoCo's `mj_step` alone: {fmt_t(mj['mj_step_only_s'])} for the 360 steps; "
                  f"fmpy stepping a does-nothing FMU: {fmt_t(null['phase_s'])}).")
     if pf:
-        L.append(f"- Both through fmpy, PythonFMU costs {h['pythonfmu_fmpy']:.0f}× our FMU (issue 7's target of "
+        L.append(f"- Both through fmpy, PythonFMU costs {h['pythonfmu_fmpy']:.0f}× our FMU (the target of "
                  f"≥ 100× was set against the Rust master, where it is {pf['phase_s'] / ref_t:.0f}×).")
     if mj or pf:
         L.append("- Across harnesses (the README's figures before the equal-harness comparison, kept for "
@@ -969,7 +969,7 @@ def write_markdown(res) -> None:
         L.append(f"- At rtol 1e-6 with atol 1e-6 (Kutta–Nyström 3(2), what auto runs there): "
                  f"{fmt_t(r6['phase_s'])}, {T_PHASE / r6['phase_s']:.0f}× real time, error {r6['err']:.1e} rad, "
                  f"{r6['rhs_evals']} evaluations in {r6['steps']} steps "
-                 f"(target of issue 7: ≥ 1000× at rtol 1e-6).")
+                 f"(target: ≥ 1000× at rtol 1e-6).")
     a6 = next((r for r in rows if r["peer"] == "our FMU, Rust master" and r["solver"] == 0
                and r["rtol"] == 1e-6 and r["atol"] == 1e-6), None)
     if a6:
