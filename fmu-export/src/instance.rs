@@ -695,9 +695,7 @@ impl Instance {
         // computed lazily, so a master that sets inputs and steps pays nothing for it.
         self.outputs_valid = false;
         self.outputs_after_step = false;
-        if self.ramp_from.is_some() {
-            self.end_ramp();
-        }
+        self.end_ramp();
         Ok(())
     }
 
@@ -770,9 +768,7 @@ impl Instance {
         // computed lazily, so a master that sets inputs and steps pays nothing for it.
         self.outputs_valid = false;
         self.outputs_after_step = false;
-        if self.ramp_from.is_some() {
-            self.end_ramp();
-        }
+        self.end_ramp();
         Ok(())
     }
 
@@ -825,9 +821,7 @@ impl Instance {
         }
         let t0 = self.time;
         // Derivatives that ramped the inputs over the last step do not apply to this one.
-        if self.ramp_from.is_some() {
-            self.end_ramp();
-        }
+        self.end_ramp();
         let result = self
             .sim
             .do_step(&mut self.values, t_end, &self.input_derivs);
@@ -865,7 +859,7 @@ impl Instance {
         vals: &[f64],
     ) -> FmiResult<Status> {
         const F: &str = "fmi2SetRealInputDerivatives";
-        let mut ignored = 0;
+        let mut ignored = false;
         for ((&vr, &order), &x) in vrs.iter().zip(orders).zip(vals) {
             let v = self.variable(vr, VarType::Real, F)?;
             if v.role != Role::Input {
@@ -883,19 +877,17 @@ impl Instance {
                     v.name
                 )));
             }
-            ignored += usize::from(order > 1);
+            ignored |= order > 1;
         }
         // Derivatives of the last step's ramp give way to those set for the next step.
-        if self.ramp_from.is_some() {
-            self.end_ramp();
-        }
+        self.end_ramp();
         for ((&vr, &order), &x) in vrs.iter().zip(orders).zip(vals) {
             if order == 1 {
                 self.input_derivs[vr as usize] = x;
                 self.input_derivs_set = true;
             }
         }
-        if ignored == 0 {
+        if !ignored {
             return Ok(Status::Ok);
         }
         let names: Vec<String> = vrs
@@ -915,10 +907,18 @@ impl Instance {
         Ok(Status::Warning)
     }
 
-    /// Ends the last step's input ramp: its derivatives no longer apply, and outputs computed
-    /// for its end give way to those of the values as they are set.
+    /// Ends the last step's input ramp, if one applies: its derivatives no longer apply, and
+    /// outputs computed for its end give way to those of the values as they are set.
+    #[inline]
     fn end_ramp(&mut self) {
-        self.ramp_from = None;
+        if self.ramp_from.take().is_some() {
+            self.clear_ramp();
+        }
+    }
+
+    /// The out-of-line part of [`Self::end_ramp`].
+    #[inline(never)]
+    fn clear_ramp(&mut self) {
         if std::mem::take(&mut self.input_derivs_set) {
             self.input_derivs.iter_mut().for_each(|d| *d = 0.0);
         }

@@ -380,23 +380,35 @@ pub fn variables() -> Vec<Variable> {
     // the link's direction (the angles from the ankle to it). The part lengths and the other
     // springs do not enter: moving the load along the link does not change its weight's
     // component along the link. With init_equilibrium off, xi[i] keeps its start value.
+    // Whether link `a` is link `j` or one of the links between it and the ankle.
+    let on_the_way_down = |a: usize, mut j: usize| loop {
+        if j == a {
+            return true;
+        }
+        match dynamics::PARENT[j] {
+            Some(p) => j = p,
+            None => return false,
+        }
+    };
     let equilibrium_knowns = |i: usize| -> Vec<u32> {
-        // Links carried by link i (itself included) and the hinges that set its direction.
-        let (carried, hinges): (&[usize], &[usize]) = match i {
-            0 => (&[0, 1, 2, 3, 4], &[0]),
-            1 => (&[1, 2, 3, 4], &[0, 1]),
-            2 => (&[2, 3], &[0, 1, 2]),
-            3 => (&[3], &[0, 1, 2, 3]),
-            _ => (&[4], &[0, 1, 4]),
-        };
         let mut k = vec![vr::INIT_EQUILIBRIUM, vr::G, vr::MASS_FACTOR];
-        k.extend(carried.iter().map(|&j| vr::M + j as u32));
+        // The masses of the links link i carries (itself included).
+        k.extend(
+            (0..NL)
+                .filter(|&j| on_the_way_down(i, j))
+                .map(|j| vr::M + j as u32),
+        );
         k.extend([
             vr::XI_REST + i as u32,
             vr::K_LINK + i as u32,
             vr::F + i as u32,
         ]);
-        k.extend(hinges.iter().map(|&j| vr::PHI + j as u32));
+        // The hinges that set link i's direction: those from the ankle up to it.
+        k.extend(
+            (0..NL)
+                .filter(|&j| on_the_way_down(j, i))
+                .map(|j| vr::PHI + j as u32),
+        );
         k.sort_unstable();
         k
     };
