@@ -15,8 +15,12 @@
 
 #![warn(missing_docs)]
 
+pub mod auto_policy;
+pub mod cpu;
+pub mod driver;
 pub mod error;
 pub mod knee_exo4bar;
+pub mod model;
 pub mod ode;
 pub mod passive_exo5;
 pub mod sim;

@@ -35,11 +35,14 @@ use nalgebra::SVector;
 pub use dynamics::{Coords, Eval, KneeExo4Bar, Params, Points, DEFAULT_KNEE_STANDING, NQ};
 use dynamics::{QB, QP, QT, QY};
 
-use crate::error::{IntegratorError, ModelError};
-use crate::ode::{AdaptiveSettings, Integrator, OdeSystem, Stats, Stepper, BS32};
+use crate::driver::Driver;
+use crate::error::ModelError;
+use crate::model::{AutoSolver, Layout, Model, SolverVrs};
+use crate::ode::BS32;
+#[cfg(doc)]
+use crate::sim::Simulation;
 use crate::sim::{
-    Experiment, InputSignal, ModelInfo, Role, Simulation, StateInit, StateLayout, TableBuilder,
-    VarType, Variable,
+    Experiment, ModelInfo, Role, StateInit, StateLayout, TableBuilder, VarType, Variable,
 };
 
 /// Size of the integrated state (q, q̇, W_in, W_diss).
@@ -646,51 +649,8 @@ seed's Table 2) touch the floor with Adams' IMPACT force and stiction friction (
 are the user standing on the exoskeleton leg with the knee flexed 5 degrees, the inputs at the torques that \
 hold this posture. See docs/KNEE_EXO4BAR.md.";
 
-/// The two inputs (crank and stabilizer torque) over one communication step.
-type Inputs = InputSignal<NU>;
-
-/// KneeExo4Bar with its inputs, as an ODE system of the 12 integrated states.
-struct System<'a> {
-    model: &'a KneeExo4Bar,
-    inputs: Inputs,
-}
-
-fn split(x: &State) -> (Coords, Coords) {
-    (
-        x.fixed_rows::<NQ>(0).into_owned(),
-        x.fixed_rows::<NQ>(NQ).into_owned(),
-    )
-}
-
-impl OdeSystem<NX> for System<'_> {
-    const POSITIONS: usize = NQ;
-
-    fn rhs(&mut self, t: f64, x: &State, dx: &mut State) -> Result<(), ModelError> {
-        let (q, qd) = split(x);
-        let u = self.inputs.at(t);
-        let ev = self.model.evaluate(&q, &qd, t, u[0], u[1])?;
-        dx.fixed_rows_mut::<NQ>(0).copy_from(&qd);
-        dx.fixed_rows_mut::<NQ>(NQ).copy_from(&ev.qdd);
-        dx[2 * NQ] = ev.p_in;
-        dx[2 * NQ + 1] = ev.p_diss;
-        Ok(())
-    }
-}
-
-/// A KneeExo4Bar simulation behind the neutral [`Simulation`] interface.
-#[derive(Debug, Clone)]
-pub struct KneeExo4BarSim {
-    model: KneeExo4Bar,
-    integrator: Option<Integrator<NX>>,
-    /// Inputs the cached FSAL stage was computed with.
-    fsal_inputs: Option<Inputs>,
-}
-
-impl Default for KneeExo4BarSim {
-    fn default() -> Self {
-        Self::new()
-    }
-}
+/// A KneeExo4Bar simulation behind the neutral [`Simulation`] interface: the generic driver.
+pub type KneeExo4BarSim = Driver<KneeExo4Bar, NX, NU>;
 
 /// Where the integrated states are in the value array.
 const LAYOUT: StateLayout = StateLayout {
@@ -704,48 +664,86 @@ pub fn state_from_values(values: &[f64]) -> State {
     LAYOUT.read(values)
 }
 
-fn write_state(values: &mut [f64], x: &State) {
-    LAYOUT.write(values, x)
-}
-
-fn inputs_from_values(values: &[f64], derivs: &[f64], t0: f64) -> Inputs {
-    Inputs::from_values(
-        values,
-        derivs,
-        [vr::TAU_CRANK as usize, vr::TAU_STAB as usize],
-        t0,
+fn split(x: &State) -> (Coords, Coords) {
+    (
+        x.fixed_rows::<NQ>(0).into_owned(),
+        x.fixed_rows::<NQ>(NQ).into_owned(),
     )
 }
 
-/// Words in a saved state: the integrator's ([`Integrator::WORDS`]) and the inputs of its FSAL
-/// stage ([`InputSignal::WORDS`]).
-const SAVE_WORDS: usize = Integrator::<NX>::WORDS + Inputs::WORDS;
+impl Model<NX, NU> for KneeExo4Bar {
+    type Cache = ();
 
-impl KneeExo4BarSim {
-    /// A simulation with default parameters; call `load_parameters` and `initialize` before
-    /// stepping.
-    pub fn new() -> Self {
-        KneeExo4BarSim {
-            model: KneeExo4Bar::default(),
-            integrator: None,
-            fsal_inputs: None,
+    const LAYOUT: Layout<NU> = Layout {
+        states: LAYOUT,
+        inputs: [vr::TAU_CRANK as usize, vr::TAU_STAB as usize],
+        solver: SolverVrs {
+            rtol: vr::SOLVER_RTOL as usize,
+            atol: vr::SOLVER_ATOL as usize,
+            max_step: vr::SOLVER_MAX_STEP as usize,
+            solver: vr::SOLVER as usize,
+            max_steps: vr::SOLVER_MAX_STEPS as usize,
+        },
+    };
+    const POSITIONS: usize = NQ;
+    const AUTO: AutoSolver = AutoSolver::Method(&BS32);
+
+    fn info() -> ModelInfo {
+        info()
+    }
+
+    fn from_parameters(values: &[f64]) -> Result<Self, ModelError> {
+        KneeExo4Bar::new(params_from_values(values))
+    }
+
+    fn start(&self, values: &mut [f64], t0: f64) -> Result<(), ModelError> {
+        let x0 = state_from_values(values);
+        if x0.iter().take(2 * NQ).any(|v| !v.is_finite()) {
+            return Err(ModelError::NonFinite {
+                what: "start values of the states",
+            });
         }
+        values[vr::TAU_CRANK_STATIC as usize] = 0.0;
+        values[vr::TAU_STAB_STATIC as usize] = 0.0;
+        if values[vr::INIT_EQUILIBRIUM as usize] != 0.0 {
+            let (q, _) = split(&x0);
+            let (qe, tc, ts) = self.static_equilibrium(&q, t0)?;
+            for i in 0..NQ {
+                values[vr::Q as usize + i] = qe[i];
+            }
+            values[vr::TAU_CRANK_STATIC as usize] = tc;
+            values[vr::TAU_STAB_STATIC as usize] = ts;
+        }
+        Ok(())
     }
 
-    /// The model with the parameters last loaded.
-    pub fn model(&self) -> &KneeExo4Bar {
-        &self.model
-    }
-
-    fn outputs_at(
+    fn rhs(
         &self,
-        values: &mut [f64],
+        _cache: &mut (),
         t: f64,
         x: &State,
         u: &[f64; NU],
+        dx: &mut State,
     ) -> Result<(), ModelError> {
         let (q, qd) = split(x);
-        let ev = self.model.evaluate(&q, &qd, t, u[0], u[1])?;
+        let ev = self.evaluate(&q, &qd, t, u[0], u[1])?;
+        dx.fixed_rows_mut::<NQ>(0).copy_from(&qd);
+        dx.fixed_rows_mut::<NQ>(NQ).copy_from(&ev.qdd);
+        dx[2 * NQ] = ev.p_in;
+        dx[2 * NQ + 1] = ev.p_diss;
+        Ok(())
+    }
+
+    fn outputs(
+        &self,
+        _cache: &mut (),
+        t: f64,
+        x: &State,
+        u: &[f64; NU],
+        values: &mut [f64],
+    ) -> Result<(), ModelError> {
+        let (q, qd) = split(x);
+        let ev = self.evaluate(&q, &qd, t, u[0], u[1])?;
         let set = |values: &mut [f64], k: u32, val: f64| values[k as usize] = val;
         for i in 0..NQ {
             set(values, vr::QDD + i as u32, ev.qdd[i]);
@@ -776,8 +774,8 @@ impl KneeExo4BarSim {
         set(values, vr::E_KIN, ev.e_kin);
         set(values, vr::E_POT, ev.e_pot);
         set(values, vr::E_TOTAL, ev.e_kin + ev.e_pot);
-        set(values, vr::K_SPRING_USED, self.model.k_spring());
-        let pts = self.model.points(&q, t);
+        set(values, vr::K_SPRING_USED, self.k_spring());
+        let pts = self.points(&q, t);
         let list = [
             pts.knee,
             pts.ankle,
@@ -795,250 +793,6 @@ impl KneeExo4BarSim {
             set(values, vr::POINTS + 2 * i as u32 + 1, pt.y);
         }
         Ok(())
-    }
-
-    fn settings(values: &[f64], tolerance: Option<f64>) -> (SolverChoice, AdaptiveSettings) {
-        let rtol = tolerance.unwrap_or(values[vr::SOLVER_RTOL as usize]);
-        let choice =
-            SolverChoice::from_code(values[vr::SOLVER as usize]).unwrap_or(SolverChoice::Auto);
-        let settings = AdaptiveSettings::from_parameters(
-            rtol,
-            values[vr::SOLVER_ATOL as usize],
-            values[vr::SOLVER_MAX_STEP as usize],
-            values[vr::SOLVER_MAX_STEPS as usize],
-        );
-        (choice, settings)
-    }
-}
-
-impl Simulation for KneeExo4BarSim {
-    fn load_parameters(&mut self, values: &[f64]) -> Result<(), ModelError> {
-        if SolverChoice::from_code(values[vr::SOLVER as usize]).is_none() {
-            return Err(ModelError::InvalidParameter {
-                name: "solver",
-                value: values[vr::SOLVER as usize],
-                reason: "must be 0 (auto), 1 (Dormand-Prince 5(4)), 2 (Bogacki-Shampine 3(2)), 3 (RK4), 4 (Runge-Kutta-Nystrom 3(2)) or 5 (Kutta-Nystrom 3(2))",
-            });
-        }
-        let (_, s) = Self::settings(values, None);
-        s.validate().map_err(|_| ModelError::InvalidParameter {
-            name: "solver_rtol/solver_atol/solver_max_step/solver_max_steps",
-            value: f64::NAN,
-            reason: "tolerances and max_step must be positive and finite, max_steps at least 1",
-        })?;
-        if !s.max_step.is_finite() {
-            return Err(ModelError::InvalidParameter {
-                name: "solver_max_step",
-                value: s.max_step,
-                reason: "must be positive and finite",
-            });
-        }
-        self.model = KneeExo4Bar::new(params_from_values(values))?;
-        Ok(())
-    }
-
-    fn compute_outputs(&mut self, values: &mut [f64]) -> Result<(), ModelError> {
-        let x = state_from_values(values);
-        let t = self.time();
-        let u = inputs_from_values(values, &[], t).at(t);
-        self.outputs_at(values, t, &x, &u)
-    }
-
-    fn initialize(
-        &mut self,
-        values: &mut [f64],
-        t0: f64,
-        tolerance: Option<f64>,
-    ) -> Result<(), ModelError> {
-        self.load_parameters(values)?;
-        if let Some(tol) = tolerance {
-            if !(tol.is_finite() && tol > 0.0) {
-                return Err(ModelError::InvalidParameter {
-                    name: "tolerance",
-                    value: tol,
-                    reason: "must be positive and finite",
-                });
-            }
-        }
-        let x0 = state_from_values(values);
-        if x0.iter().take(2 * NQ).any(|v| !v.is_finite()) {
-            return Err(ModelError::NonFinite {
-                what: "start values of the states",
-            });
-        }
-        values[vr::TAU_CRANK_STATIC as usize] = 0.0;
-        values[vr::TAU_STAB_STATIC as usize] = 0.0;
-        if values[vr::INIT_EQUILIBRIUM as usize] != 0.0 {
-            let (q, _) = split(&x0);
-            let (qe, tc, ts) = self.model.static_equilibrium(&q, t0)?;
-            for i in 0..NQ {
-                values[vr::Q as usize + i] = qe[i];
-            }
-            values[vr::TAU_CRANK_STATIC as usize] = tc;
-            values[vr::TAU_STAB_STATIC as usize] = ts;
-        }
-        values[vr::W_IN as usize] = 0.0;
-        values[vr::W_DISS as usize] = 0.0;
-        let x = state_from_values(values);
-        let (choice, settings) = Self::settings(values, tolerance);
-        let bad = |_| ModelError::InvalidParameter {
-            name: "solver settings",
-            value: f64::NAN,
-            reason: "invalid",
-        };
-        self.integrator =
-            Some(Integrator::for_choice(choice, &BS32, settings, t0, x).map_err(bad)?);
-        self.fsal_inputs = None;
-        self.compute_outputs(values)
-    }
-
-    fn do_step(
-        &mut self,
-        values: &mut [f64],
-        t_end: f64,
-        input_derivatives: &[f64],
-    ) -> Result<(), IntegratorError> {
-        let t0 = self.time();
-        let inputs = inputs_from_values(values, input_derivatives, t0);
-        let mut sys = System {
-            model: &self.model,
-            inputs,
-        };
-        let same_inputs = self
-            .fsal_inputs
-            .is_some_and(|old| old.continues_as(&inputs));
-        let integ = self
-            .integrator
-            .as_mut()
-            .ok_or(IntegratorError::InvalidSettings {
-                reason: "not initialized",
-            })?;
-        let result = match integ {
-            Integrator::Adaptive(st) => {
-                if !same_inputs {
-                    st.invalidate_rhs_cache();
-                }
-                let r = st.advance_to(&mut sys, t_end);
-                write_state(values, st.x());
-                r
-            }
-            Integrator::Rk4(st) => {
-                let r = st.advance_to(&mut sys, t_end);
-                write_state(values, st.x());
-                r
-            }
-        };
-        self.fsal_inputs = Some(inputs);
-        let t_now = self.time();
-        let u = inputs.at(t_now);
-        let x = state_from_values(values);
-        result?;
-        self.outputs_at(values, t_now, &x, &u)
-            .map_err(|source| IntegratorError::Model { t: t_now, source })
-    }
-
-    fn time(&self) -> f64 {
-        self.integrator.as_ref().map_or(0.0, Integrator::t)
-    }
-
-    fn output_derivatives(
-        &mut self,
-        values: &[f64],
-        input_derivatives: &[f64],
-        out: &mut [f64],
-    ) -> Result<(), ModelError> {
-        for o in out.iter_mut() {
-            *o = 0.0;
-        }
-        let t = self.time();
-        let inputs = inputs_from_values(values, input_derivatives, t);
-        let x = state_from_values(values);
-        let mut sys = System {
-            model: &self.model,
-            inputs,
-        };
-        let mut dx = State::zeros();
-        sys.rhs(t, &x, &mut dx)?;
-        for i in 0..2 * NQ {
-            out[vr::Q as usize + i] = dx[i];
-        }
-        out[vr::W_IN as usize] = dx[2 * NQ];
-        out[vr::W_DISS as usize] = dx[2 * NQ + 1];
-        out[vr::TAU_CRANK as usize] = inputs.du[0];
-        out[vr::TAU_STAB as usize] = inputs.du[1];
-        // The other outputs by central differences along the trajectory: y(x ± ε ẋ, u ± ε u̇).
-        let eps = 1e-6;
-        let mut plus = [0.0; vr::COUNT as usize];
-        let mut minus = [0.0; vr::COUNT as usize];
-        self.outputs_at(&mut plus, t + eps, &(x + dx * eps), &inputs.at(t + eps))?;
-        self.outputs_at(&mut minus, t - eps, &(x - dx * eps), &inputs.at(t - eps))?;
-        for k in vr::QDD as usize..vr::COUNT as usize {
-            let constant = k == vr::W_IN as usize
-                || k == vr::W_DISS as usize
-                || k == vr::K_SPRING_USED as usize
-                || k == vr::TAU_CRANK_STATIC as usize
-                || k == vr::TAU_STAB_STATIC as usize;
-            if !constant {
-                out[k] = (plus[k] - minus[k]) / (2.0 * eps);
-            }
-        }
-        Ok(())
-    }
-
-    fn save_state(&self, out: &mut Vec<f64>) {
-        let start = out.len();
-        match &self.integrator {
-            None => {
-                out.push(0.0);
-                out.resize(start + SAVE_WORDS, 0.0);
-                return;
-            }
-            Some(i) => i.save_words(out),
-        }
-        Inputs::save(self.fsal_inputs.as_ref(), out);
-        debug_assert_eq!(out.len() - start, SAVE_WORDS);
-    }
-
-    fn restore_state(&mut self, w: &[f64]) -> Result<(), ModelError> {
-        let bad = ModelError::NonFinite {
-            what: "saved integrator state",
-        };
-        if w.len() != SAVE_WORDS || w.iter().any(|v| !v.is_finite()) {
-            return Err(bad);
-        }
-        let kind = w[0];
-        if kind == 0.0 {
-            self.integrator = None;
-            self.fsal_inputs = None;
-            return Ok(());
-        }
-        let words = Integrator::<NX>::WORDS;
-        self.integrator = Some(Integrator::restore_words(&w[..words]).ok_or(bad)?);
-        let rest = &w[words..];
-        self.fsal_inputs = Inputs::restore(rest);
-        Ok(())
-    }
-
-    fn clone_box(&self) -> Box<dyn Simulation> {
-        Box::new(self.clone())
-    }
-
-    fn stats(&self) -> Stats {
-        self.integrator
-            .as_ref()
-            .map(Integrator::stats)
-            .unwrap_or_default()
-    }
-
-    fn solver_summary(&self) -> String {
-        match &self.integrator {
-            Some(Integrator::Adaptive(st)) => {
-                let s = st.settings();
-                format!("{} with rtol {}, atol {}, max step {} s, at most {} steps per communication step", st.method().name, s.rtol, s.atol, s.max_step, s.max_steps)
-            }
-            Some(Integrator::Rk4(st)) => format!("fixed-step RK4 with h = {} s", st.h()),
-            None => "not initialized".into(),
-        }
     }
 }
 

@@ -51,13 +51,15 @@ use nalgebra::SVector;
 
 pub use dynamics::{Coords, Params, PassiveExo5, Points, Terms, Workspace, NL, NQ};
 
-use crate::error::{IntegratorError, ModelError};
-use crate::ode::{
-    AdaptiveSettings, AdaptiveStepper, Integrator, OdeSystem, Stats, Stepper, DOPRI5, KN32,
-};
+use crate::driver::Driver;
+use crate::error::ModelError;
+use crate::model::{AutoSolver, Cache, Layout, Model, SolverVrs};
+#[cfg(doc)]
+use crate::ode::KN32;
+#[cfg(doc)]
+use crate::sim::Simulation;
 use crate::sim::{
-    Example, Experiment, InputSignal, ModelInfo, Role, Simulation, StateInit, StateLayout,
-    TableBuilder, VarType, Variable,
+    Example, Experiment, ModelInfo, Role, StateInit, StateLayout, TableBuilder, VarType, Variable,
 };
 
 /// Duration of the single-support phase the model describes (seed 000: half the walking period),
@@ -625,18 +627,6 @@ is a hinge at the origin; links 1 stance shin, 2 stance thigh, 3 swing thigh, 4 
 Each link is a rigid part, a weightless compression spring of length xi, and a rigid part. phi are relative \
 hinge angles (counter-clockwise positive; upright: phi = (pi/2, 0, 0, 0, 0)). x forward, y up, gravity along -y.";
 
-/// The ten inputs (τ1..τ5, F1..F5) over one communication step.
-type Inputs = InputSignal<{ 2 * NL }>;
-
-/// (τ, F) from the ten inputs.
-#[inline]
-fn split(u: [f64; 2 * NL]) -> ([f64; NL], [f64; NL]) {
-    (
-        std::array::from_fn(|i| u[i]),
-        std::array::from_fn(|i| u[NL + i]),
-    )
-}
-
 /// The state-dependent part of the last right-hand-side evaluation ([`Workspace`]) and the state
 /// it belongs to.
 ///
@@ -738,213 +728,12 @@ impl PassiveExo5 {
     }
 }
 
-/// `st.advance_to(sys, t_end)`, compiled with AVX when the CPU has it (the stage and error
-/// arithmetic on the 22 states then takes four lanes; no FMA, so the results are the same bits).
-#[inline]
-fn advance(
-    st: &mut AdaptiveStepper<NX>,
-    sys: &mut System<'_>,
-    t_end: f64,
-) -> Result<(), IntegratorError> {
-    #[cfg(target_arch = "x86_64")]
-    if dynamics::simd::use_avx() {
-        // SAFETY: the CPU has AVX (checked by use_avx).
-        return unsafe { advance_avx(st, sys, t_end) };
-    }
-    st.advance_to(sys, t_end)
-}
+/// A PassiveExo5 simulation behind the neutral [`Simulation`] interface: the generic driver.
+pub type PassiveExo5Sim = Driver<PassiveExo5, NX, { 2 * NL }>;
 
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx")]
-fn advance_avx(
-    st: &mut AdaptiveStepper<NX>,
-    sys: &mut System<'_>,
-    t_end: f64,
-) -> Result<(), IntegratorError> {
-    st.advance_to(sys, t_end)
-}
-
-/// PassiveExo5 with its inputs, as an ODE system of the 22 integrated states.
-struct System<'a> {
-    model: &'a PassiveExo5,
-    inputs: &'a Inputs,
-    /// The inputs split into (τ, F) when they are constant over the step (no input
-    /// derivatives), so that a stage need not evaluate them.
-    held: Option<([f64; NL], [f64; NL])>,
-    cache: &'a mut RhsCache,
-}
-
-impl<'a> System<'a> {
-    fn new(model: &'a PassiveExo5, inputs: &'a Inputs, cache: &'a mut RhsCache) -> Self {
-        let held = inputs
-            .du
-            .iter()
-            .all(|d| *d == 0.0)
-            .then(|| split(inputs.at(inputs.t0)));
-        System {
-            model,
-            inputs,
-            held,
-            cache,
-        }
-    }
-}
-
-impl OdeSystem<NX> for System<'_> {
-    const POSITIONS: usize = NQ;
-
-    #[inline]
-    fn rhs(&mut self, t: f64, x: &State, dx: &mut State) -> Result<(), ModelError> {
-        match &self.held {
-            Some((tau, f)) => self.model.state_derivative(self.cache, x, tau, f, dx),
-            None => {
-                let (tau, f) = split(self.inputs.at(t));
-                self.model.state_derivative(self.cache, x, &tau, &f, dx)
-            }
-        }
-    }
-}
-
-/// The run-time choice of `solver = 0` (auto) between Kutta–Nyström 3(2) and
-/// Dormand–Prince 5(4) for rtol ≥ 1e-7, made after every communication step from what the step
-/// cost.
-///
-/// The cost of a method is the evaluations at new coordinates (kinematics, M and its
-/// factorization: the costly part of an evaluation, [`RhsCache`]) per simulated second of its last
-/// communication step, counted as the internal steps it took (accepted and rejected) times the
-/// stages per step that move the coordinates: two for Kutta–Nyström 3(2) (its first stage reuses
-/// the coordinates of the last), six for Dormand–Prince 5(4). Evaluations that reuse the
-/// coordinates (new inputs, new velocities) cost a fifth to two fifths of one and are not
-/// counted; counting every evaluation alike would make Dormand–Prince look cheaper than it runs.
-/// The count comes from the stepper's statistics, which are part of the saved state, not from the
-/// cache, which is not: a restored instance, or one whose importer reads output derivatives
-/// between steps (which evaluates elsewhere), decides exactly as an uninterrupted one.
-///
-/// The policy switches when the other method's last known cost is more than 10 % lower (the cost
-/// of the method in use is always fresh, so a rise of it is seen at once), tries the other method
-/// once two steps after a switch if its cost is still unknown, and probes it again after
-/// [`AutoPolicy::PROBE_EVERY`] steps, since the dynamics change. A probe that finds the other
-/// method dearer (the first one included) doubles the interval to the next, up to
-/// [`AutoPolicy::PROBE_MAX`]; any switch that sticks brings it back to 64. So a choice that
-/// became wrong while the other method was not in use is found within 512 steps, and probing a
-/// settled choice costs one step in 512 (on the 360 steps of the reference phase: steps 3 and
-/// 132). Switching keeps the
-/// state and the FSAL stage; each method keeps its own proposed step size. Deterministic, and
-/// part of the saved FMU state, so a restored instance continues bit-identically.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct AutoPolicy {
-    /// Proposed step of the method not in use (0: unknown).
-    other_h: f64,
-    /// Last measured cost, evaluations at new coordinates per simulated second (steps times
-    /// [`AutoPolicy::MOVING_STAGES`]): [KN32, DOPRI5] (0: unknown).
-    rate: [f64; 2],
-    /// Communication steps since the last switch.
-    since_switch: u32,
-    /// Steps from a switch to the next probe of the other method.
-    probe_every: u32,
-    /// The last switch was a probe, and this method has not been measured since.
-    probing: bool,
-}
-
-impl AutoPolicy {
-    /// Steps from a switch to the first probe of the method not in use.
-    pub const PROBE_EVERY: u32 = 64;
-    /// The longest interval between probes.
-    pub const PROBE_MAX: u32 = 512;
-
-    fn new() -> Self {
-        AutoPolicy {
-            other_h: 0.0,
-            rate: [0.0; 2],
-            since_switch: 0,
-            probe_every: Self::PROBE_EVERY,
-            probing: false,
-        }
-    }
-
-    /// Stages per step at new coordinates of the two methods, [KN32, DOPRI5].
-    const MOVING_STAGES: [u64; 2] = [2, 6];
-
-    /// After a successful communication step of length `dt` that took `steps` internal steps
-    /// (accepted and rejected).
-    fn after_step(&mut self, st: &mut AdaptiveStepper<NX>, steps: u64, dt: f64) {
-        if !(dt > 0.0) {
-            return;
-        }
-        let cur = if std::ptr::eq(st.method(), &KN32) {
-            0
-        } else {
-            1
-        };
-        let other = 1 - cur;
-        self.rate[cur] = (steps * Self::MOVING_STAGES[cur]) as f64 / dt;
-        self.since_switch += 1;
-        let probed = std::mem::take(&mut self.probing);
-        let cheaper = self.rate[other] > 0.0 && self.rate[other] < 0.9 * self.rate[cur];
-        let untried = self.rate[other] == 0.0 && self.since_switch >= 2;
-        let probe = untried || self.since_switch >= self.probe_every;
-        if cheaper {
-            // Straight back from a probe: the other method is still the cheaper one, probe it
-            // less often. Otherwise the dynamics changed: probe at the base rate again.
-            self.probe_every = if probed {
-                (2 * self.probe_every).min(Self::PROBE_MAX)
-            } else {
-                Self::PROBE_EVERY
-            };
-        } else if probed {
-            // The probed method is no dearer than the one it replaced: it stays.
-            self.probe_every = Self::PROBE_EVERY;
-        }
-        if cheaper || probe {
-            self.probing = !cheaper;
-            let tab = if other == 0 { &KN32 } else { &DOPRI5 };
-            self.other_h = st.switch_method(tab, self.other_h);
-            self.since_switch = 0;
-        }
-    }
-
-    /// Words [`AutoPolicy::save`] writes.
-    const WORDS: usize = 7;
-
-    fn save(&self, out: &mut Vec<f64>) {
-        out.extend([
-            1.0,
-            self.other_h,
-            self.rate[0],
-            self.rate[1],
-            self.since_switch as f64,
-            self.probe_every as f64,
-            if self.probing { 1.0 } else { 0.0 },
-        ]);
-    }
-
-    fn restore(w: &[f64]) -> Option<Self> {
-        (w[0] != 0.0).then_some(AutoPolicy {
-            other_h: w[1],
-            rate: [w[2], w[3]],
-            since_switch: w[4] as u32,
-            probe_every: (w[5] as u32).clamp(1, Self::PROBE_MAX),
-            probing: w[6] != 0.0,
-        })
-    }
-}
-
-/// A PassiveExo5 simulation behind the neutral [`Simulation`] interface.
-#[derive(Debug, Clone)]
-pub struct PassiveExo5Sim {
-    model: PassiveExo5,
-    integrator: Option<Integrator<NX>>,
-    /// Inputs the cached FSAL stage was computed with.
-    fsal_inputs: Option<Inputs>,
-    /// The last right-hand-side evaluation (derived from the state alone, so not saved).
-    cache: RhsCache,
-    /// The method choice of `solver = 0` (auto); None for the other solvers.
-    auto: Option<AutoPolicy>,
-}
-
-impl Default for PassiveExo5Sim {
-    fn default() -> Self {
-        Self::new()
+impl Cache for RhsCache {
+    fn invalidate(&mut self) {
+        RhsCache::invalidate(self)
     }
 }
 
@@ -988,14 +777,6 @@ pub fn state_from_values(values: &[f64]) -> State {
     LAYOUT.read(values)
 }
 
-fn write_state(values: &mut [f64], x: &State) {
-    LAYOUT.write(values, x)
-}
-
-fn inputs_from_values(values: &[f64], derivs: &[f64], t0: f64) -> Inputs {
-    Inputs::from_values(values, derivs, INPUT_VRS, t0)
-}
-
 /// The value references of the inputs, τ then F (consecutive).
 const INPUT_VRS: [usize; 2 * NL] = {
     let mut v = [0; 2 * NL];
@@ -1007,56 +788,97 @@ const INPUT_VRS: [usize; 2 * NL] = {
     v
 };
 
-/// Words in a saved state: the integrator's ([`Integrator::WORDS`]), the inputs of its FSAL stage
-/// ([`InputSignal::WORDS`]) and the auto policy (a flag and 6).
-const SAVE_WORDS: usize = Integrator::<NX>::WORDS + Inputs::WORDS + AutoPolicy::WORDS;
-
 impl PassiveExo5Sim {
-    /// A simulation with default parameters; call `load_parameters` and `initialize` before
-    /// stepping.
-    pub fn new() -> Self {
-        PassiveExo5Sim {
-            model: PassiveExo5::default(),
-            integrator: None,
-            fsal_inputs: None,
-            cache: RhsCache::default(),
-            auto: None,
-        }
-    }
-
-    /// The model with the parameters last loaded.
-    pub fn model(&self) -> &PassiveExo5 {
-        &self.model
-    }
-
     /// Right-hand-side evaluations at new coordinates so far (those that compute the kinematics
     /// and factor M; the others reuse them), over the life of the instance.
     pub fn position_evaluations(&self) -> u64 {
-        self.cache.position_evals
+        self.cache().position_evals
+    }
+}
+
+/// (τ, F) of the ten inputs, without a copy.
+#[inline(always)]
+fn split_inputs(u: &[f64; 2 * NL]) -> (&[f64; NL], &[f64; NL]) {
+    let (tau, f) = u.split_first_chunk::<NL>().expect("2 NL > NL");
+    (tau, f.try_into().expect("NL forces"))
+}
+
+impl Model<NX, { 2 * NL }> for PassiveExo5 {
+    type Cache = RhsCache;
+
+    const LAYOUT: Layout<{ 2 * NL }> = Layout {
+        states: LAYOUT,
+        inputs: INPUT_VRS,
+        solver: SolverVrs {
+            rtol: vr::SOLVER_RTOL as usize,
+            atol: vr::SOLVER_ATOL as usize,
+            max_step: vr::SOLVER_MAX_STEP as usize,
+            solver: vr::SOLVER as usize,
+            max_steps: vr::SOLVER_MAX_STEPS as usize,
+        },
+    };
+    const POSITIONS: usize = NQ;
+    const AUTO: AutoSolver = AutoSolver::CheaperOfKn32AndDopri5;
+    const LAZY_OUTPUTS: bool = true;
+    const VECTORIZE: bool = true;
+
+    fn info() -> ModelInfo {
+        info()
     }
 
-    /// Writes the calculated outputs at the state `x` with inputs (τ, F).
-    fn outputs_at(
-        &mut self,
-        values: &mut [f64],
+    fn from_parameters(values: &[f64]) -> Result<Self, ModelError> {
+        PassiveExo5::new(params_from_values(values))
+    }
+
+    fn start(&self, values: &mut [f64], _t0: f64) -> Result<(), ModelError> {
+        if values[vr::INIT_EQUILIBRIUM as usize] != 0.0 {
+            let phi = arr5(values, vr::PHI);
+            let guess = arr5(values, vr::XI);
+            let f = arr5(values, vr::F);
+            let xi = self.static_equilibrium_xi(&phi, &guess, &f)?;
+            for i in 0..NL {
+                values[vr::XI as usize + i] = xi[i];
+            }
+        }
+        PassiveExo5::check_coords(&state_from_values(values).fixed_rows::<NQ>(0).into_owned())
+    }
+
+    #[inline]
+    fn rhs(
+        &self,
+        cache: &mut RhsCache,
+        _t: f64,
         x: &State,
-        tau: &[f64; NL],
-        f: &[f64; NL],
+        u: &[f64; 2 * NL],
+        dx: &mut State,
     ) -> Result<(), ModelError> {
+        let (tau, f) = split_inputs(u);
+        self.state_derivative(cache, x, tau, f, dx)
+    }
+
+    fn outputs(
+        &self,
+        cache: &mut RhsCache,
+        _t: f64,
+        x: &State,
+        u: &[f64; 2 * NL],
+        values: &mut [f64],
+    ) -> Result<(), ModelError> {
+        let (tau, f) = split_inputs(u);
         let q: Coords = x.fixed_rows::<NQ>(0).into_owned();
         let qd: Coords = x.fixed_rows::<NQ>(NQ).into_owned();
         // After a step this is the state of the integrator's last stage: a cache hit, and the
         // accelerations cost one solve (the same operations as that stage's, so the same bits).
-        let ws = self.cache.workspace(&self.model, x)?;
-        let qdd = ws.accelerations(&self.model, &qd, tau, f)?;
+        let ws = cache.workspace(self, x)?;
+        let qdd = ws.accelerations(self, &qd, tau, f)?;
         for i in 0..NQ {
             values[vr::DDPHI as usize + i] = qdd[i];
         }
-        let (e_kin, e_pot) = (ws.kinetic_energy(&qd), ws.potential_energy(&self.model, &q));
+        let (e_kin, e_pot) = (ws.kinetic_energy(&qd), ws.potential_energy(self, &q));
         values[vr::E_KIN as usize] = e_kin;
         values[vr::E_POT as usize] = e_pot;
         values[vr::E_TOTAL as usize] = e_kin + e_pot;
-        let pts = ws.points(&self.model, &q);
+        let pts = ws.points(self, &q);
         for i in 0..6 {
             values[(vr::A_X as usize) + i] = pts.a[i].x;
             values[(vr::A_Y as usize) + i] = pts.a[i].y;
@@ -1069,324 +891,12 @@ impl PassiveExo5Sim {
         }
         Ok(())
     }
-
-    fn settings(&self, values: &[f64], tolerance: Option<f64>) -> (SolverChoice, AdaptiveSettings) {
-        let rtol = tolerance.unwrap_or(values[vr::SOLVER_RTOL as usize]);
-        let choice =
-            SolverChoice::from_code(values[vr::SOLVER as usize]).unwrap_or(SolverChoice::Auto);
-        let settings = AdaptiveSettings::from_parameters(
-            rtol,
-            values[vr::SOLVER_ATOL as usize],
-            values[vr::SOLVER_MAX_STEP as usize],
-            values[vr::SOLVER_MAX_STEPS as usize],
-        );
-        (choice, settings)
-    }
-}
-
-impl Simulation for PassiveExo5Sim {
-    fn load_parameters(&mut self, values: &[f64]) -> Result<(), ModelError> {
-        self.cache.invalidate();
-        self.model = PassiveExo5::new(params_from_values(values))?;
-        let code = values[vr::SOLVER as usize];
-        if SolverChoice::from_code(code).is_none() {
-            return Err(ModelError::InvalidParameter {
-                name: "solver",
-                value: code,
-                reason: "must be 0 (auto), 1 (Dormand-Prince 5(4)), 2 (Bogacki-Shampine 3(2)), 3 (RK4), 4 (Runge-Kutta-Nystrom 3(2)) or 5 (Kutta-Nystrom 3(2))",
-            });
-        }
-        let (_, s) = self.settings(values, None);
-        s.validate().map_err(|_| ModelError::InvalidParameter {
-            name: "solver_rtol/solver_atol/solver_max_step/solver_max_steps",
-            value: f64::NAN,
-            reason: "tolerances and max_step must be positive and finite, max_steps at least 1",
-        })?;
-        if !s.max_step.is_finite() {
-            return Err(ModelError::InvalidParameter {
-                name: "solver_max_step",
-                value: s.max_step,
-                reason: "must be positive and finite",
-            });
-        }
-        Ok(())
-    }
-
-    fn compute_outputs(&mut self, values: &mut [f64]) -> Result<(), ModelError> {
-        let x = state_from_values(values);
-        let inp = inputs_from_values(values, &[], 0.0);
-        let (tau, f) = split(inp.at(0.0));
-        self.outputs_at(values, &x, &tau, &f)
-    }
-
-    fn lazy_outputs(&self) -> bool {
-        true
-    }
-
-    fn step_outputs(&mut self, values: &mut [f64]) -> Result<(), ModelError> {
-        let Some(inputs) = self.fsal_inputs else {
-            return self.compute_outputs(values);
-        };
-        let x = state_from_values(values);
-        let (tau, f) = split(inputs.at(self.time()));
-        self.outputs_at(values, &x, &tau, &f)
-    }
-
-    fn initialize(
-        &mut self,
-        values: &mut [f64],
-        t0: f64,
-        tolerance: Option<f64>,
-    ) -> Result<(), ModelError> {
-        self.load_parameters(values)?;
-        if values[vr::INIT_EQUILIBRIUM as usize] != 0.0 {
-            let phi = arr5(values, vr::PHI);
-            let guess = arr5(values, vr::XI);
-            let f = arr5(values, vr::F);
-            let xi = self.model.static_equilibrium_xi(&phi, &guess, &f)?;
-            for i in 0..NL {
-                values[vr::XI as usize + i] = xi[i];
-            }
-        }
-        values[vr::W_IN as usize] = 0.0;
-        values[vr::W_DISS as usize] = 0.0;
-        let x = state_from_values(values);
-        PassiveExo5::check_coords(&x.fixed_rows::<NQ>(0).into_owned())?;
-        if x.iter().any(|v| !v.is_finite()) {
-            return Err(ModelError::NonFinite {
-                what: "start values of the states",
-            });
-        }
-        let (choice, settings) = self.settings(values, tolerance);
-        if let Some(tol) = tolerance {
-            if !(tol.is_finite() && tol > 0.0) {
-                return Err(ModelError::InvalidParameter {
-                    name: "tolerance",
-                    value: tol,
-                    reason: "must be positive and finite",
-                });
-            }
-        }
-        let bad = |_| ModelError::InvalidParameter {
-            name: "solver settings",
-            value: f64::NAN,
-            reason: "invalid",
-        };
-        self.integrator =
-            Some(Integrator::for_choice(choice, &KN32, settings, t0, x).map_err(bad)?);
-        // Below rtol 1e-7 auto stays with Dormand-Prince 5(4): a tight tolerance asks for accuracy,
-        // and at equal tolerance the 5(4) pair is the more accurate one.
-        self.auto = (choice == SolverChoice::Auto
-            && settings.rtol >= SolverChoice::AUTO_BS32_MIN_RTOL)
-            .then(AutoPolicy::new);
-        self.fsal_inputs = None;
-        self.compute_outputs(values)
-    }
-
-    fn do_step(
-        &mut self,
-        values: &mut [f64],
-        t_end: f64,
-        input_derivatives: &[f64],
-    ) -> Result<(), IntegratorError> {
-        let t0 = self.time();
-        // The cached FSAL stage is f(t0, x) with the old inputs: still valid only if the input
-        // function over the new step is the same one. The new inputs are the FSAL stage's from
-        // here on (whatever the step's outcome), read into its inputs in place; the system reads
-        // them there rather than from a copy of its own.
-        let (same_inputs, inputs): (bool, &Inputs) = match &mut self.fsal_inputs {
-            Some(old) => (
-                old.refresh_from_values(values, input_derivatives, INPUT_VRS, t0),
-                old,
-            ),
-            slot @ None => (
-                false,
-                slot.insert(inputs_from_values(values, input_derivatives, t0)),
-            ),
-        };
-        let mut sys = System::new(&self.model, inputs, &mut self.cache);
-        let integ = self
-            .integrator
-            .as_mut()
-            .ok_or(IntegratorError::InvalidSettings {
-                reason: "not initialized",
-            })?;
-        let result = match integ {
-            Integrator::Adaptive(st) => {
-                if !same_inputs {
-                    st.invalidate_rhs_cache();
-                }
-                let steps = |st: &AdaptiveStepper<NX>| st.stats().accepted + st.stats().rejected;
-                let before = steps(st);
-                let r = advance(st, &mut sys, t_end);
-                write_state(values, st.x());
-                if let (Ok(()), Some(policy)) = (&r, self.auto.as_mut()) {
-                    let taken = steps(st) - before;
-                    policy.after_step(st, taken, t_end - t0);
-                }
-                r
-            }
-            Integrator::Rk4(st) => {
-                let r = st.advance_to(&mut sys, t_end);
-                write_state(values, st.x());
-                r
-            }
-        };
-        // The outputs are left to step_outputs: computed when an importer reads one, for the
-        // state in `values` (the new one, or after a failure the last successful one).
-        result
-    }
-
-    fn time(&self) -> f64 {
-        self.integrator.as_ref().map_or(0.0, Integrator::t)
-    }
-
-    fn output_derivatives(
-        &mut self,
-        values: &[f64],
-        input_derivatives: &[f64],
-        out: &mut [f64],
-    ) -> Result<(), ModelError> {
-        for o in out.iter_mut() {
-            *o = 0.0;
-        }
-        let t = self.time();
-        let inputs = inputs_from_values(values, input_derivatives, t);
-        let x = state_from_values(values);
-        let mut sys = System::new(&self.model, &inputs, &mut self.cache);
-        let mut dx = State::zeros();
-        sys.rhs(t, &x, &mut dx)?;
-        for i in 0..2 * NQ {
-            out[vr::PHI as usize + i] = dx[i];
-        }
-        out[vr::W_IN as usize] = dx[2 * NQ];
-        out[vr::W_DISS as usize] = dx[2 * NQ + 1];
-        for i in 0..2 * NL {
-            out[vr::TAU as usize + i] = inputs.du[i];
-        }
-        // The remaining outputs by central differences along the trajectory: y(x ± ε ẋ, u ± ε u̇).
-        let eps = 1e-6;
-        let mut plus = [0.0; vr::COUNT as usize];
-        let mut minus = [0.0; vr::COUNT as usize];
-        let (tp, fp) = split(inputs.at(t + eps));
-        let (tm, fm) = split(inputs.at(t - eps));
-        self.outputs_at(&mut plus, &(x + dx * eps), &tp, &fp)?;
-        self.outputs_at(&mut minus, &(x - dx * eps), &tm, &fm)?;
-        for k in vr::DDPHI as usize..vr::COUNT as usize {
-            if k == vr::W_IN as usize || k == vr::W_DISS as usize {
-                continue;
-            }
-            out[k] = (plus[k] - minus[k]) / (2.0 * eps);
-        }
-        Ok(())
-    }
-
-    fn save_state(&self, out: &mut Vec<f64>) {
-        let start = out.len();
-        match &self.integrator {
-            None => {
-                out.push(0.0);
-                out.resize(start + SAVE_WORDS, 0.0);
-                return;
-            }
-            Some(i) => i.save_words(out),
-        }
-        Inputs::save(self.fsal_inputs.as_ref(), out);
-        match &self.auto {
-            Some(p) => p.save(out),
-            None => out.extend([0.0; AutoPolicy::WORDS]),
-        }
-        debug_assert_eq!(out.len() - start, SAVE_WORDS);
-    }
-
-    fn restore_state(&mut self, w: &[f64]) -> Result<(), ModelError> {
-        self.cache.invalidate();
-        let bad = ModelError::NonFinite {
-            what: "saved integrator state",
-        };
-        if w.len() != SAVE_WORDS || w.iter().any(|v| !v.is_finite()) {
-            return Err(bad);
-        }
-        let kind = w[0];
-        if kind == 0.0 {
-            self.integrator = None;
-            self.fsal_inputs = None;
-            self.auto = None;
-            return Ok(());
-        }
-        let words = Integrator::<NX>::WORDS;
-        self.integrator = Some(Integrator::restore_words(&w[..words]).ok_or(bad)?);
-        let rest = &w[words..];
-        self.fsal_inputs = Inputs::restore(rest);
-        self.auto = AutoPolicy::restore(&rest[Inputs::WORDS..]);
-        Ok(())
-    }
-
-    fn clone_box(&self) -> Box<dyn Simulation> {
-        Box::new(self.clone())
-    }
-
-    fn stats(&self) -> Stats {
-        self.integrator
-            .as_ref()
-            .map(Integrator::stats)
-            .unwrap_or_default()
-    }
-
-    fn solver_summary(&self) -> String {
-        match &self.integrator {
-            Some(Integrator::Adaptive(st)) => {
-                let s = st.settings();
-                let method = if self.auto.is_some() {
-                    format!("auto (Kutta-Nystrom 3(2) or Dormand-Prince 5(4), whichever needs fewer evaluations at new coordinates; starting with {})", st.method().name)
-                } else {
-                    st.method().name.to_string()
-                };
-                format!("{method} with rtol {}, atol {}, max step {} s, at most {} steps per communication step", s.rtol, s.atol, s.max_step, s.max_steps)
-            }
-            Some(Integrator::Rk4(st)) => format!("fixed-step RK4 with h = {} s", st.h()),
-            None => "not initialized".into(),
-        }
-    }
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
-
-    /// Which method auto runs at each of `n` communication steps of 1 ms when a step of
-    /// Kutta–Nyström costs `kn` internal steps and one of Dormand–Prince `dopri` (true: KN32).
-    fn auto_choices(n: usize, kn: impl Fn(usize) -> u64, dopri: u64) -> Vec<bool> {
-        let mut st =
-            AdaptiveStepper::new(&KN32, AdaptiveSettings::default(), 0.0, State::zeros()).unwrap();
-        let mut policy = AutoPolicy::new();
-        (0..n)
-            .map(|k| {
-                let on_kn = std::ptr::eq(st.method(), &KN32);
-                policy.after_step(&mut st, if on_kn { kn(k) } else { dopri }, 1e-3);
-                on_kn
-            })
-            .collect()
-    }
-
-    #[test]
-    fn auto_probes_a_dearer_method_less_and_less_often_and_follows_a_change_at_once() {
-        // KN32 one step per communication step (2 costly stages), Dormand-Prince one (6).
-        let runs = auto_choices(3000, |_| 1, 1);
-        let probes: Vec<usize> = (0..runs.len()).filter(|&k| !runs[k]).collect();
-        // The untried method after two steps; each probe finds it dearer, so the next comes
-        // after 128, 256, then 512 steps (plus the probe step itself), and every 512 from then on.
-        let gaps: Vec<usize> = probes.windows(2).map(|w| w[1] - w[0]).collect();
-        assert_eq!(probes[0], 2, "{probes:?}");
-        assert_eq!(&gaps[..5], &[129, 257, 513, 513, 513], "{probes:?}");
-        // Once KN32 needs four steps per communication step (8 costly stages against 6), auto
-        // leaves it at the next step and stays on Dormand-Prince, probing KN32 again after 64
-        // steps, then 128, 256.
-        let runs = auto_choices(1500, |k| if k < 1000 { 1 } else { 4 }, 1);
-        assert!(runs[1000] && !runs[1001], "switches right after the change");
-        let back: Vec<usize> = (1001..1500).filter(|&k| runs[k]).collect();
-        assert_eq!(back, [1001 + 64, 1001 + 64 + 129, 1001 + 64 + 129 + 257]);
-    }
+    use crate::sim::Simulation;
 
     fn sim_with(edit: impl FnOnce(&mut Vec<f64>)) -> (PassiveExo5Sim, Vec<f64>) {
         let info = info();

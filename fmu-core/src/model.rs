@@ -1,0 +1,176 @@
+//! The contract a model implements to be exported: what it declares, where its states, inputs
+//! and solver settings sit in the value array, its right-hand side and its outputs. The generic
+//! [`Driver`](crate::driver::Driver) does everything else once for every model: the
+//! co-simulation step, input signals and their derivatives, the solver choice and the auto
+//! policy, FMU-state save and restore, output derivatives and statistics.
+//!
+//! A model is physics only: no FMI type appears here. `NX` is the size of its integrated state,
+//! `NU` the number of its inputs; both are compile-time constants, so the driver's hot path is
+//! monomorphized per model and works on fixed-size vectors.
+//!
+//! docs/ADDING_A_MODEL.md walks through implementing this trait for a new model.
+
+use std::fmt::Debug;
+
+use nalgebra::SVector;
+
+use crate::error::ModelError;
+use crate::ode::Tableau;
+use crate::sim::{ModelInfo, StateLayout};
+
+/// Where the driver finds what it reads and writes in the value array (indexed by value
+/// reference). Every entry is derived from the model's variable declaration.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Layout<const NU: usize> {
+    /// The integrated states x = (q, q̇, W_in, W_diss).
+    pub states: StateLayout,
+    /// The inputs, in the order the model's [`Model::rhs`] receives them.
+    pub inputs: [usize; NU],
+    /// The solver parameters every model declares.
+    pub solver: SolverVrs,
+}
+
+/// Value references of the solver parameters (`solver_rtol`, `solver_atol`, `solver_max_step`,
+/// `solver`, `solver_max_steps`), which [`crate::sim::push_solver_parameters`] declares.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct SolverVrs {
+    /// solver_rtol.
+    pub rtol: usize,
+    /// solver_atol.
+    pub atol: usize,
+    /// solver_max_step.
+    pub max_step: usize,
+    /// solver (0 auto, 1 DOPRI5, 2 BS32, 3 RK4, 4 RKN32, 5 KN32).
+    pub solver: usize,
+    /// solver_max_steps.
+    pub max_steps: usize,
+}
+
+/// What `solver = 0` (auto) runs for rtol ≥ [`crate::ode::SolverChoice::AUTO_BS32_MIN_RTOL`]
+/// (below it, auto is Dormand–Prince 5(4) for every model).
+#[derive(Debug, Clone, Copy)]
+pub enum AutoSolver {
+    /// This pair throughout.
+    Method(&'static Tableau),
+    /// Kutta–Nyström 3(2) or Dormand–Prince 5(4), whichever cost fewer evaluations at new
+    /// coordinates per simulated second, decided after every communication step
+    /// ([`crate::auto_policy::AutoPolicy`]). For models whose [`Model::Cache`] reuses the
+    /// position part of an evaluation.
+    CheaperOfKn32AndDopri5,
+}
+
+/// State derived from the last evaluations that a model may keep between right-hand-side calls
+/// (for example the factorized mass matrix of the last position). It is never saved: a restored
+/// or re-parametrized instance calls [`Cache::invalidate`], and an evaluation must compute the
+/// same bits with and without it.
+pub trait Cache: Clone + Debug + Default + Send {
+    /// Forgets what is cached.
+    fn invalidate(&mut self) {}
+}
+
+/// No cache.
+impl Cache for () {}
+
+/// What happens at an event a model's [`Model::event_map`] handles.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum EventOutcome {
+    /// The state was mapped; integration continues from it.
+    Continue,
+    /// The simulation cannot continue (for example the walker fell).
+    Terminate,
+}
+
+/// A model the driver can export.
+///
+/// The driver calls, in this order: [`Model::from_parameters`] whenever the parameters may have
+/// changed, [`Model::start`] once at the end of initialization, then [`Model::rhs`] for every
+/// integrator stage and [`Model::outputs`] whenever the calculated outputs are needed.
+pub trait Model<const NX: usize, const NU: usize>: Clone + Debug + Default + Send + 'static {
+    /// What the model keeps between evaluations ([`Cache`]); `()` for none.
+    type Cache: Cache;
+
+    /// The value references the driver uses.
+    const LAYOUT: Layout<NU>;
+
+    /// The number P of positions: the first P states are positions, the next P their velocities
+    /// (so the Nyström pairs apply).
+    const POSITIONS: usize;
+
+    /// The method of `solver = 0`.
+    const AUTO: AutoSolver;
+
+    /// Whether a step leaves the calculated outputs to be computed when an importer reads one
+    /// (true), or computes them at the end of every step (false). Lazy outputs save the work when
+    /// the importer reads few of them between steps.
+    const LAZY_OUTPUTS: bool = false;
+
+    /// Whether the integrator's own arithmetic on the state vector is compiled with AVX when the
+    /// CPU has it ([`crate::cpu::use_avx`]). Pays for wide states; the results are the same bits.
+    const VECTORIZE: bool = false;
+
+    /// The number of event indicators (zero crossings that end a continuous phase, such as a heel
+    /// strike). The co-simulation driver does not yet locate events; Model Exchange and the
+    /// walking models build on this.
+    const EVENT_INDICATORS: usize = 0;
+
+    /// The declaration: name, documentation, every variable and the default experiment.
+    fn info() -> ModelInfo;
+
+    /// The model for the parameters in `values` (indexed by value reference), or why they are
+    /// invalid. The solver parameters are checked by the driver.
+    fn from_parameters(values: &[f64]) -> Result<Self, ModelError>;
+
+    /// Model-specific initialization at `t0`: checks the start values of the states and may
+    /// replace those declared `initial = "approx"` (for example by a static equilibrium), and
+    /// sets outputs that are fixed from initialization on. The works W_in and W_diss are already
+    /// zero.
+    fn start(&self, values: &mut [f64], t0: f64) -> Result<(), ModelError>;
+
+    /// dx = f(t, x, u) for the inputs `u` (in the order of [`Layout::inputs`]). Must not allocate;
+    /// returns an error for a state that is not physical.
+    fn rhs(
+        &self,
+        cache: &mut Self::Cache,
+        t: f64,
+        x: &SVector<f64, NX>,
+        u: &[f64; NU],
+        dx: &mut SVector<f64, NX>,
+    ) -> Result<(), ModelError>;
+
+    /// Writes every calculated output at (t, x, u) into `values`. Must not allocate.
+    fn outputs(
+        &self,
+        cache: &mut Self::Cache,
+        t: f64,
+        x: &SVector<f64, NX>,
+        u: &[f64; NU],
+        values: &mut [f64],
+    ) -> Result<(), ModelError>;
+
+    /// The event indicators at (t, x, u) into `z` ([`Model::EVENT_INDICATORS`] entries); a
+    /// model without events writes nothing.
+    fn event_indicators(
+        &self,
+        _t: f64,
+        _x: &SVector<f64, NX>,
+        _u: &[f64; NU],
+        _z: &mut [f64],
+    ) -> Result<(), ModelError> {
+        Ok(())
+    }
+
+    /// Maps the state across the event whose indicator `index` crossed zero at `t` (for example
+    /// an impact and the relabelling of the legs). A model without events has no index to map.
+    fn event_map(
+        &self,
+        _index: usize,
+        _t: f64,
+        _x: &mut SVector<f64, NX>,
+    ) -> Result<EventOutcome, ModelError> {
+        Err(ModelError::InvalidParameter {
+            name: "event indicator",
+            value: f64::NAN,
+            reason: "this model declares no events",
+        })
+    }
+}
