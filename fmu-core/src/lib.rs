@@ -17,6 +17,7 @@
 
 pub mod auto_policy;
 pub mod cpu;
+pub mod declare;
 pub mod driver;
 pub mod error;
 pub mod knee_exo4bar;

@@ -245,6 +245,52 @@ impl TableBuilder {
         }
     }
 
+    /// Appends the parameters `table` declares, with the values of `p` as start values, and
+    /// returns the value reference of the first.
+    pub fn parameters<P>(&mut self, table: &[crate::declare::Param<P>], p: &P) -> u32 {
+        let first = self.vars.len() as u32;
+        for row in table {
+            for i in 0..row.len {
+                self.push(
+                    crate::declare::element_name(row, i),
+                    row.ty,
+                    Role::Parameter,
+                    row.unit,
+                    (row.get)(p, i),
+                    row.min,
+                    crate::declare::element_description(row, i),
+                );
+                if let Some(max) = row.max {
+                    self.set_max(max);
+                }
+            }
+        }
+        first
+    }
+
+    /// Appends the solver parameters every model has (`solver_rtol`, `solver_atol`,
+    /// `solver_max_step`, `solver`, `solver_max_steps`) with their defaults, and returns their
+    /// value references.
+    pub fn solver_parameters(&mut self) -> crate::model::SolverVrs {
+        let next = |b: &mut Self, name: &str, ty, unit, start, min, what: &str| {
+            b.push(name.into(), ty, Role::Parameter, unit, start, min, what.into());
+            b.vars.len() - 1
+        };
+        let rtol = next(self, "solver_rtol", VarType::Real, "1", 1e-6, Some(0.0), "relative tolerance of the adaptive integrator (replaced by the fmi2SetupExperiment tolerance when the importer gives one)");
+        let atol = next(self, "solver_atol", VarType::Real, "1", 1e-8, Some(0.0), "absolute tolerance of the adaptive integrator, in the units of each state");
+        let max_step = next(self, "solver_max_step", VarType::Real, "s", 0.01, Some(0.0), "largest internal step; the fixed step of RK4");
+        let solver = next(self, "solver", VarType::Integer, "", 0.0, Some(0.0), "integrator: 0 auto, 1 Dormand-Prince 5(4), 2 Bogacki-Shampine 3(2), 3 fixed-step RK4, 4 Runge-Kutta-Nystrom 3(2), 5 Kutta-Nystrom 3(2)");
+        self.set_max(5.0);
+        let max_steps = next(self, "solver_max_steps", VarType::Integer, "", 10000.0, Some(1.0), "largest number of internal steps in one communication step");
+        crate::model::SolverVrs {
+            rtol,
+            atol,
+            max_step,
+            solver,
+            max_steps,
+        }
+    }
+
     /// The table.
     pub fn finish(self) -> Vec<Variable> {
         self.vars

@@ -35,7 +35,9 @@ use nalgebra::SVector;
 pub use dynamics::{Coords, Eval, KneeExo4Bar, Params, Points, DEFAULT_KNEE_STANDING, NQ};
 use dynamics::{QB, QP, QT, QY};
 
+use crate::declare::{self, Param};
 use crate::driver::Driver;
+use crate::real;
 use crate::error::ModelError;
 use crate::model::{AutoSolver, Layout, Model, SolverVrs};
 use crate::ode::BS32;
@@ -56,74 +58,99 @@ pub const NU: usize = 2;
 /// not depend on it.
 pub const SEED_DURATION: f64 = 1.5;
 
-/// Names of the parameters, in table order (value references 0..). Every physical parameter
-/// of [`Params`], then the solver settings.
-pub const PARAMETERS: [(&str, &str, &str); 52] = [
-    ("g", "m/s2", "gravitational acceleration, along -y"),
-    ("l_thigh", "m", "hip-knee length (seed Table 1); also the frame link of the four-bar"),
-    ("l_shank", "m", "knee-ankle length (seed Table 1)"),
-    ("m_thigh", "kg", "human thigh mass (seed Table 2, 75 kg user)"),
-    ("m_shank", "kg", "human shank mass (seed Table 2)"),
-    ("m_foot", "kg", "human foot mass (seed Table 2); the ankle is locked, the foot moves with the shank"),
-    ("m_torso", "kg", "torso mass (seed Table 2: head, arms, trunk and the contralateral leg)"),
-    ("s_thigh", "m", "thigh centre of mass from the hip (Winter: 0.433 l_thigh)"),
-    ("s_shank", "m", "shank centre of mass from the knee (Winter: 0.433 l_shank)"),
-    ("s_torso", "m", "torso centre of mass above the hip along the torso axis (HAT and contralateral leg, Winter)"),
-    ("i_thigh", "kg.m2", "thigh inertia about its centre of mass (Winter radius of gyration 0.323 l_thigh)"),
-    ("i_shank", "kg.m2", "shank inertia about its centre of mass (Winter radius of gyration 0.302 l_shank)"),
-    ("i_foot", "kg.m2", "foot inertia about its centre of mass (Winter radius of gyration 0.475 of ankle-metatarsal length)"),
-    ("i_torso", "kg.m2", "torso inertia about its centre of mass (HAT and contralateral leg, Winter)"),
-    ("l_torso", "m", "hip to shoulder along the torso axis (drawing only)"),
-    ("foot_height", "m", "ankle height above the sole"),
-    ("foot_heel", "m", "heel contact point behind the ankle"),
-    ("foot_toe", "m", "toe contact point (metatarsal heads) ahead of the ankle"),
-    ("foot_com_x", "m", "foot centre of mass ahead of the ankle (foot frame)"),
-    ("foot_com_y", "m", "foot centre of mass above the ankle (foot frame; negative below)"),
-    ("ankle_angle", "rad", "dorsiflexion of the locked ankle (foot frame turned counter-clockwise from the shank frame)"),
-    ("l_contra", "m", "hip to the sole of the contralateral foot along the torso axis (a contact point of the torso body)"),
-    ("l_crank", "m", "crank length a (four-bar link 1, pivot on the hip axis)"),
-    ("l_coupler", "m", "coupler length b (four-bar link 2)"),
-    ("l_rocker", "m", "rocker length c (four-bar link 3, pivot on the knee axis, fixed to the shank)"),
-    ("branch", "", "assembly branch of the four-bar: +1 or -1 (side of the ray crank tip -> knee on which the coupler-rocker joint lies)"),
-    ("knee_at_limit", "rad", "knee flexion at the extension limit of the linkage (largest rocker angle)"),
-    ("m_crank", "kg", "crank mass (uniform bar)"),
-    ("m_coupler", "kg", "coupler mass (uniform bar)"),
-    ("m_rocker", "kg", "rocker mass (uniform bar, part of the shank body)"),
-    ("m_exo_thigh", "kg", "exoskeleton thigh bar mass (uniform bar hip-knee, part of the thigh body)"),
-    ("m_exo_shank", "kg", "exoskeleton shank bar mass (uniform bar knee-ankle, part of the shank body)"),
-    ("i_motor", "kg.m2", "motor rotor and gearbox inertia reflected to the crank axis (turns with the crank relative to the hip belt)"),
-    ("spring_a", "m", "balance spring anchor on the hip belt, above the hip along the torso axis (seed's a)"),
-    ("spring_r", "m", "balance spring anchor on the thigh, from the hip (seed's r)"),
-    ("spring_fraction", "1", "compensation fraction f: with spring_auto, k = f m g s / (a r) for the thigh body (seed eq. 8); 0 removes the spring"),
-    ("spring_auto", "", "size the spring by seed eq. 8 with spring_fraction (true) or use k_spring as given (false)"),
-    ("k_spring", "N/m", "balance spring stiffness when spring_auto is false"),
-    ("d_hip", "N.m.s/rad", "viscous damping of the hip (torso-thigh)"),
-    ("d_knee", "N.m.s/rad", "viscous damping of the knee (thigh-shank)"),
-    ("contact_stiffness", "N/m", "contact secant stiffness at contact_depth: elastic force = k depth (delta/depth)^e (Adams IMPACT stiffness k depth^(1-e))"),
-    ("contact_exponent", "1", "contact force exponent e (Adams IMPACT)"),
-    ("contact_damping", "N.s/m", "largest contact damping, reached at contact_depth (Adams IMPACT cmax)"),
-    ("contact_depth", "m", "penetration at full damping (Adams IMPACT dmax)"),
-    ("mu_static", "1", "static friction coefficient foot-floor (seed: 0.6)"),
-    ("mu_dynamic", "1", "dynamic friction coefficient foot-floor (seed: 0.5)"),
-    ("v_stiction", "m/s", "stiction transition velocity (friction coefficient reaches mu_static)"),
-    ("v_friction", "m/s", "friction transition velocity (above it the coefficient is mu_dynamic)"),
-    ("contra_extension", "m", "extension of the contralateral leg during the weight shift: the healthy leg takes the weight so that the exoskeleton leg swings (0: no weight shift)"),
-    ("shift_time", "s", "start of the weight shift onto the contralateral leg"),
-    ("return_time", "s", "start of the weight return onto the exoskeleton leg"),
-    ("shift_duration", "s", "duration of each transfer (Adams STEP of the contralateral leg length)"),
+/// The physical parameters, declared once, in table order (value references 0..): every field
+/// of [`Params`] with its FMU name, type, unit, bounds and description. The solver settings
+/// follow them in the table.
+pub const PARAMETERS: [Param<Params>; 52] = [
+    real!("g", g, "m/s2", Some(0.0), "gravitational acceleration, along -y"),
+    real!("l_thigh", l_thigh, "m", Some(0.0), "hip-knee length (seed Table 1); also the frame link of the four-bar"),
+    real!("l_shank", l_shank, "m", Some(0.0), "knee-ankle length (seed Table 1)"),
+    real!("m_thigh", m_thigh, "kg", Some(0.0), "human thigh mass (seed Table 2, 75 kg user)"),
+    real!("m_shank", m_shank, "kg", Some(0.0), "human shank mass (seed Table 2)"),
+    real!("m_foot", m_foot, "kg", Some(0.0), "human foot mass (seed Table 2); the ankle is locked, the foot moves with the shank"),
+    real!("m_torso", m_torso, "kg", Some(0.0), "torso mass (seed Table 2: head, arms, trunk and the contralateral leg)"),
+    real!("s_thigh", s_thigh, "m", Some(0.0), "thigh centre of mass from the hip (Winter: 0.433 l_thigh)"),
+    real!("s_shank", s_shank, "m", Some(0.0), "shank centre of mass from the knee (Winter: 0.433 l_shank)"),
+    real!("s_torso", s_torso, "m", None, "torso centre of mass above the hip along the torso axis (HAT and contralateral leg, Winter)"),
+    real!("i_thigh", i_thigh, "kg.m2", Some(0.0), "thigh inertia about its centre of mass (Winter radius of gyration 0.323 l_thigh)"),
+    real!("i_shank", i_shank, "kg.m2", Some(0.0), "shank inertia about its centre of mass (Winter radius of gyration 0.302 l_shank)"),
+    real!("i_foot", i_foot, "kg.m2", Some(0.0), "foot inertia about its centre of mass (Winter radius of gyration 0.475 of ankle-metatarsal length)"),
+    real!("i_torso", i_torso, "kg.m2", Some(0.0), "torso inertia about its centre of mass (HAT and contralateral leg, Winter)"),
+    real!("l_torso", l_torso, "m", Some(0.0), "hip to shoulder along the torso axis (drawing only)"),
+    real!("foot_height", foot_height, "m", Some(0.0), "ankle height above the sole"),
+    real!("foot_heel", foot_heel, "m", Some(0.0), "heel contact point behind the ankle"),
+    real!("foot_toe", foot_toe, "m", Some(0.0), "toe contact point (metatarsal heads) ahead of the ankle"),
+    real!("foot_com_x", foot_com_x, "m", None, "foot centre of mass ahead of the ankle (foot frame)"),
+    real!("foot_com_y", foot_com_y, "m", None, "foot centre of mass above the ankle (foot frame; negative below)"),
+    real!("ankle_angle", ankle_angle, "rad", None, "dorsiflexion of the locked ankle (foot frame turned counter-clockwise from the shank frame)"),
+    real!("l_contra", l_contra, "m", Some(0.0), "hip to the sole of the contralateral foot along the torso axis (a contact point of the torso body)"),
+    real!("l_crank", l_crank, "m", Some(0.0), "crank length a (four-bar link 1, pivot on the hip axis)"),
+    real!("l_coupler", l_coupler, "m", Some(0.0), "coupler length b (four-bar link 2)"),
+    real!("l_rocker", l_rocker, "m", Some(0.0), "rocker length c (four-bar link 3, pivot on the knee axis, fixed to the shank)"),
+    Param {
+        name: "branch",
+        len: 1,
+        ty: VarType::Integer,
+        unit: "",
+        min: Some(-1.0),
+        max: Some(1.0),
+        description: "assembly branch of the four-bar: +1 or -1 (side of the ray crank tip -> knee on which the coupler-rocker joint lies)",
+        get: |p, _| p.branch,
+        set: |p, _, v| p.branch = v,
+        labels: &[],
+    },
+    real!("knee_at_limit", knee_at_limit, "rad", None, "knee flexion at the extension limit of the linkage (largest rocker angle)"),
+    real!("m_crank", m_crank, "kg", Some(0.0), "crank mass (uniform bar)"),
+    real!("m_coupler", m_coupler, "kg", Some(0.0), "coupler mass (uniform bar)"),
+    real!("m_rocker", m_rocker, "kg", Some(0.0), "rocker mass (uniform bar, part of the shank body)"),
+    real!("m_exo_thigh", m_exo_thigh, "kg", Some(0.0), "exoskeleton thigh bar mass (uniform bar hip-knee, part of the thigh body)"),
+    real!("m_exo_shank", m_exo_shank, "kg", Some(0.0), "exoskeleton shank bar mass (uniform bar knee-ankle, part of the shank body)"),
+    real!("i_motor", i_motor, "kg.m2", Some(0.0), "motor rotor and gearbox inertia reflected to the crank axis (turns with the crank relative to the hip belt)"),
+    real!("spring_a", spring_a, "m", Some(0.0), "balance spring anchor on the hip belt, above the hip along the torso axis (seed's a)"),
+    real!("spring_r", spring_r, "m", Some(0.0), "balance spring anchor on the thigh, from the hip (seed's r)"),
+    real!("spring_fraction", spring_fraction, "1", Some(0.0), "compensation fraction f: with spring_auto, k = f m g s / (a r) for the thigh body (seed eq. 8); 0 removes the spring"),
+    Param {
+        name: "spring_auto",
+        len: 1,
+        ty: VarType::Boolean,
+        unit: "",
+        min: None,
+        max: None,
+        description: "size the spring by seed eq. 8 with spring_fraction (true) or use k_spring as given (false)",
+        get: |p, _| if p.spring_auto { 1.0 } else { 0.0 },
+        set: |p, _, v| p.spring_auto = v != 0.0,
+        labels: &[],
+    },
+    real!("k_spring", k_spring, "N/m", Some(0.0), "balance spring stiffness when spring_auto is false"),
+    real!("d_hip", d_hip, "N.m.s/rad", Some(0.0), "viscous damping of the hip (torso-thigh)"),
+    real!("d_knee", d_knee, "N.m.s/rad", Some(0.0), "viscous damping of the knee (thigh-shank)"),
+    real!("contact_stiffness", contact.stiffness, "N/m", Some(0.0), "contact secant stiffness at contact_depth: elastic force = k depth (delta/depth)^e (Adams IMPACT stiffness k depth^(1-e))"),
+    real!("contact_exponent", contact.exponent, "1", Some(0.0), "contact force exponent e (Adams IMPACT)"),
+    real!("contact_damping", contact.damping, "N.s/m", Some(0.0), "largest contact damping, reached at contact_depth (Adams IMPACT cmax)"),
+    real!("contact_depth", contact.depth, "m", Some(0.0), "penetration at full damping (Adams IMPACT dmax)"),
+    real!("mu_static", contact.mu_static, "1", Some(0.0), "static friction coefficient foot-floor (seed: 0.6)"),
+    real!("mu_dynamic", contact.mu_dynamic, "1", Some(0.0), "dynamic friction coefficient foot-floor (seed: 0.5)"),
+    real!("v_stiction", contact.v_stiction, "m/s", Some(0.0), "stiction transition velocity (friction coefficient reaches mu_static)"),
+    real!("v_friction", contact.v_friction, "m/s", Some(0.0), "friction transition velocity (above it the coefficient is mu_dynamic)"),
+    real!("contra_extension", contra_extension, "m", Some(0.0), "extension of the contralateral leg during the weight shift: the healthy leg takes the weight so that the exoskeleton leg swings (0: no weight shift)"),
+    real!("shift_time", shift_time, "s", None, "start of the weight shift onto the contralateral leg"),
+    real!("return_time", return_time, "s", None, "start of the weight return onto the exoskeleton leg"),
+    real!("shift_duration", shift_duration, "s", Some(0.0), "duration of each transfer (Adams STEP of the contralateral leg length)"),
 ];
 
 /// Value references of the variable table.
 pub mod vr {
+    use crate::declare::offset;
+
     /// First physical parameter (g); the others follow in the order of
     /// [`super::PARAMETERS`].
     pub const G: u32 = 0;
     /// Number of physical parameters.
-    pub const N_PARAM: u32 = super::PARAMETERS.len() as u32;
+    pub const N_PARAM: u32 = crate::declare::count(&super::PARAMETERS) as u32;
     /// branch (Integer).
-    pub const BRANCH: u32 = 25;
+    pub const BRANCH: u32 = offset(&super::PARAMETERS, "branch") as u32;
     /// spring_auto (Boolean).
-    pub const SPRING_AUTO: u32 = 36;
+    pub const SPRING_AUTO: u32 = offset(&super::PARAMETERS, "spring_auto") as u32;
     /// solver_rtol (1).
     pub const SOLVER_RTOL: u32 = N_PARAM;
     /// solver_atol.
@@ -225,128 +252,15 @@ pub use crate::ode::SolverChoice;
 
 /// The parameter values of `p` in table order.
 pub fn param_values(p: &Params) -> [f64; PARAMETERS.len()] {
-    let c = &p.contact;
-    [
-        p.g,
-        p.l_thigh,
-        p.l_shank,
-        p.m_thigh,
-        p.m_shank,
-        p.m_foot,
-        p.m_torso,
-        p.s_thigh,
-        p.s_shank,
-        p.s_torso,
-        p.i_thigh,
-        p.i_shank,
-        p.i_foot,
-        p.i_torso,
-        p.l_torso,
-        p.foot_height,
-        p.foot_heel,
-        p.foot_toe,
-        p.foot_com_x,
-        p.foot_com_y,
-        p.ankle_angle,
-        p.l_contra,
-        p.l_crank,
-        p.l_coupler,
-        p.l_rocker,
-        p.branch,
-        p.knee_at_limit,
-        p.m_crank,
-        p.m_coupler,
-        p.m_rocker,
-        p.m_exo_thigh,
-        p.m_exo_shank,
-        p.i_motor,
-        p.spring_a,
-        p.spring_r,
-        p.spring_fraction,
-        if p.spring_auto { 1.0 } else { 0.0 },
-        p.k_spring,
-        p.d_hip,
-        p.d_knee,
-        c.stiffness,
-        c.exponent,
-        c.damping,
-        c.depth,
-        c.mu_static,
-        c.mu_dynamic,
-        c.v_stiction,
-        c.v_friction,
-        p.contra_extension,
-        p.shift_time,
-        p.return_time,
-        p.shift_duration,
-    ]
+    let mut v = [0.0; PARAMETERS.len()];
+    declare::write(&PARAMETERS, p, &mut v, 0);
+    v
 }
 
 /// Reads [`Params`] from a value array laid out as [`variables`] (the order of
 /// [`PARAMETERS`], which [`param_values`] writes).
 pub fn params_from_values(values: &[f64]) -> Params {
-    let mut k = 0;
-    // Struct fields are evaluated in the order written, which is the table order.
-    let mut n = || {
-        k += 1;
-        values[k - 1]
-    };
-    Params {
-        g: n(),
-        l_thigh: n(),
-        l_shank: n(),
-        m_thigh: n(),
-        m_shank: n(),
-        m_foot: n(),
-        m_torso: n(),
-        s_thigh: n(),
-        s_shank: n(),
-        s_torso: n(),
-        i_thigh: n(),
-        i_shank: n(),
-        i_foot: n(),
-        i_torso: n(),
-        l_torso: n(),
-        foot_height: n(),
-        foot_heel: n(),
-        foot_toe: n(),
-        foot_com_x: n(),
-        foot_com_y: n(),
-        ankle_angle: n(),
-        l_contra: n(),
-        l_crank: n(),
-        l_coupler: n(),
-        l_rocker: n(),
-        branch: n(),
-        knee_at_limit: n(),
-        m_crank: n(),
-        m_coupler: n(),
-        m_rocker: n(),
-        m_exo_thigh: n(),
-        m_exo_shank: n(),
-        i_motor: n(),
-        spring_a: n(),
-        spring_r: n(),
-        spring_fraction: n(),
-        spring_auto: n() != 0.0,
-        k_spring: n(),
-        d_hip: n(),
-        d_knee: n(),
-        contact: adams::ContactLaw {
-            stiffness: n(),
-            exponent: n(),
-            damping: n(),
-            depth: n(),
-            mu_static: n(),
-            mu_dynamic: n(),
-            v_stiction: n(),
-            v_friction: n(),
-        },
-        contra_extension: n(),
-        shift_time: n(),
-        return_time: n(),
-        shift_duration: n(),
-    }
+    declare::read(&PARAMETERS, values, vr::G as usize)
 }
 
 /// The default standing posture: the user stands on the exoskeleton leg with the knee flexed
@@ -375,42 +289,7 @@ pub fn variables() -> Vec<Variable> {
     let model = KneeExo4Bar::new(p).expect("default parameters are valid");
     let (q_stand, tau_c, tau_s) = default_standing(&model).expect("default posture solves");
     let mut table = TableBuilder::with_capacity(vr::COUNT as usize);
-    let values = param_values(&p);
-    let can_be_negative = [
-        "s_torso",
-        "foot_com_x",
-        "foot_com_y",
-        "ankle_angle",
-        "knee_at_limit",
-        "shift_time",
-        "return_time",
-    ];
-    for (k, (name, unit, what)) in PARAMETERS.iter().enumerate() {
-        let ty = match *name {
-            "branch" => VarType::Integer,
-            "spring_auto" => VarType::Boolean,
-            _ => VarType::Real,
-        };
-        let min = if ty == VarType::Real && !can_be_negative.contains(name) {
-            Some(0.0)
-        } else if ty == VarType::Integer {
-            Some(-1.0)
-        } else {
-            None
-        };
-        table.push(
-            (*name).into(),
-            ty,
-            Role::Parameter,
-            unit,
-            values[k],
-            min,
-            (*what).into(),
-        );
-        if ty == VarType::Integer {
-            table.set_max(1.0);
-        }
-    }
+    table.parameters(&PARAMETERS, &p);
     let param = |p: &mut TableBuilder,
                  name: &str,
                  ty: VarType,
@@ -428,44 +307,7 @@ pub fn variables() -> Vec<Variable> {
             what.into(),
         )
     };
-    param(&mut table, "solver_rtol", VarType::Real, "1", 1e-6, Some(0.0), "relative tolerance of the adaptive integrator (replaced by the fmi2SetupExperiment tolerance when the importer gives one)");
-    param(
-        &mut table,
-        "solver_atol",
-        VarType::Real,
-        "1",
-        1e-8,
-        Some(0.0),
-        "absolute tolerance of the adaptive integrator, in the units of each state",
-    );
-    param(
-        &mut table,
-        "solver_max_step",
-        VarType::Real,
-        "s",
-        0.01,
-        Some(0.0),
-        "largest internal step; the fixed step of RK4",
-    );
-    param(
-        &mut table,
-        "solver",
-        VarType::Integer,
-        "",
-        0.0,
-        Some(0.0),
-        "integrator: 0 auto, 1 Dormand-Prince 5(4), 2 Bogacki-Shampine 3(2), 3 fixed-step RK4, 4 Runge-Kutta-Nystrom 3(2), 5 Kutta-Nystrom 3(2)",
-    );
-    table.set_max(5.0);
-    param(
-        &mut table,
-        "solver_max_steps",
-        VarType::Integer,
-        "",
-        10000.0,
-        Some(1.0),
-        "largest number of internal steps in one communication step",
-    );
+    table.solver_parameters();
     param(&mut table, "init_equilibrium", VarType::Boolean, "", 1.0, None, "at initialization keep x_hip, theta_torso, phi_crank, solve y_hip and theta_thigh for static equilibrium and report the holding torques in tau_crank_static and tau_stab_static");
     table.push("tau_crank".into(), VarType::Real, Role::Input, "N.m", tau_c, None, "crank torque of the motor on the hip belt, acting on the crank (the reaction acts on the torso), counter-clockwise positive; start value: the holding torque of the default posture".into());
     table.push("tau_stab".into(), VarType::Real, Role::Input, "N.m", tau_s, None, "stability torque on the torso about its planar joint (from the ground), counter-clockwise positive; start value: the holding torque of the default posture".into());
@@ -499,7 +341,7 @@ pub fn variables() -> Vec<Variable> {
     let mut equilibrium_knowns: Vec<u32> = PARAMETERS
         .iter()
         .enumerate()
-        .filter(|(_, (name, _, _))| !NOT_IN_STATICS.contains(name))
+        .filter(|(_, row)| !NOT_IN_STATICS.contains(&row.name))
         .map(|(k, _)| vr::G + k as u32)
         .collect();
     equilibrium_knowns.extend([vr::INIT_EQUILIBRIUM, vr::Q + QT as u32, vr::Q + QP as u32]);
@@ -814,8 +656,8 @@ mod tests {
         let p = Params::default();
         let v = param_values(&p);
         assert_eq!(params_from_values(&v), p);
-        assert_eq!(PARAMETERS[vr::BRANCH as usize].0, "branch");
-        assert_eq!(PARAMETERS[vr::SPRING_AUTO as usize].0, "spring_auto");
+        assert_eq!(PARAMETERS[vr::BRANCH as usize].name, "branch");
+        assert_eq!(PARAMETERS[vr::SPRING_AUTO as usize].name, "spring_auto");
         let vars = variables();
         assert_eq!(vars.len(), vr::COUNT as usize);
         for (i, var) in vars.iter().enumerate() {
@@ -841,7 +683,7 @@ mod tests {
             } else {
                 w[k] += 0.125;
             }
-            assert_ne!(params_from_values(&w), p, "{}", PARAMETERS[k].0);
+            assert_ne!(params_from_values(&w), p, "{}", PARAMETERS[k].name);
         }
     }
 }

@@ -51,7 +51,9 @@ use nalgebra::SVector;
 
 pub use dynamics::{Coords, Params, PassiveExo5, Points, Terms, Workspace, NL, NQ};
 
+use crate::declare::{self, Param};
 use crate::driver::Driver;
+use crate::real;
 use crate::error::ModelError;
 use crate::model::{AutoSolver, Cache, Layout, Model, SolverVrs};
 #[cfg(doc)]
@@ -71,32 +73,56 @@ pub const NX: usize = 22;
 /// The integrated state.
 pub type State = SVector<f64, NX>;
 
+/// The physical parameters, declared once, in table order (value references 0..): every field
+/// of [`Params`] with its FMU name, unit, lower bound and description. The solver settings
+/// follow them in the table.
+pub const PARAMETERS: [Param<Params>; 11] = [
+    real!("g", g, "m/s2", Some(0.0), "gravitational acceleration, along -y"),
+    real!("mass_factor", mass_factor, "1", Some(0.0), "factor on the human link masses and inertias (1.5: the exoskeleton adds 50 %)"),
+    real!("m", [5] m, "kg", Some(0.0), "human link mass before mass_factor, split evenly over the two rigid parts, link {i} ({label})", &LINK_NAMES),
+    real!("l_part", [5] l_part, "m", Some(0.0), "length of each of the two rigid parts (l_i1 = l_i2), link {i} ({label})", &LINK_NAMES),
+    real!("I_part", [5] i_part, "kg.m2", Some(0.0), "inertia of one rigid part about its end, before mass_factor, link {i} ({label})", &LINK_NAMES),
+    real!("xi_rest", [5] xi_rest, "m", Some(0.0), "free length of the link compression spring, link {i} ({label})", &LINK_NAMES),
+    real!("k_link", [5] k_link, "N/m", Some(0.0), "link compression spring stiffness, link {i} ({label})", &LINK_NAMES),
+    real!("b_link", [5] b_link, "N.s/m", Some(0.0), "link viscous damping, link {i} ({label})", &LINK_NAMES),
+    real!("c_hinge", [5] c_hinge, "N.m/rad", Some(0.0), "torsion spring stiffness, hinge {i}: {label}", &HINGE_NAMES),
+    real!("phi_rest", [5] phi_rest, "rad", None, "torsion spring rest angle, hinge {i}: {label}", &HINGE_NAMES),
+    real!("d_hinge", [5] d_hinge, "N.m.s/rad", Some(0.0), "viscous damping, hinge {i}: {label}", &HINGE_NAMES),
+];
+
 /// Value references of the variable table (position in ModelVariables minus one).
 pub mod vr {
+    /// The value reference of the parameter `name` of [`super::PARAMETERS`].
+    const fn at(name: &str) -> u32 {
+        crate::declare::offset(&super::PARAMETERS, name) as u32
+    }
+
     /// g (m/s2).
-    pub const G: u32 = 0;
+    pub const G: u32 = at("g");
     /// mass_factor (1).
-    pub const MASS_FACTOR: u32 = 1;
+    pub const MASS_FACTOR: u32 = at("mass_factor");
     /// m[1..5] (kg).
-    pub const M: u32 = 2;
+    pub const M: u32 = at("m");
     /// l_part[1..5] (m).
-    pub const L_PART: u32 = M + 5;
+    pub const L_PART: u32 = at("l_part");
     /// I_part[1..5] (kg.m2).
-    pub const I_PART: u32 = L_PART + 5;
+    pub const I_PART: u32 = at("I_part");
     /// xi_rest[1..5] (m).
-    pub const XI_REST: u32 = I_PART + 5;
+    pub const XI_REST: u32 = at("xi_rest");
     /// k_link[1..5] (N/m).
-    pub const K_LINK: u32 = XI_REST + 5;
+    pub const K_LINK: u32 = at("k_link");
     /// b_link[1..5] (N.s/m).
-    pub const B_LINK: u32 = K_LINK + 5;
+    pub const B_LINK: u32 = at("b_link");
     /// c_hinge[1..5] (N.m/rad).
-    pub const C_HINGE: u32 = B_LINK + 5;
+    pub const C_HINGE: u32 = at("c_hinge");
     /// phi_rest[1..5] (rad).
-    pub const PHI_REST: u32 = C_HINGE + 5;
+    pub const PHI_REST: u32 = at("phi_rest");
     /// d_hinge[1..5] (N.m.s/rad).
-    pub const D_HINGE: u32 = PHI_REST + 5;
+    pub const D_HINGE: u32 = at("d_hinge");
+    /// Number of physical parameters (they come first).
+    pub const N_PARAM: u32 = crate::declare::count(&super::PARAMETERS) as u32;
     /// solver_rtol (1).
-    pub const SOLVER_RTOL: u32 = D_HINGE + 5;
+    pub const SOLVER_RTOL: u32 = N_PARAM;
     /// solver_atol.
     pub const SOLVER_ATOL: u32 = SOLVER_RTOL + 1;
     /// solver_max_step (s).
@@ -180,170 +206,8 @@ const POINT_NAMES: [&str; 6] = [
 pub fn variables() -> Vec<Variable> {
     let p = Params::default();
     let mut table = TableBuilder::with_capacity(vr::COUNT as usize);
-    let param = |p: &mut TableBuilder,
-                 name: &str,
-                 unit: &'static str,
-                 vals: &[f64; NL],
-                 min: Option<f64>,
-                 what: &str| {
-        for i in 0..NL {
-            p.push(
-                format!("{name}[{}]", i + 1),
-                VarType::Real,
-                Role::Parameter,
-                unit,
-                vals[i],
-                min,
-                format!("{what}, link {} ({})", i + 1, LINK_NAMES[i]),
-            );
-        }
-    };
-    table.push(
-        "g".into(),
-        VarType::Real,
-        Role::Parameter,
-        "m/s2",
-        p.g,
-        Some(0.0),
-        "gravitational acceleration, along -y".into(),
-    );
-    table.push(
-        "mass_factor".into(),
-        VarType::Real,
-        Role::Parameter,
-        "1",
-        p.mass_factor,
-        Some(0.0),
-        "factor on the human link masses and inertias (1.5: the exoskeleton adds 50 %)".into(),
-    );
-    param(
-        &mut table,
-        "m",
-        "kg",
-        &p.m,
-        Some(0.0),
-        "human link mass before mass_factor, split evenly over the two rigid parts",
-    );
-    param(
-        &mut table,
-        "l_part",
-        "m",
-        &p.l_part,
-        Some(0.0),
-        "length of each of the two rigid parts (l_i1 = l_i2)",
-    );
-    param(
-        &mut table,
-        "I_part",
-        "kg.m2",
-        &p.i_part,
-        Some(0.0),
-        "inertia of one rigid part about its end, before mass_factor",
-    );
-    param(
-        &mut table,
-        "xi_rest",
-        "m",
-        &p.xi_rest,
-        Some(0.0),
-        "free length of the link compression spring",
-    );
-    param(
-        &mut table,
-        "k_link",
-        "N/m",
-        &p.k_link,
-        Some(0.0),
-        "link compression spring stiffness",
-    );
-    param(
-        &mut table,
-        "b_link",
-        "N.s/m",
-        &p.b_link,
-        Some(0.0),
-        "link viscous damping",
-    );
-    for i in 0..NL {
-        table.push(
-            format!("c_hinge[{}]", i + 1),
-            VarType::Real,
-            Role::Parameter,
-            "N.m/rad",
-            p.c_hinge[i],
-            Some(0.0),
-            format!(
-                "torsion spring stiffness, hinge {}: {}",
-                i + 1,
-                HINGE_NAMES[i]
-            ),
-        );
-    }
-    for i in 0..NL {
-        table.push(
-            format!("phi_rest[{}]", i + 1),
-            VarType::Real,
-            Role::Parameter,
-            "rad",
-            p.phi_rest[i],
-            None,
-            format!(
-                "torsion spring rest angle, hinge {}: {}",
-                i + 1,
-                HINGE_NAMES[i]
-            ),
-        );
-    }
-    for i in 0..NL {
-        table.push(
-            format!("d_hinge[{}]", i + 1),
-            VarType::Real,
-            Role::Parameter,
-            "N.m.s/rad",
-            p.d_hinge[i],
-            Some(0.0),
-            format!("viscous damping, hinge {}: {}", i + 1, HINGE_NAMES[i]),
-        );
-    }
-    table.push("solver_rtol".into(), VarType::Real, Role::Parameter, "1", 1e-6, Some(0.0), "relative tolerance of the adaptive integrator (replaced by the fmi2SetupExperiment tolerance when the importer gives one)".into());
-    table.push(
-        "solver_atol".into(),
-        VarType::Real,
-        Role::Parameter,
-        "1",
-        1e-8,
-        Some(0.0),
-        "absolute tolerance of the adaptive integrator, in the units of each state".into(),
-    );
-    table.push(
-        "solver_max_step".into(),
-        VarType::Real,
-        Role::Parameter,
-        "s",
-        0.01,
-        Some(0.0),
-        "largest internal step; the fixed step of RK4".into(),
-    );
-    table.push(
-        "solver".into(),
-        VarType::Integer,
-        Role::Parameter,
-        "",
-        0.0,
-        Some(0.0),
-        "integrator: 0 auto, 1 Dormand-Prince 5(4), 2 Bogacki-Shampine 3(2), 3 fixed-step RK4, 4 Runge-Kutta-Nystrom 3(2), 5 Kutta-Nystrom 3(2)"
-            .into(),
-    );
-    table.set_max(5.0);
-    table.push(
-        "solver_max_steps".into(),
-        VarType::Integer,
-        Role::Parameter,
-        "",
-        10000.0,
-        Some(1.0),
-        "largest number of internal steps in one communication step".into(),
-    );
+    table.parameters(&PARAMETERS, &p);
+    table.solver_parameters();
     table.push("init_equilibrium".into(), VarType::Boolean, Role::Parameter, "", 0.0, None, "start the link springs in static equilibrium for the start angles (the xi start values are then the first guess)".into());
     for i in 0..NL {
         table.push(
@@ -750,19 +614,7 @@ fn arr5(values: &[f64], start: u32) -> [f64; NL] {
 
 /// Reads [`Params`] from a value array laid out as [`variables`].
 pub fn params_from_values(values: &[f64]) -> Params {
-    Params {
-        g: values[vr::G as usize],
-        mass_factor: values[vr::MASS_FACTOR as usize],
-        m: arr5(values, vr::M),
-        l_part: arr5(values, vr::L_PART),
-        i_part: arr5(values, vr::I_PART),
-        xi_rest: arr5(values, vr::XI_REST),
-        k_link: arr5(values, vr::K_LINK),
-        b_link: arr5(values, vr::B_LINK),
-        c_hinge: arr5(values, vr::C_HINGE),
-        phi_rest: arr5(values, vr::PHI_REST),
-        d_hinge: arr5(values, vr::D_HINGE),
-    }
+    declare::read(&PARAMETERS, values, vr::G as usize)
 }
 
 /// Where the integrated states are in the value array.

@@ -1,0 +1,245 @@
+//! Parameters declared once: each row names the FMU variable, its type, unit, bounds and
+//! description, and the field of the model's parameter struct it reads and writes. The value
+//! references ([`position`], [`offset`]), the reader ([`read`]), the writer ([`write`]) and the
+//! rows of the variable table ([`crate::sim::TableBuilder::parameters`]) all derive from the one
+//! list, so they cannot disagree.
+//!
+//! ```
+//! use fmu_core::declare::{offset, read, Param};
+//! use fmu_core::real;
+//!
+//! #[derive(Debug, Default, PartialEq)]
+//! struct P {
+//!     g: f64,
+//!     k: [f64; 2],
+//! }
+//! const PARAMS: [Param<P>; 2] = [
+//!     real!("g", g, "m/s2", Some(0.0), "gravitational acceleration"),
+//!     real!("k", [2] k, "N/m", Some(0.0), "stiffness, spring {i}"),
+//! ];
+//! const K: usize = offset(&PARAMS, "k");
+//! assert_eq!(K, 1);
+//! let p = read(&PARAMS, &[9.81, 1.0, 2.0], 0);
+//! assert_eq!(p, P { g: 9.81, k: [1.0, 2.0] });
+//! ```
+
+use crate::sim::VarType;
+
+/// One parameter, or an array of `len` parameters named `name[1]` .. `name[len]`, of the
+/// parameter struct `P`.
+pub struct Param<P> {
+    /// FMU name (without the index of an array).
+    pub name: &'static str,
+    /// Elements: 1 for a scalar (named `name`), more for an array (named `name[i]`).
+    pub len: usize,
+    /// Base type.
+    pub ty: VarType,
+    /// Unit ("" for none).
+    pub unit: &'static str,
+    /// Inclusive lower bound.
+    pub min: Option<f64>,
+    /// Inclusive upper bound.
+    pub max: Option<f64>,
+    /// Description; in an array, `{i}` stands for the 1-based index and `{label}` for the
+    /// element's entry of the model's labels (see [`crate::sim::TableBuilder::parameters`]).
+    pub description: &'static str,
+    /// Element `i` of the field, as the value array stores it.
+    pub get: fn(&P, usize) -> f64,
+    /// Sets element `i` of the field from the value array.
+    pub set: fn(&mut P, usize, f64),
+    /// What `{label}` stands for in the description of each element (empty: none).
+    pub labels: &'static [&'static str],
+}
+
+/// A Real parameter: `real!("name", field.path, unit, min, description)` for a scalar field,
+/// `real!("name", [N] field.path, unit, min, description, labels)` for an array field of N
+/// elements whose description names each element's label (`{label}`) or index (`{i}`).
+#[macro_export]
+macro_rules! real {
+    ($name:literal, [$n:literal] $($field:ident).+, $unit:literal, $min:expr, $desc:literal) => {
+        $crate::real!($name, [$n] $($field).+, $unit, $min, $desc, &[])
+    };
+    ($name:literal, [$n:literal] $($field:ident).+, $unit:literal, $min:expr, $desc:literal, $labels:expr) => {
+        $crate::declare::Param {
+            name: $name,
+            len: $n,
+            ty: $crate::sim::VarType::Real,
+            unit: $unit,
+            min: $min,
+            max: None,
+            description: $desc,
+            get: |p, i| p.$($field).+[i],
+            set: |p, i, v| p.$($field).+[i] = v,
+            labels: $labels,
+        }
+    };
+    ($name:literal, $($field:ident).+, $unit:literal, $min:expr, $desc:literal) => {
+        $crate::declare::Param {
+            name: $name,
+            len: 1,
+            ty: $crate::sim::VarType::Real,
+            unit: $unit,
+            min: $min,
+            max: None,
+            description: $desc,
+            get: |p, _| p.$($field).+,
+            set: |p, _, v| p.$($field).+ = v,
+            labels: &[],
+        }
+    };
+}
+
+/// The position of the parameter (or the first element of the array) `name` in `table`,
+/// counting every element: its value reference when the table starts at 0. Evaluated at
+/// compile time where used in a constant; a name not in the table does not compile there.
+pub const fn offset<P>(table: &[Param<P>], name: &str) -> usize {
+    let mut i = 0;
+    let mut at = 0;
+    while i < table.len() {
+        if str_eq(table[i].name, name) {
+            return at;
+        }
+        at += table[i].len;
+        i += 1;
+    }
+    panic!("no parameter of that name in the table")
+}
+
+/// The number of values `table` declares (arrays counted by element).
+pub const fn count<P>(table: &[Param<P>]) -> usize {
+    let mut i = 0;
+    let mut n = 0;
+    while i < table.len() {
+        n += table[i].len;
+        i += 1;
+    }
+    n
+}
+
+/// The position of `name` among the rows of `table` (not counting array elements).
+pub const fn position<P>(table: &[Param<P>], name: &str) -> usize {
+    let mut i = 0;
+    while i < table.len() {
+        if str_eq(table[i].name, name) {
+            return i;
+        }
+        i += 1;
+    }
+    panic!("no parameter of that name in the table")
+}
+
+const fn str_eq(a: &str, b: &str) -> bool {
+    let (a, b) = (a.as_bytes(), b.as_bytes());
+    if a.len() != b.len() {
+        return false;
+    }
+    let mut i = 0;
+    while i < a.len() {
+        if a[i] != b[i] {
+            return false;
+        }
+        i += 1;
+    }
+    true
+}
+
+/// The parameters in `values` from value reference `first` on, into a default `P` (every field
+/// the table names is read).
+pub fn read<P: Default>(table: &[Param<P>], values: &[f64], first: usize) -> P {
+    let mut p = P::default();
+    let mut k = first;
+    for row in table {
+        for i in 0..row.len {
+            (row.set)(&mut p, i, values[k]);
+            k += 1;
+        }
+    }
+    p
+}
+
+/// Writes the parameters of `p` into `values` from value reference `first` on.
+pub fn write<P>(table: &[Param<P>], p: &P, values: &mut [f64], first: usize) {
+    let mut k = first;
+    for row in table {
+        for i in 0..row.len {
+            values[k] = (row.get)(p, i);
+            k += 1;
+        }
+    }
+}
+
+/// The description of element `i` (0-based) of `row`, its `{i}` and `{label}` filled in.
+pub fn element_description<P>(row: &Param<P>, i: usize) -> String {
+    row.description
+        .replace("{i}", &(i + 1).to_string())
+        .replace("{label}", row.labels.get(i).copied().unwrap_or(""))
+}
+
+/// The FMU name of element `i` (0-based) of `row`.
+pub fn element_name<P>(row: &Param<P>, i: usize) -> String {
+    if row.len == 1 {
+        row.name.to_owned()
+    } else {
+        format!("{}[{}]", row.name, i + 1)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[derive(Debug, Default, Clone, PartialEq)]
+    struct Inner {
+        c: f64,
+    }
+    #[derive(Debug, Default, Clone, PartialEq)]
+    struct P {
+        a: f64,
+        b: [f64; 3],
+        inner: Inner,
+        flag: bool,
+    }
+    const TABLE: [Param<P>; 4] = [
+        real!("a", a, "m", Some(0.0), "a"),
+        real!("b", [3] b, "m", None, "b {i}"),
+        real!("inner_c", inner.c, "", None, "c"),
+        Param {
+            name: "flag",
+            len: 1,
+            ty: VarType::Boolean,
+            unit: "",
+            min: None,
+            max: None,
+            description: "a flag",
+            get: |p, _| if p.flag { 1.0 } else { 0.0 },
+            set: |p, _, v| p.flag = v != 0.0,
+            labels: &[],
+        },
+    ];
+
+    #[test]
+    fn offsets_count_elements_and_reading_inverts_writing() {
+        const C: usize = offset(&TABLE, "inner_c");
+        assert_eq!((offset(&TABLE, "a"), offset(&TABLE, "b"), C), (0, 1, 4));
+        assert_eq!(offset(&TABLE, "flag"), 5);
+        assert_eq!((count(&TABLE), position(&TABLE, "flag")), (6, 3));
+        let p = P {
+            a: 1.0,
+            b: [2.0, 3.0, 4.0],
+            inner: Inner { c: 5.0 },
+            flag: true,
+        };
+        let mut v = vec![-1.0; 8];
+        write(&TABLE, &p, &mut v, 2);
+        assert_eq!(v, [-1.0, -1.0, 1.0, 2.0, 3.0, 4.0, 5.0, 1.0]);
+        assert_eq!(read(&TABLE, &v, 2), p);
+        assert_eq!(element_name(&TABLE[1], 2), "b[3]");
+        assert_eq!(element_name(&TABLE[0], 0), "a");
+    }
+
+    #[test]
+    #[should_panic(expected = "no parameter")]
+    fn an_unknown_name_is_refused() {
+        offset(&TABLE, "nope");
+    }
+}
