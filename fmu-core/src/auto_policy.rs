@@ -134,7 +134,6 @@ impl AutoPolicy {
     }
 }
 
-
 impl Default for AutoPolicy {
     fn default() -> Self {
         Self::new()
@@ -149,8 +148,13 @@ mod tests {
     /// Which method auto runs at each of `n` communication steps of 1 ms when a step of
     /// Kutta–Nyström costs `kn` internal steps and one of Dormand–Prince `dopri` (true: KN32).
     fn auto_choices(n: usize, kn: impl Fn(usize) -> u64, dopri: u64) -> Vec<bool> {
-        let mut st =
-            AdaptiveStepper::new(&KN32, AdaptiveSettings::default(), 0.0, nalgebra::SVector::<f64, 22>::zeros()).unwrap();
+        let mut st = AdaptiveStepper::new(
+            &KN32,
+            AdaptiveSettings::default(),
+            0.0,
+            nalgebra::SVector::<f64, 22>::zeros(),
+        )
+        .unwrap();
         let mut policy = AutoPolicy::new();
         (0..n)
             .map(|k| {

@@ -366,6 +366,8 @@ impl<M: Model<NX, NU>, const NX: usize, const NU: usize> Simulation for Driver<M
                     .iter()
                     .filter(|v| v.ty == VarType::Real && matches!(v.role, Role::Output { .. }))
                     .map(|v| v.vr as usize)
+                    // The works are integrated states: their derivatives are the powers above.
+                    .filter(|k| *k != layout.w_in && *k != layout.w_diss)
                     .collect(),
                 plus: vec![0.0; n],
                 minus: vec![0.0; n],

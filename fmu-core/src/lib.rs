@@ -17,6 +17,8 @@
 
 pub mod auto_policy;
 pub mod cpu;
+#[cfg(feature = "test-models")]
+pub mod damped_pendulum;
 pub mod declare;
 pub mod driver;
 pub mod error;

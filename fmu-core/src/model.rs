@@ -31,7 +31,7 @@ pub struct Layout<const NU: usize> {
 }
 
 /// Value references of the solver parameters (`solver_rtol`, `solver_atol`, `solver_max_step`,
-/// `solver`, `solver_max_steps`), which [`crate::sim::push_solver_parameters`] declares.
+/// `solver`, `solver_max_steps`), which [`crate::sim::TableBuilder::solver_parameters`] declares.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub struct SolverVrs {
     /// solver_rtol.
@@ -44,6 +44,20 @@ pub struct SolverVrs {
     pub solver: usize,
     /// solver_max_steps.
     pub max_steps: usize,
+}
+
+impl SolverVrs {
+    /// The five in the order [`crate::sim::TableBuilder::solver_parameters`] declares them,
+    /// from `rtol` on.
+    pub const fn from_first(rtol: usize) -> Self {
+        SolverVrs {
+            rtol,
+            atol: rtol + 1,
+            max_step: rtol + 2,
+            solver: rtol + 3,
+            max_steps: rtol + 4,
+        }
+    }
 }
 
 /// What `solver = 0` (auto) runs for rtol ≥ [`crate::ode::SolverChoice::AUTO_BS32_MIN_RTOL`]
@@ -85,7 +99,9 @@ pub enum EventOutcome {
 /// The driver calls, in this order: [`Model::from_parameters`] whenever the parameters may have
 /// changed, [`Model::start`] once at the end of initialization, then [`Model::rhs`] for every
 /// integrator stage and [`Model::outputs`] whenever the calculated outputs are needed.
-pub trait Model<const NX: usize, const NU: usize>: Clone + Debug + Default + Send + 'static {
+pub trait Model<const NX: usize, const NU: usize>:
+    Clone + Debug + Default + Send + 'static
+{
     /// What the model keeps between evaluations ([`Cache`]); `()` for none.
     type Cache: Cache;
 

@@ -273,15 +273,47 @@ impl TableBuilder {
     /// value references.
     pub fn solver_parameters(&mut self) -> crate::model::SolverVrs {
         let next = |b: &mut Self, name: &str, ty, unit, start, min, what: &str| {
-            b.push(name.into(), ty, Role::Parameter, unit, start, min, what.into());
+            b.push(
+                name.into(),
+                ty,
+                Role::Parameter,
+                unit,
+                start,
+                min,
+                what.into(),
+            );
             b.vars.len() - 1
         };
         let rtol = next(self, "solver_rtol", VarType::Real, "1", 1e-6, Some(0.0), "relative tolerance of the adaptive integrator (replaced by the fmi2SetupExperiment tolerance when the importer gives one)");
-        let atol = next(self, "solver_atol", VarType::Real, "1", 1e-8, Some(0.0), "absolute tolerance of the adaptive integrator, in the units of each state");
-        let max_step = next(self, "solver_max_step", VarType::Real, "s", 0.01, Some(0.0), "largest internal step; the fixed step of RK4");
+        let atol = next(
+            self,
+            "solver_atol",
+            VarType::Real,
+            "1",
+            1e-8,
+            Some(0.0),
+            "absolute tolerance of the adaptive integrator, in the units of each state",
+        );
+        let max_step = next(
+            self,
+            "solver_max_step",
+            VarType::Real,
+            "s",
+            0.01,
+            Some(0.0),
+            "largest internal step; the fixed step of RK4",
+        );
         let solver = next(self, "solver", VarType::Integer, "", 0.0, Some(0.0), "integrator: 0 auto, 1 Dormand-Prince 5(4), 2 Bogacki-Shampine 3(2), 3 fixed-step RK4, 4 Runge-Kutta-Nystrom 3(2), 5 Kutta-Nystrom 3(2)");
         self.set_max(5.0);
-        let max_steps = next(self, "solver_max_steps", VarType::Integer, "", 10000.0, Some(1.0), "largest number of internal steps in one communication step");
+        let max_steps = next(
+            self,
+            "solver_max_steps",
+            VarType::Integer,
+            "",
+            10000.0,
+            Some(1.0),
+            "largest number of internal steps in one communication step",
+        );
         crate::model::SolverVrs {
             rtol,
             atol,
@@ -445,6 +477,33 @@ impl<const N: usize> InputSignal<N> {
 #[cfg(test)]
 mod tests {
     use super::InputSignal;
+
+    #[test]
+    fn solver_parameters_sit_where_solver_vrs_from_first_says() {
+        let mut t = super::TableBuilder::default();
+        t.push(
+            "p".into(),
+            super::VarType::Real,
+            super::Role::Parameter,
+            "",
+            0.0,
+            None,
+            "".into(),
+        );
+        let vrs = t.solver_parameters();
+        assert_eq!(vrs, crate::model::SolverVrs::from_first(1));
+        let names: Vec<String> = t.finish().into_iter().map(|v| v.name).collect();
+        assert_eq!(
+            names[1..],
+            [
+                "solver_rtol",
+                "solver_atol",
+                "solver_max_step",
+                "solver",
+                "solver_max_steps"
+            ]
+        );
+    }
 
     #[test]
     fn a_state_layout_reads_and_writes_the_states_where_they_are() {

@@ -37,10 +37,10 @@ use dynamics::{QB, QP, QT, QY};
 
 use crate::declare::{self, Param};
 use crate::driver::Driver;
-use crate::real;
 use crate::error::ModelError;
 use crate::model::{AutoSolver, Layout, Model, SolverVrs};
 use crate::ode::BS32;
+use crate::real;
 #[cfg(doc)]
 use crate::sim::Simulation;
 use crate::sim::{

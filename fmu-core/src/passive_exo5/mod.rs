@@ -53,11 +53,11 @@ pub use dynamics::{Coords, Params, PassiveExo5, Points, Terms, Workspace, NL, NQ
 
 use crate::declare::{self, Param};
 use crate::driver::Driver;
-use crate::real;
 use crate::error::ModelError;
 use crate::model::{AutoSolver, Cache, Layout, Model, SolverVrs};
 #[cfg(doc)]
 use crate::ode::KN32;
+use crate::real;
 #[cfg(doc)]
 use crate::sim::Simulation;
 use crate::sim::{
@@ -77,8 +77,20 @@ pub type State = SVector<f64, NX>;
 /// of [`Params`] with its FMU name, unit, lower bound and description. The solver settings
 /// follow them in the table.
 pub const PARAMETERS: [Param<Params>; 11] = [
-    real!("g", g, "m/s2", Some(0.0), "gravitational acceleration, along -y"),
-    real!("mass_factor", mass_factor, "1", Some(0.0), "factor on the human link masses and inertias (1.5: the exoskeleton adds 50 %)"),
+    real!(
+        "g",
+        g,
+        "m/s2",
+        Some(0.0),
+        "gravitational acceleration, along -y"
+    ),
+    real!(
+        "mass_factor",
+        mass_factor,
+        "1",
+        Some(0.0),
+        "factor on the human link masses and inertias (1.5: the exoskeleton adds 50 %)"
+    ),
     real!("m", [5] m, "kg", Some(0.0), "human link mass before mass_factor, split evenly over the two rigid parts, link {i} ({label})", &LINK_NAMES),
     real!("l_part", [5] l_part, "m", Some(0.0), "length of each of the two rigid parts (l_i1 = l_i2), link {i} ({label})", &LINK_NAMES),
     real!("I_part", [5] i_part, "kg.m2", Some(0.0), "inertia of one rigid part about its end, before mass_factor, link {i} ({label})", &LINK_NAMES),
