@@ -461,3 +461,80 @@ impl<M: Model<NX, NU>, const NX: usize, const NU: usize> Simulation for Driver<M
         }
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::knee_exo4bar::KneeExo4BarSim;
+    use crate::passive_exo5::{vr, PassiveExo5Sim};
+
+    /// Output derivatives: states from the right-hand side, inputs from their derivatives, the
+    /// works from the powers, and calculated outputs by central differences (checked against a
+    /// difference of two instances).
+    fn check<M: Model<NX, NU>, const NX: usize, const NU: usize>(
+        edit: impl Fn(&mut [f64]),
+        output: usize,
+    ) {
+        let mut values = M::info().start_values();
+        edit(&mut values);
+        let mut sim = Driver::<M, NX, NU>::new();
+        sim.initialize(&mut values, 0.0, None).unwrap();
+        let mut du = vec![0.0; values.len()];
+        du[M::LAYOUT.inputs[0]] = 3.0;
+        let mut out = vec![f64::NAN; values.len()];
+        sim.output_derivatives(&values, &du, &mut out).unwrap();
+        let x = M::LAYOUT.states.read::<NX>(&values);
+        let u: [f64; NU] = std::array::from_fn(|i| values[M::LAYOUT.inputs[i]]);
+        let mut dx = SVector::<f64, NX>::zeros();
+        let mut cache = M::Cache::default();
+        sim.model().rhs(&mut cache, 0.0, &x, &u, &mut dx).unwrap();
+        let mut expect = vec![0.0; values.len()];
+        M::LAYOUT.states.write(&mut expect, &dx);
+        for k in [
+            M::LAYOUT.states.first,
+            M::LAYOUT.states.w_in,
+            M::LAYOUT.states.w_diss,
+        ] {
+            assert_eq!(out[k], expect[k], "state {k}");
+        }
+        assert!(expect[M::LAYOUT.states.w_in] != 0.0 && expect[M::LAYOUT.states.w_diss] != 0.0);
+        assert_eq!(out[M::LAYOUT.inputs[0]], 3.0);
+        // The output ahead and behind along (ẋ, u̇), from the model directly.
+        let eps = 1e-6;
+        let (mut plus, mut minus) = (values.clone(), values.clone());
+        let mut up = u;
+        up[0] += 3.0 * eps;
+        let mut um = u;
+        um[0] -= 3.0 * eps;
+        let m = sim.model().clone();
+        m.outputs(&mut cache, eps, &(x + dx * eps), &up, &mut plus)
+            .unwrap();
+        m.outputs(&mut cache, -eps, &(x - dx * eps), &um, &mut minus)
+            .unwrap();
+        let fd = (plus[output] - minus[output]) / (2.0 * eps);
+        assert!(
+            fd != 0.0 && (out[output] - fd).abs() <= 1e-9 * fd.abs(),
+            "{} {fd}",
+            out[output]
+        );
+    }
+
+    #[test]
+    fn output_derivatives_take_states_inputs_and_works_exactly_and_outputs_by_differences() {
+        check::<crate::passive_exo5::PassiveExo5, 22, 10>(
+            |v| {
+                v[vr::TAU as usize] = 2.0;
+                v[vr::DPHI as usize] = 0.5;
+                v[vr::D_HINGE as usize] = 1.0;
+            },
+            vr::E_KIN as usize,
+        );
+        let knee = crate::knee_exo4bar::vr::KNEE as usize;
+        check::<crate::knee_exo4bar::KneeExo4Bar, 12, 2>(
+            |v| v[crate::knee_exo4bar::vr::QD as usize + 4] = 1.0,
+            knee,
+        );
+        // The aliases are the driver.
+        let _: (PassiveExo5Sim, KneeExo4BarSim) = (Driver::new(), Driver::new());
+    }
+}
