@@ -1,5 +1,5 @@
 //! The Rust side of the benchmark (bench/run_bench.py): steps PassiveExo5.fmu through the FMI C
-//! API (libloading, the importer of `exo_tests`) with the reference PI + feed-forward controller
+//! API (libloading, the importer `fmu_import`) with the reference PI + feed-forward controller
 //! at 1 ms communication steps, and times it.
 //!
 //! ```text
@@ -30,7 +30,7 @@ use std::time::Instant;
 
 use clap::{Args, Parser, Subcommand};
 use exo_examples::{read_feedforward, FeedForward, KI, KP};
-use exo_tests::{Fmu, Instance};
+use fmu_import::{Fmu, Instance};
 
 /// The Rust side of bench/run_bench.py: times PassiveExo5.fmu under the reference PI +
 /// feed-forward controller at 1 ms communication steps; prints one JSON line.
@@ -173,7 +173,7 @@ struct RunOut {
     log: Vec<String>,
 }
 
-fn err(inst: &Instance, e: exo_tests::CallError) -> String {
+fn err(inst: &Instance, e: fmu_import::CallError) -> String {
     format!("{e}: {:?}", inst.messages().last().map(|m| &m.message))
 }
 
@@ -187,7 +187,7 @@ fn run_once(
 ) -> Result<RunOut, String> {
     let t_start = Instant::now();
     let inst = fmu.instantiate("bench").map_err(|e| e.to_string())?;
-    let c = |r: Result<(), exo_tests::CallError>| r.map_err(|e| err(&inst, e));
+    let c = |r: Result<(), fmu_import::CallError>| r.map_err(|e| err(&inst, e));
     if stats {
         let off = [c"logCalls".as_ptr()];
         let on = [c"logSolver".as_ptr()];

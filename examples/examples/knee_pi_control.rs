@@ -16,11 +16,11 @@ use std::path::PathBuf;
 use std::process::ExitCode;
 
 use clap::Parser;
-use exo_tests::Fmu;
+use fmu_import::Fmu;
 
 /// The scenario, the controller and the evaluation, shared with tests/tests/knee_exo4bar.rs.
 pub mod master {
-    use exo_tests::{CallError, Fmu};
+    use fmu_import::{CallError, Fmu};
 
     /// Communication step in s.
     pub const H: f64 = 1e-3;

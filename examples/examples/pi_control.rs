@@ -11,7 +11,7 @@ use std::process::ExitCode;
 
 use clap::Parser;
 use exo_examples::{read_feedforward, Controller};
-use exo_tests::Fmu;
+use fmu_import::Fmu;
 
 /// Steps PassiveExo5.fmu under the reference PI + feed-forward controller over the 0.36 s
 /// single-support phase and writes the result as CSV.
@@ -56,7 +56,7 @@ fn run(cli: Cli) -> Result<(), String> {
         format!("{e} (build the FMU with `cargo run --release -p fmu-export -- build --out dist`)")
     })?;
     let inst = fmu.instantiate("pi_control").map_err(|e| e.to_string())?;
-    let call = |r: Result<(), exo_tests::CallError>| {
+    let call = |r: Result<(), fmu_import::CallError>| {
         r.map_err(|e| format!("{e}: {:?}", inst.messages().last()))
     };
     let h = 1e-3;

@@ -1,7 +1,8 @@
 //! The packaged FMU loaded through libloading: the state machine, bad inputs and state round
 //! trips, as an importer sees them.
 
-use exo_tests::{built_fmu, Fmu, Instance};
+use exo_tests::built_fmu;
+use fmu_import::{Fmu, Instance};
 use fmi::*;
 
 fn fmu() -> Fmu {

@@ -3,7 +3,8 @@
 
 use std::sync::Arc;
 
-use exo_tests::{built_fmu, Fmu, Instance};
+use exo_tests::built_fmu;
+use fmu_import::{Fmu, Instance};
 use fmi::*;
 
 const OUTS: [&str; 8] = [

@@ -4,7 +4,8 @@
 //! steps ask to terminate, bounds of every base type, derivatives of order 2, and one log line
 //! per call.
 
-use exo_tests::{built_fmu, Fmu, Instance};
+use exo_tests::built_fmu;
+use fmu_import::{Fmu, Instance};
 use fmi::*;
 
 fn load(model: &str) -> Fmu {

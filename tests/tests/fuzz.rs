@@ -11,7 +11,8 @@
 
 use std::ptr;
 
-use exo_tests::{built_fmu, Fmu, Instance};
+use exo_tests::built_fmu;
+use fmu_import::{Fmu, Instance};
 use fmi::*;
 
 /// xorshift64*: deterministic, so a failure is reproducible from its sequence number.

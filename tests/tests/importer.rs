@@ -4,7 +4,8 @@
 use std::io::Write;
 use std::path::PathBuf;
 
-use exo_tests::{built_fmu, Fmu, ImportError};
+use exo_tests::built_fmu;
+use fmu_import::{Fmu, ImportError};
 
 fn zip_with(name: &str, entries: &[(&str, &[u8])]) -> PathBuf {
     let path =
@@ -20,7 +21,7 @@ fn zip_with(name: &str, entries: &[(&str, &[u8])]) -> PathBuf {
 }
 
 fn model_description_xml() -> Vec<u8> {
-    let dir = exo_tests::unpack(&built_fmu("PassiveExo5")).unwrap();
+    let dir = fmu_import::unpack(&built_fmu("PassiveExo5")).unwrap();
     let fmu = Fmu::load(&built_fmu("PassiveExo5")).unwrap();
     drop(dir);
     fmu.md.to_xml().unwrap().into_bytes()

@@ -11,7 +11,8 @@ mod example;
 use std::f64::consts::PI;
 
 use example::master;
-use exo_tests::{built_fmu, Fmu};
+use exo_tests::built_fmu;
+use fmu_import::Fmu;
 use fmu_core::knee_exo4bar::adams::step;
 use fmu_core::knee_exo4bar::dynamics::NQ;
 use fmu_core::knee_exo4bar::fourbar::{

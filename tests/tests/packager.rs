@@ -231,7 +231,7 @@ fn the_linux_library_needs_at_most_glibc_2_17() {
 
 /// Runs `model` for `steps` steps of 1 ms and returns the bits of every Real variable after each.
 fn trajectory_bits(fmu: &Path, model: &str, steps: usize) -> Vec<u64> {
-    let fmu = exo_tests::Fmu::load(fmu).unwrap();
+    let fmu = fmu_import::Fmu::load(fmu).unwrap();
     let reals: Vec<u32> = fmu
         .md
         .model_variables

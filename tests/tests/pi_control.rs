@@ -5,7 +5,8 @@
 use std::path::Path;
 
 use exo_tests::control::{read_feedforward, Controller, FeedForward};
-use exo_tests::{built_fmu, Fmu};
+use exo_tests::built_fmu;
+use fmu_import::Fmu;
 
 struct Run {
     phi: Vec<[f64; 5]>,

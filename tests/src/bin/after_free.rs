@@ -8,7 +8,7 @@
 use std::ffi::c_void;
 use std::path::PathBuf;
 
-use exo_tests::Fmu;
+use fmu_import::Fmu;
 use fmi::*;
 
 fn main() {

@@ -6,7 +6,7 @@
 
 use std::path::PathBuf;
 
-use exo_tests::Fmu;
+use fmu_import::Fmu;
 
 fn peak_kib() -> u64 {
     let s = std::fs::read_to_string("/proc/self/status").unwrap_or_default();

@@ -1,7 +1,7 @@
 //! Prints the bits of a PassiveExo5 trajectory (50 steps with time-varying inputs), so that
 //! tests can compare runs in separate processes bit for bit. Usage: `trajectory FMU`.
 
-use exo_tests::Fmu;
+use fmu_import::Fmu;
 
 fn main() {
     let path = std::env::args().nth(1).expect("usage: trajectory FMU");
