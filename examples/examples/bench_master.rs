@@ -29,7 +29,7 @@ use std::sync::atomic::{AtomicUsize, Ordering};
 use std::time::Instant;
 
 use clap::{Args, Parser, Subcommand};
-use exo_examples::{read_feedforward, FeedForward, KI, KP};
+use exo_examples::passive_pi::{read_feedforward, FeedForward, KI, KP};
 use fmu_import::{Fmu, Instance};
 
 /// The Rust side of bench/run_bench.py: times PassiveExo5.fmu under the reference PI +

@@ -1,6 +1,6 @@
 //! The Rust master: steps PassiveExo5.fmu through the FMI C API (libloading) at 1 ms
 //! communication steps over the 0.36 s single-support phase, with the reference PI +
-//! feed-forward controller of `exo_examples`, and writes the result as CSV in fmpy's conventions.
+//! feed-forward controller of `exo_examples::passive_pi`, and writes the result as CSV in fmpy's conventions.
 //!
 //! ```text
 //! cargo run --release -p exo-examples --example pi_control -- --fmu dist/PassiveExo5.fmu --out out/passive_exo5_pi_rust.csv [--controller-off]
@@ -10,7 +10,7 @@ use std::path::PathBuf;
 use std::process::ExitCode;
 
 use clap::Parser;
-use exo_examples::{read_feedforward, Controller};
+use exo_examples::passive_pi::{read_feedforward, Controller};
 use fmu_import::Fmu;
 
 /// Steps PassiveExo5.fmu under the reference PI + feed-forward controller over the 0.36 s

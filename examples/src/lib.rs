@@ -1,4 +1,8 @@
-//! Runnable co-simulations. The controller lives in the importer crate (`exo_tests::control`),
-//! so that the tests and the examples run exactly the same algorithm.
+//! The controllers of the co-simulation examples, as a library: the examples (examples/*.rs)
+//! run them on the packaged FMUs through `fmu_import`, and the tests in exo-tests run the same
+//! code, so what the tests check is what the examples ship.
+//!
+//! - [`passive_pi`]: PassiveExo5's reference PI + feed-forward controller and its feed-forward
+//!   table.
 
-pub use exo_tests::control::*;
+pub mod passive_pi;

@@ -3,8 +3,6 @@
 //! That lives here rather than in the importer because it runs the workspace's packager at a path
 //! relative to this crate: it is a fact about this repository's layout, not about importing FMUs.
 
-pub mod control;
-
 use std::path::{Path, PathBuf};
 
 /// Path of `<model>.fmu` as the packager of this workspace builds it into `target/fmu-test/`.

@@ -4,7 +4,7 @@
 
 use std::path::Path;
 
-use exo_tests::control::{read_feedforward, Controller, FeedForward};
+use exo_examples::passive_pi::{read_feedforward, Controller, FeedForward};
 use exo_tests::built_fmu;
 use fmu_import::Fmu;
 

@@ -1,6 +1,8 @@
-//! The reference controller of the co-simulation examples and tests, shared by the Rust master
-//! (`examples/examples/pi_control.rs`) and tests/tests/pi_control.rs. The Python master (examples/python/pi_control.py)
-//! implements the same algorithm; the tests require the two to agree to 1e-9.
+//! PassiveExo5's reference controller, PI + feed-forward on the hinge angular velocities, and the
+//! reader of its feed-forward table. The Rust masters (the examples `pi_control` and
+//! `bench_master`) and tests/tests/pi_control.rs all run this code, so the tests check the
+//! algorithm the examples ship. The Python master (examples/python/pi_control.py) implements the
+//! same algorithm; the tests require the two to agree to 1e-9.
 //!
 //! # The loop (seed 001's form, one PI per hinge on the angular velocity)
 //! At each communication point t_k = k·h (h = 1 ms, k = 0..359):
