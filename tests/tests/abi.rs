@@ -2,8 +2,8 @@
 //! trips, as an importer sees them.
 
 use exo_tests::built_fmu;
-use fmu_import::{Fmu, Instance};
 use fmi::*;
+use fmu_import::{Fmu, Instance};
 
 fn fmu() -> Fmu {
     Fmu::load(&built_fmu("PassiveExo5")).expect("the FMU loads")

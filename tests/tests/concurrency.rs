@@ -4,8 +4,8 @@
 use std::sync::Arc;
 
 use exo_tests::built_fmu;
-use fmu_import::{Fmu, Instance};
 use fmi::*;
+use fmu_import::{Fmu, Instance};
 
 const OUTS: [&str; 8] = [
     "phi[1]", "phi[3]", "phi[5]", "xi[1]", "dphi[2]", "dxi[4]", "E_total", "W_in",

@@ -5,8 +5,8 @@
 //! per call.
 
 use exo_tests::built_fmu;
-use fmu_import::{Fmu, Instance};
 use fmi::*;
+use fmu_import::{Fmu, Instance};
 
 fn load(model: &str) -> Fmu {
     Fmu::load(&built_fmu(model)).expect("the FMU loads")

@@ -12,8 +12,8 @@
 use std::ptr;
 
 use exo_tests::built_fmu;
-use fmu_import::{Fmu, Instance};
 use fmi::*;
+use fmu_import::{Fmu, Instance};
 
 /// xorshift64*: deterministic, so a failure is reproducible from its sequence number.
 struct Rng(u64);

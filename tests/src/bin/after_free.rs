@@ -8,8 +8,8 @@
 use std::ffi::c_void;
 use std::path::PathBuf;
 
-use fmu_import::Fmu;
 use fmi::*;
+use fmu_import::Fmu;
 
 fn main() {
     let path = PathBuf::from(std::env::args().nth(1).expect("usage: after_free FMU"));
