@@ -4,5 +4,8 @@
 //!
 //! - [`passive_pi`]: PassiveExo5's reference PI + feed-forward controller and its feed-forward
 //!   table.
+//! - [`knee_pi`]: KneeExo4Bar's co-simulation: the scenario, the crank and torso PI loops, the
+//!   master that steps the FMU and the figures it is judged by.
 
+pub mod knee_pi;
 pub mod passive_pi;

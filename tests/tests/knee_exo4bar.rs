@@ -1,24 +1,20 @@
 //! KneeExo4Bar (docs/MODEL.md §2): the four-bar's kinematics under the seed's STEP drive,
 //! the gravity balance, the packaged FMU (interface, DefaultExperiment, FMU states), and the
-//! seed's co-simulation (two PI loops, with and without the spring) run by the Rust master of
-//! examples/examples/knee_pi_control.rs, whose `master` module is compiled into this test.
+//! seed's co-simulation (two PI loops, with and without the spring) run by `exo_examples::knee_pi`,
+//! the Rust master behind the example knee_pi_control.
 //! The documented figures are those of docs/KNEE_EXO4BAR.md and docs/KNEE_RESULTS.md.
-
-#[path = "../../examples/examples/knee_pi_control.rs"]
-#[allow(dead_code)]
-mod example;
 
 use std::f64::consts::PI;
 
-use example::master;
+use exo_examples::knee_pi;
 use exo_tests::built_fmu;
-use fmu_import::Fmu;
 use fmu_core::knee_exo4bar::adams::step;
 use fmu_core::knee_exo4bar::dynamics::NQ;
 use fmu_core::knee_exo4bar::fourbar::{
     grubler, wrap, GrashofClass, FOURBAR_HIGHER_PAIRS, FOURBAR_LINKS, FOURBAR_LOWER_PAIRS,
 };
 use fmu_core::knee_exo4bar::{KneeExo4Bar, Params, DEFAULT_KNEE_STANDING};
+use fmu_import::Fmu;
 
 const DEG: f64 = PI / 180.0;
 
@@ -49,7 +45,7 @@ fn adams_step_passes_the_adams_example() {
     for k in 0..=100 {
         let x = 2.0 + k as f64 * 0.03;
         assert_eq!(
-            master::step(x, 3.0, 0.0, 4.0, 1.0),
+            knee_pi::step(x, 3.0, 0.0, 4.0, 1.0),
             step(x, 3.0, 0.0, 4.0, 1.0)
         );
     }
@@ -322,9 +318,9 @@ fn a_restored_fmu_state_continues_bit_identically() {
 #[test]
 fn the_seed_co_simulation_with_and_without_the_spring() {
     let fmu = knee_fmu();
-    let with = master::run(&fmu, master::SPRING_WITH, true).unwrap();
-    let without = master::run(&fmu, 0.0, true).unwrap();
-    let (mw, mo) = (master::metrics(&with), master::metrics(&without));
+    let with = knee_pi::run(&fmu, knee_pi::SPRING_WITH, true).unwrap();
+    let without = knee_pi::run(&fmu, 0.0, true).unwrap();
+    let (mw, mo) = (knee_pi::metrics(&with), knee_pi::metrics(&without));
     for m in [&mw, &mo] {
         // The documented results (docs/KNEE_RESULTS.md) with margins.
         assert!(
@@ -374,7 +370,7 @@ fn the_seed_co_simulation_with_and_without_the_spring() {
     let t = with.col("time");
     let fn_foot = with.col("Fn_foot");
     for k in 0..t.len() {
-        if t[k] >= master::FLEX_START && t[k] <= master::EXT_END {
+        if t[k] >= knee_pi::FLEX_START && t[k] <= knee_pi::EXT_END {
             assert_eq!(fn_foot[k], 0.0, "foot on the floor at {} s", t[k]);
         }
     }
@@ -386,8 +382,8 @@ fn the_seed_co_simulation_with_and_without_the_spring() {
 #[test]
 fn without_the_crank_loop_the_crank_does_not_follow_its_profile() {
     let fmu = knee_fmu();
-    let off = master::run(&fmu, master::SPRING_WITH, false).unwrap();
-    let m = master::metrics(&off);
+    let off = knee_pi::run(&fmu, knee_pi::SPRING_WITH, false).unwrap();
+    let m = knee_pi::metrics(&off);
     assert!(
         m.crank_error > 30.0,
         "crank error only {} deg",
