@@ -1,11 +1,11 @@
 //! KneeExo4Bar's co-simulation (seed 001's): two PI loops, one on the crank angular velocity and
 //! one holding the torso still, step KneeExo4Bar.fmu at 1 ms communication steps over 1.5 s
 //! while the contralateral leg shifts the weight onto the exoskeleton leg and back. This module
-//! holds the scenario (the constants and the desired crank profile), the master that runs it
-//! through `fmu_import` ([`run`]) and the evaluation ([`metrics`]); the example
-//! `knee_pi_control` writes its CSV and tests/tests/knee_exo4bar.rs checks its figures. The
-//! Python master `examples/python/knee_pi_control.py` implements the same algorithm (the tests
-//! require the two to agree to 1e-9).
+//! holds the scenario (the constants and the desired crank profile), the two PI loops
+//! ([`Controller`]), the master that runs them through `fmu_import` ([`run`]) and the evaluation
+//! ([`metrics`]); the example `knee_pi_control` writes its CSV and tests/tests/knee_exo4bar.rs
+//! checks its figures. The Python master `examples/python/knee_pi_control.py` implements the
+//! same algorithm (the tests require the two to agree to 1e-9).
 
 use fmu_import::{CallError, Fmu};
 
@@ -138,6 +138,54 @@ pub fn desired_crank_velocity(t: f64) -> f64 {
 /// Desired crank angle change from the start in rad (the integral of the velocity).
 pub fn desired_crank_offset(t: f64) -> f64 {
     CRANK_STROKE * (step(t, FLEX_START, 0.0, FLEX_END, 1.0) - step(t, FLEX_END, 0.0, EXT_END, 1.0))
+}
+
+/// The two PI loops of the knee's co-simulation, on angular velocities like PassiveExo5's
+/// controller: the crank loop tracks [`desired_crank_velocity`] on top of the static crank torque,
+/// the torso loop holds the torso still on top of the static stability torque. The static
+/// torques are the FMU's outputs tau_crank_static and tau_stab_static after initialization, the
+/// torques that hold the start posture: they preset both loops' outputs, so the run starts in
+/// equilibrium and the integrals only take up what the motion and the weight shift add.
+#[derive(Debug, Clone)]
+pub struct Controller {
+    tau_crank_static: f64,
+    tau_stab_static: f64,
+    crank_pi: bool,
+    integral_crank: f64,
+    integral_torso: f64,
+}
+
+impl Controller {
+    /// A controller with zero integrals around the static torques in N·m. With `crank_pi`
+    /// false the crank torque stays at `tau_crank_static` (the torso loop still runs).
+    pub fn new(tau_crank_static: f64, tau_stab_static: f64, crank_pi: bool) -> Controller {
+        Controller {
+            tau_crank_static,
+            tau_stab_static,
+            crank_pi,
+            integral_crank: 0.0,
+            integral_torso: 0.0,
+        }
+    }
+
+    /// The torques (tau_crank, tau_stab) in N·m to hold over the next step of `h` s, from the
+    /// desired and measured crank angular velocity and the measured torso angular velocity
+    /// (rad/s): e_c = ω_ref − ω_crank, I_c += e_c·h, τ_c = (τ_c0 + Kp_c e_c) + Ki_c I_c, and
+    /// e_s = 0 − ω_torso, I_s += e_s·h, τ_s = (τ_s0 + Kp_s e_s) + Ki_s I_s, in this order of
+    /// floating-point operations (the Python master's).
+    pub fn torques(&mut self, w_crank_ref: f64, w_crank: f64, w_torso: f64, h: f64) -> (f64, f64) {
+        let ec = w_crank_ref - w_crank;
+        self.integral_crank += ec * h;
+        let tc = if self.crank_pi {
+            (self.tau_crank_static + KP_CRANK * ec) + KI_CRANK * self.integral_crank
+        } else {
+            self.tau_crank_static
+        };
+        let es = 0.0 - w_torso;
+        self.integral_torso += es * h;
+        let ts = (self.tau_stab_static + KP_TORSO * es) + KI_TORSO * self.integral_torso;
+        (tc, ts)
+    }
 }
 
 /// The record of one run: one row per communication point t_k = k h, k = 0..=N_STEPS.
@@ -317,21 +365,14 @@ pub fn run(fmu: &Fmu, spring_fraction: f64, crank_pi: bool) -> Result<Record, St
     columns.extend(EXTRA.iter().map(|s| s.to_string()));
     let mut rows = Vec::with_capacity(N_STEPS + 1);
     let mut y = vec![0.0; OUTPUTS.len()];
-    let (mut ic, mut is) = (0.0, 0.0);
+    let mut ctl = Controller::new(tc0, ts0, crank_pi);
     let (mut tc, mut ts) = (tc0, ts0);
     for k in 0..=N_STEPS {
         let t = k as f64 * H;
         call(inst.get_real(&out_vrs, &mut y), "outputs")?;
         let w_ref = desired_crank_velocity(t);
         if k < N_STEPS {
-            let ec = w_ref - y[k_wc];
-            ic += ec * H;
-            if crank_pi {
-                tc = (tc0 + KP_CRANK * ec) + KI_CRANK * ic;
-            }
-            let es = 0.0 - y[k_wt];
-            is += es * H;
-            ts = (ts0 + KP_TORSO * es) + KI_TORSO * is;
+            (tc, ts) = ctl.torques(w_ref, y[k_wc], y[k_wt], H);
         }
         let mut row = Vec::with_capacity(columns.len());
         row.push(t);
