@@ -5,7 +5,7 @@
     .venv/bin/python bench/run_bench.py --quick    # fewer repetitions and no scaling runs (a smoke test)
 
 The same work for every peer: the 0.36 s single-support phase of PassiveExo5 under the reference PI +
-feed-forward controller (tests/src/control.rs) at 1 ms communication steps, from the first reference posture
+feed-forward controller (examples/src/passive_pi.rs) at 1 ms communication steps, from the first reference posture
 with the link springs in static equilibrium. The peers:
 
 1. our FMU (dist/PassiveExo5.fmu, built here) stepped by the Rust master (examples/examples/bench_master.rs,

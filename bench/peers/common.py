@@ -1,7 +1,7 @@
 """What every peer of the benchmark shares: docs/MODEL.md §1's parameters, the feed-forward table, the reference
 PI + feed-forward controller and the error measure.
 
-The controller is the one of examples/python/pi_control.py and tests/src/control.rs, with the floating-point
+The controller is the one of examples/python/pi_control.py and examples/src/passive_pi.rs, with the floating-point
 operations in the same order: at t_k = k * 1e-3 s, e = dphi_ref(k) - dphi, I += e * h,
 tau = (tau_ff(k) + Kp e) + Ki I, held over [t_k, t_k + h].
 """

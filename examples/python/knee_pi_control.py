@@ -28,7 +28,7 @@ The scenario (docs/KNEE_RESULTS.md)
   still this stroke would flex the knee from 5 to 26.6 deg.
 - 1.25 to 1.45 s, weight return: the contralateral leg retracts and the exoskeleton leg takes the weight again.
 
-The algorithm, exactly (the Rust master examples/examples/knee_pi_control.rs does the same operations in the
+The algorithm, exactly (the Rust master examples/src/knee_pi.rs does the same operations in the
 same order; the tests require the two to agree to 1e-9):
 
 - h = 1e-3 s, N = 1500, t_k = k * h. Instantiate; setupExperiment(tolerance 1e-6, start 0, stop 1.5); set

@@ -1,6 +1,6 @@
 """KneeExo4Bar.fmu from Python (docs/MODEL.md §2): fmpy validation, the DefaultExperiment, fmi-sim, the four-bar
 against an independent re-implementation of its closure, and seed 001's co-simulation by the fmpy master of
-examples/python/knee_pi_control.py, which must agree with the Rust master (examples/examples/knee_pi_control.rs).
+examples/python/knee_pi_control.py, which must agree with the Rust master (examples/src/knee_pi.rs).
 
 Run from the repository root:  .venv/bin/python -m pytest tests/python/test_knee_exo4bar.py
 
