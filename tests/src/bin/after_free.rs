@@ -27,14 +27,13 @@ fn main() {
     let heap = Box::into_raw(Box::new([0u64; 64])) as *mut c_void;
     let mut on_stack = [0u64; 64];
     let stack = on_stack.as_mut_ptr() as *mut c_void;
+    // An FMU state is the same pointer type as a component, so it goes in unconverted. Address
+    // 1 is a pointer no allocator returns; `std::ptr::dangling_mut` spells it only from Rust
+    // 1.84, above the workspace's rust-version.
+    #[allow(clippy::manual_dangling_ptr)]
+    let random = 1usize as *mut c_void;
     let mut refused = 0;
-    for c in [
-        freed,
-        heap,
-        stack,
-        state as *mut c_void,
-        1usize as *mut c_void,
-    ] {
+    for c in [freed, heap, stack, state, random] {
         let vr = [0u32];
         let mut x = [0.0];
         let mut b = fmi2False;
