@@ -391,3 +391,30 @@ pub fn run(fmu: &Fmu, spring_fraction: f64, crank_pi: bool) -> Result<Record, St
     call(inst.terminate(), "terminate")?;
     Ok(Record { columns, rows })
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_controller_adds_proportional_and_integral_terms_to_the_static_torques() {
+        let mut c = Controller::new(2.0, -3.0, true);
+        // One step with crank error 0.5 rad/s and torso velocity 0.1 rad/s.
+        let (tc, ts) = c.torques(1.5, 1.0, 0.1, H);
+        assert_eq!(tc, (2.0 + KP_CRANK * 0.5) + KI_CRANK * (0.5 * H));
+        assert_eq!(ts, (-3.0 + KP_TORSO * -0.1) + KI_TORSO * (-0.1 * H));
+        // The integrals accumulate: the same errors again double the integral terms.
+        let (tc2, _) = c.torques(1.5, 1.0, 0.1, H);
+        assert_eq!(tc2, (2.0 + KP_CRANK * 0.5) + KI_CRANK * (0.5 * H + 0.5 * H));
+    }
+
+    #[test]
+    fn without_the_crank_loop_the_crank_torque_stays_static_and_the_torso_loop_runs() {
+        let mut c = Controller::new(2.0, -3.0, false);
+        for _ in 0..10 {
+            let (tc, ts) = c.torques(1.5, 1.0, 0.1, H);
+            assert_eq!(tc, 2.0);
+            assert!(ts < -3.0);
+        }
+    }
+}

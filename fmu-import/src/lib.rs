@@ -666,3 +666,23 @@ impl Instance<'_> {
         self.log.lock().map(|l| l.clone()).unwrap_or_default()
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn entry_names_that_would_leave_the_folder_are_refused() {
+        assert_eq!(
+            safe_entry_path("binaries/linux64/a.so"),
+            Some(PathBuf::from("binaries/linux64/a.so"))
+        );
+        assert_eq!(
+            safe_entry_path("./resources/x"),
+            Some(PathBuf::from("resources/x"))
+        );
+        for bad in ["/etc/passwd", "\\x", "a/../../b", "..", "a\\b", "a\0b"] {
+            assert_eq!(safe_entry_path(bad), None, "{bad:?}");
+        }
+    }
+}
