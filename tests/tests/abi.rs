@@ -1,8 +1,9 @@
 //! The packaged FMU loaded through libloading: the state machine, bad inputs and state round
 //! trips, as an importer sees them.
 
-use exo_tests::{built_fmu, Fmu, Instance};
+use exo_tests::built_fmu;
 use fmi::*;
+use fmu_import::{Fmu, Instance};
 
 fn fmu() -> Fmu {
     Fmu::load(&built_fmu("PassiveExo5")).expect("the FMU loads")

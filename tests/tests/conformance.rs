@@ -4,8 +4,9 @@
 //! steps ask to terminate, bounds of every base type, derivatives of order 2, and one log line
 //! per call.
 
-use exo_tests::{built_fmu, Fmu, Instance};
+use exo_tests::built_fmu;
 use fmi::*;
+use fmu_import::{Fmu, Instance};
 
 fn load(model: &str) -> Fmu {
     Fmu::load(&built_fmu(model)).expect("the FMU loads")

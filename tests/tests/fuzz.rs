@@ -11,8 +11,9 @@
 
 use std::ptr;
 
-use exo_tests::{built_fmu, Fmu, Instance};
+use exo_tests::built_fmu;
 use fmi::*;
+use fmu_import::{Fmu, Instance};
 
 /// xorshift64*: deterministic, so a failure is reproducible from its sequence number.
 struct Rng(u64);

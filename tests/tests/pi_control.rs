@@ -4,8 +4,9 @@
 
 use std::path::Path;
 
-use exo_tests::control::{read_feedforward, Controller, FeedForward};
-use exo_tests::{built_fmu, Fmu};
+use exo_examples::passive_pi::{read_feedforward, Controller, FeedForward};
+use exo_tests::built_fmu;
+use fmu_import::Fmu;
 
 struct Run {
     phi: Vec<[f64; 5]>,
