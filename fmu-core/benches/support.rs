@@ -44,7 +44,7 @@ pub fn feedforward() -> Vec<Row> {
         .collect()
 }
 
-/// The reference controller of tests/src/control.rs (same gains, same loop form).
+/// The reference controller of examples/src/passive_pi.rs (same gains, same loop form).
 pub const KP: [f64; 5] = [120.0, 75.0, 20.0, 6.0, 35.0];
 pub const KI: [f64; 5] = [1200.0, 750.0, 200.0, 60.0, 350.0];
 
