@@ -14,14 +14,14 @@
 //! - instances share nothing but the table of live instances ([`live`]), read without locks: no
 //!   threads, no change of working directory; a freed or foreign component is refused unread.
 
-pub mod description;
 pub mod ffi;
 pub mod instance;
 pub mod live;
 pub mod platform;
-pub mod registry;
 pub mod serialize;
 pub mod state;
+
+pub use fmu_registry::{description, registry};
 
 /// Build-time GUIDs of the models (see build.rs).
 pub mod guids {

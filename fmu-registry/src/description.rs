@@ -78,7 +78,7 @@ fn unit_definition(name: &str) -> Option<(BaseUnit, &'static str)> {
 #[derive(Debug, thiserror::Error)]
 pub enum DescriptionError {
     /// A variable uses a unit string with no SI decomposition in [`unit_definition`].
-    #[error("variable {variable} uses unit {unit:?}, which has no definition: add it to unit_definition() in fmu-export/src/description.rs")]
+    #[error("variable {variable} uses unit {unit:?}, which has no definition: add it to unit_definition() in fmu-registry/src/description.rs")]
     UnknownUnit {
         /// Variable name.
         variable: String,
