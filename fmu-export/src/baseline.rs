@@ -9,14 +9,16 @@
 //! only the link step changes.
 //!
 //! When cargo-zigbuild is in the workspace's `.venv/bin` or on PATH, the packager runs
-//! `cargo-zigbuild zigbuild -p fmu-export --lib --target x86_64-unknown-linux-gnu.2.17` (the
+//! `cargo-zigbuild zigbuild -p fmu-runtime --lib --target x86_64-unknown-linux-gnu.2.17` (the
 //! library alone: nothing that runs the packager, so no recursion; `FMU_EXPORT_ZIGBUILD` in the
 //! child's environment guards it anyway) and packages
-//! `target/x86_64-unknown-linux-gnu/<profile>/libfmu_export.so`. Without it, it packages cargo's
+//! `target/x86_64-unknown-linux-gnu/<profile>/libfmu_runtime.so`. Without it, it packages cargo's
 //! own build and says on one line which glibc that one needs.
 
 use std::path::{Path, PathBuf};
 use std::process::Command;
+
+use crate::library::ProfileDir;
 
 /// The glibc the baseline target links against.
 pub const GLIBC_BASELINE: Glibc = Glibc([2, 17, 0]);
@@ -98,47 +100,31 @@ pub fn nested() -> bool {
 }
 
 /// Builds the library with `zigbuild` for `target` (e.g. `x86_64-unknown-linux-gnu.2.17`) in the
-/// profile whose output directory `profile_dir` holds this packager (`<target-dir>/release`), and
-/// returns the library's path (`<target-dir>/x86_64-unknown-linux-gnu/release/<lib_file>`).
+/// packager's profile and target directory `dir`, with `features` if given, and returns the
+/// library's path (`<target-dir>/x86_64-unknown-linux-gnu/<profile>/<lib_file>`).
 pub fn build_library(
     zigbuild: &Path,
     root: &Path,
-    profile_dir: &Path,
+    dir: &ProfileDir,
     target: &str,
     lib_file: &str,
+    features: Option<&str>,
 ) -> Result<PathBuf, String> {
-    let target_dir = profile_dir
-        .parent()
-        .ok_or("the packager is not in a cargo target directory; pass --lib PATH or --native")?;
-    let profile = profile_dir
-        .file_name()
-        .and_then(|n| n.to_str())
-        .ok_or("the packager is not in a cargo target directory; pass --lib PATH or --native")?;
     // cargo's triple: the target without zigbuild's glibc suffix.
     let triple = target.split_once(".2.").map_or(target, |(t, _)| t);
-    let mut cmd = Command::new(zigbuild);
-    cmd.args([
-        "zigbuild",
-        "--quiet",
-        "-p",
-        "fmu-export",
-        "--lib",
-        "--target",
-        target,
-    ])
-    .arg("--target-dir")
-    .arg(target_dir)
-    .current_dir(root)
-    .env(NESTED, "1");
-    match profile {
-        "debug" => {}
-        "release" => {
-            cmd.arg("--release");
-        }
-        other => {
-            cmd.args(["--profile", other]);
-        }
+    let mut args: Vec<String> = ["zigbuild", "--quiet", "-p", "fmu-runtime", "--lib", "--target", target]
+        .map(String::from)
+        .into();
+    args.extend(dir.cargo_args());
+    if let Some(f) = features {
+        args.extend(["--features".into(), f.into()]);
     }
+    let mut cmd = Command::new(zigbuild);
+    cmd.args(&args)
+        .arg("--target-dir")
+        .arg(&dir.target_dir)
+        .current_dir(root)
+        .env(NESTED, "1");
     // cargo-zigbuild finds zig as `zig` or `python3 -m ziglang` on PATH: its own directory and
     // the venv's bin (ziglang) first.
     let rest = std::env::var_os("PATH").unwrap_or_default();
@@ -151,15 +137,7 @@ pub fn build_library(
     )
     .map_err(|e| format!("cannot extend PATH for cargo-zigbuild: {e}"))?;
     cmd.env("PATH", path);
-    let shown = format!(
-        "{} zigbuild -p fmu-export --lib --target {target}{}",
-        zigbuild.display(),
-        if profile == "release" {
-            " --release"
-        } else {
-            ""
-        }
-    );
+    let shown = format!("{} {}", zigbuild.display(), args.join(" "));
     let status = cmd
         .status()
         .map_err(|e| format!("cannot run `{shown}`: {e}"))?;
@@ -169,7 +147,7 @@ pub fn build_library(
              ziglang into .venv), or package this machine's build with --native"
         ));
     }
-    Ok(target_dir.join(triple).join(profile).join(lib_file))
+    Ok(dir.target_dir.join(triple).join(&dir.profile).join(lib_file))
 }
 
 /// The newest `GLIBC_x.y` version that an ELF library asks for (its `.gnu.version_r` section),

@@ -9,7 +9,7 @@
 pub struct Platform {
     /// The folder under `binaries/` (FMI 2.0's platform name).
     pub folder: &'static str,
-    /// The file cargo writes for this crate's cdylib (`target/<profile>/<lib_file>`).
+    /// The file cargo writes for fmu-runtime's cdylib (`target/<profile>/<lib_file>`).
     pub lib_file: &'static str,
     /// The extension of the library in the .fmu.
     pub extension: &'static str,
@@ -46,7 +46,7 @@ pub fn platform(os: &str, arch: &str) -> Option<Platform> {
             glibc_baseline_target: Some("x86_64-unknown-linux-gnu.2.17"),
             ..p(
                 "linux64",
-                "libfmu_export.so",
+                "libfmu_runtime.so",
                 "so",
                 "an ELF shared library",
                 ELF,
@@ -54,17 +54,17 @@ pub fn platform(os: &str, arch: &str) -> Option<Platform> {
         }),
         ("linux", "x86") => p(
             "linux32",
-            "libfmu_export.so",
+            "libfmu_runtime.so",
             "so",
             "an ELF shared library",
             ELF,
         ),
-        ("windows", "x86_64") => p("win64", "fmu_export.dll", "dll", "a Windows DLL", PE),
-        ("windows", "x86") => p("win32", "fmu_export.dll", "dll", "a Windows DLL", PE),
+        ("windows", "x86_64") => p("win64", "fmu_runtime.dll", "dll", "a Windows DLL", PE),
+        ("windows", "x86") => p("win32", "fmu_runtime.dll", "dll", "a Windows DLL", PE),
         // FMI 2.0 has no separate name for Apple silicon: importers use darwin64 for both.
         ("macos", "x86_64" | "aarch64") => p(
             "darwin64",
-            "libfmu_export.dylib",
+            "libfmu_runtime.dylib",
             "dylib",
             "a Mach-O dynamic library",
             MACH_O,
@@ -114,7 +114,7 @@ mod tests {
         );
         let w = platform("windows", "x86_64").unwrap();
         assert_eq!(w.entry("PassiveExo5"), "binaries/win64/PassiveExo5.dll");
-        assert_eq!(w.lib_file, "fmu_export.dll");
+        assert_eq!(w.lib_file, "fmu_runtime.dll");
         let m = platform("macos", "aarch64").unwrap();
         assert_eq!(
             m.entry("KneeExo4Bar"),

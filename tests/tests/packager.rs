@@ -89,14 +89,14 @@ fn errors_name_the_file_and_the_fix() {
     let r = packager()
         .args(["build", "--out"])
         .arg(&out)
-        .args(["--lib", "/nonexistent/libfmu_export.so"])
+        .args(["--lib", "/nonexistent/libfmu_runtime.so"])
         .output()
         .unwrap();
     assert!(!r.status.success());
     let e = String::from_utf8_lossy(&r.stderr);
     assert!(
-        e.contains("/nonexistent/libfmu_export.so")
-            && e.contains("cargo build --release -p fmu-export"),
+        e.contains("/nonexistent/libfmu_runtime.so")
+            && e.contains("cargo build --release -p fmu-runtime --lib"),
         "{e}"
     );
     let r = packager()

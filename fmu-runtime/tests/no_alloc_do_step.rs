@@ -1,7 +1,7 @@
 //! fmi2DoStep (and the fmi2GetReal / fmi2SetReal calls a master makes around it) allocates nothing
 //! on the heap, proved by counting.
 //!
-//! How the count is sound: this test binary links fmu-export as an rlib, so the library's Rust
+//! How the count is sound: this test binary links fmu-runtime as an rlib, so the library's Rust
 //! code, the `extern "C" fn fmi2*` entry points included, is compiled into this binary and every
 //! heap allocation it makes goes through the `#[global_allocator]` below. (The packaged cdylib has
 //! its own copy of std and allocates through the system allocator; it runs the same code.) The
@@ -15,7 +15,7 @@ use std::ffi::CString;
 
 use fmi::*;
 use fmu_core::passive_exo5::vr;
-use fmu_export::ffi::*;
+use fmu_runtime::ffi::*;
 
 struct Counting;
 
@@ -54,7 +54,7 @@ fn vrs(base: u32) -> [u32; 5] {
 
 fn run_with(solver: i32, rtol: f64, derivatives: bool) {
     let name = CString::new("no_alloc").unwrap();
-    let guid = CString::new(fmu_export::guids::GUIDS[0]).unwrap();
+    let guid = CString::new(fmu_runtime::guids::GUIDS[0]).unwrap();
     let callbacks = fmi2CallbackFunctions {
         logger: None,
         allocateMemory: None,

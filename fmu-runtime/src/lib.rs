@@ -1,10 +1,13 @@
-//! # fmu-export: the FMI 2.0 Co-Simulation library and its packager
+//! # fmu-runtime: the FMI 2.0 Co-Simulation library
 //!
 //! This crate is the only one with `extern "C"`. Built as a cdylib it exports every fmi2*
-//! function ([`ffi`]); one library serves every model of [`registry`], chosen by the GUID passed
-//! to fmi2Instantiate. The packager binary (`cargo run --release -p fmu-export -- build --out
-//! dist`) writes modelDescription.xml from the same variable table ([`description`]) and zips
-//! one .fmu per model.
+//! function ([`ffi`]); one library serves every model of `fmu_registry::registry`, chosen by the
+//! GUID passed to fmi2Instantiate and compared against the table [`guids`] that build.rs computes
+//! from the same registry. The packager (`cargo run --release -p fmu-export -- build --out dist`)
+//! builds this library and zips it, with modelDescription.xml, into one .fmu per model.
+//!
+//! The library depends on the model code and the FMI types only (no command line, no zip), so
+//! that what runs inside an importer's process is only what the models need.
 //!
 //! Guarantees at the boundary (see docs/GUARANTEES.md for how each is tested):
 //! - no panic crosses it: every entry point runs inside `catch_unwind`;
@@ -13,15 +16,15 @@
 //! - every refusal is logged through the importer's logger, also with logging off;
 //! - instances share nothing but the table of live instances ([`live`]), read without locks: no
 //!   threads, no change of working directory; a freed or foreign component is refused unread.
+//!
+//! Cargo feature `test-models`: registers the test-only models of fmu-registry (and their GUIDs);
+//! product builds leave it off.
 
 pub mod ffi;
 pub mod instance;
 pub mod live;
-pub mod platform;
 pub mod serialize;
 pub mod state;
-
-pub use fmu_registry::{description, registry};
 
 /// Build-time GUIDs of the models (see build.rs).
 pub mod guids {
@@ -30,12 +33,14 @@ pub mod guids {
 
 #[cfg(test)]
 mod tests {
+    use fmu_registry::{description, registry};
+
     #[test]
     fn build_time_guids_equal_the_run_time_ones() {
-        let models = crate::registry::models();
+        let models = registry::models();
         assert_eq!(models.len(), crate::guids::GUIDS.len());
         for (entry, guid) in models.iter().zip(crate::guids::GUIDS) {
-            let md = crate::description::model_description(&(entry.info)()).unwrap();
+            let md = description::model_description(&(entry.info)()).unwrap();
             assert_eq!(&md.guid, guid);
         }
     }

@@ -11,8 +11,8 @@ use fmi::{fmi2CallbackFunctions, fmi2String, Status};
 use fmu_core::sim::{ModelInfo, Role, Simulation, StateInit, VarType};
 use fmu_core::IntegratorError;
 
-use crate::description::LOG_CATEGORIES;
-use crate::registry::ModelEntry;
+use fmu_registry::description::LOG_CATEGORIES;
+use fmu_registry::registry::ModelEntry;
 use crate::state::{Call, MachineState};
 
 /// Why a call was refused or failed: the status to return and the message to log.

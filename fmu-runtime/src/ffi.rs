@@ -17,7 +17,7 @@ use fmu_core::sim::VarType;
 
 use crate::instance::{FmiResult, Instance, Refusal, Snapshot};
 use crate::live;
-use crate::registry::models;
+use fmu_registry::registry::models;
 use crate::serialize;
 use crate::state::Call;
 
