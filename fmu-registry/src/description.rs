@@ -14,34 +14,13 @@
 //! variable is its value reference + 1.
 
 use fmu_core::sim::{ModelInfo, Role, StateInit, VarType, Variable};
-use model_description::{
-    BaseUnit, Causality, CoSimulation, DefaultExperiment, DisplayUnit, Initial, LogCategory,
-    ModelDescription, ModelStructure, ScalarVariable, SimpleType, SimpleTypeKind, Unit, Unknown,
-    Variability, VariableKind, VariableNamingConvention,
-};
 
-/// Log categories of every model, with their meaning.
-pub const LOG_CATEGORIES: [(&str, &str); 7] = [
-    ("logStatusWarning", "calls that returned fmi2Warning"),
-    (
-        "logStatusDiscard",
-        "calls that returned fmi2Discard (a step the integrator could not complete)",
-    ),
-    (
-        "logStatusError",
-        "calls that returned fmi2Error (refused calls: wrong state, bad arguments)",
-    ),
-    ("logStatusFatal", "calls that returned fmi2Fatal"),
-    (
-        "logCalls",
-        "every fmi2 call by name (fmi2Instantiate and fmi2SetupExperiment with their arguments)",
-    ),
-    ("logSolver", "integrator choice and step statistics"),
-    (
-        "logInitialization",
-        "start values that initialization replaced (states with initial=\"approx\", such as a static equilibrium), with the old and new values",
-    ),
-];
+use crate::LogCategory;
+use model_description::{
+    BaseUnit, Causality, CoSimulation, DefaultExperiment, DisplayUnit, Initial, ModelDescription,
+    ModelStructure, ScalarVariable, SimpleType, SimpleTypeKind, Unit, Unknown, Variability,
+    VariableKind, VariableNamingConvention,
+};
 
 /// The SI decomposition of a unit string of docs/MODEL.md, and its quantity name.
 fn unit_definition(name: &str) -> Option<(BaseUnit, &'static str)> {
@@ -309,11 +288,11 @@ pub fn model_description(info: &ModelInfo) -> Result<ModelDescription, Descripti
         }),
         unit_definitions: units,
         type_definitions: types,
-        log_categories: LOG_CATEGORIES
+        log_categories: LogCategory::ALL
             .iter()
-            .map(|(n, d)| LogCategory {
-                name: (*n).into(),
-                description: Some((*d).into()),
+            .map(|c| model_description::LogCategory {
+                name: c.name().into(),
+                description: Some(c.description().into()),
             })
             .collect(),
         default_experiment: Some(DefaultExperiment {
@@ -405,6 +384,16 @@ mod tests {
             .unwrap()
             .iter()
             .any(|d| d.index == pos("tau[3]")));
+    }
+
+    #[test]
+    fn log_categories_are_the_runtime_ones_in_order() {
+        let md = md();
+        let names: Vec<&str> = md.log_categories.iter().map(|c| c.name.as_str()).collect();
+        let expected: Vec<&str> = LogCategory::ALL.iter().map(|c| c.name()).collect();
+        assert_eq!(names, expected);
+        assert_eq!(names.len(), 7);
+        assert_eq!(names[0], "logStatusWarning");
     }
 
     #[test]

@@ -9,4 +9,7 @@
 //! Cargo feature `test-models`: registers the test-only models; product builds leave it off.
 
 pub mod description;
+pub mod log_category;
 pub mod registry;
+
+pub use log_category::LogCategory;

@@ -17,9 +17,10 @@ use fmu_core::sim::VarType;
 
 use crate::instance::{FmiResult, Instance, Refusal, Snapshot};
 use crate::live;
-use fmu_registry::registry::models;
 use crate::serialize;
 use crate::state::Call;
+use fmu_registry::registry::models;
+use fmu_registry::LogCategory;
 
 /// Turns a C array into a slice; a null pointer is refused unless the length is 0.
 unsafe fn slice<'a, T>(p: *const T, n: usize, what: &str) -> FmiResult<&'a [T]> {
@@ -152,7 +153,7 @@ unsafe fn log_without_instance(
             cb.componentEnvironment,
             name.as_ptr(),
             fmi2Error,
-            c"logStatusError".as_ptr(),
+            LogCategory::StatusError.c_name().as_ptr(),
             c"%s".as_ptr(),
             text.as_ptr(),
         );

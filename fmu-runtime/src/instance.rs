@@ -11,9 +11,9 @@ use fmi::{fmi2CallbackFunctions, fmi2String, Status};
 use fmu_core::sim::{ModelInfo, Role, Simulation, StateInit, VarType};
 use fmu_core::IntegratorError;
 
-use fmu_registry::description::LOG_CATEGORIES;
-use fmu_registry::registry::ModelEntry;
 use crate::state::{Call, MachineState};
+use fmu_registry::registry::ModelEntry;
+use fmu_registry::LogCategory;
 
 /// Why a call was refused or failed: the status to return and the message to log.
 #[derive(Debug, Clone, PartialEq)]
@@ -130,7 +130,7 @@ pub struct Instance {
     callbacks: fmi2CallbackFunctions,
     logging_on_at_instantiate: bool,
     logging_on: bool,
-    categories: [bool; LOG_CATEGORIES.len()],
+    categories: [bool; LogCategory::COUNT],
     pub(crate) state: MachineState,
     pub(crate) time: f64,
     start_time: f64,
@@ -168,61 +168,6 @@ pub struct Instance {
 // The raw snapshot pointers are owned by the instance; nothing is shared between instances.
 unsafe impl Send for Instance {}
 
-const fn category_index(name: &str) -> usize {
-    let mut i = 0;
-    while i < LOG_CATEGORIES.len() {
-        if const_str_eq(LOG_CATEGORIES[i].0, name) {
-            return i;
-        }
-        i += 1;
-    }
-    panic!("unknown category")
-}
-
-const fn const_str_eq(a: &str, b: &str) -> bool {
-    let (a, b) = (a.as_bytes(), b.as_bytes());
-    if a.len() != b.len() {
-        return false;
-    }
-    let mut i = 0;
-    while i < a.len() {
-        if a[i] != b[i] {
-            return false;
-        }
-        i += 1;
-    }
-    true
-}
-
-/// Log category indices.
-pub mod cat {
-    use super::category_index;
-    /// logStatusWarning.
-    pub const WARNING: usize = category_index("logStatusWarning");
-    /// logStatusDiscard.
-    pub const DISCARD: usize = category_index("logStatusDiscard");
-    /// logStatusError.
-    pub const ERROR: usize = category_index("logStatusError");
-    /// logStatusFatal.
-    pub const FATAL: usize = category_index("logStatusFatal");
-    /// logCalls.
-    pub const CALLS: usize = category_index("logCalls");
-    /// logSolver.
-    pub const SOLVER: usize = category_index("logSolver");
-    /// logInitialization.
-    pub const INITIALIZATION: usize = category_index("logInitialization");
-}
-
-const CATEGORY_CSTR: [&std::ffi::CStr; LOG_CATEGORIES.len()] = [
-    c"logStatusWarning",
-    c"logStatusDiscard",
-    c"logStatusError",
-    c"logStatusFatal",
-    c"logCalls",
-    c"logSolver",
-    c"logInitialization",
-];
-
 /// Relative closeness used for communication points and the stop time (FMI-PITFALLS 12).
 fn is_close(a: f64, b: f64) -> bool {
     (a - b).abs() <= 1e-9 * a.abs().max(b.abs()).max(1.0)
@@ -247,7 +192,7 @@ impl Instance {
             callbacks,
             logging_on_at_instantiate: logging_on,
             logging_on,
-            categories: [true; LOG_CATEGORIES.len()],
+            categories: [true; LogCategory::COUNT],
             state: MachineState::Instantiated,
             time: 0.0,
             start_time: 0.0,
@@ -274,12 +219,12 @@ impl Instance {
     /// Sends a message to the importer's logger. Refusals (Error, Discard, Warning, Fatal) are
     /// always sent, also with logging off; chatter categories only when logging is on and the
     /// category is enabled. A null logger is tolerated.
-    pub fn log(&self, status: Status, category: usize, message: &str) {
+    pub fn log(&self, status: Status, category: LogCategory, message: &str) {
         let always = matches!(
             status,
             Status::Warning | Status::Discard | Status::Error | Status::Fatal
         );
-        if !always && !(self.logging_on && self.categories[category]) {
+        if !always && !(self.logging_on && self.categories[category.index()]) {
             return;
         }
         let Some(logger) = self.callbacks.logger else {
@@ -294,7 +239,7 @@ impl Instance {
                 self.callbacks.componentEnvironment,
                 self.name.as_ptr(),
                 status.code(),
-                CATEGORY_CSTR[category].as_ptr(),
+                category.c_name().as_ptr(),
                 c"%s".as_ptr(),
                 text.as_ptr(),
             );
@@ -304,10 +249,10 @@ impl Instance {
     /// Logs a refusal in the category of its status.
     pub fn log_refusal(&self, r: &Refusal) {
         let c = match r.status {
-            Status::Discard => cat::DISCARD,
-            Status::Warning => cat::WARNING,
-            Status::Fatal => cat::FATAL,
-            _ => cat::ERROR,
+            Status::Discard => LogCategory::StatusDiscard,
+            Status::Warning => LogCategory::StatusWarning,
+            Status::Fatal => LogCategory::StatusFatal,
+            _ => LogCategory::StatusError,
         };
         self.log(r.status, c, &r.message);
     }
@@ -315,8 +260,11 @@ impl Instance {
     /// Logs a call in category logCalls, formatting only when it will be sent.
     #[inline]
     pub fn log_call(&self, f: impl FnOnce() -> String) {
-        if self.logging_on && self.categories[cat::CALLS] && self.callbacks.logger.is_some() {
-            self.log(Status::Ok, cat::CALLS, &f());
+        if self.logging_on
+            && self.categories[LogCategory::Calls.index()]
+            && self.callbacks.logger.is_some()
+        {
+            self.log(Status::Ok, LogCategory::Calls, &f());
         }
     }
 
@@ -359,10 +307,10 @@ impl Instance {
             let s = unsafe { std::ffi::CStr::from_ptr(c) }
                 .to_string_lossy()
                 .into_owned();
-            match LOG_CATEGORIES.iter().position(|(n, _)| *n == s) {
-                Some(i) => names.push(i),
+            match LogCategory::from_name(&s) {
+                Some(c) => names.push(c.index()),
                 None => {
-                    let known: Vec<&str> = LOG_CATEGORIES.iter().map(|(n, _)| *n).collect();
+                    let known: Vec<&str> = LogCategory::ALL.iter().map(|c| c.name()).collect();
                     return Err(Refusal::error(format!(
                         "fmi2SetDebugLogging: unknown log category {s:?}; the categories are {}",
                         known.join(", ")
@@ -374,10 +322,10 @@ impl Instance {
         // logged. Categories with loggingOff: those are switched off, the others stay.
         if names.is_empty() {
             self.logging_on = on;
-            self.categories = [on; LOG_CATEGORIES.len()];
+            self.categories = [on; LogCategory::COUNT];
         } else if on {
             self.logging_on = true;
-            self.categories = [false; LOG_CATEGORIES.len()];
+            self.categories = [false; LogCategory::COUNT];
             for i in names {
                 self.categories[i] = true;
             }
@@ -450,7 +398,7 @@ impl Instance {
         let summary = self.sim.solver_summary();
         self.log(
             Status::Ok,
-            cat::SOLVER,
+            LogCategory::Solver,
             &format!("initialized at t = {} s; integrator: {summary}", self.time),
         );
         Ok(())
@@ -479,7 +427,7 @@ impl Instance {
         if !replaced.is_empty() {
             self.log(
                 Status::Ok,
-                cat::INITIALIZATION,
+                LogCategory::Initialization,
                 &format!(
                     "fmi2ExitInitializationMode: initialization replaced the start values (initial=\"approx\") of {}",
                     replaced.join(", ")
@@ -494,7 +442,7 @@ impl Instance {
         let s = self.sim.stats();
         self.log(
             Status::Ok,
-            cat::SOLVER,
+            LogCategory::Solver,
             &format!(
                 "terminated at t = {} s: {} accepted and {} rejected steps, {} right-hand-side evaluations",
                 self.time, s.accepted, s.rejected, s.rhs_evals
@@ -522,7 +470,7 @@ impl Instance {
         self.last_step_status = Status::Ok;
         self.wants_terminate = false;
         self.logging_on = self.logging_on_at_instantiate;
-        self.categories = [true; LOG_CATEGORIES.len()];
+        self.categories = [true; LogCategory::COUNT];
         Ok(())
     }
 
@@ -898,7 +846,7 @@ impl Instance {
             .collect();
         self.log(
             Status::Warning,
-            cat::WARNING,
+            LogCategory::StatusWarning,
             &format!(
                 "{F}: ignored {} (this FMU extrapolates its inputs with their first derivatives only)",
                 names.join(", ")
