@@ -15,7 +15,7 @@ use std::ptr;
 use fmi::*;
 use fmu_core::sim::VarType;
 
-use crate::instance::{FmiResult, Instance, Refusal, Snapshot};
+use crate::instance::{FmiResult, Instance, Refusal};
 use crate::live;
 use crate::serialize;
 use crate::state::Call;
@@ -521,17 +521,14 @@ pub unsafe extern "C" fn fmi2GetFMUstate(c: fmi2Component, state: *mut fmi2FMUst
                 "fmi2GetFMUstate: FMUstate is a null pointer",
             ));
         }
-        let existing = *state as *mut Snapshot;
+        let existing = *state;
         if !existing.is_null() {
-            if !i.snapshots.contains(&existing) {
+            if !i.update_fmu_state(existing) {
                 return Err(Refusal::error("fmi2GetFMUstate: *FMUstate is neither null nor a state of this instance; pass a pointer to null to get a new state"));
             }
-            i.snapshot_into(&mut *existing);
             return Ok(fmi2OK);
         }
-        let p = Box::into_raw(Box::new(i.snapshot()));
-        i.snapshots.push(p);
-        *state = p as fmi2FMUstate;
+        *state = i.new_fmu_state();
         Ok(fmi2OK)
     })
 }
@@ -540,12 +537,9 @@ pub unsafe extern "C" fn fmi2GetFMUstate(c: fmi2Component, state: *mut fmi2FMUst
 #[no_mangle]
 pub unsafe extern "C" fn fmi2SetFMUstate(c: fmi2Component, state: fmi2FMUstate) -> fmi2Status {
     guard(c, Call::SetFmuState, "fmi2SetFMUstate", |i| {
-        let p = state as *mut Snapshot;
-        if !i.snapshots.contains(&p) {
+        if !i.restore_fmu_state(state) {
             return Err(Refusal::error("fmi2SetFMUstate: the FMUstate is not one made by fmi2GetFMUstate of this instance (or it was freed)"));
         }
-        let snap: &Snapshot = &*p;
-        i.restore(snap);
         Ok(fmi2OK)
     })
 }
@@ -562,15 +556,12 @@ pub unsafe extern "C" fn fmi2FreeFMUstate(
                 "fmi2FreeFMUstate: FMUstate is a null pointer",
             ));
         }
-        let p = *state as *mut Snapshot;
-        if p.is_null() {
+        if (*state).is_null() {
             return Ok(fmi2OK);
         }
-        let Some(pos) = i.snapshots.iter().position(|&q| q == p) else {
+        if !i.snapshots.free(*state) {
             return Err(Refusal::error("fmi2FreeFMUstate: the FMUstate is not one of this instance's (or it was freed already)"));
-        };
-        i.snapshots.swap_remove(pos);
-        drop(Box::from_raw(p));
+        }
         *state = ptr::null_mut();
         Ok(fmi2OK)
     })
@@ -588,18 +579,17 @@ pub unsafe extern "C" fn fmi2SerializedFMUstateSize(
         Call::SerializedFmuStateSize,
         "fmi2SerializedFMUstateSize",
         |i| {
-            let p = state as *mut Snapshot;
-            if !i.snapshots.contains(&p) {
+            let Some(snap) = i.snapshots.get(state) else {
                 return Err(Refusal::error(
                     "fmi2SerializedFMUstateSize: the FMUstate is not one of this instance's",
                 ));
-            }
+            };
             if size.is_null() {
                 return Err(Refusal::error(
                     "fmi2SerializedFMUstateSize: size is a null pointer",
                 ));
             }
-            *size = serialize::size(i, &*p);
+            *size = serialize::size(i, snap);
             Ok(fmi2OK)
         },
     )
@@ -614,13 +604,12 @@ pub unsafe extern "C" fn fmi2SerializeFMUstate(
     size: usize,
 ) -> fmi2Status {
     guard(c, Call::SerializeFmuState, "fmi2SerializeFMUstate", |i| {
-        let p = state as *mut Snapshot;
-        if !i.snapshots.contains(&p) {
+        let Some(snap) = i.snapshots.get(state) else {
             return Err(Refusal::error(
                 "fmi2SerializeFMUstate: the FMUstate is not one of this instance's",
             ));
-        }
-        let data = serialize::to_bytes(i, &*p);
+        };
+        let data = serialize::to_bytes(i, snap);
         if size != data.len() {
             return Err(Refusal::error(format!(
                 "fmi2SerializeFMUstate: buffer size {size} differs from fmi2SerializedFMUstateSize = {}",
@@ -654,13 +643,9 @@ pub unsafe extern "C" fn fmi2DeSerializeFMUstate(
             let data = slice(bytes as *const u8, size, "serializedState")?;
             let snap = serialize::from_bytes(i, data)
                 .map_err(|e| Refusal::error(format!("fmi2DeSerializeFMUstate: {e}")))?;
-            let existing = *state as *mut Snapshot;
-            if !existing.is_null() && i.snapshots.contains(&existing) {
-                *existing = snap;
-            } else {
-                let p = Box::into_raw(Box::new(snap));
-                i.snapshots.push(p);
-                *state = p as fmi2FMUstate;
+            match i.snapshots.get_mut(*state) {
+                Some(existing) => *existing = snap,
+                None => *state = i.snapshots.insert(snap),
             }
             Ok(fmi2OK)
         },

@@ -1,5 +1,10 @@
-//! One FMU instance and its safe methods, named after the fmi2 calls. Raw pointers never reach
-//! this module: `ffi.rs` turns them into slices first.
+//! One FMU instance and its safe methods, named after the fmi2 calls. Raw arrays never reach
+//! this module: `ffi.rs` turns them into slices first; the FMU-state pointers the importer holds
+//! are only compared, in [`Snapshots`], never dereferenced.
+//!
+//! This file holds the instance, its logging, its life cycle and stepping; the other concerns
+//! have their own files: [`values`] (fmi2Get*/fmi2Set* and the per-variable slots), [`outputs`]
+//! (the calculated outputs and their derivatives) and [`snapshot`] (FMU states).
 //!
 //! Every refused call returns a [`Refusal`] and changes nothing: arguments are checked before
 //! anything is written, so the instance stays usable (a stricter guarantee than the standard's,
@@ -8,12 +13,19 @@
 use std::ffi::CString;
 
 use fmi::{fmi2CallbackFunctions, fmi2String, Status};
-use fmu_core::sim::{ModelInfo, Role, Simulation, StateInit, VarType};
+use fmu_core::sim::{ModelInfo, Role, Simulation, VarType};
 use fmu_core::IntegratorError;
-
-use crate::state::{Call, MachineState};
 use fmu_registry::registry::ModelEntry;
 use fmu_registry::LogCategory;
+
+use crate::state::{Call, MachineState};
+
+mod outputs;
+mod snapshot;
+mod values;
+
+pub use snapshot::{Snapshot, Snapshots};
+use values::{Class, Slot};
 
 /// Why a call was refused or failed: the status to return and the message to log.
 #[derive(Debug, Clone, PartialEq)]
@@ -44,82 +56,6 @@ impl Refusal {
 
 /// Result of a safe method.
 pub type FmiResult<T = ()> = Result<T, Refusal>;
-
-/// What get/set need to know of a variable, in a few bytes per value reference, so that the
-/// per-step calls skip the full variable table.
-#[derive(Debug, Clone, Copy, PartialEq)]
-struct Slot {
-    ty: VarType,
-    class: Class,
-    /// Whether initialization may replace the start value (a state with initial="approx").
-    approx: bool,
-    /// Inclusive minimum (−∞ when there is none).
-    min: f64,
-    /// Inclusive maximum (+∞ when there is none).
-    max: f64,
-}
-
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-enum Class {
-    Parameter,
-    Input,
-    State,
-    Output,
-}
-
-impl Slot {
-    fn of(v: &fmu_core::sim::Variable) -> Slot {
-        Slot {
-            ty: v.ty,
-            class: match v.role {
-                Role::Parameter => Class::Parameter,
-                Role::Input => Class::Input,
-                Role::State { .. } => Class::State,
-                Role::Output { .. } => Class::Output,
-            },
-            approx: matches!(
-                v.role,
-                Role::State {
-                    init: StateInit::Approx { .. },
-                    ..
-                }
-            ),
-            min: v.min.unwrap_or(f64::NEG_INFINITY),
-            max: v.max.unwrap_or(f64::INFINITY),
-        }
-    }
-
-    /// Whether a set of `x` as a `ty` value is accepted (before the end of initialization when
-    /// `before_init_end`): exactly what the checked path of `set_values` accepts, without its
-    /// messages.
-    #[inline(always)]
-    fn accepts(&self, ty: VarType, x: f64, before_init_end: bool) -> bool {
-        let role_ok = match self.class {
-            Class::Input => true,
-            Class::Parameter | Class::State => before_init_end,
-            Class::Output => false,
-        };
-        self.ty == ty && role_ok && x.is_finite() && !(x < self.min) && !(x > self.max)
-    }
-}
-
-/// A saved FMU state (fmi2GetFMUstate), owned by the instance that made it.
-pub struct Snapshot {
-    pub(crate) state: MachineState,
-    pub(crate) time: f64,
-    pub(crate) values: Vec<f64>,
-    pub(crate) input_derivs: Vec<f64>,
-    /// See [`Instance`]'s field of the same name.
-    pub(crate) ramp_from: Option<f64>,
-    pub(crate) start_time: f64,
-    pub(crate) stop_time: Option<f64>,
-    pub(crate) tolerance: Option<f64>,
-    pub(crate) wants_terminate: bool,
-    /// Whether `values` holds the calculated outputs of its state (false: compute them when
-    /// read).
-    pub(crate) outputs_valid: bool,
-    pub(crate) sim: Box<dyn Simulation>,
-}
 
 /// One instance of a model.
 pub struct Instance {
@@ -160,12 +96,12 @@ pub struct Instance {
     outputs_after_step: bool,
     last_step_status: Status,
     wants_terminate: bool,
-    /// FMU states made by this instance and not yet freed; checked before any pointer the
-    /// importer hands back is dereferenced.
-    pub(crate) snapshots: Vec<*mut Snapshot>,
+    /// FMU states made by this instance and not yet freed.
+    pub(crate) snapshots: Snapshots,
 }
 
-// The raw snapshot pointers are owned by the instance; nothing is shared between instances.
+// The importer's callbacks hold raw pointers (its component environment), which it hands over
+// with the instance; FMI 2.0 lets it call one instance from different threads, one call at a time.
 unsafe impl Send for Instance {}
 
 /// Relative closeness used for communication points and the stop time (FMI-PITFALLS 12).
@@ -211,7 +147,7 @@ impl Instance {
             outputs_after_step: false,
             last_step_status: Status::Ok,
             wants_terminate: false,
-            snapshots: Vec::new(),
+            snapshots: Snapshots::default(),
             info,
         }
     }
@@ -474,268 +410,6 @@ impl Instance {
         Ok(())
     }
 
-    // --- get / set ------------------------------------------------------------------------
-
-    fn variable(&self, vr: u32, ty: VarType, fname: &str) -> FmiResult<&fmu_core::sim::Variable> {
-        let v = self.info.variables.get(vr as usize).ok_or_else(|| {
-            Refusal::error(format!(
-                "{fname}: unknown value reference {vr} (the model {} has value references 0..{})",
-                self.info.name,
-                self.info.variables.len() - 1
-            ))
-        })?;
-        if v.ty != ty {
-            return Err(Refusal::error(format!(
-                "{fname}: value reference {vr} ({}) is a {:?} variable, not {ty:?}",
-                v.name, v.ty
-            )));
-        }
-        Ok(v)
-    }
-
-    /// Recomputes the outputs in initialization mode, where parameters and start values may have
-    /// changed since the last computation.
-    fn refresh_outputs(&mut self) -> FmiResult {
-        if self.outputs_valid {
-            return Ok(());
-        }
-        if self.outputs_after_step {
-            return match self.sim.step_outputs(&mut self.values) {
-                Ok(()) => {
-                    self.outputs_valid = true;
-                    Ok(())
-                }
-                Err(e) => Err(Refusal::error(format!(
-                    "cannot compute the outputs at t = {}: {e}",
-                    self.time
-                ))),
-            };
-        }
-        // Parameters are fixed after initialization; before, they may have changed.
-        let before_init_end = matches!(
-            self.state,
-            MachineState::Instantiated | MachineState::InitializationMode
-        );
-        let r = if before_init_end {
-            self.sim.load_parameters(&self.values)
-        } else {
-            Ok(())
-        }
-        .and_then(|_| {
-            if !self.fill_now() {
-                return self.sim.compute_outputs(&mut self.values);
-            }
-            // A restored state whose step ramped the inputs: the outputs of the inputs now.
-            self.sim.compute_outputs(&mut self.now)?;
-            for ((v, n), s) in self.values.iter_mut().zip(&self.now).zip(&self.slots) {
-                if s.class == Class::Output {
-                    *v = *n;
-                }
-            }
-            Ok(())
-        });
-        match r {
-            Ok(()) => {
-                self.outputs_valid = true;
-                Ok(())
-            }
-            Err(e) => Err(Refusal::error(format!(
-                "cannot compute the outputs from the current parameters and start values: {e}"
-            ))),
-        }
-    }
-
-    /// Values of `vrs` of base type `ty` (as f64), written through `put`.
-    #[inline]
-    pub fn get_values(
-        &mut self,
-        vrs: &[u32],
-        ty: VarType,
-        fname: &str,
-        mut put: impl FnMut(usize, f64),
-    ) -> FmiResult {
-        // The usual case, in two short passes: every value reference known, of this type, and
-        // no output whose value is still to be computed; then the copies. Anything else (a
-        // refusal, or outputs to compute first) takes the checked path. Nothing is written
-        // through `put` before the checks pass.
-        let ready = self.outputs_valid || self.state == MachineState::Instantiated;
-        let n = self.values.len().min(self.slots.len());
-        let fast = vrs.iter().all(|&vr| {
-            (vr as usize) < n && {
-                let s = &self.slots[vr as usize];
-                s.ty == ty && (ready || s.class != Class::Output)
-            }
-        });
-        if !fast {
-            return self.get_values_checked(vrs, ty, fname, put);
-        }
-        for (i, &vr) in vrs.iter().enumerate() {
-            put(i, self.values[vr as usize]);
-        }
-        Ok(())
-    }
-
-    /// [`Self::get_values`] with the checks first: the refusal of an unknown value reference
-    /// or a wrong type, and the outputs computed before any is read.
-    #[inline(never)]
-    fn get_values_checked(
-        &mut self,
-        vrs: &[u32],
-        ty: VarType,
-        fname: &str,
-        mut put: impl FnMut(usize, f64),
-    ) -> FmiResult {
-        let mut needs_outputs = false;
-        for &vr in vrs {
-            match self.slots.get(vr as usize) {
-                Some(s) if s.ty == ty => needs_outputs |= s.class == Class::Output,
-                // Unknown or of another type: the refusal with its message.
-                _ => {
-                    self.variable(vr, ty, fname)?;
-                }
-            }
-        }
-        if needs_outputs && self.state != MachineState::Instantiated {
-            self.refresh_outputs()
-                .map_err(|r| Refusal::error(format!("{fname}: {}", r.message)))?;
-        }
-        for (i, &vr) in vrs.iter().enumerate() {
-            put(i, self.values[vr as usize]);
-        }
-        Ok(())
-    }
-
-    /// Sets `vrs` of base type `ty` to `vals` (already as f64), applying the causality and
-    /// variability rules. All-or-nothing: nothing is written unless every value is accepted.
-    #[inline]
-    pub fn set_values(&mut self, vrs: &[u32], vals: &[f64], ty: VarType, fname: &str) -> FmiResult {
-        // One pass in the usual case (a few values, all accepted): each is checked and written,
-        // its old value kept; the first one refused puts the old values back and leaves the
-        // refusal to the checked path.
-        const FAST: usize = 16;
-        if vrs.len() > FAST || vals.len() < vrs.len() {
-            return self.set_values_checked(vrs, vals, ty, fname);
-        }
-        let before_init_end = matches!(
-            self.state,
-            MachineState::Instantiated | MachineState::InitializationMode
-        );
-        let mut old = [0.0; FAST];
-        for (i, (&vr, &x)) in vrs.iter().zip(vals).enumerate() {
-            let accepted = match (
-                self.slots.get(vr as usize),
-                self.values.get_mut(vr as usize),
-            ) {
-                (Some(s), Some(v)) if s.accepts(ty, x, before_init_end) => {
-                    old[i] = std::mem::replace(v, x);
-                    true
-                }
-                _ => false,
-            };
-            if !accepted {
-                for (j, &vr) in vrs[..i].iter().enumerate().rev() {
-                    self.values[vr as usize] = old[j];
-                }
-                return self.set_values_checked(vrs, vals, ty, fname);
-            }
-        }
-        // Outputs with direct feedthrough (the accelerations) follow new inputs at the next get;
-        // computed lazily, so a master that sets inputs and steps pays nothing for it.
-        self.outputs_valid = false;
-        self.outputs_after_step = false;
-        self.end_ramp();
-        Ok(())
-    }
-
-    /// [`Self::set_values`] with every check before any write, and the refusal's message.
-    #[inline(never)]
-    fn set_values_checked(
-        &mut self,
-        vrs: &[u32],
-        vals: &[f64],
-        ty: VarType,
-        fname: &str,
-    ) -> FmiResult {
-        let before_init_end = matches!(
-            self.state,
-            MachineState::Instantiated | MachineState::InitializationMode
-        );
-        for (&vr, &x) in vrs.iter().zip(vals) {
-            // The fast path accepts exactly what the checks below accept; anything else goes
-            // through them for its refusal message.
-            if self
-                .slots
-                .get(vr as usize)
-                .is_some_and(|s| s.accepts(ty, x, before_init_end))
-            {
-                continue;
-            }
-            let v = self.variable(vr, ty, fname)?;
-            match v.role {
-                Role::Parameter if !before_init_end => {
-                    return Err(Refusal::error(format!(
-                        "{fname}: {} is a fixed parameter; it can be set only before fmi2ExitInitializationMode (state is {})",
-                        v.name,
-                        self.state.name()
-                    )))
-                }
-                Role::State { .. } if !before_init_end => {
-                    return Err(Refusal::error(format!(
-                        "{fname}: {} is a state; its start value can be set only before fmi2ExitInitializationMode (use fmi2SetFMUstate to change the state later)",
-                        v.name
-                    )))
-                }
-                Role::Output { .. } => {
-                    return Err(Refusal::error(format!("{fname}: {} is a calculated output and cannot be set", v.name)))
-                }
-                _ => {}
-            }
-            if !x.is_finite() {
-                return Err(Refusal::error(format!(
-                    "{fname}: refusing {x} for {}: values must be finite",
-                    v.name
-                )));
-            }
-            if let Some(min) = v.min.filter(|m| x < *m) {
-                return Err(Refusal::error(format!(
-                    "{fname}: {} = {x} is below its minimum {min}",
-                    v.name
-                )));
-            }
-            if let Some(max) = v.max.filter(|m| x > *m) {
-                return Err(Refusal::error(format!(
-                    "{fname}: {} = {x} is above its maximum {max}",
-                    v.name
-                )));
-            }
-        }
-        for (&vr, &x) in vrs.iter().zip(vals) {
-            self.values[vr as usize] = x;
-        }
-        // Outputs with direct feedthrough (the accelerations) follow new inputs at the next get;
-        // computed lazily, so a master that sets inputs and steps pays nothing for it.
-        self.outputs_valid = false;
-        self.outputs_after_step = false;
-        self.end_ramp();
-        Ok(())
-    }
-
-    /// fmi2GetString: this library's models have no String variables.
-    pub fn get_string(&mut self, vrs: &[u32], fname: &str) -> FmiResult {
-        match vrs.first() {
-            None => Ok(()),
-            Some(&vr) => match self.info.variables.get(vr as usize) {
-                Some(v) => Err(Refusal::error(format!(
-                    "{fname}: value reference {vr} ({}) is a {:?} variable, not String",
-                    v.name, v.ty
-                ))),
-                None => Err(Refusal::error(format!(
-                    "{fname}: unknown value reference {vr}"
-                ))),
-            },
-        }
-    }
-
     // --- stepping -------------------------------------------------------------------------
 
     /// fmi2DoStep.
@@ -876,128 +550,6 @@ impl Instance {
         }
     }
 
-    /// Writes the values at the current time into `now` and returns true when the last step's
-    /// ramp still applies (the inputs are then where it brought them); false when `values`
-    /// holds them as they are.
-    fn fill_now(&mut self) -> bool {
-        let Some(t0) = self.ramp_from else {
-            return false;
-        };
-        let dt = self.time - t0;
-        self.now.copy_from_slice(&self.values);
-        for ((x, s), d) in self.now.iter_mut().zip(&self.slots).zip(&self.input_derivs) {
-            if s.class == Class::Input {
-                // The form of the models' input signals, u0 + du·(t − t0), so the same bits.
-                *x += d * dt;
-            }
-        }
-        true
-    }
-
-    /// fmi2GetRealOutputDerivatives (order 1).
-    pub fn get_real_output_derivatives(
-        &mut self,
-        vrs: &[u32],
-        orders: &[i32],
-        out: &mut [f64],
-    ) -> FmiResult {
-        const F: &str = "fmi2GetRealOutputDerivatives";
-        for (&vr, &order) in vrs.iter().zip(orders) {
-            let v = self.variable(vr, VarType::Real, F)?;
-            if !matches!(v.role, Role::Output { .. } | Role::State { .. }) {
-                return Err(Refusal::error(format!("{F}: {} is not an output", v.name)));
-            }
-            if order != 1 {
-                return Err(Refusal::error(format!(
-                    "{F}: derivative order {order} for {}: maxOutputDerivativeOrder is 1",
-                    v.name
-                )));
-            }
-        }
-        let values = if self.fill_now() {
-            &self.now
-        } else {
-            &self.values
-        };
-        self.sim
-            .output_derivatives(values, &self.input_derivs, &mut self.scratch)
-            .map_err(|e| Refusal::error(format!("{F}: {e}")))?;
-        for (i, &vr) in vrs.iter().enumerate() {
-            out[i] = self.scratch[vr as usize];
-        }
-        Ok(())
-    }
-
-    /// fmi2GetDirectionalDerivative: Σ_j ∂unknown_i/∂known_j · dv_j by central differences of the
-    /// output function (outputs as functions of states and inputs at the current instant).
-    pub fn get_directional_derivative(
-        &mut self,
-        unknowns: &[u32],
-        knowns: &[u32],
-        dv: &[f64],
-        out: &mut [f64],
-    ) -> FmiResult {
-        const F: &str = "fmi2GetDirectionalDerivative";
-        for &vr in unknowns {
-            let v = self.variable(vr, VarType::Real, F)?;
-            if !matches!(v.role, Role::Output { .. } | Role::State { .. }) {
-                return Err(Refusal::error(format!(
-                    "{F}: unknown {} is not an output or state",
-                    v.name
-                )));
-            }
-        }
-        for (&vr, &d) in knowns.iter().zip(dv) {
-            let v = self.variable(vr, VarType::Real, F)?;
-            if !matches!(v.role, Role::Input | Role::State { .. }) {
-                return Err(Refusal::error(format!(
-                    "{F}: known {} is not an input or state",
-                    v.name
-                )));
-            }
-            if !d.is_finite() {
-                return Err(Refusal::error(format!(
-                    "{F}: seed {d} for {} is not finite",
-                    v.name
-                )));
-            }
-        }
-        self.sim
-            .load_parameters(&self.values)
-            .map_err(|e| Refusal::error(format!("{F}: {e}")))?;
-        let norm = dv.iter().fold(0.0f64, |a, d| a.max(d.abs()));
-        if norm == 0.0 {
-            out.iter_mut().for_each(|o| *o = 0.0);
-            return Ok(());
-        }
-        // The outputs at the current time: with the inputs where a ramp has brought them.
-        let base = if self.fill_now() {
-            &self.now
-        } else {
-            &self.values
-        };
-        let scale = knowns
-            .iter()
-            .fold(1.0f64, |a, &vr| a.max(base[vr as usize].abs()));
-        let eps = 1e-6 * scale / norm;
-        self.scratch.copy_from_slice(base);
-        self.scratch2.copy_from_slice(base);
-        for (&vr, &d) in knowns.iter().zip(dv) {
-            self.scratch[vr as usize] += eps * d;
-            self.scratch2[vr as usize] -= eps * d;
-        }
-        self.sim
-            .compute_outputs(&mut self.scratch)
-            .map_err(|e| Refusal::error(format!("{F}: {e}")))?;
-        self.sim
-            .compute_outputs(&mut self.scratch2)
-            .map_err(|e| Refusal::error(format!("{F}: {e}")))?;
-        for (i, &vr) in unknowns.iter().enumerate() {
-            out[i] = (self.scratch[vr as usize] - self.scratch2[vr as usize]) / (2.0 * eps);
-        }
-        Ok(())
-    }
-
     // --- status ---------------------------------------------------------------------------
 
     /// fmi2GetStatus(fmi2DoStepStatus): the status of the last fmi2DoStep.
@@ -1017,78 +569,6 @@ impl Instance {
         self.wants_terminate
     }
 
-    // --- FMU states -----------------------------------------------------------------------
-
-    /// Computes outputs left for later (lazy), so that a snapshot carries them; a failure
-    /// leaves them marked as not computed.
-    fn settle_outputs(&mut self) {
-        if !self.outputs_valid && self.outputs_after_step {
-            let _ = self.refresh_outputs();
-        }
-    }
-
-    /// A copy of everything that evolves.
-    pub fn snapshot(&mut self) -> Snapshot {
-        self.settle_outputs();
-        Snapshot {
-            state: self.state,
-            time: self.time,
-            values: self.values.clone(),
-            input_derivs: self.input_derivs.clone(),
-            ramp_from: self.ramp_from,
-            start_time: self.start_time,
-            stop_time: self.stop_time,
-            tolerance: self.tolerance,
-            wants_terminate: self.wants_terminate,
-            outputs_valid: self.outputs_valid,
-            sim: self.sim.clone_box(),
-        }
-    }
-
-    /// Copies `s` into `dst`, reusing its buffers.
-    pub fn snapshot_into(&mut self, dst: &mut Snapshot) {
-        self.settle_outputs();
-        dst.state = self.state;
-        dst.time = self.time;
-        dst.values.clone_from(&self.values);
-        dst.input_derivs.clone_from(&self.input_derivs);
-        dst.ramp_from = self.ramp_from;
-        dst.start_time = self.start_time;
-        dst.stop_time = self.stop_time;
-        dst.tolerance = self.tolerance;
-        dst.wants_terminate = self.wants_terminate;
-        dst.outputs_valid = self.outputs_valid;
-        dst.sim = self.sim.clone_box();
-    }
-
-    /// Restores a snapshot (fmi2SetFMUstate).
-    pub fn restore(&mut self, s: &Snapshot) {
-        self.state = match s.state {
-            // A state saved in the error state restores to the last consistent one it had.
-            MachineState::Error => MachineState::StepFailed,
-            st => st,
-        };
-        self.time = s.time;
-        self.values.clone_from(&s.values);
-        self.input_derivs.clone_from(&s.input_derivs);
-        self.input_derivs_set = true;
-        self.ramp_from = s.ramp_from;
-        self.start_time = s.start_time;
-        self.stop_time = s.stop_time;
-        self.tolerance = s.tolerance;
-        self.wants_terminate = s.wants_terminate;
-        self.sim = s.sim.clone_box();
-        self.outputs_valid = s.outputs_valid
-            && self.state != MachineState::Instantiated
-            && self.state != MachineState::InitializationMode;
-        self.outputs_after_step = false;
-        self.last_step_status = if self.state == MachineState::StepFailed {
-            Status::Discard
-        } else {
-            Status::Ok
-        };
-    }
-
     /// A fresh simulation object of this model (for deserialization).
     pub fn new_simulation(&self) -> Box<dyn Simulation> {
         (self.entry.create)()
@@ -1105,14 +585,4 @@ fn discard_message(e: &IntegratorError, t: f64, t_end: f64, t_ok: f64) -> String
         "fmi2DoStep from {t} s to {t_end} s failed: {e}. The state is kept at the last successful time {t_ok} s \
          (fmi2GetRealStatus(fmi2LastSuccessfulTime)); {next}"
     )
-}
-
-impl Drop for Instance {
-    fn drop(&mut self) {
-        for p in self.snapshots.drain(..) {
-            // SAFETY: every pointer in `snapshots` came from Box::into_raw and is freed only here
-            // or in fmi2FreeFMUstate, which removes it from the list first.
-            drop(unsafe { Box::from_raw(p) });
-        }
-    }
 }
