@@ -24,6 +24,7 @@ pub mod ffi;
 pub mod instance;
 pub mod live;
 pub mod serialize;
+mod signatures;
 pub mod state;
 
 /// Build-time GUIDs of the models (see build.rs).
