@@ -112,9 +112,17 @@ pub fn build_library(
 ) -> Result<PathBuf, String> {
     // cargo's triple: the target without zigbuild's glibc suffix.
     let triple = target.split_once(".2.").map_or(target, |(t, _)| t);
-    let mut args: Vec<String> = ["zigbuild", "--quiet", "-p", "fmu-runtime", "--lib", "--target", target]
-        .map(String::from)
-        .into();
+    let mut args: Vec<String> = [
+        "zigbuild",
+        "--quiet",
+        "-p",
+        "fmu-runtime",
+        "--lib",
+        "--target",
+        target,
+    ]
+    .map(String::from)
+    .into();
     args.extend(dir.cargo_args());
     if let Some(f) = features {
         args.extend(["--features".into(), f.into()]);
@@ -147,7 +155,11 @@ pub fn build_library(
              ziglang into .venv), or package this machine's build with --native"
         ));
     }
-    Ok(dir.target_dir.join(triple).join(&dir.profile).join(lib_file))
+    Ok(dir
+        .target_dir
+        .join(triple)
+        .join(&dir.profile)
+        .join(lib_file))
 }
 
 /// The newest `GLIBC_x.y` version that an ELF library asks for (its `.gnu.version_r` section),
