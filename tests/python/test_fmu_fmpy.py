@@ -343,7 +343,7 @@ def fnv1a(data: bytes) -> int:
 
 
 def resign(body: bytes) -> bytes:
-    """Appends a valid checksum (the layout of fmu-export/src/serialize.rs) to a state body."""
+    """Appends a valid checksum (the layout of fmu-runtime/src/serialize.rs) to a state body."""
     return body + struct.pack("<Q", fnv1a(body))
 
 
