@@ -15,11 +15,12 @@ use std::ptr;
 use fmi::*;
 use fmu_core::sim::VarType;
 
-use crate::instance::{FmiResult, Instance, Refusal, Snapshot};
+use crate::instance::{FmiResult, Instance, Refusal};
 use crate::live;
-use crate::registry::models;
 use crate::serialize;
 use crate::state::Call;
+use fmu_registry::registry::models;
+use fmu_registry::LogCategory;
 
 /// Turns a C array into a slice; a null pointer is refused unless the length is 0.
 unsafe fn slice<'a, T>(p: *const T, n: usize, what: &str) -> FmiResult<&'a [T]> {
@@ -152,7 +153,7 @@ unsafe fn log_without_instance(
             cb.componentEnvironment,
             name.as_ptr(),
             fmi2Error,
-            c"logStatusError".as_ptr(),
+            LogCategory::StatusError.c_name().as_ptr(),
             c"%s".as_ptr(),
             text.as_ptr(),
         );
@@ -520,17 +521,14 @@ pub unsafe extern "C" fn fmi2GetFMUstate(c: fmi2Component, state: *mut fmi2FMUst
                 "fmi2GetFMUstate: FMUstate is a null pointer",
             ));
         }
-        let existing = *state as *mut Snapshot;
+        let existing = *state;
         if !existing.is_null() {
-            if !i.snapshots.contains(&existing) {
+            if !i.update_fmu_state(existing) {
                 return Err(Refusal::error("fmi2GetFMUstate: *FMUstate is neither null nor a state of this instance; pass a pointer to null to get a new state"));
             }
-            i.snapshot_into(&mut *existing);
             return Ok(fmi2OK);
         }
-        let p = Box::into_raw(Box::new(i.snapshot()));
-        i.snapshots.push(p);
-        *state = p as fmi2FMUstate;
+        *state = i.new_fmu_state();
         Ok(fmi2OK)
     })
 }
@@ -539,12 +537,9 @@ pub unsafe extern "C" fn fmi2GetFMUstate(c: fmi2Component, state: *mut fmi2FMUst
 #[no_mangle]
 pub unsafe extern "C" fn fmi2SetFMUstate(c: fmi2Component, state: fmi2FMUstate) -> fmi2Status {
     guard(c, Call::SetFmuState, "fmi2SetFMUstate", |i| {
-        let p = state as *mut Snapshot;
-        if !i.snapshots.contains(&p) {
+        if !i.restore_fmu_state(state) {
             return Err(Refusal::error("fmi2SetFMUstate: the FMUstate is not one made by fmi2GetFMUstate of this instance (or it was freed)"));
         }
-        let snap: &Snapshot = &*p;
-        i.restore(snap);
         Ok(fmi2OK)
     })
 }
@@ -561,15 +556,12 @@ pub unsafe extern "C" fn fmi2FreeFMUstate(
                 "fmi2FreeFMUstate: FMUstate is a null pointer",
             ));
         }
-        let p = *state as *mut Snapshot;
-        if p.is_null() {
+        if (*state).is_null() {
             return Ok(fmi2OK);
         }
-        let Some(pos) = i.snapshots.iter().position(|&q| q == p) else {
+        if !i.snapshots.free(*state) {
             return Err(Refusal::error("fmi2FreeFMUstate: the FMUstate is not one of this instance's (or it was freed already)"));
-        };
-        i.snapshots.swap_remove(pos);
-        drop(Box::from_raw(p));
+        }
         *state = ptr::null_mut();
         Ok(fmi2OK)
     })
@@ -587,18 +579,17 @@ pub unsafe extern "C" fn fmi2SerializedFMUstateSize(
         Call::SerializedFmuStateSize,
         "fmi2SerializedFMUstateSize",
         |i| {
-            let p = state as *mut Snapshot;
-            if !i.snapshots.contains(&p) {
+            let Some(snap) = i.snapshots.get(state) else {
                 return Err(Refusal::error(
                     "fmi2SerializedFMUstateSize: the FMUstate is not one of this instance's",
                 ));
-            }
+            };
             if size.is_null() {
                 return Err(Refusal::error(
                     "fmi2SerializedFMUstateSize: size is a null pointer",
                 ));
             }
-            *size = serialize::size(i, &*p);
+            *size = serialize::size(i, snap);
             Ok(fmi2OK)
         },
     )
@@ -613,13 +604,12 @@ pub unsafe extern "C" fn fmi2SerializeFMUstate(
     size: usize,
 ) -> fmi2Status {
     guard(c, Call::SerializeFmuState, "fmi2SerializeFMUstate", |i| {
-        let p = state as *mut Snapshot;
-        if !i.snapshots.contains(&p) {
+        let Some(snap) = i.snapshots.get(state) else {
             return Err(Refusal::error(
                 "fmi2SerializeFMUstate: the FMUstate is not one of this instance's",
             ));
-        }
-        let data = serialize::to_bytes(i, &*p);
+        };
+        let data = serialize::to_bytes(i, snap);
         if size != data.len() {
             return Err(Refusal::error(format!(
                 "fmi2SerializeFMUstate: buffer size {size} differs from fmi2SerializedFMUstateSize = {}",
@@ -653,13 +643,9 @@ pub unsafe extern "C" fn fmi2DeSerializeFMUstate(
             let data = slice(bytes as *const u8, size, "serializedState")?;
             let snap = serialize::from_bytes(i, data)
                 .map_err(|e| Refusal::error(format!("fmi2DeSerializeFMUstate: {e}")))?;
-            let existing = *state as *mut Snapshot;
-            if !existing.is_null() && i.snapshots.contains(&existing) {
-                *existing = snap;
-            } else {
-                let p = Box::into_raw(Box::new(snap));
-                i.snapshots.push(p);
-                *state = p as fmi2FMUstate;
+            match i.snapshots.get_mut(*state) {
+                Some(existing) => *existing = snap,
+                None => *state = i.snapshots.insert(snap),
             }
             Ok(fmi2OK)
         },
