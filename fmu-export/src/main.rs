@@ -28,7 +28,7 @@ use std::process::ExitCode;
 
 use clap::{Parser, Subcommand};
 use fmu_registry::description::model_description;
-use fmu_registry::registry::models;
+use fmu_registry::registry::{models, ModelEntry};
 
 use library::Source;
 
@@ -156,11 +156,28 @@ fn build(
             ));
         }
     }
+    // Test-only models only when named, and then in a library built with them.
+    let wanted = |e: &ModelEntry| {
+        let name = (e.info)().name;
+        if only.is_empty() {
+            !e.test_only
+        } else {
+            only.iter().any(|n| n == name)
+        }
+    };
+    let all: Vec<ModelEntry> = all.into_iter().filter(wanted).collect();
+    let features = match (all.iter().any(|e| e.test_only), features) {
+        (true, None) => Some("test-models".to_owned()),
+        (true, Some(f)) if !f.split(',').any(|x| x.trim() == "test-models") => {
+            Some(format!("{f},test-models"))
+        }
+        (_, f) => f.map(str::to_owned),
+    };
     fs::create_dir_all(out)
         .map_err(|e| format!("cannot create the output directory {}: {e}", out.display()))?;
     let (lib_path, source) = match lib {
         Some(p) => (p, Source::Given),
-        None => library::build(&platform, native, features)?,
+        None => library::build(&platform, native, features.as_deref())?,
     };
     let lib_bytes = fs::read(&lib_path).map_err(|e| {
         format!(
@@ -195,9 +212,6 @@ fn build(
     let date = date_time_utc(now_secs());
     for entry in all {
         let info = (entry.info)();
-        if !only.is_empty() && !only.iter().any(|n| n == info.name) {
-            continue;
-        }
         let mut md = model_description(&info).map_err(|e| e.to_string())?;
         let problems = md.validate();
         if !problems.is_empty() {

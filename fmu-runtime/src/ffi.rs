@@ -223,18 +223,22 @@ pub unsafe extern "C" fn fmi2Instantiate(
         }
         let guid = CStr::from_ptr(fmuGUID).to_string_lossy().into_owned();
         let all = models();
-        let Some(k) = crate::guids::GUIDS.iter().position(|g| *g == guid) else {
-            let known: Vec<String> = all
+        // The build-time table names every model; this build serves those `models()` lists.
+        let entry = crate::guids::GUIDS
+            .iter()
+            .find(|(_, g)| *g == guid)
+            .and_then(|(n, _)| all.iter().find(|e| e.name == *n));
+        let Some(&entry) = entry else {
+            let known: Vec<String> = crate::guids::GUIDS
                 .iter()
-                .zip(crate::guids::GUIDS)
-                .map(|(e, g)| format!("{} {g}", (e.info)().name))
+                .filter(|(n, _)| all.iter().any(|e| e.name == *n))
+                .map(|(n, g)| format!("{n} {g}"))
                 .collect();
             return fail(format!(
                 "GUID {guid} matches no model of this library (known: {}); the modelDescription.xml and the binary come from different builds: repackage the FMU",
                 known.join(", ")
             ));
         };
-        let entry = all[k];
         let info = (entry.info)();
         let cb = *functions;
         let inst = Box::new(Instance::new(

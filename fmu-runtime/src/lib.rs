@@ -39,10 +39,14 @@ mod tests {
     #[test]
     fn build_time_guids_equal_the_run_time_ones() {
         let models = registry::models();
-        assert_eq!(models.len(), crate::guids::GUIDS.len());
-        for (entry, guid) in models.iter().zip(crate::guids::GUIDS) {
+        assert!(models.len() <= crate::guids::GUIDS.len());
+        for entry in &models {
             let md = description::model_description(&(entry.info)()).unwrap();
-            assert_eq!(&md.guid, guid);
+            assert!(
+                crate::guids::GUIDS.contains(&(entry.name, md.guid.as_str())),
+                "{}",
+                entry.name
+            );
         }
     }
 }

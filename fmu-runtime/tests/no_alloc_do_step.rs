@@ -54,7 +54,7 @@ fn vrs(base: u32) -> [u32; 5] {
 
 fn run_with(solver: i32, rtol: f64, derivatives: bool) {
     let name = CString::new("no_alloc").unwrap();
-    let guid = CString::new(fmu_runtime::guids::GUIDS[0]).unwrap();
+    let guid = CString::new(fmu_runtime::guids::GUIDS[0].1).unwrap();
     let callbacks = fmi2CallbackFunctions {
         logger: None,
         allocateMemory: None,

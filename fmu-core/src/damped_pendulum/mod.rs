@@ -250,6 +250,8 @@ pub type DampedPendulumSim = Driver<DampedPendulum, NX, NU>;
 impl Model<NX, NU> for DampedPendulum {
     type Cache = ();
 
+    const NAME: &'static str = "DampedPendulum";
+
     const LAYOUT: Layout<NU> = Layout {
         states: StateLayout {
             first: vr::THETA as usize,

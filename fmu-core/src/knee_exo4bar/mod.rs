@@ -516,6 +516,8 @@ fn split(x: &State) -> (Coords, Coords) {
 impl Model<NX, NU> for KneeExo4Bar {
     type Cache = ();
 
+    const NAME: &'static str = "KneeExo4Bar";
+
     const LAYOUT: Layout<NU> = Layout {
         states: LAYOUT,
         inputs: [vr::TAU_CRANK as usize, vr::TAU_STAB as usize],

@@ -670,6 +670,8 @@ fn split_inputs(u: &[f64; 2 * NL]) -> (&[f64; NL], &[f64; NL]) {
 impl Model<NX, { 2 * NL }> for PassiveExo5 {
     type Cache = RhsCache;
 
+    const NAME: &'static str = "PassiveExo5";
+
     const LAYOUT: Layout<{ 2 * NL }> = Layout {
         states: LAYOUT,
         inputs: INPUT_VRS,
