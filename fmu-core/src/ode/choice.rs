@@ -1,0 +1,115 @@
+//! The `solver` parameter of the models ([`SolverChoice`]) and the stepper a model holds
+//! ([`Integrator`]), built from the choice by [`Integrator::for_choice`].
+
+use nalgebra::SVector;
+
+use super::{AdaptiveSettings, AdaptiveStepper, Rk4Stepper, Stats, Stepper, Tableau};
+use super::{BS32, DOPRI5, KN32, RKN32};
+use crate::error::IntegratorError;
+
+/// Either kind of stepper, as the models hold them, with its complete state as f64 words for
+/// saved FMU states.
+#[derive(Debug, Clone)]
+pub enum Integrator<const N: usize> {
+    /// An adaptive embedded pair.
+    Adaptive(AdaptiveStepper<N>),
+    /// Fixed-step RK4.
+    Rk4(Rk4Stepper<N>),
+}
+
+/// The `solver` parameter of the models: which stepper integrates.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum SolverChoice {
+    /// A lower-order pair to start with for rtol ≥ [`SolverChoice::AUTO_BS32_MIN_RTOL`]
+    /// (Bogacki–Shampine 3(2), or Kutta–Nyström 3(2) where the model says; a model may then
+    /// switch by cost; its docs say), else Dormand–Prince 5(4).
+    Auto = 0,
+    /// Dormand–Prince 5(4).
+    Dopri5 = 1,
+    /// Bogacki–Shampine 3(2).
+    Bs32 = 2,
+    /// Fixed-step RK4 with step `solver_max_step`.
+    Rk4 = 3,
+    /// The Runge–Kutta–Nyström 3(2) pair [`RKN32`] (a mechanical system only).
+    Rkn32 = 4,
+    /// The Kutta–Nyström 3(2) pair [`KN32`] (a mechanical system only).
+    Kn32 = 5,
+}
+
+impl SolverChoice {
+    /// Below this relative tolerance `Auto` uses Dormand–Prince 5(4): a tight tolerance asks for
+    /// accuracy, and at equal tolerance the 5(4) pair is the more accurate one. At and above it
+    /// `Auto` starts on a lower-order pair: Bogacki–Shampine 3(2) (hence the name) in KneeExo4Bar,
+    /// Kutta–Nyström 3(2) in PassiveExo5.
+    pub const AUTO_BS32_MIN_RTOL: f64 = 1e-7;
+
+    /// From the Integer parameter value; None for anything but 0, 1, 2, 3, 4, 5.
+    pub fn from_code(code: f64) -> Option<Self> {
+        if code.fract() != 0.0 {
+            return None;
+        }
+        match code as i64 {
+            0 => Some(SolverChoice::Auto),
+            1 => Some(SolverChoice::Dopri5),
+            2 => Some(SolverChoice::Bs32),
+            3 => Some(SolverChoice::Rk4),
+            4 => Some(SolverChoice::Rkn32),
+            5 => Some(SolverChoice::Kn32),
+            _ => None,
+        }
+    }
+}
+
+impl<const N: usize> Integrator<N> {
+    /// The stepper `choice` asks for, at `(t0, x0)`: RK4 with the step `settings.max_step`;
+    /// `Auto` starts with the lower-order pair `auto_low` ([`BS32`], or [`KN32`] for a model
+    /// whose evaluations reuse their position part) for rtol ≥
+    /// [`SolverChoice::AUTO_BS32_MIN_RTOL`] and Dormand–Prince 5(4) below.
+    pub fn for_choice(
+        choice: SolverChoice,
+        auto_low: &'static Tableau,
+        settings: AdaptiveSettings,
+        t0: f64,
+        x0: SVector<f64, N>,
+    ) -> Result<Self, IntegratorError> {
+        Ok(match choice {
+            SolverChoice::Rk4 => Integrator::Rk4(Rk4Stepper::new(settings.max_step, t0, x0)?),
+            SolverChoice::Dopri5 => {
+                Integrator::Adaptive(AdaptiveStepper::new(&DOPRI5, settings, t0, x0)?)
+            }
+            SolverChoice::Bs32 => {
+                Integrator::Adaptive(AdaptiveStepper::new(&BS32, settings, t0, x0)?)
+            }
+            SolverChoice::Rkn32 => {
+                Integrator::Adaptive(AdaptiveStepper::new(&RKN32, settings, t0, x0)?)
+            }
+            SolverChoice::Kn32 => {
+                Integrator::Adaptive(AdaptiveStepper::new(&KN32, settings, t0, x0)?)
+            }
+            SolverChoice::Auto => {
+                let tab = if settings.rtol >= SolverChoice::AUTO_BS32_MIN_RTOL {
+                    auto_low
+                } else {
+                    &DOPRI5
+                };
+                Integrator::Adaptive(AdaptiveStepper::new(tab, settings, t0, x0)?)
+            }
+        })
+    }
+
+    /// Current time in s.
+    pub fn t(&self) -> f64 {
+        match self {
+            Integrator::Adaptive(st) => st.t(),
+            Integrator::Rk4(st) => st.t(),
+        }
+    }
+
+    /// Step statistics.
+    pub fn stats(&self) -> Stats {
+        match self {
+            Integrator::Adaptive(st) => *st.stats(),
+            Integrator::Rk4(st) => *st.stats(),
+        }
+    }
+}

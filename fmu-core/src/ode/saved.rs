@@ -1,0 +1,111 @@
+//! The saved format of an [`Integrator`]: its complete state as [`Integrator::WORDS`] f64 words
+//! (for saved FMU states), written by [`Integrator::save_words`] and read back by
+//! [`Integrator::restore_words`].
+
+use nalgebra::SVector;
+
+use super::{AdaptiveSettings, AdaptiveSnapshot, AdaptiveStepper, Integrator, Rk4Stepper, Stats};
+use super::{Stepper, BS32, DOPRI5, KN32, RKN32};
+
+impl<const N: usize> Integrator<N> {
+    /// Number of words [`Integrator::save_words`] writes: kind, t, x, h, FSAL flag, FSAL stage,
+    /// statistics (3), settings (4).
+    pub const WORDS: usize = 2 * N + 11;
+    /// Appends the complete state ([`Integrator::WORDS`] words; kind 1 Dormand–Prince 5(4),
+    /// 2 Bogacki–Shampine 3(2), 3 RK4, 4 Runge–Kutta–Nyström 3(2), 5 Kutta–Nyström 3(2)).
+    pub fn save_words(&self, out: &mut Vec<f64>) {
+        match self {
+            Integrator::Adaptive(st) => {
+                let s = st.save();
+                out.push(if std::ptr::eq(st.method(), &DOPRI5) {
+                    1.0
+                } else if std::ptr::eq(st.method(), &RKN32) {
+                    4.0
+                } else if std::ptr::eq(st.method(), &KN32) {
+                    5.0
+                } else {
+                    2.0
+                });
+                out.push(s.t);
+                out.extend(s.x.iter());
+                out.push(s.h_next);
+                out.push(if s.fsal.is_some() { 1.0 } else { 0.0 });
+                out.extend(s.fsal.unwrap_or_else(SVector::zeros).iter());
+                out.extend([
+                    s.stats.accepted as f64,
+                    s.stats.rejected as f64,
+                    s.stats.rhs_evals as f64,
+                ]);
+                let c = st.settings();
+                out.extend([c.rtol, c.atol, c.max_step, c.max_steps as f64]);
+            }
+            Integrator::Rk4(st) => {
+                out.push(3.0);
+                out.push(st.t());
+                out.extend(st.x().iter());
+                out.push(st.h());
+                out.push(0.0);
+                out.extend(SVector::<f64, N>::zeros().iter());
+                let s = st.stats();
+                out.extend([s.accepted as f64, s.rejected as f64, s.rhs_evals as f64]);
+                out.extend([0.0, 0.0, st.h(), 1.0]);
+            }
+        }
+    }
+
+    /// Rebuilds a stepper from words written by [`Integrator::save_words`]; `None` for words of
+    /// the wrong length, an unknown kind, non-integer or negative counters, or invalid settings.
+    pub fn restore_words(w: &[f64]) -> Option<Self> {
+        if w.len() != Self::WORDS || w.iter().any(|v| !v.is_finite()) {
+            return None;
+        }
+        let kind = w[0];
+        let t = w[1];
+        let x = SVector::<f64, N>::from_column_slice(&w[2..2 + N]);
+        let h = w[2 + N];
+        let has_fsal = w[3 + N] != 0.0;
+        let fsal = SVector::<f64, N>::from_column_slice(&w[4 + N..4 + 2 * N]);
+        let st = &w[4 + 2 * N..7 + 2 * N];
+        if st.iter().any(|v| *v < 0.0 || v.fract() != 0.0) {
+            return None;
+        }
+        let stats = Stats {
+            accepted: st[0] as u64,
+            rejected: st[1] as u64,
+            rhs_evals: st[2] as u64,
+        };
+        let c = &w[7 + 2 * N..11 + 2 * N];
+        let settings = AdaptiveSettings {
+            rtol: c[0],
+            atol: c[1],
+            max_step: c[2],
+            max_steps: c[3] as u64,
+        };
+        if kind == 1.0 || kind == 2.0 || kind == 4.0 || kind == 5.0 {
+            let tab = if kind == 1.0 {
+                &DOPRI5
+            } else if kind == 4.0 {
+                &RKN32
+            } else if kind == 5.0 {
+                &KN32
+            } else {
+                &BS32
+            };
+            let mut a = AdaptiveStepper::new(tab, settings, t, x).ok()?;
+            a.restore(&AdaptiveSnapshot {
+                t,
+                x,
+                h_next: h,
+                fsal: has_fsal.then_some(fsal),
+                stats,
+            });
+            Some(Integrator::Adaptive(a))
+        } else if kind == 3.0 {
+            let mut r = Rk4Stepper::new(h, t, x).ok()?;
+            *r.stats_mut() = stats;
+            Some(Integrator::Rk4(r))
+        } else {
+            None
+        }
+    }
+}
