@@ -6,7 +6,7 @@
 #   bench/callgrind.sh            # builds (release), measures, writes bench/results/callgrind.md
 #
 # Units:
-#   rhs            one full right-hand-side evaluation (fmu-core, examples/perf_probe.rs)
+#   rhs            one full right-hand-side evaluation (fmu-core, benches/perf_probe.rs)
 #   rhs_new_inputs one evaluation at the cached state with new inputs (the first stage of a step)
 #   rhs_new_velocities one evaluation at the cached coordinates with new velocities (the third
 #                  stage of the Runge–Kutta–Nyström pair, the first of the Kutta–Nyström pair)

@@ -1,6 +1,7 @@
 //! Shared by the criterion bench (benches/passive_exo5.rs) and the callgrind probe
-//! (examples/perf_probe.rs): the feed-forward table, the reference PI controller, and the runs
-//! they measure. Included with `#[path]`, so it is not part of the library.
+//! (benches/perf_probe.rs): the feed-forward table, the reference PI controller, and the runs
+//! they measure. A module of each (`mod support;`), not part of the library, and not a bench
+//! target of its own (fmu-core/Cargo.toml sets `autobenches = false`).
 
 #![allow(dead_code)]
 

@@ -2,6 +2,10 @@
 //! noisy machine, wall time is not). bench/callgrind.sh runs it twice with different counts and
 //! reports the difference per unit, so start-up and table reading cancel out.
 //!
+//! Built as the example `perf_probe` (fmu-core/Cargo.toml), for a fixed binary path
+//! (target/release/examples/perf_probe) that `cargo bench` does not run; its source sits with the
+//! benches to share their `support` module.
+//!
 //! ```text
 //! perf_probe rhs N                 # N full right-hand-side evaluations
 //! perf_probe rhs_new_inputs N      # N evaluations at the same state with new inputs
@@ -13,7 +17,6 @@
 //!                                      # (default auto, 1e-6, the FMU's atol)
 //! ```
 
-#[path = "../benches/support.rs"]
 mod support;
 
 use std::hint::black_box;
