@@ -9,7 +9,7 @@
 //!   positive, and spring-section lengths in m. Absolute link directions from the +x axis:
 //!   θ1 = φ1, θ2 = θ1 + φ2, θ3 = θ2 + π + φ3, θ4 = θ3 + φ4, θ5 = θ2 + φ5.
 //! - Link i is a rigid part of length `l_part[i]`, a weightless spring section `ξi`, and another
-//!   rigid part of length `l_part[i]`, on one line: L_i = 2 l_part[i] + ξi. Each rigid part is a
+//!   rigid part of length `l_part[i]`, on one line: `L_i = 2 l_part[i] + ξi`. Each rigid part is a
 //!   uniform rod of mass `mass_factor·m[i]/2` whose centre is at its midpoint; its inertia about its
 //!   end is `mass_factor·I_part[i]`, converted to the centre by the parallel-axis theorem.
 //!
@@ -159,7 +159,7 @@ impl Default for Params {
 pub struct Points {
     /// A1 (stance ankle, origin) .. A6 (top of the torso).
     pub a: [Vector2<f64>; 6],
-    /// B_i = first hinge of link i + l_part[i]·e_i (bottom of the spring section).
+    /// B_i = first hinge of link i + `l_part[i]`·e_i (bottom of the spring section).
     pub b: [Vector2<f64>; NL],
     /// C_i = B_i + ξ_i·e_i (top of the spring section).
     pub c: [Vector2<f64>; NL],
