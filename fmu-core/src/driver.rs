@@ -8,7 +8,7 @@
 
 use nalgebra::SVector;
 
-use crate::auto_policy::AutoPolicy;
+use crate::ode::auto::AutoPolicy;
 use crate::error::{IntegratorError, ModelError};
 use crate::model::{AutoSolver, Cache, Model};
 use crate::ode::{

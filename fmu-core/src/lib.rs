@@ -15,7 +15,6 @@
 
 #![warn(missing_docs)]
 
-pub mod auto_policy;
 pub mod cpu;
 #[cfg(feature = "test-models")]
 pub mod damped_pendulum;

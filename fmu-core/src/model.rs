@@ -68,7 +68,7 @@ pub enum AutoSolver {
     Method(&'static Tableau),
     /// Kutta–Nyström 3(2) or Dormand–Prince 5(4), whichever cost fewer evaluations at new
     /// coordinates per simulated second, decided after every communication step
-    /// ([`crate::auto_policy::AutoPolicy`]). For models whose [`Model::Cache`] reuses the
+    /// ([`crate::ode::auto::AutoPolicy`]). For models whose [`Model::Cache`] reuses the
     /// position part of an evaluation.
     CheaperOfKn32AndDopri5,
 }

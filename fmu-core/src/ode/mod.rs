@@ -25,6 +25,7 @@
 //!   [`Integrator::restore_words`]).
 
 mod adaptive;
+pub mod auto;
 mod choice;
 mod interface;
 mod rk4;

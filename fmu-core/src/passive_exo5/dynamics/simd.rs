@@ -7,8 +7,6 @@
 //! plain `a * b + c`.
 
 use super::{ModelError, PassiveExo5, Workspace, NL, NQ};
-#[cfg(target_arch = "x86_64")]
-use std::sync::atomic::{AtomicU8, Ordering};
 
 #[inline(always)]
 fn evaluate_impl(
@@ -75,32 +73,7 @@ pub(super) fn velocities(model: &PassiveExo5, q: &[f64; NQ], qd: &[f64; NQ], ws:
     velocities_baseline(model, q, qd, ws)
 }
 
-/// Whether the AVX + FMA versions run (detected once; `EXO_FMU_NO_AVX` in the environment at the
-/// first call forces the baseline, for tests and comparisons).
-#[cfg(target_arch = "x86_64")]
-#[inline(always)]
-pub fn use_avx() -> bool {
-    match STATE.load(Ordering::Relaxed) {
-        1 => false,
-        2 => true,
-        _ => detect(),
-    }
-}
-
-#[cfg(target_arch = "x86_64")]
-static STATE: AtomicU8 = AtomicU8::new(0);
-
-#[cfg(target_arch = "x86_64")]
-#[cold]
-#[inline(never)]
-fn detect() -> bool {
-    let on = std::is_x86_feature_detected!("avx")
-        && std::is_x86_feature_detected!("avx2")
-        && std::is_x86_feature_detected!("fma")
-        && std::env::var_os("EXO_FMU_NO_AVX").is_none();
-    STATE.store(if on { 2 } else { 1 }, Ordering::Relaxed);
-    on
-}
+pub use crate::cpu::use_avx;
 
 #[inline]
 pub(super) fn evaluate(
