@@ -18,6 +18,8 @@ from fmpy.validation import validate_fmu
 REPO = Path(__file__).resolve().parents[2]
 G, M, L, D = 9.81, 1.0, 1.0, 0.1
 TIGHT = {"solver_rtol": 1e-10, "solver_atol": 1e-13}
+# fmpy passes its relative tolerance to fmi2SetupExperiment, which replaces solver_rtol.
+RTOL = 1e-10
 
 
 @pytest.fixture(scope="module")
@@ -42,7 +44,7 @@ def test_the_fmu_validates_in_fmpy(fmu):
 def test_small_swings_follow_the_damped_linear_oscillator(fmu):
     theta0 = 1e-3
     r = simulate_fmu(fmu, stop_time=5.0, output_interval=0.01,
-                     start_values={"theta": theta0, **TIGHT}, output=["theta"])
+                     start_values={"theta": theta0, **TIGHT}, output=["theta"], relative_tolerance=RTOL)
     w0 = math.sqrt(G / L)
     zeta = D / (2 * M * L * L * w0)
     wd = w0 * math.sqrt(1 - zeta * zeta)
@@ -67,7 +69,7 @@ def test_large_undamped_swings_have_the_elliptic_period(fmu):
     period = 4 * math.sqrt(L / G) * math.pi / (2 * _agm(1.0, math.sqrt(1 - k * k)))
     r = simulate_fmu(fmu, stop_time=period, output_interval=period / 1000,
                      start_values={"theta": theta0, "d": 0.0, **TIGHT},
-                     output=["theta", "omega", "E_total"])
+                     output=["theta", "omega", "E_total"], relative_tolerance=RTOL)
     assert abs(r["time"][-1] - period) < 1e-12
     half = np.argmin(np.abs(r["time"] - period / 2))
     assert abs(r["time"][half] - period / 2) < 1e-12
@@ -83,7 +85,8 @@ def test_the_works_close_the_energy_balance_and_a_held_torque_does_tau_times_the
     tau = 0.5
     r = simulate_fmu(fmu, stop_time=4.0, output_interval=0.01,
                      start_values={"theta": 0.8, "tau": tau, **TIGHT},
-                     output=["theta", "E_total", "W_in", "W_diss"])
+                     output=["theta", "E_total", "W_in", "W_diss"],
+                     relative_tolerance=RTOL)
     e0 = r["E_total"][0]
     balance = r["E_total"] - e0 - (r["W_in"] - r["W_diss"])
     assert np.max(np.abs(balance)) < 1e-8 * e0
