@@ -1,6 +1,6 @@
 //! Parameters declared once: each row names the FMU variable, its type, unit, bounds and
 //! description, and the field of the model's parameter struct it reads and writes. The value
-//! references ([`position`], [`offset`]), the reader ([`read`]), the writer ([`write`]) and the
+//! references ([`position`], [`offset`]), the reader ([`read()`]), the writer ([`write()`]) and the
 //! rows of the variable table ([`crate::sim::TableBuilder::parameters`]) all derive from the one
 //! list, so they cannot disagree.
 //!

@@ -1,5 +1,5 @@
 //! Typed errors of the models and the integrators. The FMU layer maps each of them to an FMI
-//! status in one place (`fmu-export`'s `error.rs`).
+//! status in one place (`fmu-runtime`'s instance).
 
 use thiserror::Error;
 

@@ -7,7 +7,12 @@
 //! - [`ode`]: steppers that land exactly on a requested time: adaptive Dormand–Prince 5(4),
 //!   Bogacki–Shampine 3(2) and, for mechanical systems, Runge–Kutta–Nyström 3(2) and
 //!   Kutta–Nyström 3(2); fixed-step RK4;
-//! - [`sim`]: the neutral variable table and [`sim::Simulation`] interface an exporter drives.
+//! - [`sim`]: the neutral variable table and [`sim::Simulation`] interface an exporter drives;
+//! - [`model`]: the contract a model implements ([`model::Model`]), and [`driver`]: the one
+//!   generic co-simulation driver that implements [`sim::Simulation`] for every model;
+//! - [`declare`]: parameters declared once, from which value references, readers, writers and
+//!   table rows derive; [`cpu`]: the one AVX dispatch decision;
+//! - `damped_pendulum` (feature `test-models`): the test-only model of docs/ADDING_A_MODEL.md.
 //!
 //! Units are SI throughout (m, kg, s, rad, N, N·m, J); every public physical quantity states its
 //! unit and frame in its doc comment. The frame is planar and sagittal: x forward (walking

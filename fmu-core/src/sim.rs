@@ -2,9 +2,10 @@
 //! (the single source of truth for value references, names, roles, units and start values) and
 //! implements [`Simulation`], which works on a flat array of values indexed by value reference.
 //!
-//! The exporter (`fmu-export`) maps [`Role`] to FMI's causality, variability and initial, writes
-//! modelDescription.xml from the same table, and dispatches get/set through it, so the library
-//! and the XML cannot drift apart.
+//! The exporter (the `fmu-runtime` library and the `fmu-registry` description code) maps [`Role`]
+//! to FMI's causality, variability and initial, writes modelDescription.xml from the same table,
+//! and dispatches get/set through it, so the library and the XML cannot drift apart. A model
+//! implements [`crate::model::Model`]; [`crate::driver::Driver`] implements [`Simulation`] for it.
 
 use crate::error::{IntegratorError, ModelError};
 use crate::ode::Stats;
@@ -335,7 +336,7 @@ impl TableBuilder {
 /// crate integrate x = (q, q̇, W_in, W_diss).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub struct StateLayout {
-    /// Value reference of q[0]; q̇ follows q.
+    /// Value reference of `q[0]`; q̇ follows q.
     pub first: usize,
     /// Value reference of W_in.
     pub w_in: usize,

@@ -14,7 +14,7 @@
 //!   (per communication step). A tolerance given to fmi2SetupExperiment replaces `solver_rtol`.
 //!   "auto" picks, while it runs, whichever of the Kutta–Nyström 3(2) pair ([`KN32`]) and
 //!   Dormand–Prince 5(4) costs fewer evaluations at new coordinates (the costly ones) per
-//!   simulated second ([`AutoPolicy`]): the 3(2) pair when the communication step, not the
+//!   simulated second ([`AutoPolicy`](crate::ode::auto::AutoPolicy)): the 3(2) pair when the communication step, not the
 //!   tolerance, limits the internal steps (two such evaluations per step against six), the 5(4)
 //!   pair when the tolerance forces the 3(2) pair into several steps per communication step. That choice runs
 //!   for rtol ≥ 1e-7, starting with the 3(2) pair; below, auto is the 5(4) pair throughout (a
@@ -25,7 +25,7 @@
 //!   a Nyström pair can put stages at one position, where the next costs only the velocity terms
 //!   and a solve ([`RhsCache`]). The third stage of [`KN32`] sits at the new position, so the next
 //!   step's first stage (new velocities, and the importer's new inputs) is such a stage: a step
-//!   costs two position evaluations, one velocity update and three solves. [`RKN32`] (stages 2 and
+//!   costs two position evaluations, one velocity update and three solves. [`RKN32`](crate::ode::RKN32) (stages 2 and
 //!   3 at one position, FSAL) costs the same within one call, and at each communication step
 //!   (new inputs) a further update for them and a fourth solve; Bogacki–Shampine three position
 //!   evaluations. On the
