@@ -1,7 +1,7 @@
 """The order conditions of the two Runge-Kutta-Nystrom pairs, RKN32 (4 stages, FSAL, stages 2 and 3
 at one position) and KN32 (Kutta's third-order method in Nystrom form, 3 stages, its third stage at the
 new position), checked symbolically with sympy on the coefficients as they are written in
-fmu-core/src/ode.rs (parsed from the source, so that the shipped tableaux are what is checked,
+fmu-core/src/ode/tableau.rs (parsed from the source, so that the shipped tableaux are what is checked,
 independently of the Rust tests that measure the order).
 
 The test system is a general autonomous mechanical system q'' = f(q, v), v = q', with a first-order
@@ -22,7 +22,7 @@ import pytest
 import sympy as sp
 
 REPO = Path(__file__).resolve().parent.parent.parent
-ODE_RS = REPO / "fmu-core" / "src" / "ode.rs"
+ODE_RS = REPO / "fmu-core" / "src" / "ode" / "tableau.rs"
 
 h, v0 = sp.symbols("h v0")
 ORDER = 4  # every expansion is truncated above h^4
@@ -48,12 +48,12 @@ def _rows(block: str, field: str) -> list[list[sp.Rational]]:
     return [[num(x) for x in r.split(",") if x.strip()] for r in rows]
 
 
-# name of the constant in ode.rs -> (stages, FSAL)
+# name of the constant in ode/tableau.rs -> (stages, FSAL)
 PAIRS = {"RKN32": (4, True), "KN32": (3, False)}
 
 
 def load_tableau(name: str) -> dict:
-    """The tableau `{name}_TAB` of ode.rs as exact rationals, with its stage count and FSAL flag
+    """The tableau `{name}_TAB` of ode/tableau.rs as exact rationals, with its stage count and FSAL flag
     checked against PAIRS."""
     src = ODE_RS.read_text()
     start = src.index(f"const {name}_TAB: Tableau = Tableau {{")
