@@ -170,9 +170,28 @@ pub fn write<P>(table: &[Param<P>], p: &P, values: &mut [f64], first: usize) {
 
 /// The description of element `i` (0-based) of `row`, its `{i}` and `{label}` filled in.
 pub fn element_description<P>(row: &Param<P>, i: usize) -> String {
-    row.description
-        .replace("{i}", &(i + 1).to_string())
-        .replace("{label}", row.labels.get(i).copied().unwrap_or(""))
+    use std::fmt::Write;
+    let label = row.labels.get(i).copied().unwrap_or("");
+    // One pass into one allocation: fmi2Instantiate builds the table, so this runs once per
+    // element per instance.
+    let mut out = String::with_capacity(row.description.len() + label.len());
+    let mut rest = row.description;
+    while let Some(k) = rest.find('{') {
+        out.push_str(&rest[..k]);
+        let tail = &rest[k..];
+        if let Some(after) = tail.strip_prefix("{i}") {
+            let _ = write!(out, "{}", i + 1);
+            rest = after;
+        } else if let Some(after) = tail.strip_prefix("{label}") {
+            out.push_str(label);
+            rest = after;
+        } else {
+            out.push('{');
+            rest = &tail[1..];
+        }
+    }
+    out.push_str(rest);
+    out
 }
 
 /// The FMU name of element `i` (0-based) of `row`.
@@ -234,6 +253,10 @@ mod tests {
         assert_eq!(v, [-1.0, -1.0, 1.0, 2.0, 3.0, 4.0, 5.0, 1.0]);
         assert_eq!(read(&TABLE, &v, 2), p);
         assert_eq!(element_name(&TABLE[1], 2), "b[3]");
+        assert_eq!(element_description(&TABLE[1], 2), "b 3");
+        let labelled: Param<P> =
+            real!("b", [3] b, "m", None, "{x} b {i}: {label}{", &["p", "q", "r"]);
+        assert_eq!(element_description(&labelled, 1), "{x} b 2: q{");
         assert_eq!(element_name(&TABLE[0], 0), "a");
     }
 

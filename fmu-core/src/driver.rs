@@ -8,9 +8,9 @@
 
 use nalgebra::SVector;
 
-use crate::ode::auto::AutoPolicy;
 use crate::error::{IntegratorError, ModelError};
 use crate::model::{AutoSolver, Cache, Model};
+use crate::ode::auto::AutoPolicy;
 use crate::ode::{
     AdaptiveSettings, AdaptiveStepper, Integrator, OdeSystem, SolverChoice, Stats, Stepper, KN32,
 };
@@ -70,7 +70,7 @@ impl<'a, M: Model<NX, NU>, const NX: usize, const NU: usize> System<'a, M, NX, N
 impl<M: Model<NX, NU>, const NX: usize, const NU: usize> OdeSystem<NX> for System<'_, M, NX, NU> {
     const POSITIONS: usize = M::POSITIONS;
 
-    #[inline]
+    #[inline(always)]
     fn rhs(
         &mut self,
         t: f64,

@@ -580,7 +580,7 @@ impl PassiveExo5 {
     /// The right-hand side of the 22 integrated states x = (φ, ξ, φ̇, ξ̇, W_in, W_diss) for hinge
     /// torques τ (N·m) and axial forces F (N): dx = (φ̇, ξ̇, φ̈, ξ̈, P_in, P_diss). Reuses `cache`
     /// when x's (q, q̇) is the state it holds. No heap allocation.
-    #[inline]
+    #[inline(always)]
     pub fn state_derivative(
         &self,
         cache: &mut RhsCache,
@@ -709,7 +709,7 @@ impl Model<NX, { 2 * NL }> for PassiveExo5 {
         PassiveExo5::check_coords(&state_from_values(values).fixed_rows::<NQ>(0).into_owned())
     }
 
-    #[inline]
+    #[inline(always)]
     fn rhs(
         &self,
         cache: &mut RhsCache,
