@@ -89,6 +89,164 @@ macro_rules! real {
     };
 }
 
+/// How the elements of a declared variable are named.
+#[derive(Debug, Clone, Copy)]
+pub enum Names {
+    /// `name` itself (one element).
+    One,
+    /// `name[1]` .. `name[len]`.
+    Indexed,
+    /// These names, one per element (the row's `name` is the first).
+    List(&'static [&'static str]),
+}
+
+/// What a declared variable is (the parameters of the model's parameter struct are
+/// [`Param`] rows instead).
+#[derive(Debug, Clone, Copy)]
+pub enum Kind {
+    /// A parameter outside the parameter struct (a switch of initialization, say).
+    Parameter,
+    /// An input.
+    Input,
+    /// An integrated state.
+    State {
+        /// The variable this one is the time derivative of, element by element.
+        derivative_of: Option<&'static str>,
+        /// For a state that initialization may replace: the value references its value after
+        /// initialization depends on, for element i. None: the start value is kept.
+        approx: Option<fn(usize) -> Vec<u32>>,
+    },
+    /// A calculated output.
+    Output {
+        /// The variable this one is the time derivative of, element by element.
+        derivative_of: Option<&'static str>,
+        /// The variables (every element of each) it depends on directly, in this order.
+        depends_on: &'static [&'static str],
+    },
+}
+
+/// One variable, or an array of `len`, declared once: everything the variable table, the value
+/// references and modelDescription.xml need.
+#[derive(Debug, Clone, Copy)]
+pub struct Var {
+    /// FMU name (of the first element for [`Names::List`]).
+    pub name: &'static str,
+    /// How the elements are named.
+    pub names: Names,
+    /// Elements.
+    pub len: usize,
+    /// Base type.
+    pub ty: VarType,
+    /// What it is.
+    pub kind: Kind,
+    /// Unit ("" for none).
+    pub unit: &'static str,
+    /// Start value of every element, unless the model computes one (see
+    /// [`crate::sim::TableBuilder::variables`]).
+    pub start: f64,
+    /// Inclusive lower bound.
+    pub min: Option<f64>,
+    /// Inclusive upper bound.
+    pub max: Option<f64>,
+    /// Description, with `{i}` and `{label}` as for [`Param::description`].
+    pub description: &'static str,
+    /// What `{label}` stands for, per element.
+    pub labels: &'static [&'static str],
+}
+
+impl Var {
+    /// A Real variable with no bounds, start value 0 and no labels, named as `names` says.
+    pub const fn real(
+        name: &'static str,
+        names: Names,
+        len: usize,
+        kind: Kind,
+        unit: &'static str,
+        description: &'static str,
+    ) -> Self {
+        Var {
+            name,
+            names,
+            len,
+            ty: VarType::Real,
+            kind,
+            unit,
+            start: 0.0,
+            min: None,
+            max: None,
+            description,
+            labels: &[],
+        }
+    }
+
+    /// The same variable with `{label}` standing for `labels`.
+    pub const fn labelled(self, labels: &'static [&'static str]) -> Self {
+        Var { labels, ..self }
+    }
+
+    /// The same variable with lower bound `min`.
+    pub const fn min(self, min: f64) -> Self {
+        Var {
+            min: Some(min),
+            ..self
+        }
+    }
+
+    /// The same variable with start value `start`.
+    pub const fn start(self, start: f64) -> Self {
+        Var { start, ..self }
+    }
+
+    /// The same variable with base type `ty`.
+    pub const fn of_type(self, ty: VarType) -> Self {
+        Var { ty, ..self }
+    }
+
+    /// The FMU name of element `i`.
+    pub fn element_name(&self, i: usize) -> String {
+        match self.names {
+            Names::One => self.name.to_owned(),
+            Names::Indexed => format!("{}[{}]", self.name, i + 1),
+            Names::List(list) => list[i].to_owned(),
+        }
+    }
+}
+
+/// The position of `name` (a row's name, or an element of a [`Names::List`]) in `vars`,
+/// counting every element. Evaluated at compile time where used in a constant.
+pub const fn var_offset(vars: &[Var], name: &str) -> usize {
+    let mut i = 0;
+    let mut at = 0;
+    while i < vars.len() {
+        if str_eq(vars[i].name, name) {
+            return at;
+        }
+        if let Names::List(list) = vars[i].names {
+            let mut j = 0;
+            while j < list.len() {
+                if str_eq(list[j], name) {
+                    return at + j;
+                }
+                j += 1;
+            }
+        }
+        at += vars[i].len;
+        i += 1;
+    }
+    panic!("no variable of that name in the table")
+}
+
+/// The number of values `vars` declares.
+pub const fn var_count(vars: &[Var]) -> usize {
+    let mut i = 0;
+    let mut n = 0;
+    while i < vars.len() {
+        n += vars[i].len;
+        i += 1;
+    }
+    n
+}
+
 /// The position of the parameter (or the first element of the array) `name` in `table`,
 /// counting every element: its value reference when the table starts at 0. Evaluated at
 /// compile time where used in a constant; a name not in the table does not compile there.
@@ -170,12 +328,18 @@ pub fn write<P>(table: &[Param<P>], p: &P, values: &mut [f64], first: usize) {
 
 /// The description of element `i` (0-based) of `row`, its `{i}` and `{label}` filled in.
 pub fn element_description<P>(row: &Param<P>, i: usize) -> String {
+    fill(row.description, row.labels, i)
+}
+
+/// `description` with `{i}` replaced by `i + 1` and `{label}` by `labels[i]` (empty when
+/// there is none).
+pub fn fill(description: &str, labels: &[&str], i: usize) -> String {
     use std::fmt::Write;
-    let label = row.labels.get(i).copied().unwrap_or("");
+    let label = labels.get(i).copied().unwrap_or("");
     // One pass into one allocation: fmi2Instantiate builds the table, so this runs once per
     // element per instance.
-    let mut out = String::with_capacity(row.description.len() + label.len());
-    let mut rest = row.description;
+    let mut out = String::with_capacity(description.len() + label.len());
+    let mut rest = description;
     while let Some(k) = rest.find('{') {
         out.push_str(&rest[..k]);
         let tail = &rest[k..];

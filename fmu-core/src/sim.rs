@@ -269,6 +269,83 @@ impl TableBuilder {
         first
     }
 
+    /// Appends the variables `vars` declares, the first at the next value reference; a variable
+    /// whose start value the model computes gets `start(name, i)` when that is Some.
+    pub fn variables(
+        &mut self,
+        vars: &[crate::declare::Var],
+        start: &dyn Fn(&str, usize) -> Option<f64>,
+    ) {
+        use crate::declare::{fill, Kind, Names};
+        let base = self.vars.len() as u32;
+        // Each row's first value reference, and a lookup by row name (or element name of a
+        // list), once: fmi2Instantiate builds the table.
+        let mut first = Vec::with_capacity(vars.len());
+        let mut next = base;
+        for v in vars {
+            first.push(next);
+            next += v.len as u32;
+        }
+        let find = |name: &str| -> (u32, usize) {
+            for (k, v) in vars.iter().enumerate() {
+                if v.name == name {
+                    return (first[k], v.len);
+                }
+                if let Names::List(list) = v.names {
+                    if let Some(j) = list.iter().position(|n| *n == name) {
+                        return (first[k] + j as u32, 1);
+                    }
+                }
+            }
+            panic!("no variable {name} in the table")
+        };
+        for v in vars {
+            let derivative = |d: Option<&str>, i: usize| d.map(|d| find(d).0 + i as u32);
+            let deps: Vec<u32> = match v.kind {
+                Kind::Output { depends_on, .. } => depends_on
+                    .iter()
+                    .flat_map(|g| {
+                        let (at, len) = find(g);
+                        at..at + len as u32
+                    })
+                    .collect(),
+                _ => Vec::new(),
+            };
+            for i in 0..v.len {
+                let role = match v.kind {
+                    Kind::Parameter => Role::Parameter,
+                    Kind::Input => Role::Input,
+                    Kind::State {
+                        derivative_of,
+                        approx,
+                    } => Role::State {
+                        derivative_of: derivative(derivative_of, i),
+                        init: match approx {
+                            Some(f) => StateInit::Approx { depends_on: f(i) },
+                            None => StateInit::Exact,
+                        },
+                    },
+                    Kind::Output { derivative_of, .. } => Role::Output {
+                        derivative_of: derivative(derivative_of, i),
+                        depends_on: deps.clone(),
+                    },
+                };
+                self.push(
+                    v.element_name(i),
+                    v.ty,
+                    role,
+                    v.unit,
+                    start(v.name, i).unwrap_or(v.start),
+                    v.min,
+                    fill(v.description, v.labels, i),
+                );
+                if let Some(max) = v.max {
+                    self.set_max(max);
+                }
+            }
+        }
+    }
+
     /// Appends the solver parameters every model has (`solver_rtol`, `solver_atol`,
     /// `solver_max_step`, `solver`, `solver_max_steps`) with their defaults, and returns their
     /// value references.
@@ -478,6 +555,99 @@ impl<const N: usize> InputSignal<N> {
 #[cfg(test)]
 mod tests {
     use super::InputSignal;
+
+    #[test]
+    fn declared_variables_expand_into_rows_with_their_roles() {
+        use super::{Role, StateInit, VarType};
+        use crate::declare::{var_offset, Kind, Names, Var};
+        fn knowns(i: usize) -> Vec<u32> {
+            vec![7, i as u32]
+        }
+        const VARS: [Var; 4] = [
+            Var::real("u", Names::One, 1, Kind::Input, "N", "input"),
+            Var::real(
+                "q",
+                Names::Indexed,
+                2,
+                Kind::State {
+                    derivative_of: None,
+                    approx: Some(knowns),
+                },
+                "m",
+                "q {i} of {label}",
+            )
+            .labelled(&["a", "b"])
+            .start(3.0),
+            Var::real(
+                "v",
+                Names::Indexed,
+                2,
+                Kind::State {
+                    derivative_of: Some("q"),
+                    approx: None,
+                },
+                "m/s",
+                "v",
+            ),
+            Var::real(
+                "px",
+                Names::List(&["px", "py"]),
+                2,
+                Kind::Output {
+                    derivative_of: None,
+                    depends_on: &["u", "q"],
+                },
+                "m",
+                "{label}",
+            )
+            .labelled(&["x", "y"])
+            .of_type(VarType::Real),
+        ];
+        assert_eq!((var_offset(&VARS, "v"), var_offset(&VARS, "py")), (3, 6));
+        let mut t = super::TableBuilder::default();
+        t.push(
+            "p".into(),
+            VarType::Real,
+            Role::Parameter,
+            "",
+            0.0,
+            None,
+            "".into(),
+        );
+        t.variables(&VARS, &|name, i| (name == "q" && i == 1).then_some(9.0));
+        let v = t.finish();
+        let names: Vec<&str> = v.iter().map(|x| x.name.as_str()).collect();
+        assert_eq!(
+            names,
+            ["p", "u", "q[1]", "q[2]", "v[1]", "v[2]", "px", "py"]
+        );
+        assert_eq!((v[2].start, v[3].start), (3.0, 9.0));
+        assert_eq!(v[3].description, "q 2 of b");
+        assert_eq!(
+            v[2].role,
+            Role::State {
+                derivative_of: None,
+                init: StateInit::Approx {
+                    depends_on: vec![7, 0]
+                }
+            }
+        );
+        assert_eq!(
+            v[5].role,
+            Role::State {
+                derivative_of: Some(3),
+                init: StateInit::Exact
+            }
+        );
+        assert_eq!(
+            v[7].role,
+            Role::Output {
+                derivative_of: None,
+                depends_on: vec![1, 2, 3]
+            }
+        );
+        assert_eq!(v[7].description, "y");
+    }
 
     #[test]
     fn solver_parameters_sit_where_solver_vrs_from_first_says() {

@@ -13,13 +13,13 @@
 
 use nalgebra::SVector;
 
-use crate::declare::{self, Param};
+use crate::declare::{self, Kind, Names, Param, Var};
 use crate::driver::Driver;
 use crate::error::ModelError;
 use crate::model::{AutoSolver, Layout, Model, SolverVrs};
 use crate::ode::BS32;
 use crate::real;
-use crate::sim::{Experiment, ModelInfo, Role, StateInit, StateLayout, TableBuilder, VarType};
+use crate::sim::{Experiment, ModelInfo, StateLayout, TableBuilder};
 
 /// Size of the integrated state (θ, θ̇, W_in, W_diss).
 pub const NX: usize = 4;
@@ -72,36 +72,144 @@ pub const PARAMETERS: [Param<Params>; 4] = [
     ),
 ];
 
-/// Value references of the variable table.
+/// Every variable after the parameters and the solver settings, declared once, in table order.
+pub const VARIABLES: [Var; 10] = [
+    Var::real(
+        "tau",
+        Names::One,
+        1,
+        Kind::Input,
+        "N.m",
+        "torque on the rod at the hinge, counter-clockwise positive",
+    ),
+    Var::real(
+        "theta",
+        Names::One,
+        1,
+        state(None),
+        "rad",
+        "angle of the rod from the downward vertical, counter-clockwise positive",
+    )
+    .start(0.5),
+    Var::real(
+        "omega",
+        Names::One,
+        1,
+        state(Some("theta")),
+        "rad/s",
+        "angular velocity",
+    ),
+    Var::real(
+        "alpha",
+        Names::One,
+        1,
+        Kind::Output {
+            derivative_of: Some("omega"),
+            depends_on: &["tau", "theta", "omega"],
+        },
+        "rad/s2",
+        "angular acceleration",
+    ),
+    Var::real(
+        "E_kin",
+        Names::One,
+        1,
+        output(&["omega"]),
+        "J",
+        "kinetic energy",
+    ),
+    Var::real(
+        "E_pot",
+        Names::One,
+        1,
+        output(&["theta"]),
+        "J",
+        "potential energy of gravity, zero with the rod hanging down",
+    ),
+    Var::real(
+        "E_total",
+        Names::One,
+        1,
+        output(&["theta", "omega"]),
+        "J",
+        "E_kin + E_pot",
+    ),
+    // Integrals: they depend on no state or input at the same instant.
+    Var::real(
+        "W_in",
+        Names::One,
+        1,
+        output(&[]),
+        "J",
+        "work done by tau since the start",
+    ),
+    Var::real(
+        "W_diss",
+        Names::One,
+        1,
+        output(&[]),
+        "J",
+        "energy dissipated by the hinge damping since the start",
+    ),
+    Var::real(
+        "x",
+        Names::List(&["x", "y"]),
+        2,
+        output(&["theta"]),
+        "m",
+        "bob position, {label}",
+    )
+    .labelled(&["forward", "up"]),
+];
+
+const fn state(derivative_of: Option<&'static str>) -> Kind {
+    Kind::State {
+        derivative_of,
+        approx: None,
+    }
+}
+
+const fn output(depends_on: &'static [&'static str]) -> Kind {
+    Kind::Output {
+        derivative_of: None,
+        depends_on,
+    }
+}
+
+/// Value references of the variable table, from the declarations.
 pub mod vr {
     /// Number of physical parameters (they come first).
     pub const N_PARAM: u32 = crate::declare::count(&super::PARAMETERS) as u32;
     /// solver_rtol; the other four solver parameters follow.
     pub const SOLVER_RTOL: u32 = N_PARAM;
+    const FIRST_VARIABLE: u32 = SOLVER_RTOL + 5;
+    const fn var(name: &str) -> u32 {
+        FIRST_VARIABLE + crate::declare::var_offset(&super::VARIABLES, name) as u32
+    }
     /// tau (N.m), the input.
-    pub const TAU: u32 = SOLVER_RTOL + 5;
+    pub const TAU: u32 = var("tau");
     /// theta (rad), state.
-    pub const THETA: u32 = TAU + 1;
+    pub const THETA: u32 = var("theta");
     /// omega (rad/s), state.
-    pub const OMEGA: u32 = THETA + 1;
+    pub const OMEGA: u32 = var("omega");
     /// alpha (rad/s2), output.
-    pub const ALPHA: u32 = OMEGA + 1;
+    pub const ALPHA: u32 = var("alpha");
     /// E_kin (J).
-    pub const E_KIN: u32 = ALPHA + 1;
+    pub const E_KIN: u32 = var("E_kin");
     /// E_pot (J).
-    pub const E_POT: u32 = E_KIN + 1;
+    pub const E_POT: u32 = var("E_pot");
     /// E_total (J).
-    pub const E_TOTAL: u32 = E_POT + 1;
+    pub const E_TOTAL: u32 = var("E_total");
     /// W_in (J), integrated.
-    pub const W_IN: u32 = E_TOTAL + 1;
+    pub const W_IN: u32 = var("W_in");
     /// W_diss (J), integrated.
-    pub const W_DISS: u32 = W_IN + 1;
+    pub const W_DISS: u32 = var("W_diss");
     /// x of the bob (m).
-    pub const X: u32 = W_DISS + 1;
+    pub const X: u32 = var("x");
     /// y of the bob (m).
-    pub const Y: u32 = X + 1;
+    pub const Y: u32 = var("y");
     /// Number of variables.
-    pub const COUNT: u32 = Y + 1;
+    pub const COUNT: u32 = FIRST_VARIABLE + crate::declare::var_count(&super::VARIABLES) as u32;
 }
 
 /// The pendulum with its parameters.
@@ -140,89 +248,12 @@ impl DampedPendulum {
     }
 }
 
-/// The variable table. `variables[i].vr == i`; the value references equal the constants of
-/// [`vr`].
+/// The variable table: [`PARAMETERS`], the solver settings and [`VARIABLES`].
 pub fn variables() -> Vec<crate::sim::Variable> {
     let mut t = TableBuilder::with_capacity(vr::COUNT as usize);
     t.parameters(&PARAMETERS, &Params::default());
     t.solver_parameters();
-    t.push(
-        "tau".into(),
-        VarType::Real,
-        Role::Input,
-        "N.m",
-        0.0,
-        None,
-        "torque on the rod at the hinge, counter-clockwise positive".into(),
-    );
-    let state = |derivative_of| Role::State {
-        derivative_of,
-        init: StateInit::Exact,
-    };
-    t.push(
-        "theta".into(),
-        VarType::Real,
-        state(None),
-        "rad",
-        0.5,
-        None,
-        "angle of the rod from the downward vertical, counter-clockwise positive".into(),
-    );
-    t.push(
-        "omega".into(),
-        VarType::Real,
-        state(Some(vr::THETA)),
-        "rad/s",
-        0.0,
-        None,
-        "angular velocity".into(),
-    );
-    let out = |depends_on: Vec<u32>| Role::Output {
-        derivative_of: None,
-        depends_on,
-    };
-    t.push(
-        "alpha".into(),
-        VarType::Real,
-        Role::Output {
-            derivative_of: Some(vr::OMEGA),
-            depends_on: vec![vr::TAU, vr::THETA, vr::OMEGA],
-        },
-        "rad/s2",
-        0.0,
-        None,
-        "angular acceleration".into(),
-    );
-    let rows: [(&str, &str, Vec<u32>, &str); 7] = [
-        ("E_kin", "J", vec![vr::OMEGA], "kinetic energy"),
-        (
-            "E_pot",
-            "J",
-            vec![vr::THETA],
-            "potential energy of gravity, zero with the rod hanging down",
-        ),
-        ("E_total", "J", vec![vr::THETA, vr::OMEGA], "E_kin + E_pot"),
-        ("W_in", "J", vec![], "work done by tau since the start"),
-        (
-            "W_diss",
-            "J",
-            vec![],
-            "energy dissipated by the hinge damping since the start",
-        ),
-        ("x", "m", vec![vr::THETA], "bob position, forward"),
-        ("y", "m", vec![vr::THETA], "bob position, up"),
-    ];
-    for (name, unit, deps, what) in rows {
-        t.push(
-            name.into(),
-            VarType::Real,
-            out(deps),
-            unit,
-            0.0,
-            None,
-            what.into(),
-        );
-    }
+    t.variables(&VARIABLES, &|_, _| None);
     t.finish()
 }
 

@@ -33,9 +33,9 @@ pub mod fourbar;
 use nalgebra::SVector;
 
 pub use dynamics::{Coords, Eval, KneeExo4Bar, Params, Points, DEFAULT_KNEE_STANDING, NQ};
-use dynamics::{QB, QP, QT, QY};
+use dynamics::{QP, QT};
 
-use crate::declare::{self, Param};
+use crate::declare::{self, Kind, Names, Param, Var};
 use crate::driver::Driver;
 use crate::error::ModelError;
 use crate::model::{AutoSolver, Layout, Model, SolverVrs};
@@ -43,9 +43,7 @@ use crate::ode::BS32;
 use crate::real;
 #[cfg(doc)]
 use crate::sim::Simulation;
-use crate::sim::{
-    Experiment, ModelInfo, Role, StateInit, StateLayout, TableBuilder, VarType, Variable,
-};
+use crate::sim::{Experiment, ModelInfo, StateLayout, TableBuilder, VarType, Variable};
 
 /// Size of the integrated state (q, q̇, W_in, W_diss).
 pub const NX: usize = 2 * NQ + 2;
@@ -142,6 +140,14 @@ pub const PARAMETERS: [Param<Params>; 52] = [
 pub mod vr {
     use crate::declare::offset;
 
+    /// The value reference of the variable `name` of [`super::VARIABLES`].
+    const fn var(name: &str) -> u32 {
+        FIRST_VARIABLE + crate::declare::var_offset(&super::VARIABLES, name) as u32
+    }
+
+    /// Value reference of the first of [`super::VARIABLES`]: after the solver settings.
+    const FIRST_VARIABLE: u32 = SOLVER_RTOL + 5;
+
     /// First physical parameter (g); the others follow in the order of
     /// [`super::PARAMETERS`].
     pub const G: u32 = 0;
@@ -162,90 +168,60 @@ pub mod vr {
     /// solver_max_steps (Integer).
     pub const SOLVER_MAX_STEPS: u32 = SOLVER + 1;
     /// init_equilibrium (Boolean).
-    pub const INIT_EQUILIBRIUM: u32 = SOLVER_MAX_STEPS + 1;
+    pub const INIT_EQUILIBRIUM: u32 = var("init_equilibrium");
     /// tau_crank (N.m), input.
-    pub const TAU_CRANK: u32 = INIT_EQUILIBRIUM + 1;
+    pub const TAU_CRANK: u32 = var("tau_crank");
     /// tau_stab (N.m), input.
-    pub const TAU_STAB: u32 = TAU_CRANK + 1;
+    pub const TAU_STAB: u32 = var("tau_stab");
     /// x_hip (m), first of the five position states (x_hip, y_hip, theta_torso, theta_thigh,
     /// phi_crank).
-    pub const Q: u32 = TAU_STAB + 1;
+    pub const Q: u32 = var("x_hip");
     /// vx_hip (m/s), first of the five velocity states.
-    pub const QD: u32 = Q + 5;
+    pub const QD: u32 = var("vx_hip");
     /// ax_hip (m/s2), first of the five accelerations.
-    pub const QDD: u32 = QD + 5;
+    pub const QDD: u32 = var("ax_hip");
     /// w_crank (rad/s).
-    pub const W_CRANK: u32 = QDD + 5;
+    pub const W_CRANK: u32 = var("w_crank");
     /// w_shank (rad/s).
-    pub const W_SHANK: u32 = W_CRANK + 1;
+    pub const W_SHANK: u32 = var("w_shank");
     /// knee_angle (rad).
-    pub const KNEE: u32 = W_SHANK + 1;
+    pub const KNEE: u32 = var("knee_angle");
     /// hip_angle (rad).
-    pub const HIP: u32 = KNEE + 1;
+    pub const HIP: u32 = var("hip_angle");
     /// theta_crank (rad).
-    pub const THETA_CRANK: u32 = HIP + 1;
+    pub const THETA_CRANK: u32 = var("theta_crank");
     /// transmission_angle (rad).
-    pub const TRANSMISSION: u32 = THETA_CRANK + 1;
+    pub const TRANSMISSION: u32 = var("transmission_angle");
     /// velocity_ratio (1).
-    pub const RATIO: u32 = TRANSMISSION + 1;
+    pub const RATIO: u32 = var("velocity_ratio");
     /// tau_crank_reaction (N.m).
-    pub const TAU_CRANK_REACTION: u32 = RATIO + 1;
+    pub const TAU_CRANK_REACTION: u32 = var("tau_crank_reaction");
     /// tau_hip_reaction (N.m).
-    pub const TAU_HIP_REACTION: u32 = TAU_CRANK_REACTION + 1;
+    pub const TAU_HIP_REACTION: u32 = var("tau_hip_reaction");
     /// Fn_heel (N); then Ft_heel, Fn_toe, Ft_toe, Fn_contra, Ft_contra, Fn_foot, Ft_foot.
-    pub const FN_HEEL: u32 = TAU_HIP_REACTION + 1;
+    pub const FN_HEEL: u32 = var("Fn_heel");
     /// E_kin (J).
-    pub const E_KIN: u32 = FN_HEEL + 8;
+    pub const E_KIN: u32 = var("E_kin");
     /// E_pot (J).
-    pub const E_POT: u32 = E_KIN + 1;
+    pub const E_POT: u32 = var("E_pot");
     /// E_total (J).
-    pub const E_TOTAL: u32 = E_POT + 1;
+    pub const E_TOTAL: u32 = var("E_total");
     /// W_in (J).
-    pub const W_IN: u32 = E_TOTAL + 1;
+    pub const W_IN: u32 = var("W_in");
     /// W_diss (J).
-    pub const W_DISS: u32 = W_IN + 1;
+    pub const W_DISS: u32 = var("W_diss");
     /// k_spring_used (N/m).
-    pub const K_SPRING_USED: u32 = W_DISS + 1;
+    pub const K_SPRING_USED: u32 = var("k_spring_used");
     /// tau_crank_static (N.m).
-    pub const TAU_CRANK_STATIC: u32 = K_SPRING_USED + 1;
+    pub const TAU_CRANK_STATIC: u32 = var("tau_crank_static");
     /// tau_stab_static (N.m).
-    pub const TAU_STAB_STATIC: u32 = TAU_CRANK_STATIC + 1;
-    /// knee_x (m): first of the drawing points, x and y interleaved, in the order of
-    /// [`super::POINT_NAMES`].
-    pub const POINTS: u32 = TAU_STAB_STATIC + 1;
+    pub const TAU_STAB_STATIC: u32 = var("tau_stab_static");
+    /// knee_x (m): first of the drawing points, x and y interleaved (the last rows of
+    /// [`super::VARIABLES`]).
+    pub const POINTS: u32 = var("knee_x");
     /// Number of variables.
-    pub const COUNT: u32 = POINTS + 2 * super::POINT_NAMES.len() as u32;
+    pub const COUNT: u32 = FIRST_VARIABLE + crate::declare::var_count(&super::VARIABLES) as u32;
 }
-
-/// The drawing points (outputs `<name>_x`, `<name>_y`), with their meaning.
-pub const POINT_NAMES: [(&str, &str); 10] = [
-    ("knee", "knee axis (rocker pivot O4)"),
-    ("ankle", "ankle"),
-    ("heel", "heel contact point"),
-    ("toe", "toe contact point"),
-    ("crank", "crank tip A (crank-coupler joint)"),
-    ("rocker", "rocker tip B (coupler-rocker joint)"),
-    ("shoulder", "shoulder (top of the torso)"),
-    ("contra", "contralateral foot contact point"),
-    ("spring_torso", "balance spring anchor on the hip belt"),
-    ("spring_thigh", "balance spring anchor on the thigh"),
-];
-
-const STATE_NAMES: [(&str, &str, &str, &str); NQ] = [
-    ("x_hip", "m", "vx_hip", "hip axis x (forward), m; with y_hip and theta_torso the planar joint of the torso"),
-    ("y_hip", "m", "vy_hip", "hip axis height above the floor"),
-    ("theta_torso", "rad", "w_torso", "torso pitch from the upward vertical, counter-clockwise positive (positive leans back)"),
-    ("theta_thigh", "rad", "w_thigh", "thigh direction (hip to knee) from the downward vertical, counter-clockwise positive (positive swings the thigh forward)"),
-    ("phi_crank", "rad", "dphi_crank", "crank angle relative to the thigh (four-bar input), counter-clockwise from the hip-to-knee direction"),
-];
-const VEL_UNITS: [&str; NQ] = ["m/s", "m/s", "rad/s", "rad/s", "rad/s"];
-const ACC: [(&str, &str); NQ] = [
-    ("ax_hip", "m/s2"),
-    ("ay_hip", "m/s2"),
-    ("dw_torso", "rad/s2"),
-    ("dw_thigh", "rad/s2"),
-    ("ddphi_crank", "rad/s2"),
-];
 
 /// Solver choices of the `solver` parameter (shared by the models).
 pub use crate::ode::SolverChoice;
@@ -282,35 +258,8 @@ pub fn default_standing(model: &KneeExo4Bar) -> Result<(Coords, f64, f64), Model
     model.static_equilibrium(&q0, 0.0)
 }
 
-/// The variable table of KneeExo4Bar. `variables[i].vr == i`; the value references equal the
-/// constants of [`vr`].
-pub fn variables() -> Vec<Variable> {
-    let p = Params::default();
-    let model = KneeExo4Bar::new(p).expect("default parameters are valid");
-    let (q_stand, tau_c, tau_s) = default_standing(&model).expect("default posture solves");
-    let mut table = TableBuilder::with_capacity(vr::COUNT as usize);
-    table.parameters(&PARAMETERS, &p);
-    let param = |p: &mut TableBuilder,
-                 name: &str,
-                 ty: VarType,
-                 unit: &'static str,
-                 start: f64,
-                 min: Option<f64>,
-                 what: &str| {
-        p.push(
-            name.into(),
-            ty,
-            Role::Parameter,
-            unit,
-            start,
-            min,
-            what.into(),
-        )
-    };
-    table.solver_parameters();
-    param(&mut table, "init_equilibrium", VarType::Boolean, "", 1.0, None, "at initialization keep x_hip, theta_torso, phi_crank, solve y_hip and theta_thigh for static equilibrium and report the holding torques in tau_crank_static and tau_stab_static");
-    table.push("tau_crank".into(), VarType::Real, Role::Input, "N.m", tau_c, None, "crank torque of the motor on the hip belt, acting on the crank (the reaction acts on the torso), counter-clockwise positive; start value: the holding torque of the default posture".into());
-    table.push("tau_stab".into(), VarType::Real, Role::Input, "N.m", tau_s, None, "stability torque on the torso about its planar joint (from the ground), counter-clockwise positive; start value: the holding torque of the default posture".into());
+/// What init_equilibrium's y_hip and theta_thigh depend on (the same for both).
+fn equilibrium_knowns(_: usize) -> Vec<u32> {
     // init_equilibrium solves y_hip and theta_thigh at rest, with the holding torques as the
     // other unknowns, on the exoskeleton leg's foot: they depend on the parameters of the
     // statics (geometry, masses, the spring, the contact's elastic law) and on theta_torso and
@@ -338,125 +287,165 @@ pub fn variables() -> Vec<Variable> {
         "v_stiction",
         "v_friction",
     ];
-    let mut equilibrium_knowns: Vec<u32> = PARAMETERS
+    let mut knowns: Vec<u32> = PARAMETERS
         .iter()
         .enumerate()
         .filter(|(_, row)| !NOT_IN_STATICS.contains(&row.name))
         .map(|(k, _)| vr::G + k as u32)
         .collect();
-    equilibrium_knowns.extend([vr::INIT_EQUILIBRIUM, vr::Q + QT as u32, vr::Q + QP as u32]);
-    for (k, (name, unit, _, what)) in STATE_NAMES.iter().enumerate() {
-        let init = if k == QY || k == QB {
-            StateInit::Approx {
-                depends_on: equilibrium_knowns.clone(),
-            }
-        } else {
-            StateInit::Exact
-        };
-        table.push(
-            (*name).into(),
-            VarType::Real,
-            Role::State {
-                derivative_of: None,
-                init,
-            },
-            unit,
-            q_stand[k],
-            None,
-            format!("{what} (state)"),
-        );
+    knowns.extend([vr::INIT_EQUILIBRIUM, vr::Q + QT as u32, vr::Q + QP as u32]);
+    knowns
+}
+
+const POSITIONS: &[&str] = &["x_hip", "y_hip", "theta_torso", "theta_thigh", "phi_crank"];
+const STATES: &[&str] = &[
+    "x_hip",
+    "y_hip",
+    "theta_torso",
+    "theta_thigh",
+    "phi_crank",
+    "vx_hip",
+    "vy_hip",
+    "w_torso",
+    "w_thigh",
+    "dphi_crank",
+];
+const STATES_INPUTS: &[&str] = &[
+    "tau_crank",
+    "tau_stab",
+    "x_hip",
+    "y_hip",
+    "theta_torso",
+    "theta_thigh",
+    "phi_crank",
+    "vx_hip",
+    "vy_hip",
+    "w_torso",
+    "w_thigh",
+    "dphi_crank",
+];
+const HIP_DEPS: &[&str] = &[
+    "tau_crank",
+    "x_hip",
+    "y_hip",
+    "theta_torso",
+    "theta_thigh",
+    "phi_crank",
+];
+
+const fn state(derivative_of: Option<&'static str>) -> Kind {
+    Kind::State {
+        derivative_of,
+        approx: None,
     }
-    for (k, (pos, _, name, _)) in STATE_NAMES.iter().enumerate() {
-        table.push(
-            (*name).into(),
-            VarType::Real,
-            Role::State {
-                derivative_of: Some(vr::Q + k as u32),
-                init: StateInit::Exact,
-            },
-            VEL_UNITS[k],
-            0.0,
-            None,
-            format!("time derivative of {pos} (state)"),
-        );
-    }
-    let positions: Vec<u32> = (vr::Q..vr::Q + 5).collect();
-    let states: Vec<u32> = (vr::Q..vr::QD + 5).collect();
-    let mut states_inputs: Vec<u32> = vec![vr::TAU_CRANK, vr::TAU_STAB];
-    states_inputs.extend(&states);
-    for (k, (name, unit)) in ACC.iter().enumerate() {
-        table.push(
-            (*name).into(),
-            VarType::Real,
-            Role::Output {
-                derivative_of: Some(vr::QD + k as u32),
-                depends_on: states_inputs.clone(),
-            },
-            unit,
-            0.0,
-            None,
-            format!("time derivative of {}", STATE_NAMES[k].2),
-        );
-    }
-    let out = |deps: &Vec<u32>| Role::Output {
+}
+
+/// y_hip and theta_thigh: solved by init_equilibrium.
+const fn approx_state() -> Kind {
+    Kind::State {
         derivative_of: None,
-        depends_on: deps.clone(),
-    };
-    let none: Vec<u32> = Vec::new();
-    let mut hip_deps = vec![vr::TAU_CRANK];
-    hip_deps.extend(&positions);
-    let crank_only = vec![vr::TAU_CRANK];
-    let rows: [(&str, &str, &Vec<u32>, &str); 25] = [
-        ("w_crank", "rad/s", &states, "absolute angular velocity of the crank, counter-clockwise positive (the seed's measure 1, fed to the crank PI)"),
-        ("w_shank", "rad/s", &states, "absolute angular velocity of the shank (the seed's measure 2)"),
-        ("knee_angle", "rad", &positions, "knee flexion (0 straight, positive flexed)"),
-        ("hip_angle", "rad", &positions, "hip flexion theta_thigh - theta_torso (positive: thigh forward of the torso)"),
-        ("theta_crank", "rad", &positions, "absolute crank direction from the downward vertical, counter-clockwise positive (theta_thigh + phi_crank)"),
-        ("transmission_angle", "rad", &positions, "angle between coupler and rocker (toggle at 0 and 180 deg)"),
-        ("velocity_ratio", "1", &positions, "closure Jacobian d psi / d phi: rocker angular velocity over crank angular velocity, both relative to the thigh"),
-        ("tau_crank_reaction", "N.m", &crank_only, "reaction torque of the crank motor on the hip belt (torso): -tau_crank"),
-        ("tau_hip_reaction", "N.m", &hip_deps, "torque the exoskeleton exerts on the torso about the hip axis: crank motor reaction plus balance spring moment"),
-        ("Fn_heel", "N", &states, "normal contact force at the heel, upward"),
-        ("Ft_heel", "N", &states, "friction force at the heel, along +x"),
-        ("Fn_toe", "N", &states, "normal contact force at the toe, upward"),
-        ("Ft_toe", "N", &states, "friction force at the toe, along +x"),
-        ("Fn_contra", "N", &states, "normal contact force at the contralateral foot, upward"),
-        ("Ft_contra", "N", &states, "friction force at the contralateral foot, along +x"),
-        ("Fn_foot", "N", &states, "total normal force on the exoskeleton foot (heel + toe)"),
-        ("Ft_foot", "N", &states, "total friction force on the exoskeleton foot (heel + toe)"),
-        ("E_kin", "J", &states, "kinetic energy"),
-        ("E_pot", "J", &positions, "potential energy: gravity (y = 0 at the floor), balance spring, contact springs"),
-        ("E_total", "J", &states, "E_kin + E_pot"),
-        ("W_in", "J", &none, "work done by tau_crank and tau_stab since the start"),
-        ("W_diss", "J", &none, "energy dissipated by joint damping, contact damping and friction since the start"),
-        ("k_spring_used", "N/m", &none, "balance spring stiffness in use"),
-        ("tau_crank_static", "N.m", &none, "crank torque holding the start posture (init_equilibrium; 0 otherwise)"),
-        ("tau_stab_static", "N.m", &none, "stability torque holding the start posture (init_equilibrium; 0 otherwise)"),
-    ];
-    for (name, unit, deps, what) in rows.iter() {
-        table.push(
-            (*name).into(),
-            VarType::Real,
-            out(deps),
-            unit,
-            0.0,
-            None,
-            (*what).into(),
-        );
+        approx: Some(equilibrium_knowns),
     }
-    for (name, what) in POINT_NAMES.iter() {
-        for axis in ["x", "y"] {
-            table.push(
-                format!("{name}_{axis}"),
-                VarType::Real,
-                out(&positions),
-                "m",
-                0.0,
-                None,
-                format!("{axis} of the {what}"),
-            );
-        }
+}
+
+const fn output(depends_on: &'static [&'static str]) -> Kind {
+    Kind::Output {
+        derivative_of: None,
+        depends_on,
     }
+}
+
+const fn acceleration(of: &'static str) -> Kind {
+    Kind::Output {
+        derivative_of: Some(of),
+        depends_on: STATES_INPUTS,
+    }
+}
+
+/// Every variable after the parameters and the solver settings, declared once, in table order.
+/// The inputs and the positions start at the default standing posture and its holding torques
+/// ([`variables`]); the rest at the start values given here.
+pub const VARIABLES: [Var; 63] = [
+    Var::real("init_equilibrium", Names::One, 1, Kind::Parameter, "", "at initialization keep x_hip, theta_torso, phi_crank, solve y_hip and theta_thigh for static equilibrium and report the holding torques in tau_crank_static and tau_stab_static").of_type(VarType::Boolean).start(1.0),
+    Var::real("tau_crank", Names::One, 1, Kind::Input, "N.m", "crank torque of the motor on the hip belt, acting on the crank (the reaction acts on the torso), counter-clockwise positive; start value: the holding torque of the default posture"),
+    Var::real("tau_stab", Names::One, 1, Kind::Input, "N.m", "stability torque on the torso about its planar joint (from the ground), counter-clockwise positive; start value: the holding torque of the default posture"),
+    Var::real("x_hip", Names::One, 1, state(None), "m", "hip axis x (forward), m; with y_hip and theta_torso the planar joint of the torso (state)"),
+    Var::real("y_hip", Names::One, 1, approx_state(), "m", "hip axis height above the floor (state)"),
+    Var::real("theta_torso", Names::One, 1, state(None), "rad", "torso pitch from the upward vertical, counter-clockwise positive (positive leans back) (state)"),
+    Var::real("theta_thigh", Names::One, 1, approx_state(), "rad", "thigh direction (hip to knee) from the downward vertical, counter-clockwise positive (positive swings the thigh forward) (state)"),
+    Var::real("phi_crank", Names::One, 1, state(None), "rad", "crank angle relative to the thigh (four-bar input), counter-clockwise from the hip-to-knee direction (state)"),
+    Var::real("vx_hip", Names::One, 1, state(Some("x_hip")), "m/s", "time derivative of x_hip (state)"),
+    Var::real("vy_hip", Names::One, 1, state(Some("y_hip")), "m/s", "time derivative of y_hip (state)"),
+    Var::real("w_torso", Names::One, 1, state(Some("theta_torso")), "rad/s", "time derivative of theta_torso (state)"),
+    Var::real("w_thigh", Names::One, 1, state(Some("theta_thigh")), "rad/s", "time derivative of theta_thigh (state)"),
+    Var::real("dphi_crank", Names::One, 1, state(Some("phi_crank")), "rad/s", "time derivative of phi_crank (state)"),
+    Var::real("ax_hip", Names::One, 1, acceleration("vx_hip"), "m/s2", "time derivative of vx_hip"),
+    Var::real("ay_hip", Names::One, 1, acceleration("vy_hip"), "m/s2", "time derivative of vy_hip"),
+    Var::real("dw_torso", Names::One, 1, acceleration("w_torso"), "rad/s2", "time derivative of w_torso"),
+    Var::real("dw_thigh", Names::One, 1, acceleration("w_thigh"), "rad/s2", "time derivative of w_thigh"),
+    Var::real("ddphi_crank", Names::One, 1, acceleration("dphi_crank"), "rad/s2", "time derivative of dphi_crank"),
+    Var::real("w_crank", Names::One, 1, output(STATES), "rad/s", "absolute angular velocity of the crank, counter-clockwise positive (the seed's measure 1, fed to the crank PI)"),
+    Var::real("w_shank", Names::One, 1, output(STATES), "rad/s", "absolute angular velocity of the shank (the seed's measure 2)"),
+    Var::real("knee_angle", Names::One, 1, output(POSITIONS), "rad", "knee flexion (0 straight, positive flexed)"),
+    Var::real("hip_angle", Names::One, 1, output(POSITIONS), "rad", "hip flexion theta_thigh - theta_torso (positive: thigh forward of the torso)"),
+    Var::real("theta_crank", Names::One, 1, output(POSITIONS), "rad", "absolute crank direction from the downward vertical, counter-clockwise positive (theta_thigh + phi_crank)"),
+    Var::real("transmission_angle", Names::One, 1, output(POSITIONS), "rad", "angle between coupler and rocker (toggle at 0 and 180 deg)"),
+    Var::real("velocity_ratio", Names::One, 1, output(POSITIONS), "1", "closure Jacobian d psi / d phi: rocker angular velocity over crank angular velocity, both relative to the thigh"),
+    Var::real("tau_crank_reaction", Names::One, 1, output(&["tau_crank"]), "N.m", "reaction torque of the crank motor on the hip belt (torso): -tau_crank"),
+    Var::real("tau_hip_reaction", Names::One, 1, output(HIP_DEPS), "N.m", "torque the exoskeleton exerts on the torso about the hip axis: crank motor reaction plus balance spring moment"),
+    Var::real("Fn_heel", Names::One, 1, output(STATES), "N", "normal contact force at the heel, upward"),
+    Var::real("Ft_heel", Names::One, 1, output(STATES), "N", "friction force at the heel, along +x"),
+    Var::real("Fn_toe", Names::One, 1, output(STATES), "N", "normal contact force at the toe, upward"),
+    Var::real("Ft_toe", Names::One, 1, output(STATES), "N", "friction force at the toe, along +x"),
+    Var::real("Fn_contra", Names::One, 1, output(STATES), "N", "normal contact force at the contralateral foot, upward"),
+    Var::real("Ft_contra", Names::One, 1, output(STATES), "N", "friction force at the contralateral foot, along +x"),
+    Var::real("Fn_foot", Names::One, 1, output(STATES), "N", "total normal force on the exoskeleton foot (heel + toe)"),
+    Var::real("Ft_foot", Names::One, 1, output(STATES), "N", "total friction force on the exoskeleton foot (heel + toe)"),
+    Var::real("E_kin", Names::One, 1, output(STATES), "J", "kinetic energy"),
+    Var::real("E_pot", Names::One, 1, output(POSITIONS), "J", "potential energy: gravity (y = 0 at the floor), balance spring, contact springs"),
+    Var::real("E_total", Names::One, 1, output(STATES), "J", "E_kin + E_pot"),
+    Var::real("W_in", Names::One, 1, output(&[]), "J", "work done by tau_crank and tau_stab since the start"),
+    Var::real("W_diss", Names::One, 1, output(&[]), "J", "energy dissipated by joint damping, contact damping and friction since the start"),
+    Var::real("k_spring_used", Names::One, 1, output(&[]), "N/m", "balance spring stiffness in use"),
+    Var::real("tau_crank_static", Names::One, 1, output(&[]), "N.m", "crank torque holding the start posture (init_equilibrium; 0 otherwise)"),
+    Var::real("tau_stab_static", Names::One, 1, output(&[]), "N.m", "stability torque holding the start posture (init_equilibrium; 0 otherwise)"),
+    Var::real("knee_x", Names::One, 1, output(POSITIONS), "m", "x of the knee axis (rocker pivot O4)"),
+    Var::real("knee_y", Names::One, 1, output(POSITIONS), "m", "y of the knee axis (rocker pivot O4)"),
+    Var::real("ankle_x", Names::One, 1, output(POSITIONS), "m", "x of the ankle"),
+    Var::real("ankle_y", Names::One, 1, output(POSITIONS), "m", "y of the ankle"),
+    Var::real("heel_x", Names::One, 1, output(POSITIONS), "m", "x of the heel contact point"),
+    Var::real("heel_y", Names::One, 1, output(POSITIONS), "m", "y of the heel contact point"),
+    Var::real("toe_x", Names::One, 1, output(POSITIONS), "m", "x of the toe contact point"),
+    Var::real("toe_y", Names::One, 1, output(POSITIONS), "m", "y of the toe contact point"),
+    Var::real("crank_x", Names::One, 1, output(POSITIONS), "m", "x of the crank tip A (crank-coupler joint)"),
+    Var::real("crank_y", Names::One, 1, output(POSITIONS), "m", "y of the crank tip A (crank-coupler joint)"),
+    Var::real("rocker_x", Names::One, 1, output(POSITIONS), "m", "x of the rocker tip B (coupler-rocker joint)"),
+    Var::real("rocker_y", Names::One, 1, output(POSITIONS), "m", "y of the rocker tip B (coupler-rocker joint)"),
+    Var::real("shoulder_x", Names::One, 1, output(POSITIONS), "m", "x of the shoulder (top of the torso)"),
+    Var::real("shoulder_y", Names::One, 1, output(POSITIONS), "m", "y of the shoulder (top of the torso)"),
+    Var::real("contra_x", Names::One, 1, output(POSITIONS), "m", "x of the contralateral foot contact point"),
+    Var::real("contra_y", Names::One, 1, output(POSITIONS), "m", "y of the contralateral foot contact point"),
+    Var::real("spring_torso_x", Names::One, 1, output(POSITIONS), "m", "x of the balance spring anchor on the hip belt"),
+    Var::real("spring_torso_y", Names::One, 1, output(POSITIONS), "m", "y of the balance spring anchor on the hip belt"),
+    Var::real("spring_thigh_x", Names::One, 1, output(POSITIONS), "m", "x of the balance spring anchor on the thigh"),
+    Var::real("spring_thigh_y", Names::One, 1, output(POSITIONS), "m", "y of the balance spring anchor on the thigh"),
+];
+
+/// The variable table of KneeExo4Bar, from [`PARAMETERS`], the solver settings and
+/// [`VARIABLES`]. `variables[i].vr == i`; the value references equal the constants of [`vr`].
+pub fn variables() -> Vec<Variable> {
+    let p = Params::default();
+    let model = KneeExo4Bar::new(p).expect("default parameters are valid");
+    let (q_stand, tau_c, tau_s) = default_standing(&model).expect("default posture solves");
+    let mut table = TableBuilder::with_capacity(vr::COUNT as usize);
+    table.parameters(&PARAMETERS, &p);
+    table.solver_parameters();
+    let position = |name: &str| POSITIONS.iter().position(|n| *n == name);
+    table.variables(&VARIABLES, &|name, _| match name {
+        "tau_crank" => Some(tau_c),
+        "tau_stab" => Some(tau_s),
+        _ => position(name).map(|k| q_stand[k]),
+    });
     let v = table.finish();
     debug_assert_eq!(v.len(), vr::COUNT as usize);
     v

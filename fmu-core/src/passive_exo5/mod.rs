@@ -51,7 +51,7 @@ use nalgebra::SVector;
 
 pub use dynamics::{Coords, Params, PassiveExo5, Points, Terms, Workspace, NL, NQ};
 
-use crate::declare::{self, Param};
+use crate::declare::{self, Kind, Names, Param, Var};
 use crate::driver::Driver;
 use crate::error::ModelError;
 use crate::model::{AutoSolver, Cache, Layout, Model, SolverVrs};
@@ -60,9 +60,7 @@ use crate::ode::KN32;
 use crate::real;
 #[cfg(doc)]
 use crate::sim::Simulation;
-use crate::sim::{
-    Example, Experiment, ModelInfo, Role, StateInit, StateLayout, TableBuilder, VarType, Variable,
-};
+use crate::sim::{Example, Experiment, ModelInfo, StateLayout, TableBuilder, VarType, Variable};
 
 /// Duration of the single-support phase the model describes (seed 000: half the walking period),
 /// in s: the default experiment's stop time. The dynamics do not depend on it.
@@ -109,6 +107,14 @@ pub mod vr {
         crate::declare::offset(&super::PARAMETERS, name) as u32
     }
 
+    /// The value reference of the variable `name` of [`super::VARIABLES`].
+    const fn var(name: &str) -> u32 {
+        FIRST_VARIABLE + crate::declare::var_offset(&super::VARIABLES, name) as u32
+    }
+
+    /// Value reference of the first of [`super::VARIABLES`]: after the solver settings.
+    const FIRST_VARIABLE: u32 = SOLVER_RTOL + 5;
+
     /// g (m/s2).
     pub const G: u32 = at("g");
     /// mass_factor (1).
@@ -144,47 +150,47 @@ pub mod vr {
     /// solver_max_steps (Integer).
     pub const SOLVER_MAX_STEPS: u32 = SOLVER + 1;
     /// init_equilibrium (Boolean).
-    pub const INIT_EQUILIBRIUM: u32 = SOLVER_MAX_STEPS + 1;
+    pub const INIT_EQUILIBRIUM: u32 = var("init_equilibrium");
     /// tau[1..5] (N.m), inputs.
-    pub const TAU: u32 = INIT_EQUILIBRIUM + 1;
+    pub const TAU: u32 = var("tau");
     /// F[1..5] (N), inputs.
-    pub const F: u32 = TAU + 5;
+    pub const F: u32 = var("F");
     /// phi[1..5] (rad), states.
-    pub const PHI: u32 = F + 5;
+    pub const PHI: u32 = var("phi");
     /// xi[1..5] (m), states.
-    pub const XI: u32 = PHI + 5;
+    pub const XI: u32 = var("xi");
     /// dphi[1..5] (rad/s), states.
-    pub const DPHI: u32 = XI + 5;
+    pub const DPHI: u32 = var("dphi");
     /// dxi[1..5] (m/s), states.
-    pub const DXI: u32 = DPHI + 5;
+    pub const DXI: u32 = var("dxi");
     /// ddphi[1..5] (rad/s2), outputs.
-    pub const DDPHI: u32 = DXI + 5;
+    pub const DDPHI: u32 = var("ddphi");
     /// ddxi[1..5] (m/s2), outputs.
-    pub const DDXI: u32 = DDPHI + 5;
+    pub const DDXI: u32 = var("ddxi");
     /// E_kin (J).
-    pub const E_KIN: u32 = DDXI + 5;
+    pub const E_KIN: u32 = var("E_kin");
     /// E_pot (J).
-    pub const E_POT: u32 = E_KIN + 1;
+    pub const E_POT: u32 = var("E_pot");
     /// E_total (J).
-    pub const E_TOTAL: u32 = E_POT + 1;
+    pub const E_TOTAL: u32 = var("E_total");
     /// W_in (J).
-    pub const W_IN: u32 = E_TOTAL + 1;
+    pub const W_IN: u32 = var("W_in");
     /// W_diss (J).
-    pub const W_DISS: u32 = W_IN + 1;
+    pub const W_DISS: u32 = var("W_diss");
     /// A_x[1..6] (m).
-    pub const A_X: u32 = W_DISS + 1;
+    pub const A_X: u32 = var("A_x");
     /// A_y[1..6] (m).
-    pub const A_Y: u32 = A_X + 6;
+    pub const A_Y: u32 = var("A_y");
     /// B_x[1..5] (m).
-    pub const B_X: u32 = A_Y + 6;
+    pub const B_X: u32 = var("B_x");
     /// B_y[1..5] (m).
-    pub const B_Y: u32 = B_X + 5;
+    pub const B_Y: u32 = var("B_y");
     /// C_x[1..5] (m).
-    pub const C_X: u32 = B_Y + 5;
+    pub const C_X: u32 = var("C_x");
     /// C_y[1..5] (m).
-    pub const C_Y: u32 = C_X + 5;
+    pub const C_Y: u32 = var("C_y");
     /// Number of variables.
-    pub const COUNT: u32 = C_Y + 5;
+    pub const COUNT: u32 = FIRST_VARIABLE + crate::declare::var_count(&super::VARIABLES) as u32;
 }
 
 /// Solver choices of the `solver` parameter (shared by the models).
@@ -213,51 +219,13 @@ const POINT_NAMES: [&str; 6] = [
     "A6 top of the torso",
 ];
 
-/// The variable table of PassiveExo5. `variables[i].vr == i`; the value references equal the
-/// constants of [`vr`].
-pub fn variables() -> Vec<Variable> {
-    let p = Params::default();
-    let mut table = TableBuilder::with_capacity(vr::COUNT as usize);
-    table.parameters(&PARAMETERS, &p);
-    table.solver_parameters();
-    table.push("init_equilibrium".into(), VarType::Boolean, Role::Parameter, "", 0.0, None, "start the link springs in static equilibrium for the start angles (the xi start values are then the first guess)".into());
-    for i in 0..NL {
-        table.push(
-            format!("tau[{}]", i + 1),
-            VarType::Real,
-            Role::Input,
-            "N.m",
-            0.0,
-            None,
-            format!(
-                "hinge torque, hinge {}: {}; acts on the child link, counter-clockwise positive",
-                i + 1,
-                HINGE_NAMES[i]
-            ),
-        );
-    }
-    for i in 0..NL {
-        table.push(
-            format!("F[{}]", i + 1),
-            VarType::Real,
-            Role::Input,
-            "N",
-            0.0,
-            None,
-            format!(
-                "axial force in link {} ({}), extending positive",
-                i + 1,
-                LINK_NAMES[i]
-            ),
-        );
-    }
-    let phi_start = [PI / 2.0, 0.0, 0.0, 0.0, 0.0];
-    // What xi[i] in static equilibrium depends on: k_link[i] (xi[i] − xi_rest[i]) = F[i] plus
-    // the weight beyond the spring section of link i along the link, which is g, mass_factor
-    // and the masses of that link's outer part and of the links it carries, times the sine of
-    // the link's direction (the angles from the ankle to it). The part lengths and the other
-    // springs do not enter: moving the load along the link does not change its weight's
-    // component along the link. With init_equilibrium off, xi[i] keeps its start value.
+/// What xi[i] in static equilibrium depends on: k_link[i] (xi[i] − xi_rest[i]) = F[i] plus the
+/// weight beyond the spring section of link i along the link, which is g, mass_factor and the
+/// masses of that link's outer part and of the links it carries, times the sine of the link's
+/// direction (the angles from the ankle to it). The part lengths and the other springs do not
+/// enter: moving the load along the link does not change its weight's component along the link.
+/// With init_equilibrium off, xi[i] keeps its start value.
+fn equilibrium_knowns(i: usize) -> Vec<u32> {
     // Whether link `a` is link `j` or one of the links between it and the ankle.
     let on_the_way_down = |a: usize, mut j: usize| loop {
         if j == a {
@@ -268,207 +236,93 @@ pub fn variables() -> Vec<Variable> {
             None => return false,
         }
     };
-    let equilibrium_knowns = |i: usize| -> Vec<u32> {
-        let mut k = vec![vr::INIT_EQUILIBRIUM, vr::G, vr::MASS_FACTOR];
-        // The masses of the links link i carries (itself included).
-        k.extend(
-            (0..NL)
-                .filter(|&j| on_the_way_down(i, j))
-                .map(|j| vr::M + j as u32),
-        );
-        k.extend([
-            vr::XI_REST + i as u32,
-            vr::K_LINK + i as u32,
-            vr::F + i as u32,
-        ]);
-        // The hinges that set link i's direction: those from the ankle up to it.
-        k.extend(
-            (0..NL)
-                .filter(|&j| on_the_way_down(j, i))
-                .map(|j| vr::PHI + j as u32),
-        );
-        k.sort_unstable();
-        k
-    };
-    for i in 0..NL {
-        table.push(
-            format!("phi[{}]", i + 1),
-            VarType::Real,
-            Role::State {
-                derivative_of: None,
-                init: StateInit::Exact,
-            },
-            "rad",
-            phi_start[i],
-            None,
-            format!(
-                "relative angle, hinge {}: {}, counter-clockwise positive",
-                i + 1,
-                HINGE_NAMES[i]
-            ),
-        );
+    let mut k = vec![vr::INIT_EQUILIBRIUM, vr::G, vr::MASS_FACTOR];
+    // The masses of the links link i carries (itself included).
+    k.extend(
+        (0..NL)
+            .filter(|&j| on_the_way_down(i, j))
+            .map(|j| vr::M + j as u32),
+    );
+    k.extend([
+        vr::XI_REST + i as u32,
+        vr::K_LINK + i as u32,
+        vr::F + i as u32,
+    ]);
+    // The hinges that set link i's direction: those from the ankle up to it.
+    k.extend(
+        (0..NL)
+            .filter(|&j| on_the_way_down(j, i))
+            .map(|j| vr::PHI + j as u32),
+    );
+    k.sort_unstable();
+    k
+}
+
+const STATES: &[&str] = &["phi", "xi", "dphi", "dxi"];
+const POSITIONS: &[&str] = &["phi", "xi"];
+const STATES_INPUTS: &[&str] = &["tau", "F", "phi", "xi", "dphi", "dxi"];
+
+const fn state(derivative_of: Option<&'static str>) -> Kind {
+    Kind::State {
+        derivative_of,
+        approx: None,
     }
-    for i in 0..NL {
-        table.push(
-            format!("xi[{}]", i + 1),
-            VarType::Real,
-            Role::State {
-                derivative_of: None,
-                init: StateInit::Approx {
-                    depends_on: equilibrium_knowns(i),
-                },
-            },
-            "m",
-            p.xi_rest[i],
-            Some(0.0),
-            format!("spring section length, link {} ({}); with init_equilibrium the start value is the first guess of the static equilibrium that initialization solves", i + 1, LINK_NAMES[i]),
-        );
-    }
-    for i in 0..NL {
-        table.push(
-            format!("dphi[{}]", i + 1),
-            VarType::Real,
-            Role::State {
-                derivative_of: Some(vr::PHI + i as u32),
-                init: StateInit::Exact,
-            },
-            "rad/s",
-            0.0,
-            None,
-            format!("angular velocity of phi[{}]", i + 1),
-        );
-    }
-    for i in 0..NL {
-        table.push(
-            format!("dxi[{}]", i + 1),
-            VarType::Real,
-            Role::State {
-                derivative_of: Some(vr::XI + i as u32),
-                init: StateInit::Exact,
-            },
-            "m/s",
-            0.0,
-            None,
-            format!("rate of xi[{}]", i + 1),
-        );
-    }
-    let states: Vec<u32> = (vr::PHI..vr::DXI + 5).collect();
-    let positions: Vec<u32> = (vr::PHI..vr::XI + 5).collect();
-    let mut states_inputs: Vec<u32> = (vr::TAU..vr::F + 5).collect();
-    states_inputs.extend(&states);
-    for i in 0..NL {
-        table.push(
-            format!("ddphi[{}]", i + 1),
-            VarType::Real,
-            Role::Output {
-                derivative_of: Some(vr::DPHI + i as u32),
-                depends_on: states_inputs.clone(),
-            },
-            "rad/s2",
-            0.0,
-            None,
-            format!("angular acceleration of phi[{}]", i + 1),
-        );
-    }
-    for i in 0..NL {
-        table.push(
-            format!("ddxi[{}]", i + 1),
-            VarType::Real,
-            Role::Output {
-                derivative_of: Some(vr::DXI + i as u32),
-                depends_on: states_inputs.clone(),
-            },
-            "m/s2",
-            0.0,
-            None,
-            format!("acceleration of xi[{}]", i + 1),
-        );
-    }
-    let out = |deps: &Vec<u32>| Role::Output {
+}
+
+const fn output(depends_on: &'static [&'static str]) -> Kind {
+    Kind::Output {
         derivative_of: None,
-        depends_on: deps.clone(),
-    };
-    table.push(
-        "E_kin".into(),
-        VarType::Real,
-        out(&states),
-        "J",
-        0.0,
-        None,
-        "kinetic energy".into(),
-    );
-    table.push(
-        "E_pot".into(),
-        VarType::Real,
-        out(&positions),
-        "J",
-        0.0,
-        None,
-        "potential energy: gravity (y = 0 at the stance ankle) plus hinge and link springs".into(),
-    );
-    table.push(
-        "E_total".into(),
-        VarType::Real,
-        out(&states),
-        "J",
-        0.0,
-        None,
-        "E_kin + E_pot".into(),
-    );
+        depends_on,
+    }
+}
+
+const fn acceleration(of: &'static str) -> Kind {
+    Kind::Output {
+        derivative_of: Some(of),
+        depends_on: STATES_INPUTS,
+    }
+}
+
+/// Every variable after the parameters and the solver settings, declared once, in table order.
+/// Start values: 0 unless given; `phi` starts upright and `xi` at the springs' free lengths
+/// ([`variables`]).
+pub const VARIABLES: [Var; 20] = [
+    Var::real("init_equilibrium", Names::One, 1, Kind::Parameter, "", "start the link springs in static equilibrium for the start angles (the xi start values are then the first guess)").of_type(VarType::Boolean),
+    Var::real("tau", Names::Indexed, NL, Kind::Input, "N.m", "hinge torque, hinge {i}: {label}; acts on the child link, counter-clockwise positive").labelled(&HINGE_NAMES),
+    Var::real("F", Names::Indexed, NL, Kind::Input, "N", "axial force in link {i} ({label}), extending positive").labelled(&LINK_NAMES),
+    Var::real("phi", Names::Indexed, NL, state(None), "rad", "relative angle, hinge {i}: {label}, counter-clockwise positive").labelled(&HINGE_NAMES),
+    Var::real("xi", Names::Indexed, NL, Kind::State { derivative_of: None, approx: Some(equilibrium_knowns) }, "m", "spring section length, link {i} ({label}); with init_equilibrium the start value is the first guess of the static equilibrium that initialization solves").labelled(&LINK_NAMES).min(0.0),
+    Var::real("dphi", Names::Indexed, NL, state(Some("phi")), "rad/s", "angular velocity of phi[{i}]"),
+    Var::real("dxi", Names::Indexed, NL, state(Some("xi")), "m/s", "rate of xi[{i}]"),
+    Var::real("ddphi", Names::Indexed, NL, acceleration("dphi"), "rad/s2", "angular acceleration of phi[{i}]"),
+    Var::real("ddxi", Names::Indexed, NL, acceleration("dxi"), "m/s2", "acceleration of xi[{i}]"),
+    Var::real("E_kin", Names::One, 1, output(STATES), "J", "kinetic energy"),
+    Var::real("E_pot", Names::One, 1, output(POSITIONS), "J", "potential energy: gravity (y = 0 at the stance ankle) plus hinge and link springs"),
+    Var::real("E_total", Names::One, 1, output(STATES), "J", "E_kin + E_pot"),
     // The works are integrals: they depend on no state or input at the same instant.
-    table.push(
-        "W_in".into(),
-        VarType::Real,
-        out(&Vec::new()),
-        "J",
-        0.0,
-        None,
-        "work done by the inputs tau and F since the start".into(),
-    );
-    table.push(
-        "W_diss".into(),
-        VarType::Real,
-        out(&Vec::new()),
-        "J",
-        0.0,
-        None,
-        "energy dissipated by the hinge and link damping since the start".into(),
-    );
-    for axis in ["x", "y"] {
-        for i in 0..6 {
-            table.push(
-                format!("A_{axis}[{}]", i + 1),
-                VarType::Real,
-                out(&positions),
-                "m",
-                0.0,
-                None,
-                format!("{axis} of hinge point {}", POINT_NAMES[i]),
-            );
-        }
-    }
-    for (pt, what) in [
-        ("B", "bottom (B_i = first hinge + l_part e_i)"),
-        ("C", "top (C_i = B_i + xi e_i)"),
-    ] {
-        for axis in ["x", "y"] {
-            for i in 0..NL {
-                table.push(
-                    format!("{pt}_{axis}[{}]", i + 1),
-                    VarType::Real,
-                    out(&positions),
-                    "m",
-                    0.0,
-                    None,
-                    format!(
-                        "{axis} of the {what} of the spring section of link {} ({})",
-                        i + 1,
-                        LINK_NAMES[i]
-                    ),
-                );
-            }
-        }
-    }
+    Var::real("W_in", Names::One, 1, output(&[]), "J", "work done by the inputs tau and F since the start"),
+    Var::real("W_diss", Names::One, 1, output(&[]), "J", "energy dissipated by the hinge and link damping since the start"),
+    Var::real("A_x", Names::Indexed, 6, output(POSITIONS), "m", "x of hinge point {label}").labelled(&POINT_NAMES),
+    Var::real("A_y", Names::Indexed, 6, output(POSITIONS), "m", "y of hinge point {label}").labelled(&POINT_NAMES),
+    Var::real("B_x", Names::Indexed, NL, output(POSITIONS), "m", "x of the bottom (B_i = first hinge + l_part e_i) of the spring section of link {i} ({label})").labelled(&LINK_NAMES),
+    Var::real("B_y", Names::Indexed, NL, output(POSITIONS), "m", "y of the bottom (B_i = first hinge + l_part e_i) of the spring section of link {i} ({label})").labelled(&LINK_NAMES),
+    Var::real("C_x", Names::Indexed, NL, output(POSITIONS), "m", "x of the top (C_i = B_i + xi e_i) of the spring section of link {i} ({label})").labelled(&LINK_NAMES),
+    Var::real("C_y", Names::Indexed, NL, output(POSITIONS), "m", "y of the top (C_i = B_i + xi e_i) of the spring section of link {i} ({label})").labelled(&LINK_NAMES),
+];
+
+/// The variable table of PassiveExo5, from [`PARAMETERS`], the solver settings and
+/// [`VARIABLES`]. `variables[i].vr == i`; the value references equal the constants of [`vr`].
+pub fn variables() -> Vec<Variable> {
+    let p = Params::default();
+    let mut table = TableBuilder::with_capacity(vr::COUNT as usize);
+    table.parameters(&PARAMETERS, &p);
+    table.solver_parameters();
+    let phi_start = [PI / 2.0, 0.0, 0.0, 0.0, 0.0];
+    table.variables(&VARIABLES, &|name, i| match name {
+        "phi" => Some(phi_start[i]),
+        "xi" => Some(p.xi_rest[i]),
+        _ => None,
+    });
     table.finish()
 }
 
