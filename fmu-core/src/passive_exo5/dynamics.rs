@@ -57,12 +57,14 @@ use nalgebra::{SMatrix, SVector, Vector2};
 
 use crate::error::ModelError;
 
+mod rhs;
 pub(crate) mod simd;
 mod workspace;
 
 #[cfg(test)]
 mod tests;
 
+pub use rhs::RhsCache;
 pub use workspace::Workspace;
 use workspace::DOF_IS_LEAF;
 
