@@ -8,7 +8,8 @@
 //!   Jacobian and its derivative, limit positions, Grübler's count;
 //! - [`adams`]: Adams' STEP, IMPACT and contact friction;
 //! - [`dynamics`]: the 5-DOF equations of motion (Lagrange with the closure substituted);
-//! - this module: the FMU variable table and the [`Simulation`] that integrates the model.
+//! - this module: the FMU variables ([`PARAMETERS`], [`VARIABLES`]) and the model contract
+//!   ([`Model`]) the generic driver ([`KneeExo4BarSim`]) integrates.
 //!
 //! # Decisions where docs/MODEL.md is silent
 //! - Integrated state `x = (q, q̇, W_in, W_diss)`, 12 values; the works are integrated with the

@@ -1,8 +1,10 @@
 //! PassiveExo5: the planar passive exoskeleton of seed 000, five variable-length links (10 DOF),
 //! torsion springs in the hinges and compression springs in the links (docs/MODEL.md §1).
 //!
-//! [`dynamics`] holds the equations of motion; this module adds the variable table of the FMU
-//! interface and the [`Simulation`] that integrates them.
+//! [`dynamics`] holds the equations of motion and the right-hand side of the integrated state;
+//! this module declares the variables of the FMU interface ([`PARAMETERS`], [`VARIABLES`]) and
+//! implements the model contract ([`Model`]), so that the generic driver ([`PassiveExo5Sim`])
+//! integrates them.
 //!
 //! # Decisions where docs/MODEL.md is silent
 //! - The integrated state is `x = (φ, ξ, φ̇, ξ̇, W_in, W_diss)` (22 values): the two works are
