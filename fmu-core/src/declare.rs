@@ -1,8 +1,9 @@
-//! Parameters declared once: each row names the FMU variable, its type, unit, bounds and
-//! description, and the field of the model's parameter struct it reads and writes. The value
-//! references ([`position`], [`offset`]), the reader ([`read()`]), the writer ([`write()`]) and the
-//! rows of the variable table ([`crate::sim::TableBuilder::parameters`]) all derive from the one
-//! list, so they cannot disagree.
+//! Variables declared once. A [`Param`] row names a physical parameter, its type, unit, bounds
+//! and description, and the field of the model's parameter struct it reads and writes; a [`Var`]
+//! row declares any other variable (its names, kind, unit, start, bounds, description). The value
+//! references ([`offset`], [`var_offset`], at compile time), the reader ([`read()`]), the writer
+//! ([`write()`]) and the rows of the variable table ([`crate::sim::TableBuilder::parameters`],
+//! [`crate::sim::TableBuilder::variables`]) all derive from these lists, so they cannot disagree.
 //!
 //! ```
 //! use fmu_core::declare::{offset, read, Param};
@@ -19,10 +20,23 @@
 //! ];
 //! const K: usize = offset(&PARAMS, "k");
 //! assert_eq!(K, 1);
+//! // A name the table does not declare is refused at compile time (see the next example).
 //! let p = read(&PARAMS, &[9.81, 1.0, 2.0], 0);
 //! assert_eq!(p, P { g: 9.81, k: [1.0, 2.0] });
 //! ```
 
+//!
+//! ```compile_fail
+//! use fmu_core::declare::{offset, Param};
+//! use fmu_core::real;
+//! #[derive(Default)]
+//! struct P {
+//!     g: f64,
+//! }
+//! const PARAMS: [Param<P>; 1] = [real!("g", g, "m/s2", None, "gravity")];
+//! const MISSPELT: usize = offset(&PARAMS, "gg");
+//! let _ = MISSPELT;
+//! ```
 use crate::sim::VarType;
 
 /// One parameter, or an array of `len` parameters named `name[1]` .. `name[len]`, of the
@@ -125,6 +139,25 @@ pub enum Kind {
     },
 }
 
+impl Kind {
+    /// A state whose start value initialization keeps, the time derivative of `derivative_of`
+    /// (element by element) or of nothing.
+    pub const fn state(derivative_of: Option<&'static str>) -> Self {
+        Kind::State {
+            derivative_of,
+            approx: None,
+        }
+    }
+
+    /// An output depending directly on `depends_on`, the time derivative of nothing.
+    pub const fn output(depends_on: &'static [&'static str]) -> Self {
+        Kind::Output {
+            derivative_of: None,
+            depends_on,
+        }
+    }
+}
+
 /// One variable, or an array of `len`, declared once: everything the variable table, the value
 /// references and modelDescription.xml need.
 #[derive(Debug, Clone, Copy)]
@@ -218,16 +251,21 @@ pub const fn var_offset(vars: &[Var], name: &str) -> usize {
     let mut i = 0;
     let mut at = 0;
     while i < vars.len() {
-        if str_eq(vars[i].name, name) {
-            return at;
-        }
-        if let Names::List(list) = vars[i].names {
-            let mut j = 0;
-            while j < list.len() {
-                if str_eq(list[j], name) {
-                    return at + j;
+        match vars[i].names {
+            // A listed name is one element, also the first.
+            Names::List(list) => {
+                let mut j = 0;
+                while j < list.len() {
+                    if str_eq(list[j], name) {
+                        return at + j;
+                    }
+                    j += 1;
                 }
-                j += 1;
+            }
+            _ => {
+                if str_eq(vars[i].name, name) {
+                    return at;
+                }
             }
         }
         at += vars[i].len;
@@ -236,11 +274,20 @@ pub const fn var_offset(vars: &[Var], name: &str) -> usize {
     panic!("no variable of that name in the table")
 }
 
-/// The number of values `vars` declares.
+/// The number of values `vars` declares. Refuses (at compile time, where used in a constant) a
+/// [`Names::List`] whose length is not the row's, or whose first name is not the row's.
 pub const fn var_count(vars: &[Var]) -> usize {
     let mut i = 0;
     let mut n = 0;
     while i < vars.len() {
+        if let Names::List(list) = vars[i].names {
+            assert!(
+                list.len() == vars[i].len && str_eq(list[0], vars[i].name),
+                "a Names::List must name every element, the first as the row"
+            );
+        } else if let Names::One = vars[i].names {
+            assert!(vars[i].len == 1, "Names::One is for one element");
+        }
         n += vars[i].len;
         i += 1;
     }
@@ -272,18 +319,6 @@ pub const fn count<P>(table: &[Param<P>]) -> usize {
         i += 1;
     }
     n
-}
-
-/// The position of `name` among the rows of `table` (not counting array elements).
-pub const fn position<P>(table: &[Param<P>], name: &str) -> usize {
-    let mut i = 0;
-    while i < table.len() {
-        if str_eq(table[i].name, name) {
-            return i;
-        }
-        i += 1;
-    }
-    panic!("no parameter of that name in the table")
 }
 
 const fn str_eq(a: &str, b: &str) -> bool {
@@ -405,7 +440,7 @@ mod tests {
         const C: usize = offset(&TABLE, "inner_c");
         assert_eq!((offset(&TABLE, "a"), offset(&TABLE, "b"), C), (0, 1, 4));
         assert_eq!(offset(&TABLE, "flag"), 5);
-        assert_eq!((count(&TABLE), position(&TABLE, "flag")), (6, 3));
+        assert_eq!(count(&TABLE), 6);
         let p = P {
             a: 1.0,
             b: [2.0, 3.0, 4.0],

@@ -27,7 +27,18 @@ pub struct Driver<M: Model<NX, NU>, const NX: usize, const NU: usize> {
     /// The method choice of `solver = 0` for [`AutoSolver::CheaperOfKn32AndDopri5`].
     auto: Option<AutoPolicy>,
     /// Buffers of [`Simulation::output_derivatives`], made at its first call.
-    differences: Option<Box<Differences>>,
+    differences: Scratch,
+}
+
+/// [`Differences`] made on first use and not copied with the driver (an FMU state need not
+/// carry scratch buffers).
+#[derive(Debug, Default)]
+struct Scratch(Option<Box<Differences>>);
+
+impl Clone for Scratch {
+    fn clone(&self) -> Self {
+        Scratch(None)
+    }
 }
 
 /// What output derivatives by central differences need: the calculated outputs, and two value
@@ -136,7 +147,7 @@ impl<M: Model<NX, NU>, const NX: usize, const NU: usize> Driver<M, NX, NU> {
             integrator: None,
             fsal_inputs: None,
             auto: None,
-            differences: None,
+            differences: Scratch::default(),
         }
     }
 
@@ -357,7 +368,7 @@ impl<M: Model<NX, NU>, const NX: usize, const NU: usize> Simulation for Driver<M
         }
         // The calculated outputs by central differences along the trajectory:
         // y(x ± ε ẋ, u ± ε u̇).
-        let d = self.differences.get_or_insert_with(|| {
+        let d = self.differences.0.get_or_insert_with(|| {
             let info = M::info();
             let n = info.variables.len();
             Box::new(Differences {
@@ -469,8 +480,8 @@ mod tests {
     use crate::passive_exo5::{vr, PassiveExo5Sim};
 
     /// Output derivatives: states from the right-hand side, inputs from their derivatives, the
-    /// works from the powers, and calculated outputs by central differences (checked against a
-    /// difference of two instances).
+    /// works from the powers, and calculated outputs by central differences (checked against
+    /// the model's own outputs ahead and behind along (ẋ, u̇)).
     fn check<M: Model<NX, NU>, const NX: usize, const NU: usize>(
         edit: impl Fn(&mut [f64]),
         output: usize,
@@ -488,15 +499,17 @@ mod tests {
         let mut dx = SVector::<f64, NX>::zeros();
         let mut cache = M::Cache::default();
         sim.model().rhs(&mut cache, 0.0, &x, &u, &mut dx).unwrap();
-        let mut expect = vec![0.0; values.len()];
+        let mut expect = vec![f64::NAN; values.len()];
         M::LAYOUT.states.write(&mut expect, &dx);
-        for k in [
-            M::LAYOUT.states.first,
-            M::LAYOUT.states.w_in,
-            M::LAYOUT.states.w_diss,
-        ] {
+        let layout = M::LAYOUT.states;
+        let states = (layout.first..layout.first + NX - 2).chain([layout.w_in, layout.w_diss]);
+        for k in states {
             assert_eq!(out[k], expect[k], "state {k}");
         }
+        assert!(
+            dx.iter().skip(M::POSITIONS).any(|a| *a != 0.0),
+            "accelerations all zero"
+        );
         assert!(expect[M::LAYOUT.states.w_in] != 0.0 && expect[M::LAYOUT.states.w_diss] != 0.0);
         assert_eq!(out[M::LAYOUT.inputs[0]], 3.0);
         // The output ahead and behind along (ẋ, u̇), from the model directly.
@@ -536,5 +549,57 @@ mod tests {
         );
         // The aliases are the driver.
         let _: (PassiveExo5Sim, KneeExo4BarSim) = (Driver::new(), Driver::new());
+    }
+
+    /// Steps `sim` for `n` communication steps of 10 ms with a ramped first input.
+    fn run<M: Model<NX, NU>, const NX: usize, const NU: usize>(
+        sim: &mut Driver<M, NX, NU>,
+        values: &mut [f64],
+        from: usize,
+        n: usize,
+    ) {
+        let mut du = vec![0.0; values.len()];
+        for k in from..from + n {
+            du[M::LAYOUT.inputs[0]] = if k % 2 == 0 { 0.5 } else { 0.0 };
+            sim.do_step(values, 0.01 * (k + 1) as f64, &du).unwrap();
+            // The importer's next input is where the ramp ended.
+            values[M::LAYOUT.inputs[0]] += 0.01 * du[M::LAYOUT.inputs[0]];
+        }
+        sim.step_outputs(values).unwrap();
+    }
+
+    /// A restored driver continues bit for bit as the original, and its saved words are
+    /// SAVE_WORDS long (for a model without the switching auto policy too).
+    fn restore_continues_bit_identically<M: Model<NX, NU>, const NX: usize, const NU: usize>() {
+        let mut values = M::info().start_values();
+        let mut a = Driver::<M, NX, NU>::new();
+        a.initialize(&mut values, 0.0, None).unwrap();
+        run(&mut a, &mut values, 0, 5);
+        let mut words = Vec::new();
+        a.save_state(&mut words);
+        assert_eq!(words.len(), Driver::<M, NX, NU>::SAVE_WORDS);
+        let saved = values.clone();
+        run(&mut a, &mut values, 5, 5);
+        let mut b = Driver::<M, NX, NU>::new();
+        let mut again = saved.clone();
+        b.load_parameters(&again).unwrap();
+        b.restore_state(&words).unwrap();
+        run(&mut b, &mut again, 5, 5);
+        let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+        assert_eq!(bits(&values), bits(&again));
+        assert_eq!(a.stats(), b.stats());
+        assert!(values != saved, "the steps moved nothing");
+        assert!(
+            b.restore_state(&words[1..]).is_err(),
+            "a short state is refused"
+        );
+    }
+
+    #[test]
+    fn a_restored_driver_continues_bit_for_bit_for_every_model() {
+        restore_continues_bit_identically::<crate::passive_exo5::PassiveExo5, 22, 10>();
+        restore_continues_bit_identically::<crate::knee_exo4bar::KneeExo4Bar, 12, 2>();
+        #[cfg(feature = "test-models")]
+        restore_continues_bit_identically::<crate::damped_pendulum::DampedPendulum, 4, 1>();
     }
 }

@@ -47,6 +47,9 @@ pub struct SolverVrs {
 }
 
 impl SolverVrs {
+    /// The number of solver parameters.
+    pub const COUNT: usize = 5;
+
     /// The five in the order [`crate::sim::TableBuilder::solver_parameters`] declares them,
     /// from `rtol` on.
     pub const fn from_first(rtol: usize) -> Self {

@@ -1,6 +1,7 @@
 //! The neutral interface between a model and an exporter: each model declares one variable table
-//! (the single source of truth for value references, names, roles, units and start values) and
-//! implements [`Simulation`], which works on a flat array of values indexed by value reference.
+//! (the single source of truth for value references, names, roles, units and start values), and
+//! the driver implements [`Simulation`] for it, working on a flat array of values indexed by
+//! value reference.
 //!
 //! The exporter (the `fmu-runtime` library and the `fmu-registry` description code) maps [`Role`]
 //! to FMI's causality, variability and initial, writes modelDescription.xml from the same table,
@@ -286,21 +287,33 @@ impl TableBuilder {
             first.push(next);
             next += v.len as u32;
         }
+        // A listed name is one element (the first one too); another row's name is all of it.
         let find = |name: &str| -> (u32, usize) {
             for (k, v) in vars.iter().enumerate() {
-                if v.name == name {
-                    return (first[k], v.len);
-                }
-                if let Names::List(list) = v.names {
-                    if let Some(j) = list.iter().position(|n| *n == name) {
-                        return (first[k] + j as u32, 1);
+                match v.names {
+                    Names::List(list) => {
+                        if let Some(j) = list.iter().position(|n| *n == name) {
+                            return (first[k] + j as u32, 1);
+                        }
                     }
+                    _ if v.name == name => return (first[k], v.len),
+                    _ => {}
                 }
             }
             panic!("no variable {name} in the table")
         };
         for v in vars {
-            let derivative = |d: Option<&str>, i: usize| d.map(|d| find(d).0 + i as u32);
+            let derivative = |d: Option<&str>, i: usize| {
+                d.map(|d| {
+                    let (at, len) = find(d);
+                    assert_eq!(
+                        len, v.len,
+                        "{} is the derivative of {d}, of another length",
+                        v.name
+                    );
+                    at + i as u32
+                })
+            };
             let deps: Vec<u32> = match v.kind {
                 Kind::Output { depends_on, .. } => depends_on
                     .iter()
@@ -409,8 +422,8 @@ impl TableBuilder {
 
 /// Where the integrated states of a mechanical model sit in the exporter's value array: the
 /// 2·NQ generalized coordinates and velocities contiguous from `first`, then the works done by
-/// the inputs and dissipated by damping, each at its own value reference. Both models of this
-/// crate integrate x = (q, q̇, W_in, W_diss).
+/// the inputs and dissipated by damping, each at its own value reference. Every model of this
+/// crate integrates x = (q, q̇, W_in, W_diss).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub struct StateLayout {
     /// Value reference of `q[0]`; q̇ follows q.
@@ -443,8 +456,8 @@ impl StateLayout {
 
 /// The inputs of a model over one communication step, as the importer set them: the values u0 at
 /// the step's start t0 and their first time derivatives du (fmi2SetRealInputDerivatives), so
-/// u(t) = u0 + du·(t − t0). Shared by the models, which save it with their FMU state (the FSAL
-/// stage of the integrator was computed with it).
+/// u(t) = u0 + du·(t − t0). The driver keeps the last step's signal and saves it with the FMU
+/// state (the FSAL stage of the integrator was computed with it).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct InputSignal<const N: usize> {
     /// Values at `t0`.
@@ -559,11 +572,13 @@ mod tests {
     #[test]
     fn declared_variables_expand_into_rows_with_their_roles() {
         use super::{Role, StateInit, VarType};
-        use crate::declare::{var_offset, Kind, Names, Var};
+        use crate::declare::{var_count, var_offset, Kind, Names, Var};
         fn knowns(i: usize) -> Vec<u32> {
             vec![7, i as u32]
         }
-        const VARS: [Var; 4] = [
+        const VARS: [Var; 6] = [
+            Var::real("on", Names::One, 1, Kind::Parameter, "", "a switch")
+                .of_type(VarType::Boolean),
             Var::real("u", Names::One, 1, Kind::Input, "N", "input"),
             Var::real(
                 "q",
@@ -578,32 +593,20 @@ mod tests {
             )
             .labelled(&["a", "b"])
             .start(3.0),
-            Var::real(
-                "v",
-                Names::Indexed,
-                2,
-                Kind::State {
-                    derivative_of: Some("q"),
-                    approx: None,
-                },
-                "m/s",
-                "v",
-            ),
+            Var::real("v", Names::Indexed, 2, Kind::state(Some("q")), "m/s", "v"),
             Var::real(
                 "px",
                 Names::List(&["px", "py"]),
                 2,
-                Kind::Output {
-                    derivative_of: None,
-                    depends_on: &["u", "q"],
-                },
+                Kind::output(&["u", "q"]),
                 "m",
                 "{label}",
             )
-            .labelled(&["x", "y"])
-            .of_type(VarType::Real),
+            .labelled(&["x", "y"]),
+            Var::real("e", Names::One, 1, Kind::output(&["py", "v"]), "J", "e"),
         ];
-        assert_eq!((var_offset(&VARS, "v"), var_offset(&VARS, "py")), (3, 6));
+        assert_eq!((var_offset(&VARS, "v"), var_offset(&VARS, "py")), (4, 7));
+        assert_eq!(var_count(&VARS), 9);
         let mut t = super::TableBuilder::default();
         t.push(
             "p".into(),
@@ -614,17 +617,29 @@ mod tests {
             None,
             "".into(),
         );
-        t.variables(&VARS, &|name, i| (name == "q" && i == 1).then_some(9.0));
+        t.variables(&VARS, &|name, i| match (name, i) {
+            ("q", 1) => Some(9.0),
+            ("px", 1) => Some(-1.0),
+            _ => None,
+        });
         let v = t.finish();
         let names: Vec<&str> = v.iter().map(|x| x.name.as_str()).collect();
         assert_eq!(
             names,
-            ["p", "u", "q[1]", "q[2]", "v[1]", "v[2]", "px", "py"]
+            ["p", "on", "u", "q[1]", "q[2]", "v[1]", "v[2]", "px", "py", "e"]
         );
-        assert_eq!((v[2].start, v[3].start), (3.0, 9.0));
-        assert_eq!(v[3].description, "q 2 of b");
         assert_eq!(
-            v[2].role,
+            (v[1].ty, v[1].role.clone()),
+            (VarType::Boolean, Role::Parameter)
+        );
+        assert_eq!((v[2].ty, v[2].role.clone()), (VarType::Real, Role::Input));
+        assert_eq!(
+            (v[3].start, v[4].start, v[7].start, v[8].start),
+            (3.0, 9.0, 0.0, -1.0)
+        );
+        assert_eq!(v[4].description, "q 2 of b");
+        assert_eq!(
+            v[3].role,
             Role::State {
                 derivative_of: None,
                 init: StateInit::Approx {
@@ -633,20 +648,28 @@ mod tests {
             }
         );
         assert_eq!(
-            v[5].role,
+            v[6].role,
             Role::State {
-                derivative_of: Some(3),
+                derivative_of: Some(4),
                 init: StateInit::Exact
             }
         );
         assert_eq!(
-            v[7].role,
+            v[8].role,
             Role::Output {
                 derivative_of: None,
-                depends_on: vec![1, 2, 3]
+                depends_on: vec![2, 3, 4]
             }
         );
-        assert_eq!(v[7].description, "y");
+        assert_eq!(v[8].description, "y");
+        // A listed name is that element alone, the first one included.
+        assert_eq!(
+            v[9].role,
+            Role::Output {
+                derivative_of: None,
+                depends_on: vec![8, 5, 6]
+            }
+        );
     }
 
     #[test]

@@ -57,10 +57,82 @@ pub fn models() -> Vec<ModelEntry> {
 
 #[cfg(test)]
 mod tests {
+    use fmu_core::model::Model;
+    use fmu_core::sim::Role;
+
     #[test]
-    fn each_entry_is_named_as_its_declaration() {
-        for e in super::models() {
-            assert_eq!(e.name, (e.info)().name);
+    fn each_entry_is_named_as_its_declaration_and_steps_from_its_start_values() {
+        let all = super::models();
+        let mut names: Vec<&str> = all.iter().map(|e| e.name).collect();
+        names.sort_unstable();
+        names.dedup();
+        assert_eq!(names.len(), all.len(), "model names are unique");
+        for e in all {
+            let info = (e.info)();
+            assert_eq!(e.name, info.name);
+            let mut values = info.start_values();
+            let mut sim = (e.create)();
+            sim.initialize(&mut values, 0.0, None).unwrap();
+            sim.do_step(&mut values, info.experiment.step, &[]).unwrap();
+            assert_eq!(sim.time(), info.experiment.step, "{}", e.name);
         }
+    }
+
+    /// The layout a model gives the driver points at the variables its declaration says.
+    fn layout_matches_the_declaration<M: Model<NX, NU>, const NX: usize, const NU: usize>() {
+        let info = M::info();
+        let v = &info.variables;
+        for (i, var) in v.iter().enumerate() {
+            assert_eq!(var.vr as usize, i, "{}", var.name);
+            assert_eq!(
+                v.iter().filter(|w| w.name == var.name).count(),
+                1,
+                "{} is declared once",
+                var.name
+            );
+        }
+        for k in M::LAYOUT.inputs {
+            assert_eq!(v[k].role, Role::Input, "{}", v[k].name);
+        }
+        let l = M::LAYOUT.states;
+        let p = M::POSITIONS;
+        assert_eq!(2 * p + 2, NX);
+        for i in 0..2 * p {
+            let derivative_of = match &v[l.first + i].role {
+                Role::State { derivative_of, .. } => *derivative_of,
+                r => panic!("{} is {r:?}, not a state", v[l.first + i].name),
+            };
+            let expect = (i >= p).then(|| (l.first + i - p) as u32);
+            assert_eq!(derivative_of, expect, "{}", v[l.first + i].name);
+        }
+        assert_eq!(
+            (v[l.w_in].name.as_str(), v[l.w_diss].name.as_str()),
+            ("W_in", "W_diss")
+        );
+        let s = M::LAYOUT.solver;
+        let solver: Vec<&str> = [s.rtol, s.atol, s.max_step, s.solver, s.max_steps]
+            .iter()
+            .map(|k| v[*k].name.as_str())
+            .collect();
+        assert_eq!(
+            solver,
+            [
+                "solver_rtol",
+                "solver_atol",
+                "solver_max_step",
+                "solver",
+                "solver_max_steps"
+            ]
+        );
+        assert!(M::from_parameters(&info.start_values()).is_ok());
+    }
+
+    #[test]
+    fn every_model_layout_matches_its_declaration() {
+        use fmu_core::{knee_exo4bar as knee, passive_exo5 as exo5};
+        layout_matches_the_declaration::<exo5::PassiveExo5, { exo5::NX }, { 2 * exo5::NL }>();
+        layout_matches_the_declaration::<knee::KneeExo4Bar, { knee::NX }, { knee::NU }>();
+        #[cfg(feature = "test-models")]
+        layout_matches_the_declaration::<fmu_core::damped_pendulum::DampedPendulum, 4, 1>();
     }
 }

@@ -6,8 +6,9 @@
 //! from the same registry. The packager (`cargo run --release -p fmu-export -- build --out dist`)
 //! builds this library and zips it, with modelDescription.xml, into one .fmu per model.
 //!
-//! The library depends on the model code and the FMI types only (no command line, no zip), so
-//! that what runs inside an importer's process is only what the models need.
+//! The library depends on the model code, the FMI types and the registry (whose description code
+//! brings modelDescription.xml's writer, quick-xml, along): no command line, no zip, so that what
+//! runs inside an importer's process is what the models and their descriptions need.
 //!
 //! Guarantees at the boundary (see docs/GUARANTEES.md for how each is tested):
 //! - no panic crosses it: every entry point runs inside `catch_unwind`;
@@ -39,7 +40,6 @@ mod tests {
     #[test]
     fn build_time_guids_equal_the_run_time_ones() {
         let models = registry::models();
-        assert!(models.len() <= crate::guids::GUIDS.len());
         for entry in &models {
             let md = description::model_description(&(entry.info)()).unwrap();
             assert!(
@@ -48,5 +48,16 @@ mod tests {
                 entry.name
             );
         }
+        // Names and GUIDs each identify one model.
+        let mut names: Vec<&str> = crate::guids::GUIDS.iter().map(|(n, _)| *n).collect();
+        let mut guids: Vec<&str> = crate::guids::GUIDS.iter().map(|(_, g)| *g).collect();
+        names.sort_unstable();
+        names.dedup();
+        guids.sort_unstable();
+        guids.dedup();
+        assert_eq!(
+            (names.len(), guids.len()),
+            (crate::guids::GUIDS.len(), crate::guids::GUIDS.len())
+        );
     }
 }

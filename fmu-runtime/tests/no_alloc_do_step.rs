@@ -48,20 +48,33 @@ fn allocations() -> u64 {
     ALLOCS.with(|c| c.get())
 }
 
+/// The build-time GUID of the model `name`.
+fn guid_of(name: &str) -> CString {
+    let (_, guid) = fmu_runtime::guids::GUIDS
+        .iter()
+        .find(|(n, _)| *n == name)
+        .expect("the model is in the GUID table");
+    CString::new(*guid).unwrap()
+}
+
+fn callbacks() -> fmi2CallbackFunctions {
+    fmi2CallbackFunctions {
+        logger: None,
+        allocateMemory: None,
+        freeMemory: None,
+        stepFinished: None,
+        componentEnvironment: std::ptr::null_mut(),
+    }
+}
+
 fn vrs(base: u32) -> [u32; 5] {
     [base, base + 1, base + 2, base + 3, base + 4]
 }
 
 fn run_with(solver: i32, rtol: f64, derivatives: bool) {
     let name = CString::new("no_alloc").unwrap();
-    let guid = CString::new(fmu_runtime::guids::GUIDS[0].1).unwrap();
-    let callbacks = fmi2CallbackFunctions {
-        logger: None,
-        allocateMemory: None,
-        freeMemory: None,
-        stepFinished: None,
-        componentEnvironment: std::ptr::null_mut(),
-    };
+    let guid = guid_of("PassiveExo5");
+    let callbacks = callbacks();
     unsafe {
         let c = fmi2Instantiate(
             name.as_ptr(),
@@ -178,4 +191,89 @@ fn do_step_allocates_nothing_with_every_solver() {
 #[test]
 fn do_step_with_input_derivatives_allocates_nothing() {
     run_with(0, 1e-6, true);
+}
+
+/// KneeExo4Bar computes its outputs inside every fmi2DoStep (not when they are read): that path
+/// allocates nothing either, held and ramped inputs alike.
+fn knee_run(derivatives: bool) {
+    use fmu_core::knee_exo4bar::vr as knee;
+    let name = CString::new("no_alloc_knee").unwrap();
+    let guid = guid_of("KneeExo4Bar");
+    let callbacks = callbacks();
+    unsafe {
+        let c = fmi2Instantiate(
+            name.as_ptr(),
+            fmi2CoSimulation,
+            guid.as_ptr(),
+            std::ptr::null(),
+            &callbacks,
+            fmi2False,
+            fmi2False,
+        );
+        assert!(!c.is_null());
+        assert_eq!(
+            fmi2SetupExperiment(c, fmi2False, 0.0, 0.0, fmi2False, 0.0),
+            fmi2OK
+        );
+        assert_eq!(fmi2EnterInitializationMode(c), fmi2OK);
+        assert_eq!(fmi2ExitInitializationMode(c), fmi2OK);
+        let inputs = [knee::TAU_CRANK, knee::TAU_STAB];
+        let obs_vrs = [knee::KNEE, knee::W_CRANK, knee::FN_HEEL, knee::E_TOTAL];
+        let mut hold = [0.0; 2];
+        assert_eq!(
+            fmi2GetReal(c, inputs.as_ptr(), 2, hold.as_mut_ptr()),
+            fmi2OK
+        );
+        let mut obs = [0.0; 4];
+        let step = |k: usize, obs: &mut [f64; 4]| {
+            assert_eq!(
+                fmi2GetReal(c, obs_vrs.as_ptr(), 4, obs.as_mut_ptr()),
+                fmi2OK
+            );
+            let u = [
+                hold[0] + 2.0 * (k as f64 * 0.01).sin() - 0.5 * obs[1],
+                hold[1],
+            ];
+            assert_eq!(fmi2SetReal(c, inputs.as_ptr(), 2, u.as_ptr()), fmi2OK);
+            if derivatives {
+                let (orders, du) = ([1, 1], [3.0, -1.0]);
+                assert_eq!(
+                    fmi2SetRealInputDerivatives(
+                        c,
+                        inputs.as_ptr(),
+                        2,
+                        orders.as_ptr(),
+                        du.as_ptr()
+                    ),
+                    fmi2OK
+                );
+            }
+            assert_eq!(fmi2DoStep(c, k as f64 * 1e-3, 1e-3, fmi2True), fmi2OK);
+        };
+        for k in 0..5 {
+            step(k, &mut obs);
+        }
+        let before = allocations();
+        for k in 5..300 {
+            step(k, &mut obs);
+        }
+        let after = allocations();
+        assert!(
+            obs.iter().all(|v| v.is_finite()) && obs[1] != 0.0,
+            "{obs:?}"
+        );
+        assert_eq!(
+            after - before,
+            0,
+            "{} heap allocations in 295 steps",
+            after - before
+        );
+        fmi2FreeInstance(c);
+    }
+}
+
+#[test]
+fn knee_do_step_with_outputs_at_every_step_allocates_nothing() {
+    knee_run(false);
+    knee_run(true);
 }

@@ -24,11 +24,11 @@ RTOL = 1e-10
 
 @pytest.fixture(scope="module")
 def fmu(tmp_path_factory):
-    """Packages the pendulum with the command the guide gives (the library built with the
-    test-models feature)."""
+    """Packages the pendulum with the command the guide gives: naming a test-only model makes the
+    packager build the library with the test-models feature."""
     out = tmp_path_factory.mktemp("test_models")
     cmd = ["cargo", "run", "--release", "-q", "-p", "fmu-export", "--", "build",
-           "--features", "test-models", "--model", "DampedPendulum", "--out", str(out)]
+           "--model", "DampedPendulum", "--out", str(out)]
     env = dict(os.environ)
     env["PATH"] = str(Path.home() / ".cargo" / "bin") + os.pathsep + env.get("PATH", "")
     subprocess.run(cmd, cwd=REPO, check=True, env=env)
@@ -39,6 +39,23 @@ def fmu(tmp_path_factory):
 
 def test_the_fmu_validates_in_fmpy(fmu):
     assert validate_fmu(fmu) == []
+
+
+def test_the_default_build_leaves_the_test_model_out(fmu_dir):
+    assert sorted(p.name for p in fmu_dir.glob("*.fmu")) == ["KneeExo4Bar.fmu", "PassiveExo5.fmu"]
+
+
+def test_the_outputs_are_the_bob_position_and_the_equation_of_motion(fmu):
+    tau = 0.3
+    r = simulate_fmu(fmu, stop_time=2.0, output_interval=0.01,
+                     start_values={"theta": 1.0, "tau": tau, **TIGHT},
+                     output=["theta", "omega", "alpha", "x", "y"], relative_tolerance=RTOL)
+    th = r["theta"]
+    assert np.max(np.abs(r["x"] - L * np.sin(th))) < 1e-14
+    assert np.max(np.abs(r["y"] + L * np.cos(th))) < 1e-14
+    alpha = (tau - D * r["omega"] - M * G * L * np.sin(th)) / (M * L * L)
+    assert np.max(np.abs(r["alpha"] - alpha)) < 1e-12
+    assert np.max(np.abs(r["alpha"])) > 1.0
 
 
 def test_small_swings_follow_the_damped_linear_oscillator(fmu):

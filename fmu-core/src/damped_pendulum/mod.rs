@@ -16,7 +16,7 @@ use nalgebra::SVector;
 use crate::declare::{self, Kind, Names, Param, Var};
 use crate::driver::Driver;
 use crate::error::ModelError;
-use crate::model::{AutoSolver, Layout, Model, SolverVrs};
+use crate::model::{AutoSolver, Layout, Model};
 use crate::ode::BS32;
 use crate::real;
 use crate::sim::{Experiment, ModelInfo, StateLayout, TableBuilder};
@@ -86,7 +86,7 @@ pub const VARIABLES: [Var; 10] = [
         "theta",
         Names::One,
         1,
-        state(None),
+        Kind::state(None),
         "rad",
         "angle of the rod from the downward vertical, counter-clockwise positive",
     )
@@ -95,7 +95,7 @@ pub const VARIABLES: [Var; 10] = [
         "omega",
         Names::One,
         1,
-        state(Some("theta")),
+        Kind::state(Some("theta")),
         "rad/s",
         "angular velocity",
     ),
@@ -114,7 +114,7 @@ pub const VARIABLES: [Var; 10] = [
         "E_kin",
         Names::One,
         1,
-        output(&["omega"]),
+        Kind::output(&["omega"]),
         "J",
         "kinetic energy",
     ),
@@ -122,7 +122,7 @@ pub const VARIABLES: [Var; 10] = [
         "E_pot",
         Names::One,
         1,
-        output(&["theta"]),
+        Kind::output(&["theta"]),
         "J",
         "potential energy of gravity, zero with the rod hanging down",
     ),
@@ -130,7 +130,7 @@ pub const VARIABLES: [Var; 10] = [
         "E_total",
         Names::One,
         1,
-        output(&["theta", "omega"]),
+        Kind::output(&["theta", "omega"]),
         "J",
         "E_kin + E_pot",
     ),
@@ -139,7 +139,7 @@ pub const VARIABLES: [Var; 10] = [
         "W_in",
         Names::One,
         1,
-        output(&[]),
+        Kind::output(&[]),
         "J",
         "work done by tau since the start",
     ),
@@ -147,7 +147,7 @@ pub const VARIABLES: [Var; 10] = [
         "W_diss",
         Names::One,
         1,
-        output(&[]),
+        Kind::output(&[]),
         "J",
         "energy dissipated by the hinge damping since the start",
     ),
@@ -155,26 +155,12 @@ pub const VARIABLES: [Var; 10] = [
         "x",
         Names::List(&["x", "y"]),
         2,
-        output(&["theta"]),
+        Kind::output(&["theta"]),
         "m",
         "bob position, {label}",
     )
     .labelled(&["forward", "up"]),
 ];
-
-const fn state(derivative_of: Option<&'static str>) -> Kind {
-    Kind::State {
-        derivative_of,
-        approx: None,
-    }
-}
-
-const fn output(depends_on: &'static [&'static str]) -> Kind {
-    Kind::Output {
-        derivative_of: None,
-        depends_on,
-    }
-}
 
 /// Value references of the variable table, from the declarations.
 pub mod vr {
@@ -182,7 +168,10 @@ pub mod vr {
     pub const N_PARAM: u32 = crate::declare::count(&super::PARAMETERS) as u32;
     /// solver_rtol; the other four solver parameters follow.
     pub const SOLVER_RTOL: u32 = N_PARAM;
-    const FIRST_VARIABLE: u32 = SOLVER_RTOL + 5;
+    /// The solver parameters, after the physical ones (`TableBuilder::solver_parameters`).
+    pub const SOLVERS: crate::model::SolverVrs =
+        crate::model::SolverVrs::from_first(SOLVER_RTOL as usize);
+    const FIRST_VARIABLE: u32 = SOLVER_RTOL + crate::model::SolverVrs::COUNT as u32;
     const fn var(name: &str) -> u32 {
         FIRST_VARIABLE + crate::declare::var_offset(&super::VARIABLES, name) as u32
     }
@@ -252,7 +241,12 @@ impl DampedPendulum {
 pub fn variables() -> Vec<crate::sim::Variable> {
     let mut t = TableBuilder::with_capacity(vr::COUNT as usize);
     t.parameters(&PARAMETERS, &Params::default());
-    t.solver_parameters();
+    let solvers = t.solver_parameters();
+    assert_eq!(
+        solvers,
+        vr::SOLVERS,
+        "the solver settings follow the physical parameters"
+    );
     t.variables(&VARIABLES, &|_, _| None);
     t.finish()
 }
@@ -290,7 +284,7 @@ impl Model<NX, NU> for DampedPendulum {
             w_diss: vr::W_DISS as usize,
         },
         inputs: [vr::TAU as usize],
-        solver: SolverVrs::from_first(vr::SOLVER_RTOL as usize),
+        solver: vr::SOLVERS,
     };
     const POSITIONS: usize = 1;
     const AUTO: AutoSolver = AutoSolver::Method(&BS32);

@@ -39,7 +39,7 @@ use dynamics::{QP, QT};
 use crate::declare::{self, Kind, Names, Param, Var};
 use crate::driver::Driver;
 use crate::error::ModelError;
-use crate::model::{AutoSolver, Layout, Model, SolverVrs};
+use crate::model::{AutoSolver, Layout, Model};
 use crate::ode::BS32;
 use crate::real;
 #[cfg(doc)]
@@ -147,11 +147,11 @@ pub mod vr {
     }
 
     /// Value reference of the first of [`super::VARIABLES`]: after the solver settings.
-    const FIRST_VARIABLE: u32 = SOLVER_RTOL + 5;
+    const FIRST_VARIABLE: u32 = SOLVER_RTOL + crate::model::SolverVrs::COUNT as u32;
 
     /// First physical parameter (g); the others follow in the order of
     /// [`super::PARAMETERS`].
-    pub const G: u32 = 0;
+    pub const G: u32 = offset(&super::PARAMETERS, "g") as u32;
     /// Number of physical parameters.
     pub const N_PARAM: u32 = crate::declare::count(&super::PARAMETERS) as u32;
     /// branch (Integer).
@@ -160,14 +160,17 @@ pub mod vr {
     pub const SPRING_AUTO: u32 = offset(&super::PARAMETERS, "spring_auto") as u32;
     /// solver_rtol (1).
     pub const SOLVER_RTOL: u32 = N_PARAM;
+    /// The solver parameters, after the physical ones (`TableBuilder::solver_parameters`).
+    pub const SOLVERS: crate::model::SolverVrs =
+        crate::model::SolverVrs::from_first(SOLVER_RTOL as usize);
     /// solver_atol.
-    pub const SOLVER_ATOL: u32 = SOLVER_RTOL + 1;
+    pub const SOLVER_ATOL: u32 = SOLVERS.atol as u32;
     /// solver_max_step (s).
-    pub const SOLVER_MAX_STEP: u32 = SOLVER_ATOL + 1;
+    pub const SOLVER_MAX_STEP: u32 = SOLVERS.max_step as u32;
     /// solver (Integer).
-    pub const SOLVER: u32 = SOLVER_MAX_STEP + 1;
+    pub const SOLVER: u32 = SOLVERS.solver as u32;
     /// solver_max_steps (Integer).
-    pub const SOLVER_MAX_STEPS: u32 = SOLVER + 1;
+    pub const SOLVER_MAX_STEPS: u32 = SOLVERS.max_steps as u32;
     /// init_equilibrium (Boolean).
     pub const INIT_EQUILIBRIUM: u32 = var("init_equilibrium");
     /// tau_crank (N.m), input.
@@ -222,6 +225,19 @@ pub mod vr {
     pub const POINTS: u32 = var("knee_x");
     /// Number of variables.
     pub const COUNT: u32 = FIRST_VARIABLE + crate::declare::var_count(&super::VARIABLES) as u32;
+
+    // The code reads and writes these as runs of consecutive value references: the positions,
+    // velocities and accelerations, the eight contact forces and the interleaved points.
+    const _: () = assert!(
+        var("phi_crank") == Q + 4
+            && QD == Q + 5
+            && var("dphi_crank") == QD + 4
+            && var("ddphi_crank") == QDD + 4
+            && var("Ft_foot") == FN_HEEL + 7
+            && var("spring_thigh_y") == POINTS + 19
+            && COUNT == POINTS + 20,
+        "VARIABLES must keep these blocks in their order"
+    );
 }
 
 /// Solver choices of the `solver` parameter (shared by the models).
@@ -334,25 +350,11 @@ const HIP_DEPS: &[&str] = &[
     "phi_crank",
 ];
 
-const fn state(derivative_of: Option<&'static str>) -> Kind {
-    Kind::State {
-        derivative_of,
-        approx: None,
-    }
-}
-
 /// y_hip and theta_thigh: solved by init_equilibrium.
 const fn approx_state() -> Kind {
     Kind::State {
         derivative_of: None,
         approx: Some(equilibrium_knowns),
-    }
-}
-
-const fn output(depends_on: &'static [&'static str]) -> Kind {
-    Kind::Output {
-        derivative_of: None,
-        depends_on,
     }
 }
 
@@ -370,66 +372,66 @@ pub const VARIABLES: [Var; 63] = [
     Var::real("init_equilibrium", Names::One, 1, Kind::Parameter, "", "at initialization keep x_hip, theta_torso, phi_crank, solve y_hip and theta_thigh for static equilibrium and report the holding torques in tau_crank_static and tau_stab_static").of_type(VarType::Boolean).start(1.0),
     Var::real("tau_crank", Names::One, 1, Kind::Input, "N.m", "crank torque of the motor on the hip belt, acting on the crank (the reaction acts on the torso), counter-clockwise positive; start value: the holding torque of the default posture"),
     Var::real("tau_stab", Names::One, 1, Kind::Input, "N.m", "stability torque on the torso about its planar joint (from the ground), counter-clockwise positive; start value: the holding torque of the default posture"),
-    Var::real("x_hip", Names::One, 1, state(None), "m", "hip axis x (forward), m; with y_hip and theta_torso the planar joint of the torso (state)"),
+    Var::real("x_hip", Names::One, 1, Kind::state(None), "m", "hip axis x (forward), m; with y_hip and theta_torso the planar joint of the torso (state)"),
     Var::real("y_hip", Names::One, 1, approx_state(), "m", "hip axis height above the floor (state)"),
-    Var::real("theta_torso", Names::One, 1, state(None), "rad", "torso pitch from the upward vertical, counter-clockwise positive (positive leans back) (state)"),
+    Var::real("theta_torso", Names::One, 1, Kind::state(None), "rad", "torso pitch from the upward vertical, counter-clockwise positive (positive leans back) (state)"),
     Var::real("theta_thigh", Names::One, 1, approx_state(), "rad", "thigh direction (hip to knee) from the downward vertical, counter-clockwise positive (positive swings the thigh forward) (state)"),
-    Var::real("phi_crank", Names::One, 1, state(None), "rad", "crank angle relative to the thigh (four-bar input), counter-clockwise from the hip-to-knee direction (state)"),
-    Var::real("vx_hip", Names::One, 1, state(Some("x_hip")), "m/s", "time derivative of x_hip (state)"),
-    Var::real("vy_hip", Names::One, 1, state(Some("y_hip")), "m/s", "time derivative of y_hip (state)"),
-    Var::real("w_torso", Names::One, 1, state(Some("theta_torso")), "rad/s", "time derivative of theta_torso (state)"),
-    Var::real("w_thigh", Names::One, 1, state(Some("theta_thigh")), "rad/s", "time derivative of theta_thigh (state)"),
-    Var::real("dphi_crank", Names::One, 1, state(Some("phi_crank")), "rad/s", "time derivative of phi_crank (state)"),
+    Var::real("phi_crank", Names::One, 1, Kind::state(None), "rad", "crank angle relative to the thigh (four-bar input), counter-clockwise from the hip-to-knee direction (state)"),
+    Var::real("vx_hip", Names::One, 1, Kind::state(Some("x_hip")), "m/s", "time derivative of x_hip (state)"),
+    Var::real("vy_hip", Names::One, 1, Kind::state(Some("y_hip")), "m/s", "time derivative of y_hip (state)"),
+    Var::real("w_torso", Names::One, 1, Kind::state(Some("theta_torso")), "rad/s", "time derivative of theta_torso (state)"),
+    Var::real("w_thigh", Names::One, 1, Kind::state(Some("theta_thigh")), "rad/s", "time derivative of theta_thigh (state)"),
+    Var::real("dphi_crank", Names::One, 1, Kind::state(Some("phi_crank")), "rad/s", "time derivative of phi_crank (state)"),
     Var::real("ax_hip", Names::One, 1, acceleration("vx_hip"), "m/s2", "time derivative of vx_hip"),
     Var::real("ay_hip", Names::One, 1, acceleration("vy_hip"), "m/s2", "time derivative of vy_hip"),
     Var::real("dw_torso", Names::One, 1, acceleration("w_torso"), "rad/s2", "time derivative of w_torso"),
     Var::real("dw_thigh", Names::One, 1, acceleration("w_thigh"), "rad/s2", "time derivative of w_thigh"),
     Var::real("ddphi_crank", Names::One, 1, acceleration("dphi_crank"), "rad/s2", "time derivative of dphi_crank"),
-    Var::real("w_crank", Names::One, 1, output(STATES), "rad/s", "absolute angular velocity of the crank, counter-clockwise positive (the seed's measure 1, fed to the crank PI)"),
-    Var::real("w_shank", Names::One, 1, output(STATES), "rad/s", "absolute angular velocity of the shank (the seed's measure 2)"),
-    Var::real("knee_angle", Names::One, 1, output(POSITIONS), "rad", "knee flexion (0 straight, positive flexed)"),
-    Var::real("hip_angle", Names::One, 1, output(POSITIONS), "rad", "hip flexion theta_thigh - theta_torso (positive: thigh forward of the torso)"),
-    Var::real("theta_crank", Names::One, 1, output(POSITIONS), "rad", "absolute crank direction from the downward vertical, counter-clockwise positive (theta_thigh + phi_crank)"),
-    Var::real("transmission_angle", Names::One, 1, output(POSITIONS), "rad", "angle between coupler and rocker (toggle at 0 and 180 deg)"),
-    Var::real("velocity_ratio", Names::One, 1, output(POSITIONS), "1", "closure Jacobian d psi / d phi: rocker angular velocity over crank angular velocity, both relative to the thigh"),
-    Var::real("tau_crank_reaction", Names::One, 1, output(&["tau_crank"]), "N.m", "reaction torque of the crank motor on the hip belt (torso): -tau_crank"),
-    Var::real("tau_hip_reaction", Names::One, 1, output(HIP_DEPS), "N.m", "torque the exoskeleton exerts on the torso about the hip axis: crank motor reaction plus balance spring moment"),
-    Var::real("Fn_heel", Names::One, 1, output(STATES), "N", "normal contact force at the heel, upward"),
-    Var::real("Ft_heel", Names::One, 1, output(STATES), "N", "friction force at the heel, along +x"),
-    Var::real("Fn_toe", Names::One, 1, output(STATES), "N", "normal contact force at the toe, upward"),
-    Var::real("Ft_toe", Names::One, 1, output(STATES), "N", "friction force at the toe, along +x"),
-    Var::real("Fn_contra", Names::One, 1, output(STATES), "N", "normal contact force at the contralateral foot, upward"),
-    Var::real("Ft_contra", Names::One, 1, output(STATES), "N", "friction force at the contralateral foot, along +x"),
-    Var::real("Fn_foot", Names::One, 1, output(STATES), "N", "total normal force on the exoskeleton foot (heel + toe)"),
-    Var::real("Ft_foot", Names::One, 1, output(STATES), "N", "total friction force on the exoskeleton foot (heel + toe)"),
-    Var::real("E_kin", Names::One, 1, output(STATES), "J", "kinetic energy"),
-    Var::real("E_pot", Names::One, 1, output(POSITIONS), "J", "potential energy: gravity (y = 0 at the floor), balance spring, contact springs"),
-    Var::real("E_total", Names::One, 1, output(STATES), "J", "E_kin + E_pot"),
-    Var::real("W_in", Names::One, 1, output(&[]), "J", "work done by tau_crank and tau_stab since the start"),
-    Var::real("W_diss", Names::One, 1, output(&[]), "J", "energy dissipated by joint damping, contact damping and friction since the start"),
-    Var::real("k_spring_used", Names::One, 1, output(&[]), "N/m", "balance spring stiffness in use"),
-    Var::real("tau_crank_static", Names::One, 1, output(&[]), "N.m", "crank torque holding the start posture (init_equilibrium; 0 otherwise)"),
-    Var::real("tau_stab_static", Names::One, 1, output(&[]), "N.m", "stability torque holding the start posture (init_equilibrium; 0 otherwise)"),
-    Var::real("knee_x", Names::One, 1, output(POSITIONS), "m", "x of the knee axis (rocker pivot O4)"),
-    Var::real("knee_y", Names::One, 1, output(POSITIONS), "m", "y of the knee axis (rocker pivot O4)"),
-    Var::real("ankle_x", Names::One, 1, output(POSITIONS), "m", "x of the ankle"),
-    Var::real("ankle_y", Names::One, 1, output(POSITIONS), "m", "y of the ankle"),
-    Var::real("heel_x", Names::One, 1, output(POSITIONS), "m", "x of the heel contact point"),
-    Var::real("heel_y", Names::One, 1, output(POSITIONS), "m", "y of the heel contact point"),
-    Var::real("toe_x", Names::One, 1, output(POSITIONS), "m", "x of the toe contact point"),
-    Var::real("toe_y", Names::One, 1, output(POSITIONS), "m", "y of the toe contact point"),
-    Var::real("crank_x", Names::One, 1, output(POSITIONS), "m", "x of the crank tip A (crank-coupler joint)"),
-    Var::real("crank_y", Names::One, 1, output(POSITIONS), "m", "y of the crank tip A (crank-coupler joint)"),
-    Var::real("rocker_x", Names::One, 1, output(POSITIONS), "m", "x of the rocker tip B (coupler-rocker joint)"),
-    Var::real("rocker_y", Names::One, 1, output(POSITIONS), "m", "y of the rocker tip B (coupler-rocker joint)"),
-    Var::real("shoulder_x", Names::One, 1, output(POSITIONS), "m", "x of the shoulder (top of the torso)"),
-    Var::real("shoulder_y", Names::One, 1, output(POSITIONS), "m", "y of the shoulder (top of the torso)"),
-    Var::real("contra_x", Names::One, 1, output(POSITIONS), "m", "x of the contralateral foot contact point"),
-    Var::real("contra_y", Names::One, 1, output(POSITIONS), "m", "y of the contralateral foot contact point"),
-    Var::real("spring_torso_x", Names::One, 1, output(POSITIONS), "m", "x of the balance spring anchor on the hip belt"),
-    Var::real("spring_torso_y", Names::One, 1, output(POSITIONS), "m", "y of the balance spring anchor on the hip belt"),
-    Var::real("spring_thigh_x", Names::One, 1, output(POSITIONS), "m", "x of the balance spring anchor on the thigh"),
-    Var::real("spring_thigh_y", Names::One, 1, output(POSITIONS), "m", "y of the balance spring anchor on the thigh"),
+    Var::real("w_crank", Names::One, 1, Kind::output(STATES), "rad/s", "absolute angular velocity of the crank, counter-clockwise positive (the seed's measure 1, fed to the crank PI)"),
+    Var::real("w_shank", Names::One, 1, Kind::output(STATES), "rad/s", "absolute angular velocity of the shank (the seed's measure 2)"),
+    Var::real("knee_angle", Names::One, 1, Kind::output(POSITIONS), "rad", "knee flexion (0 straight, positive flexed)"),
+    Var::real("hip_angle", Names::One, 1, Kind::output(POSITIONS), "rad", "hip flexion theta_thigh - theta_torso (positive: thigh forward of the torso)"),
+    Var::real("theta_crank", Names::One, 1, Kind::output(POSITIONS), "rad", "absolute crank direction from the downward vertical, counter-clockwise positive (theta_thigh + phi_crank)"),
+    Var::real("transmission_angle", Names::One, 1, Kind::output(POSITIONS), "rad", "angle between coupler and rocker (toggle at 0 and 180 deg)"),
+    Var::real("velocity_ratio", Names::One, 1, Kind::output(POSITIONS), "1", "closure Jacobian d psi / d phi: rocker angular velocity over crank angular velocity, both relative to the thigh"),
+    Var::real("tau_crank_reaction", Names::One, 1, Kind::output(&["tau_crank"]), "N.m", "reaction torque of the crank motor on the hip belt (torso): -tau_crank"),
+    Var::real("tau_hip_reaction", Names::One, 1, Kind::output(HIP_DEPS), "N.m", "torque the exoskeleton exerts on the torso about the hip axis: crank motor reaction plus balance spring moment"),
+    Var::real("Fn_heel", Names::One, 1, Kind::output(STATES), "N", "normal contact force at the heel, upward"),
+    Var::real("Ft_heel", Names::One, 1, Kind::output(STATES), "N", "friction force at the heel, along +x"),
+    Var::real("Fn_toe", Names::One, 1, Kind::output(STATES), "N", "normal contact force at the toe, upward"),
+    Var::real("Ft_toe", Names::One, 1, Kind::output(STATES), "N", "friction force at the toe, along +x"),
+    Var::real("Fn_contra", Names::One, 1, Kind::output(STATES), "N", "normal contact force at the contralateral foot, upward"),
+    Var::real("Ft_contra", Names::One, 1, Kind::output(STATES), "N", "friction force at the contralateral foot, along +x"),
+    Var::real("Fn_foot", Names::One, 1, Kind::output(STATES), "N", "total normal force on the exoskeleton foot (heel + toe)"),
+    Var::real("Ft_foot", Names::One, 1, Kind::output(STATES), "N", "total friction force on the exoskeleton foot (heel + toe)"),
+    Var::real("E_kin", Names::One, 1, Kind::output(STATES), "J", "kinetic energy"),
+    Var::real("E_pot", Names::One, 1, Kind::output(POSITIONS), "J", "potential energy: gravity (y = 0 at the floor), balance spring, contact springs"),
+    Var::real("E_total", Names::One, 1, Kind::output(STATES), "J", "E_kin + E_pot"),
+    Var::real("W_in", Names::One, 1, Kind::output(&[]), "J", "work done by tau_crank and tau_stab since the start"),
+    Var::real("W_diss", Names::One, 1, Kind::output(&[]), "J", "energy dissipated by joint damping, contact damping and friction since the start"),
+    Var::real("k_spring_used", Names::One, 1, Kind::output(&[]), "N/m", "balance spring stiffness in use"),
+    Var::real("tau_crank_static", Names::One, 1, Kind::output(&[]), "N.m", "crank torque holding the start posture (init_equilibrium; 0 otherwise)"),
+    Var::real("tau_stab_static", Names::One, 1, Kind::output(&[]), "N.m", "stability torque holding the start posture (init_equilibrium; 0 otherwise)"),
+    Var::real("knee_x", Names::One, 1, Kind::output(POSITIONS), "m", "x of the knee axis (rocker pivot O4)"),
+    Var::real("knee_y", Names::One, 1, Kind::output(POSITIONS), "m", "y of the knee axis (rocker pivot O4)"),
+    Var::real("ankle_x", Names::One, 1, Kind::output(POSITIONS), "m", "x of the ankle"),
+    Var::real("ankle_y", Names::One, 1, Kind::output(POSITIONS), "m", "y of the ankle"),
+    Var::real("heel_x", Names::One, 1, Kind::output(POSITIONS), "m", "x of the heel contact point"),
+    Var::real("heel_y", Names::One, 1, Kind::output(POSITIONS), "m", "y of the heel contact point"),
+    Var::real("toe_x", Names::One, 1, Kind::output(POSITIONS), "m", "x of the toe contact point"),
+    Var::real("toe_y", Names::One, 1, Kind::output(POSITIONS), "m", "y of the toe contact point"),
+    Var::real("crank_x", Names::One, 1, Kind::output(POSITIONS), "m", "x of the crank tip A (crank-coupler joint)"),
+    Var::real("crank_y", Names::One, 1, Kind::output(POSITIONS), "m", "y of the crank tip A (crank-coupler joint)"),
+    Var::real("rocker_x", Names::One, 1, Kind::output(POSITIONS), "m", "x of the rocker tip B (coupler-rocker joint)"),
+    Var::real("rocker_y", Names::One, 1, Kind::output(POSITIONS), "m", "y of the rocker tip B (coupler-rocker joint)"),
+    Var::real("shoulder_x", Names::One, 1, Kind::output(POSITIONS), "m", "x of the shoulder (top of the torso)"),
+    Var::real("shoulder_y", Names::One, 1, Kind::output(POSITIONS), "m", "y of the shoulder (top of the torso)"),
+    Var::real("contra_x", Names::One, 1, Kind::output(POSITIONS), "m", "x of the contralateral foot contact point"),
+    Var::real("contra_y", Names::One, 1, Kind::output(POSITIONS), "m", "y of the contralateral foot contact point"),
+    Var::real("spring_torso_x", Names::One, 1, Kind::output(POSITIONS), "m", "x of the balance spring anchor on the hip belt"),
+    Var::real("spring_torso_y", Names::One, 1, Kind::output(POSITIONS), "m", "y of the balance spring anchor on the hip belt"),
+    Var::real("spring_thigh_x", Names::One, 1, Kind::output(POSITIONS), "m", "x of the balance spring anchor on the thigh"),
+    Var::real("spring_thigh_y", Names::One, 1, Kind::output(POSITIONS), "m", "y of the balance spring anchor on the thigh"),
 ];
 
 /// The variable table of KneeExo4Bar, from [`PARAMETERS`], the solver settings and
@@ -440,7 +442,12 @@ pub fn variables() -> Vec<Variable> {
     let (q_stand, tau_c, tau_s) = default_standing(&model).expect("default posture solves");
     let mut table = TableBuilder::with_capacity(vr::COUNT as usize);
     table.parameters(&PARAMETERS, &p);
-    table.solver_parameters();
+    let solvers = table.solver_parameters();
+    assert_eq!(
+        solvers,
+        vr::SOLVERS,
+        "the solver settings follow the physical parameters"
+    );
     let position = |name: &str| POSITIONS.iter().position(|n| *n == name);
     table.variables(&VARIABLES, &|name, _| match name {
         "tau_crank" => Some(tau_c),
@@ -511,13 +518,7 @@ impl Model<NX, NU> for KneeExo4Bar {
     const LAYOUT: Layout<NU> = Layout {
         states: LAYOUT,
         inputs: [vr::TAU_CRANK as usize, vr::TAU_STAB as usize],
-        solver: SolverVrs {
-            rtol: vr::SOLVER_RTOL as usize,
-            atol: vr::SOLVER_ATOL as usize,
-            max_step: vr::SOLVER_MAX_STEP as usize,
-            solver: vr::SOLVER as usize,
-            max_steps: vr::SOLVER_MAX_STEPS as usize,
-        },
+        solver: vr::SOLVERS,
     };
     const POSITIONS: usize = NQ;
     const AUTO: AutoSolver = AutoSolver::Method(&BS32);

@@ -56,7 +56,7 @@ pub use dynamics::{Coords, Params, PassiveExo5, Points, RhsCache, Terms, Workspa
 use crate::declare::{self, Kind, Names, Param, Var};
 use crate::driver::Driver;
 use crate::error::ModelError;
-use crate::model::{AutoSolver, Cache, Layout, Model, SolverVrs};
+use crate::model::{AutoSolver, Cache, Layout, Model};
 #[cfg(doc)]
 use crate::ode::KN32;
 use crate::real;
@@ -115,7 +115,7 @@ pub mod vr {
     }
 
     /// Value reference of the first of [`super::VARIABLES`]: after the solver settings.
-    const FIRST_VARIABLE: u32 = SOLVER_RTOL + 5;
+    const FIRST_VARIABLE: u32 = SOLVER_RTOL + crate::model::SolverVrs::COUNT as u32;
 
     /// g (m/s2).
     pub const G: u32 = at("g");
@@ -143,14 +143,17 @@ pub mod vr {
     pub const N_PARAM: u32 = crate::declare::count(&super::PARAMETERS) as u32;
     /// solver_rtol (1).
     pub const SOLVER_RTOL: u32 = N_PARAM;
+    /// The solver parameters, after the physical ones (`TableBuilder::solver_parameters`).
+    pub const SOLVERS: crate::model::SolverVrs =
+        crate::model::SolverVrs::from_first(SOLVER_RTOL as usize);
     /// solver_atol.
-    pub const SOLVER_ATOL: u32 = SOLVER_RTOL + 1;
+    pub const SOLVER_ATOL: u32 = SOLVERS.atol as u32;
     /// solver_max_step (s).
-    pub const SOLVER_MAX_STEP: u32 = SOLVER_ATOL + 1;
+    pub const SOLVER_MAX_STEP: u32 = SOLVERS.max_step as u32;
     /// solver (Integer).
-    pub const SOLVER: u32 = SOLVER_MAX_STEP + 1;
+    pub const SOLVER: u32 = SOLVERS.solver as u32;
     /// solver_max_steps (Integer).
-    pub const SOLVER_MAX_STEPS: u32 = SOLVER + 1;
+    pub const SOLVER_MAX_STEPS: u32 = SOLVERS.max_steps as u32;
     /// init_equilibrium (Boolean).
     pub const INIT_EQUILIBRIUM: u32 = var("init_equilibrium");
     /// tau[1..5] (N.m), inputs.
@@ -193,6 +196,14 @@ pub mod vr {
     pub const C_Y: u32 = var("C_y");
     /// Number of variables.
     pub const COUNT: u32 = FIRST_VARIABLE + crate::declare::var_count(&super::VARIABLES) as u32;
+
+    // The code reads and writes these as runs of consecutive value references: the inputs τ
+    // then F, the integrated coordinates and velocities, and the accelerations.
+    const N: u32 = super::NL as u32;
+    const _: () = assert!(
+        F == TAU + N && XI == PHI + N && DPHI == XI + N && DXI == DPHI + N && DDXI == DDPHI + N,
+        "VARIABLES must keep tau/F, phi/xi/dphi/dxi and ddphi/ddxi adjacent"
+    );
 }
 
 /// Solver choices of the `solver` parameter (shared by the models).
@@ -264,20 +275,6 @@ const STATES: &[&str] = &["phi", "xi", "dphi", "dxi"];
 const POSITIONS: &[&str] = &["phi", "xi"];
 const STATES_INPUTS: &[&str] = &["tau", "F", "phi", "xi", "dphi", "dxi"];
 
-const fn state(derivative_of: Option<&'static str>) -> Kind {
-    Kind::State {
-        derivative_of,
-        approx: None,
-    }
-}
-
-const fn output(depends_on: &'static [&'static str]) -> Kind {
-    Kind::Output {
-        derivative_of: None,
-        depends_on,
-    }
-}
-
 const fn acceleration(of: &'static str) -> Kind {
     Kind::Output {
         derivative_of: Some(of),
@@ -292,24 +289,24 @@ pub const VARIABLES: [Var; 20] = [
     Var::real("init_equilibrium", Names::One, 1, Kind::Parameter, "", "start the link springs in static equilibrium for the start angles (the xi start values are then the first guess)").of_type(VarType::Boolean),
     Var::real("tau", Names::Indexed, NL, Kind::Input, "N.m", "hinge torque, hinge {i}: {label}; acts on the child link, counter-clockwise positive").labelled(&HINGE_NAMES),
     Var::real("F", Names::Indexed, NL, Kind::Input, "N", "axial force in link {i} ({label}), extending positive").labelled(&LINK_NAMES),
-    Var::real("phi", Names::Indexed, NL, state(None), "rad", "relative angle, hinge {i}: {label}, counter-clockwise positive").labelled(&HINGE_NAMES),
+    Var::real("phi", Names::Indexed, NL, Kind::state(None), "rad", "relative angle, hinge {i}: {label}, counter-clockwise positive").labelled(&HINGE_NAMES),
     Var::real("xi", Names::Indexed, NL, Kind::State { derivative_of: None, approx: Some(equilibrium_knowns) }, "m", "spring section length, link {i} ({label}); with init_equilibrium the start value is the first guess of the static equilibrium that initialization solves").labelled(&LINK_NAMES).min(0.0),
-    Var::real("dphi", Names::Indexed, NL, state(Some("phi")), "rad/s", "angular velocity of phi[{i}]"),
-    Var::real("dxi", Names::Indexed, NL, state(Some("xi")), "m/s", "rate of xi[{i}]"),
+    Var::real("dphi", Names::Indexed, NL, Kind::state(Some("phi")), "rad/s", "angular velocity of phi[{i}]"),
+    Var::real("dxi", Names::Indexed, NL, Kind::state(Some("xi")), "m/s", "rate of xi[{i}]"),
     Var::real("ddphi", Names::Indexed, NL, acceleration("dphi"), "rad/s2", "angular acceleration of phi[{i}]"),
     Var::real("ddxi", Names::Indexed, NL, acceleration("dxi"), "m/s2", "acceleration of xi[{i}]"),
-    Var::real("E_kin", Names::One, 1, output(STATES), "J", "kinetic energy"),
-    Var::real("E_pot", Names::One, 1, output(POSITIONS), "J", "potential energy: gravity (y = 0 at the stance ankle) plus hinge and link springs"),
-    Var::real("E_total", Names::One, 1, output(STATES), "J", "E_kin + E_pot"),
+    Var::real("E_kin", Names::One, 1, Kind::output(STATES), "J", "kinetic energy"),
+    Var::real("E_pot", Names::One, 1, Kind::output(POSITIONS), "J", "potential energy: gravity (y = 0 at the stance ankle) plus hinge and link springs"),
+    Var::real("E_total", Names::One, 1, Kind::output(STATES), "J", "E_kin + E_pot"),
     // The works are integrals: they depend on no state or input at the same instant.
-    Var::real("W_in", Names::One, 1, output(&[]), "J", "work done by the inputs tau and F since the start"),
-    Var::real("W_diss", Names::One, 1, output(&[]), "J", "energy dissipated by the hinge and link damping since the start"),
-    Var::real("A_x", Names::Indexed, 6, output(POSITIONS), "m", "x of hinge point {label}").labelled(&POINT_NAMES),
-    Var::real("A_y", Names::Indexed, 6, output(POSITIONS), "m", "y of hinge point {label}").labelled(&POINT_NAMES),
-    Var::real("B_x", Names::Indexed, NL, output(POSITIONS), "m", "x of the bottom (B_i = first hinge + l_part e_i) of the spring section of link {i} ({label})").labelled(&LINK_NAMES),
-    Var::real("B_y", Names::Indexed, NL, output(POSITIONS), "m", "y of the bottom (B_i = first hinge + l_part e_i) of the spring section of link {i} ({label})").labelled(&LINK_NAMES),
-    Var::real("C_x", Names::Indexed, NL, output(POSITIONS), "m", "x of the top (C_i = B_i + xi e_i) of the spring section of link {i} ({label})").labelled(&LINK_NAMES),
-    Var::real("C_y", Names::Indexed, NL, output(POSITIONS), "m", "y of the top (C_i = B_i + xi e_i) of the spring section of link {i} ({label})").labelled(&LINK_NAMES),
+    Var::real("W_in", Names::One, 1, Kind::output(&[]), "J", "work done by the inputs tau and F since the start"),
+    Var::real("W_diss", Names::One, 1, Kind::output(&[]), "J", "energy dissipated by the hinge and link damping since the start"),
+    Var::real("A_x", Names::Indexed, 6, Kind::output(POSITIONS), "m", "x of hinge point {label}").labelled(&POINT_NAMES),
+    Var::real("A_y", Names::Indexed, 6, Kind::output(POSITIONS), "m", "y of hinge point {label}").labelled(&POINT_NAMES),
+    Var::real("B_x", Names::Indexed, NL, Kind::output(POSITIONS), "m", "x of the bottom (B_i = first hinge + l_part e_i) of the spring section of link {i} ({label})").labelled(&LINK_NAMES),
+    Var::real("B_y", Names::Indexed, NL, Kind::output(POSITIONS), "m", "y of the bottom (B_i = first hinge + l_part e_i) of the spring section of link {i} ({label})").labelled(&LINK_NAMES),
+    Var::real("C_x", Names::Indexed, NL, Kind::output(POSITIONS), "m", "x of the top (C_i = B_i + xi e_i) of the spring section of link {i} ({label})").labelled(&LINK_NAMES),
+    Var::real("C_y", Names::Indexed, NL, Kind::output(POSITIONS), "m", "y of the top (C_i = B_i + xi e_i) of the spring section of link {i} ({label})").labelled(&LINK_NAMES),
 ];
 
 /// The variable table of PassiveExo5, from [`PARAMETERS`], the solver settings and
@@ -318,7 +315,12 @@ pub fn variables() -> Vec<Variable> {
     let p = Params::default();
     let mut table = TableBuilder::with_capacity(vr::COUNT as usize);
     table.parameters(&PARAMETERS, &p);
-    table.solver_parameters();
+    let solvers = table.solver_parameters();
+    assert_eq!(
+        solvers,
+        vr::SOLVERS,
+        "the solver settings follow the physical parameters"
+    );
     let phi_start = [PI / 2.0, 0.0, 0.0, 0.0, 0.0];
     table.variables(&VARIABLES, &|name, i| match name {
         "phi" => Some(phi_start[i]),
@@ -430,13 +432,7 @@ impl Model<NX, { 2 * NL }> for PassiveExo5 {
     const LAYOUT: Layout<{ 2 * NL }> = Layout {
         states: LAYOUT,
         inputs: INPUT_VRS,
-        solver: SolverVrs {
-            rtol: vr::SOLVER_RTOL as usize,
-            atol: vr::SOLVER_ATOL as usize,
-            max_step: vr::SOLVER_MAX_STEP as usize,
-            solver: vr::SOLVER as usize,
-            max_steps: vr::SOLVER_MAX_STEPS as usize,
-        },
+        solver: vr::SOLVERS,
     };
     const POSITIONS: usize = NQ;
     const AUTO: AutoSolver = AutoSolver::CheaperOfKn32AndDopri5;
