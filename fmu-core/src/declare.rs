@@ -37,6 +37,7 @@
 //! const MISSPELT: usize = offset(&PARAMS, "gg");
 //! let _ = MISSPELT;
 //! ```
+use crate::model::SolverVrs;
 use crate::sim::VarType;
 
 /// One parameter, or an array of `len` parameters named `name[1]` .. `name[len]`, of the
@@ -292,6 +293,24 @@ pub const fn var_count(vars: &[Var]) -> usize {
         i += 1;
     }
     n
+}
+
+/// The value references of the solver settings in a model's table, which is laid out in three
+/// parts: the physical parameters `params`, the solver settings, the other variables
+/// ([`crate::sim::TableBuilder::model_table`] builds it so).
+pub const fn solver_vrs<P>(params: &[Param<P>]) -> SolverVrs {
+    SolverVrs::from_first(count(params))
+}
+
+/// The value reference of the variable `name` of `vars` in a model's table laid out as
+/// [`solver_vrs`] says. Evaluated at compile time where used in a constant.
+pub const fn var_vr<P>(params: &[Param<P>], vars: &[Var], name: &str) -> u32 {
+    (count(params) + SolverVrs::COUNT + var_offset(vars, name)) as u32
+}
+
+/// The number of variables of a model's table laid out as [`solver_vrs`] says.
+pub const fn table_len<P>(params: &[Param<P>], vars: &[Var]) -> u32 {
+    (count(params) + SolverVrs::COUNT + var_count(vars)) as u32
 }
 
 /// The position of the parameter (or the first element of the array) `name` in `table`,

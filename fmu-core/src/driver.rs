@@ -43,7 +43,7 @@ impl Clone for Scratch {
 
 /// What output derivatives by central differences need: the calculated outputs, and two value
 /// arrays for the outputs ahead and behind.
-#[derive(Debug, Clone)]
+#[derive(Debug)]
 struct Differences {
     outputs: Vec<usize>,
     plus: Vec<f64>,

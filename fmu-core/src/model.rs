@@ -108,8 +108,8 @@ pub trait Model<const NX: usize, const NU: usize>:
     /// What the model keeps between evaluations ([`Cache`]); `()` for none.
     type Cache: Cache;
 
-    /// The model's name: its FMU's model identifier and file name, equal to
-    /// [`ModelInfo::name`] of [`Model::info`].
+    /// The model's name: its FMU's model identifier and file name, and [`ModelInfo::name`] of
+    /// [`Model::info`].
     const NAME: &'static str;
 
     /// The value references the driver uses.

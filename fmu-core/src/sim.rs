@@ -247,6 +247,24 @@ impl TableBuilder {
         }
     }
 
+    /// A model's whole variable table: the physical parameters `params` (start values from `p`),
+    /// the solver settings, and the other variables `vars` (start values from `start` where it
+    /// gives one), the layout [`crate::declare::solver_vrs`] and [`crate::declare::var_vr`]
+    /// assume.
+    pub fn model_table<P>(
+        params: &[crate::declare::Param<P>],
+        p: &P,
+        vars: &[crate::declare::Var],
+        start: &dyn Fn(&str, usize) -> Option<f64>,
+    ) -> Vec<Variable> {
+        let mut table =
+            TableBuilder::with_capacity(crate::declare::table_len(params, vars) as usize);
+        table.parameters(params, p);
+        table.solver_parameters();
+        table.variables(vars, start);
+        table.finish()
+    }
+
     /// Appends the parameters `table` declares, with the values of `p` as start values, and
     /// returns the value reference of the first.
     pub fn parameters<P>(&mut self, table: &[crate::declare::Param<P>], p: &P) -> u32 {
@@ -670,6 +688,34 @@ mod tests {
                 depends_on: vec![8, 5, 6]
             }
         );
+    }
+
+    #[test]
+    fn a_model_table_is_laid_out_as_the_compile_time_value_references_say() {
+        use crate::declare::{solver_vrs, table_len, var_vr, Kind, Names, Param, Var};
+        use crate::real;
+        #[derive(Default)]
+        struct P {
+            a: f64,
+            b: [f64; 2],
+        }
+        const PARAMS: [Param<P>; 2] = [
+            real!("a", a, "", None, "a"),
+            real!("b", [2] b, "", None, "b {i}"),
+        ];
+        const VARS: [Var; 2] = [
+            Var::real("u", Names::One, 1, Kind::Input, "", "u"),
+            Var::real("q", Names::Indexed, 2, Kind::state(None), "", "q"),
+        ];
+        let t = super::TableBuilder::model_table(&PARAMS, &P::default(), &VARS, &|_, _| None);
+        assert_eq!(t.len(), table_len(&PARAMS, &VARS) as usize);
+        let s = solver_vrs(&PARAMS);
+        assert_eq!(
+            (t[s.rtol].name.as_str(), t[s.max_steps].name.as_str()),
+            ("solver_rtol", "solver_max_steps")
+        );
+        assert_eq!(t[var_vr(&PARAMS, &VARS, "u") as usize].name, "u");
+        assert_eq!(t[var_vr(&PARAMS, &VARS, "q") as usize + 1].name, "q[2]");
     }
 
     #[test]

@@ -48,23 +48,36 @@ fn allocations() -> u64 {
     ALLOCS.with(|c| c.get())
 }
 
-/// The build-time GUID of the model `name`.
-fn guid_of(name: &str) -> CString {
+/// An instance of the model `model` (by its build-time GUID), without a logger.
+///
+/// # Safety
+/// Calls the C entry points; the caller frees the instance.
+unsafe fn instantiate(model: &str) -> fmi2Component {
     let (_, guid) = fmu_runtime::guids::GUIDS
         .iter()
-        .find(|(n, _)| *n == name)
+        .find(|(n, _)| *n == model)
         .expect("the model is in the GUID table");
-    CString::new(*guid).unwrap()
-}
-
-fn callbacks() -> fmi2CallbackFunctions {
-    fmi2CallbackFunctions {
+    let guid = CString::new(*guid).unwrap();
+    let name = CString::new(format!("no_alloc_{model}")).unwrap();
+    let callbacks = fmi2CallbackFunctions {
         logger: None,
         allocateMemory: None,
         freeMemory: None,
         stepFinished: None,
         componentEnvironment: std::ptr::null_mut(),
-    }
+    };
+    // fmi2Instantiate copies what it keeps of the callbacks and the strings.
+    let c = fmi2Instantiate(
+        name.as_ptr(),
+        fmi2CoSimulation,
+        guid.as_ptr(),
+        std::ptr::null(),
+        &callbacks,
+        fmi2False,
+        fmi2False,
+    );
+    assert!(!c.is_null());
+    c
 }
 
 fn vrs(base: u32) -> [u32; 5] {
@@ -72,20 +85,8 @@ fn vrs(base: u32) -> [u32; 5] {
 }
 
 fn run_with(solver: i32, rtol: f64, derivatives: bool) {
-    let name = CString::new("no_alloc").unwrap();
-    let guid = guid_of("PassiveExo5");
-    let callbacks = callbacks();
     unsafe {
-        let c = fmi2Instantiate(
-            name.as_ptr(),
-            fmi2CoSimulation,
-            guid.as_ptr(),
-            std::ptr::null(),
-            &callbacks,
-            fmi2False,
-            fmi2False,
-        );
-        assert!(!c.is_null());
+        let c = instantiate("PassiveExo5");
         assert_eq!(
             fmi2SetupExperiment(c, fmi2True, rtol, 0.0, fmi2True, 0.36),
             fmi2OK
@@ -197,20 +198,8 @@ fn do_step_with_input_derivatives_allocates_nothing() {
 /// allocates nothing either, held and ramped inputs alike.
 fn knee_run(derivatives: bool) {
     use fmu_core::knee_exo4bar::vr as knee;
-    let name = CString::new("no_alloc_knee").unwrap();
-    let guid = guid_of("KneeExo4Bar");
-    let callbacks = callbacks();
     unsafe {
-        let c = fmi2Instantiate(
-            name.as_ptr(),
-            fmi2CoSimulation,
-            guid.as_ptr(),
-            std::ptr::null(),
-            &callbacks,
-            fmi2False,
-            fmi2False,
-        );
-        assert!(!c.is_null());
+        let c = instantiate("KneeExo4Bar");
         assert_eq!(
             fmi2SetupExperiment(c, fmi2False, 0.0, 0.0, fmi2False, 0.0),
             fmi2OK

@@ -167,13 +167,11 @@ pub mod vr {
     /// Number of physical parameters (they come first).
     pub const N_PARAM: u32 = crate::declare::count(&super::PARAMETERS) as u32;
     /// solver_rtol; the other four solver parameters follow.
-    pub const SOLVER_RTOL: u32 = N_PARAM;
-    /// The solver parameters, after the physical ones (`TableBuilder::solver_parameters`).
-    pub const SOLVERS: crate::model::SolverVrs =
-        crate::model::SolverVrs::from_first(SOLVER_RTOL as usize);
-    const FIRST_VARIABLE: u32 = SOLVER_RTOL + crate::model::SolverVrs::COUNT as u32;
+    pub const SOLVER_RTOL: u32 = SOLVERS.rtol as u32;
+    /// The solver parameters, after the physical ones.
+    pub const SOLVERS: crate::model::SolverVrs = crate::declare::solver_vrs(&super::PARAMETERS);
     const fn var(name: &str) -> u32 {
-        FIRST_VARIABLE + crate::declare::var_offset(&super::VARIABLES, name) as u32
+        crate::declare::var_vr(&super::PARAMETERS, &super::VARIABLES, name)
     }
     /// tau (N.m), the input.
     pub const TAU: u32 = var("tau");
@@ -198,7 +196,7 @@ pub mod vr {
     /// y of the bob (m).
     pub const Y: u32 = var("y");
     /// Number of variables.
-    pub const COUNT: u32 = FIRST_VARIABLE + crate::declare::var_count(&super::VARIABLES) as u32;
+    pub const COUNT: u32 = crate::declare::table_len(&super::PARAMETERS, &super::VARIABLES);
 }
 
 /// The pendulum with its parameters.
@@ -239,22 +237,13 @@ impl DampedPendulum {
 
 /// The variable table: [`PARAMETERS`], the solver settings and [`VARIABLES`].
 pub fn variables() -> Vec<crate::sim::Variable> {
-    let mut t = TableBuilder::with_capacity(vr::COUNT as usize);
-    t.parameters(&PARAMETERS, &Params::default());
-    let solvers = t.solver_parameters();
-    assert_eq!(
-        solvers,
-        vr::SOLVERS,
-        "the solver settings follow the physical parameters"
-    );
-    t.variables(&VARIABLES, &|_, _| None);
-    t.finish()
+    TableBuilder::model_table(&PARAMETERS, &Params::default(), &VARIABLES, &|_, _| None)
 }
 
 /// The model's declaration.
 pub fn info() -> ModelInfo {
     ModelInfo {
-        name: "DampedPendulum",
+        name: <DampedPendulum as Model<NX, NU>>::NAME,
         description: "Point-mass pendulum with viscous hinge damping and a torque input (test model)",
         documentation: "A point mass m on a massless rod of length l hinged at the origin: \
 m l^2 theta'' = tau - d theta' - m g l sin(theta). theta from the downward vertical, counter-clockwise positive.",

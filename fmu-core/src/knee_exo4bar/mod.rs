@@ -143,11 +143,8 @@ pub mod vr {
 
     /// The value reference of the variable `name` of [`super::VARIABLES`].
     const fn var(name: &str) -> u32 {
-        FIRST_VARIABLE + crate::declare::var_offset(&super::VARIABLES, name) as u32
+        crate::declare::var_vr(&super::PARAMETERS, &super::VARIABLES, name)
     }
-
-    /// Value reference of the first of [`super::VARIABLES`]: after the solver settings.
-    const FIRST_VARIABLE: u32 = SOLVER_RTOL + crate::model::SolverVrs::COUNT as u32;
 
     /// First physical parameter (g); the others follow in the order of
     /// [`super::PARAMETERS`].
@@ -159,10 +156,9 @@ pub mod vr {
     /// spring_auto (Boolean).
     pub const SPRING_AUTO: u32 = offset(&super::PARAMETERS, "spring_auto") as u32;
     /// solver_rtol (1).
-    pub const SOLVER_RTOL: u32 = N_PARAM;
-    /// The solver parameters, after the physical ones (`TableBuilder::solver_parameters`).
-    pub const SOLVERS: crate::model::SolverVrs =
-        crate::model::SolverVrs::from_first(SOLVER_RTOL as usize);
+    pub const SOLVER_RTOL: u32 = SOLVERS.rtol as u32;
+    /// The solver parameters, after the physical ones.
+    pub const SOLVERS: crate::model::SolverVrs = crate::declare::solver_vrs(&super::PARAMETERS);
     /// solver_atol.
     pub const SOLVER_ATOL: u32 = SOLVERS.atol as u32;
     /// solver_max_step (s).
@@ -224,7 +220,7 @@ pub mod vr {
     /// [`super::VARIABLES`]).
     pub const POINTS: u32 = var("knee_x");
     /// Number of variables.
-    pub const COUNT: u32 = FIRST_VARIABLE + crate::declare::var_count(&super::VARIABLES) as u32;
+    pub const COUNT: u32 = crate::declare::table_len(&super::PARAMETERS, &super::VARIABLES);
 
     // The code reads and writes these as runs of consecutive value references: the positions,
     // velocities and accelerations, the eight contact forces and the interleaved points.
@@ -440,29 +436,18 @@ pub fn variables() -> Vec<Variable> {
     let p = Params::default();
     let model = KneeExo4Bar::new(p).expect("default parameters are valid");
     let (q_stand, tau_c, tau_s) = default_standing(&model).expect("default posture solves");
-    let mut table = TableBuilder::with_capacity(vr::COUNT as usize);
-    table.parameters(&PARAMETERS, &p);
-    let solvers = table.solver_parameters();
-    assert_eq!(
-        solvers,
-        vr::SOLVERS,
-        "the solver settings follow the physical parameters"
-    );
     let position = |name: &str| POSITIONS.iter().position(|n| *n == name);
-    table.variables(&VARIABLES, &|name, _| match name {
+    TableBuilder::model_table(&PARAMETERS, &p, &VARIABLES, &|name, _| match name {
         "tau_crank" => Some(tau_c),
         "tau_stab" => Some(tau_s),
         _ => position(name).map(|k| q_stand[k]),
-    });
-    let v = table.finish();
-    debug_assert_eq!(v.len(), vr::COUNT as usize);
-    v
+    })
 }
 
 /// Static description of KneeExo4Bar.
 pub fn info() -> ModelInfo {
     ModelInfo {
-        name: "KneeExo4Bar",
+        name: <KneeExo4Bar as Model<NX, NU>>::NAME,
         description: "Planar knee exoskeleton of seed 001: a hip-belt motor drives the knee through a Grashof crank-rocker four-bar (exact closure), thigh gravity-balance spring, torso on a planar joint with a stability torque, foot-floor contact with stiction friction (5 DOF)",
         documentation: DOC,
         variables: variables(),

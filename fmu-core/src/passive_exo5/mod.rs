@@ -111,11 +111,8 @@ pub mod vr {
 
     /// The value reference of the variable `name` of [`super::VARIABLES`].
     const fn var(name: &str) -> u32 {
-        FIRST_VARIABLE + crate::declare::var_offset(&super::VARIABLES, name) as u32
+        crate::declare::var_vr(&super::PARAMETERS, &super::VARIABLES, name)
     }
-
-    /// Value reference of the first of [`super::VARIABLES`]: after the solver settings.
-    const FIRST_VARIABLE: u32 = SOLVER_RTOL + crate::model::SolverVrs::COUNT as u32;
 
     /// g (m/s2).
     pub const G: u32 = at("g");
@@ -142,10 +139,9 @@ pub mod vr {
     /// Number of physical parameters (they come first).
     pub const N_PARAM: u32 = crate::declare::count(&super::PARAMETERS) as u32;
     /// solver_rtol (1).
-    pub const SOLVER_RTOL: u32 = N_PARAM;
-    /// The solver parameters, after the physical ones (`TableBuilder::solver_parameters`).
-    pub const SOLVERS: crate::model::SolverVrs =
-        crate::model::SolverVrs::from_first(SOLVER_RTOL as usize);
+    pub const SOLVER_RTOL: u32 = SOLVERS.rtol as u32;
+    /// The solver parameters, after the physical ones.
+    pub const SOLVERS: crate::model::SolverVrs = crate::declare::solver_vrs(&super::PARAMETERS);
     /// solver_atol.
     pub const SOLVER_ATOL: u32 = SOLVERS.atol as u32;
     /// solver_max_step (s).
@@ -195,7 +191,7 @@ pub mod vr {
     /// C_y[1..5] (m).
     pub const C_Y: u32 = var("C_y");
     /// Number of variables.
-    pub const COUNT: u32 = FIRST_VARIABLE + crate::declare::var_count(&super::VARIABLES) as u32;
+    pub const COUNT: u32 = crate::declare::table_len(&super::PARAMETERS, &super::VARIABLES);
 
     // The code reads and writes these as runs of consecutive value references: the inputs τ
     // then F, the integrated coordinates and velocities, and the accelerations.
@@ -313,27 +309,18 @@ pub const VARIABLES: [Var; 20] = [
 /// [`VARIABLES`]. `variables[i].vr == i`; the value references equal the constants of [`vr`].
 pub fn variables() -> Vec<Variable> {
     let p = Params::default();
-    let mut table = TableBuilder::with_capacity(vr::COUNT as usize);
-    table.parameters(&PARAMETERS, &p);
-    let solvers = table.solver_parameters();
-    assert_eq!(
-        solvers,
-        vr::SOLVERS,
-        "the solver settings follow the physical parameters"
-    );
     let phi_start = [PI / 2.0, 0.0, 0.0, 0.0, 0.0];
-    table.variables(&VARIABLES, &|name, i| match name {
+    TableBuilder::model_table(&PARAMETERS, &p, &VARIABLES, &|name, i| match name {
         "phi" => Some(phi_start[i]),
         "xi" => Some(p.xi_rest[i]),
         _ => None,
-    });
-    table.finish()
+    })
 }
 
 /// Static description of PassiveExo5.
 pub fn info() -> ModelInfo {
     ModelInfo {
-        name: "PassiveExo5",
+        name: <PassiveExo5 as Model<NX, { 2 * NL }>>::NAME,
         description: "Planar passive exoskeleton with five variable-length links (10 DOF), torsion springs in the hinges and compression springs in the links",
         documentation: DOC,
         variables: variables(),
