@@ -1,9 +1,9 @@
 //! A typed FMI 2.0 `modelDescription.xml`.
 //!
 //! [`ModelDescription`] models the parts of the FMI 2.0 model description an FMU exporter
-//! writes: the root attributes, `CoSimulation`, `UnitDefinitions`, `TypeDefinitions` (Real,
-//! Integer, Boolean and String simple types), `LogCategories`, `DefaultExperiment`,
-//! `ModelVariables` and `ModelStructure`.
+//! writes: the root attributes, `ModelExchange`, `CoSimulation`, `UnitDefinitions`,
+//! `TypeDefinitions` (Real, Integer, Boolean and String simple types), `LogCategories`,
+//! `DefaultExperiment`, `ModelVariables` and `ModelStructure`.
 //!
 //! * [`ModelDescription::to_xml`] writes it (UTF-8, pretty-printed, attributes in the order of
 //!   the standard, every string escaped, floats in Rust's shortest round-trip form);
@@ -11,7 +11,8 @@
 //!   not model, rejecting malformed XML and bad values with a located [`Error`];
 //! * [`ModelDescription::content_guid`] derives a deterministic GUID from the content;
 //! * [`ModelDescription::validate`] checks the rules of the standard that the schema cannot
-//!   express (causality/variability/initial combinations, start values, ModelStructure, units).
+//!   express (an interface element present, causality/variability/initial combinations,
+//!   start values, ModelStructure, units).
 //!
 //! # Example
 //!
@@ -107,6 +108,8 @@ pub struct ModelDescription {
     pub variable_naming_convention: VariableNamingConvention,
     /// `numberOfEventIndicators` (0 for a Co-Simulation-only FMU).
     pub number_of_event_indicators: u32,
+    /// The `<ModelExchange>` element; `None` writes none.
+    pub model_exchange: Option<ModelExchange>,
     /// The `<CoSimulation>` element; `None` writes none.
     pub co_simulation: Option<CoSimulation>,
     /// `<UnitDefinitions>`; omitted when empty.
@@ -139,6 +142,7 @@ impl Default for ModelDescription {
             generation_date_and_time: None,
             variable_naming_convention: VariableNamingConvention::Flat,
             number_of_event_indicators: 0,
+            model_exchange: None,
             co_simulation: None,
             unit_definitions: Vec::new(),
             type_definitions: Vec::new(),
@@ -158,6 +162,30 @@ pub enum VariableNamingConvention {
     Flat,
     /// `structured`: `a.b[1,2]`, `der(x)`, `'quoted name'` (checked by `validate`).
     Structured,
+}
+
+/// The `<ModelExchange>` element (its `SourceFiles` child is not modelled). Every flag is
+/// false when its attribute is absent, as the standard defines.
+#[derive(Debug, Clone, PartialEq, Eq, Default)]
+pub struct ModelExchange {
+    /// `modelIdentifier`: the shared library's file name and function prefix; must be a valid
+    /// C identifier.
+    pub model_identifier: String,
+    /// `needsExecutionTool`.
+    pub needs_execution_tool: bool,
+    /// `completedIntegratorStepNotNeeded`: the importer need not call
+    /// `fmi2CompletedIntegratorStep`.
+    pub completed_integrator_step_not_needed: bool,
+    /// `canBeInstantiatedOnlyOncePerProcess`.
+    pub can_be_instantiated_only_once_per_process: bool,
+    /// `canNotUseMemoryManagementFunctions`.
+    pub can_not_use_memory_management_functions: bool,
+    /// `canGetAndSetFMUstate`.
+    pub can_get_and_set_fmu_state: bool,
+    /// `canSerializeFMUstate`.
+    pub can_serialize_fmu_state: bool,
+    /// `providesDirectionalDerivative`.
+    pub provides_directional_derivative: bool,
 }
 
 /// The `<CoSimulation>` element (its `SourceFiles` child is not modelled).

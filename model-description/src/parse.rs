@@ -10,8 +10,8 @@ use quick_xml::{Reader, XmlVersion};
 
 use crate::{
     BaseUnit, Causality, CoSimulation, DefaultExperiment, Dependency, DependencyKind, DisplayUnit,
-    Error, Initial, LogCategory, ModelDescription, ModelStructure, ScalarVariable, SimpleType,
-    SimpleTypeKind, Unit, Unknown, Variability, VariableKind, VariableNamingConvention,
+    Error, Initial, LogCategory, ModelDescription, ModelExchange, ModelStructure, ScalarVariable,
+    SimpleType, SimpleTypeKind, Unit, Unknown, Variability, VariableKind, VariableNamingConvention,
 };
 
 /// An element of the tree: name, attributes in document order (unescaped, normalized),
@@ -365,6 +365,9 @@ fn model_description(root: &Element) -> Result<ModelDescription, Error> {
         ..ModelDescription::default()
     };
 
+    if let Some(me) = root.child("ModelExchange") {
+        md.model_exchange = Some(model_exchange(me)?);
+    }
     if let Some(cs) = root.child("CoSimulation") {
         md.co_simulation = Some(co_simulation(cs)?);
     }
@@ -407,6 +410,19 @@ fn model_description(root: &Element) -> Result<ModelDescription, Error> {
         .collect::<Result<_, _>>()?;
     md.model_structure = model_structure(root.required_child("ModelStructure")?)?;
     Ok(md)
+}
+
+fn model_exchange(e: &Element) -> Result<ModelExchange, Error> {
+    Ok(ModelExchange {
+        model_identifier: e.required("modelIdentifier")?.to_owned(),
+        needs_execution_tool: e.flag("needsExecutionTool")?,
+        completed_integrator_step_not_needed: e.flag("completedIntegratorStepNotNeeded")?,
+        can_be_instantiated_only_once_per_process: e.flag("canBeInstantiatedOnlyOncePerProcess")?,
+        can_not_use_memory_management_functions: e.flag("canNotUseMemoryManagementFunctions")?,
+        can_get_and_set_fmu_state: e.flag("canGetAndSetFMUstate")?,
+        can_serialize_fmu_state: e.flag("canSerializeFMUstate")?,
+        provides_directional_derivative: e.flag("providesDirectionalDerivative")?,
+    })
 }
 
 fn co_simulation(e: &Element) -> Result<CoSimulation, Error> {

@@ -105,25 +105,49 @@ impl Validator<'_> {
                     .to_owned(),
             );
         }
-        match &md.co_simulation {
-            None => self.problem(
-                "no <CoSimulation> element: the FMU implements no interface this crate models"
+        if md.model_exchange.is_none() && md.co_simulation.is_none() {
+            self.problem(
+                "no <ModelExchange> or <CoSimulation> element: the FMU implements no interface"
                     .to_owned(),
-            ),
-            Some(cs) => {
-                if !is_c_identifier(&cs.model_identifier) {
-                    self.problem(format!(
-                        "CoSimulation modelIdentifier {:?} is not a valid C identifier",
-                        cs.model_identifier
-                    ));
-                }
-                if cs.can_serialize_fmu_state && !cs.can_get_and_set_fmu_state {
-                    self.problem(
-                        "CoSimulation canSerializeFMUstate=\"true\" requires canGetAndSetFMUstate=\"true\""
-                            .to_owned(),
-                    );
-                }
-            }
+            );
+        }
+        if let Some(me) = &md.model_exchange {
+            self.interface(
+                "ModelExchange",
+                &me.model_identifier,
+                me.can_get_and_set_fmu_state,
+                me.can_serialize_fmu_state,
+            );
+        }
+        if let Some(cs) = &md.co_simulation {
+            self.interface(
+                "CoSimulation",
+                &cs.model_identifier,
+                cs.can_get_and_set_fmu_state,
+                cs.can_serialize_fmu_state,
+            );
+        }
+    }
+
+    /// The rules shared by `<ModelExchange>` and `<CoSimulation>`: the modelIdentifier names
+    /// the shared library and prefixes its functions, so it must be a C identifier; a state
+    /// can only be serialized if it can be got.
+    fn interface(
+        &mut self,
+        element: &str,
+        model_identifier: &str,
+        can_get_and_set_fmu_state: bool,
+        can_serialize_fmu_state: bool,
+    ) {
+        if !is_c_identifier(model_identifier) {
+            self.problem(format!(
+                "{element} modelIdentifier {model_identifier:?} is not a valid C identifier"
+            ));
+        }
+        if can_serialize_fmu_state && !can_get_and_set_fmu_state {
+            self.problem(format!(
+                "{element} canSerializeFMUstate=\"true\" requires canGetAndSetFMUstate=\"true\""
+            ));
         }
     }
 

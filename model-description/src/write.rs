@@ -4,8 +4,8 @@ use quick_xml::events::{BytesDecl, BytesEnd, BytesStart, BytesText, Event};
 use quick_xml::Writer;
 
 use crate::{
-    BaseUnit, CoSimulation, DefaultExperiment, Error, ModelDescription, ModelStructure,
-    ScalarVariable, SimpleType, SimpleTypeKind, Unit, Unknown, VariableKind,
+    BaseUnit, CoSimulation, DefaultExperiment, Error, ModelDescription, ModelExchange,
+    ModelStructure, ScalarVariable, SimpleType, SimpleTypeKind, Unit, Unknown, VariableKind,
 };
 
 /// What the XML is written for.
@@ -201,6 +201,10 @@ fn write_root(out: &mut Out, md: &ModelDescription) -> Result<(), Error> {
     a.display("numberOfEventIndicators", md.number_of_event_indicators);
     out.start(&a)?;
 
+    // The schema's sequence: ModelExchange before CoSimulation.
+    if let Some(me) = &md.model_exchange {
+        write_model_exchange(out, me)?;
+    }
     if let Some(cs) = &md.co_simulation {
         write_co_simulation(out, cs)?;
     }
@@ -243,6 +247,31 @@ fn write_root(out: &mut Out, md: &ModelDescription) -> Result<(), Error> {
     }
     write_model_structure(out, &md.model_structure)?;
     out.end("fmiModelDescription")
+}
+
+fn write_model_exchange(out: &mut Out, me: &ModelExchange) -> Result<(), Error> {
+    let mut a = out.attrs("ModelExchange", String::new());
+    a.str("modelIdentifier", &me.model_identifier)?;
+    a.bool("needsExecutionTool", me.needs_execution_tool);
+    a.bool(
+        "completedIntegratorStepNotNeeded",
+        me.completed_integrator_step_not_needed,
+    );
+    a.bool(
+        "canBeInstantiatedOnlyOncePerProcess",
+        me.can_be_instantiated_only_once_per_process,
+    );
+    a.bool(
+        "canNotUseMemoryManagementFunctions",
+        me.can_not_use_memory_management_functions,
+    );
+    a.bool("canGetAndSetFMUstate", me.can_get_and_set_fmu_state);
+    a.bool("canSerializeFMUstate", me.can_serialize_fmu_state);
+    a.bool(
+        "providesDirectionalDerivative",
+        me.provides_directional_derivative,
+    );
+    out.empty(&a)
 }
 
 fn write_co_simulation(out: &mut Out, cs: &CoSimulation) -> Result<(), Error> {

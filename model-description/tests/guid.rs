@@ -121,6 +121,9 @@ fn every_change_gives_another_guid() {
     change("model identifier", &|md| {
         md.co_simulation.as_mut().unwrap().model_identifier = "other".to_owned()
     });
+    change("model exchange", &|md| {
+        md.model_exchange = Some(model_exchange("Small"));
+    });
     change("capability flag", &|md| {
         md.co_simulation.as_mut().unwrap().can_serialize_fmu_state = false
     });

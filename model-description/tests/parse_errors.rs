@@ -159,6 +159,14 @@ fn missing_required_attributes() {
         1,
     );
     assert_missing(&xml, "CoSimulation", "modelIdentifier");
+    let mut md = small();
+    md.model_exchange = Some(model_exchange("Small"));
+    let xml = md.to_xml().unwrap().replacen(
+        r#"<ModelExchange modelIdentifier="Small""#,
+        "<ModelExchange",
+        1,
+    );
+    assert_missing(&xml, "ModelExchange", "modelIdentifier");
     let xml = small()
         .to_xml()
         .unwrap()

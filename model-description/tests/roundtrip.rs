@@ -43,6 +43,44 @@ fn round_trip_small_and_empty() {
 }
 
 #[test]
+fn round_trip_model_exchange_and_co_simulation() {
+    let mut md = small();
+    md.model_exchange = Some(model_exchange("Small"));
+    md.set_content_guid();
+    assert_eq!(md.validate(), Vec::<String>::new());
+    let xml = md.to_xml().unwrap();
+    let back = ModelDescription::from_xml(&xml).unwrap();
+    assert_eq!(back, md);
+    assert_eq!(back.to_xml().unwrap(), xml);
+
+    // The schema's order, every attribute written, in the order of the standard.
+    let me = xml.find("\n  <ModelExchange ").expect(&xml);
+    let cs = xml.find("\n  <CoSimulation ").expect(&xml);
+    assert!(me < cs, "{xml}");
+    let line = xml.lines().find(|l| l.contains("<ModelExchange")).unwrap();
+    assert_in_order(
+        line,
+        &[
+            "modelIdentifier=\"Small\"",
+            "needsExecutionTool=\"false\"",
+            "completedIntegratorStepNotNeeded=\"true\"",
+            "canBeInstantiatedOnlyOncePerProcess=\"false\"",
+            "canNotUseMemoryManagementFunctions=\"true\"",
+            "canGetAndSetFMUstate=\"true\"",
+            "canSerializeFMUstate=\"false\"",
+            "providesDirectionalDerivative=\"true\"",
+        ],
+    );
+
+    // Model Exchange alone.
+    md.co_simulation = None;
+    md.set_content_guid();
+    let xml = md.to_xml().unwrap();
+    assert!(!xml.contains("<CoSimulation"), "{xml}");
+    assert_eq!(ModelDescription::from_xml(&xml).unwrap(), md);
+}
+
+#[test]
 fn document_format() {
     let xml = exoskeleton().to_xml().unwrap();
     let mut lines = xml.lines();
@@ -391,6 +429,14 @@ fn parse_tolerates_what_it_does_not_model() {
 "#;
     let md = ModelDescription::from_xml(xml).unwrap();
     assert_eq!(md.model_name, "M");
+    assert_eq!(
+        md.model_exchange,
+        Some(ModelExchange {
+            model_identifier: "M_me".to_owned(),
+            ..ModelExchange::default()
+        }),
+        "absent flags are false"
+    );
     assert_eq!(md.co_simulation.as_ref().unwrap().model_identifier, "M");
     assert!(
         md.co_simulation

@@ -56,9 +56,6 @@ fn model_variables_not_empty() {
 
 #[test]
 fn co_simulation_element() {
-    let mut md = small();
-    md.co_simulation = None;
-    assert_problem(&md, "no <CoSimulation>");
     for bad in ["", "1abc", "my-model", "a b", "é"] {
         let mut md = small();
         md.co_simulation.as_mut().unwrap().model_identifier = bad.to_owned();
@@ -67,6 +64,47 @@ fn co_simulation_element() {
     let mut md = small();
     md.co_simulation.as_mut().unwrap().can_get_and_set_fmu_state = false;
     assert_problem(&md, "canSerializeFMUstate");
+}
+
+#[test]
+fn model_exchange_element() {
+    // Model Exchange alone is a complete FMU.
+    let mut md = small();
+    md.co_simulation = None;
+    md.model_exchange = Some(model_exchange("Small"));
+    assert_eq!(md.validate(), Vec::<String>::new());
+    // So is both.
+    let mut both = small();
+    both.model_exchange = Some(model_exchange("Small"));
+    assert_eq!(both.validate(), Vec::<String>::new());
+    // Neither is not.
+    let mut none = md.clone();
+    none.model_exchange = None;
+    assert_problem(&none, "no <ModelExchange> or <CoSimulation> element");
+
+    for bad in ["", "1abc", "my-model", "a b", "é"] {
+        let mut md = md.clone();
+        md.model_exchange.as_mut().unwrap().model_identifier = bad.to_owned();
+        assert_problem(
+            &md,
+            &format!("ModelExchange modelIdentifier {bad:?} is not a valid C identifier"),
+        );
+    }
+    let mut bad = md.clone();
+    let me = bad.model_exchange.as_mut().unwrap();
+    me.can_serialize_fmu_state = true;
+    me.can_get_and_set_fmu_state = false;
+    assert_problem(
+        &bad,
+        "ModelExchange canSerializeFMUstate=\"true\" requires canGetAndSetFMUstate=\"true\"",
+    );
+
+    // The Derivatives rule holds for Model Exchange as well.
+    md.model_structure.derivatives.push(Unknown::new(7));
+    assert_problem(
+        &md,
+        "ModelStructure/Derivatives: variable \"y\" (index 7) has no derivative attribute",
+    );
 }
 
 // ---- names and value references -----------------------------------------------------------

@@ -103,6 +103,19 @@ pub fn co_simulation(model_identifier: &str) -> CoSimulation {
     }
 }
 
+/// A valid `<ModelExchange>` whose flags are not all equal, so that a flag written or parsed
+/// under another flag's name does not round-trip.
+pub fn model_exchange(model_identifier: &str) -> ModelExchange {
+    ModelExchange {
+        model_identifier: model_identifier.to_owned(),
+        completed_integrator_step_not_needed: true,
+        can_not_use_memory_management_functions: true,
+        can_get_and_set_fmu_state: true,
+        provides_directional_derivative: true,
+        ..ModelExchange::default()
+    }
+}
+
 /// A small valid description: time, one state x (output, exact) with its derivative, an
 /// input, a parameter, a calculated parameter and a calculated output.
 ///
@@ -845,6 +858,7 @@ pub fn exoskeleton() -> ModelDescription {
         generation_date_and_time: Some("2024-05-01T12:00:00Z".to_owned()),
         variable_naming_convention: VariableNamingConvention::Structured,
         number_of_event_indicators: 0,
+        model_exchange: None,
         co_simulation: Some(CoSimulation {
             model_identifier: "exo_fmu".to_owned(),
             needs_execution_tool: false,
