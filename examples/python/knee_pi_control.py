@@ -132,10 +132,18 @@ def desired_crank_offset(t: float) -> float:
 # the master
 
 
-def run(fmu_path: str | Path, spring_fraction: float, crank_pi: bool = True) -> np.ndarray:
-    """Co-simulate; return the record as a structured array (fields "time", OUTPUTS, EXTRA; 1501 rows)."""
+def run(fmu_path: str | Path, spring_fraction: float, crank_pi: bool = True, tolerance: float = TOLERANCE,
+        interface: str = "CoSimulation") -> np.ndarray:
+    """Co-simulate; return the record as a structured array (fields "time", OUTPUTS, EXTRA; 1501 rows).
+
+    interface="ModelExchange" runs the same loop on the FMU's Model Exchange interface, integrated by CVODE
+    between the communication points (model_exchange.py), with `tolerance` as CVODE's relative tolerance."""
     from fmpy import extract, read_model_description
-    from fmpy.fmi2 import FMU2Slave
+    from fmpy.fmi2 import FMU2Model, FMU2Slave
+
+    if interface not in ("CoSimulation", "ModelExchange"):
+        raise ValueError(f"interface {interface!r}: use 'CoSimulation' or 'ModelExchange'")
+    me = interface == "ModelExchange"
 
     fmu_path = str(fmu_path)
     md = read_model_description(fmu_path)
@@ -150,14 +158,20 @@ def run(fmu_path: str | Path, spring_fraction: float, crank_pi: bool = True) -> 
     result = np.zeros(N_STEPS + 1, dtype=[(n, np.float64) for n in fields])
 
     unzipdir = extract(fmu_path)
-    fmu = FMU2Slave(guid=md.guid, unzipDirectory=unzipdir, modelIdentifier=md.coSimulation.modelIdentifier,
-                    instanceName="knee_pi_control")
+    kind = FMU2Model if me else FMU2Slave
+    identifier = (md.modelExchange if me else md.coSimulation).modelIdentifier
+    fmu = kind(guid=md.guid, unzipDirectory=unzipdir, modelIdentifier=identifier, instanceName="knee_pi_control")
     try:
         fmu.instantiate()
-        fmu.setupExperiment(tolerance=TOLERANCE, startTime=0.0, stopTime=T_END)
+        fmu.setupExperiment(tolerance=tolerance, startTime=0.0, stopTime=T_END)
         fmu.setReal([vr["spring_fraction"], vr["contra_extension"]], [float(spring_fraction), CONTRA_EXTENSION])
         fmu.enterInitializationMode()
         fmu.exitInitializationMode()
+        stepper = None
+        if me:
+            from model_exchange import ModelExchangeStepper
+
+            stepper = ModelExchangeStepper(fmu, md, 0.0, tolerance)
         tc0, ts0, th0 = fmu.getReal([vr["tau_crank_static"], vr["tau_stab_static"], vr["theta_crank"]])
         ic = 0.0
         is_ = 0.0
@@ -179,7 +193,11 @@ def run(fmu_path: str | Path, spring_fraction: float, crank_pi: bool = True) -> 
                 if not (math.isfinite(tc) and math.isfinite(ts)):
                     raise RuntimeError(f"non-finite torque at t = {t}")
                 fmu.setReal([vr["tau_crank"], vr["tau_stab"]], [tc, ts])
-                fmu.doStep(currentCommunicationPoint=t, communicationStepSize=H)
+                if stepper is None:
+                    fmu.doStep(currentCommunicationPoint=t, communicationStepSize=H)
+                else:
+                    stepper.inputs_changed()
+                    stepper.do_step(t, H)
         fmu.terminate()
     finally:
         fmu.freeInstance()

@@ -182,6 +182,8 @@ pub struct Var {
     pub min: Option<f64>,
     /// Inclusive upper bound.
     pub max: Option<f64>,
+    /// Typical magnitude of a state (FMI's `nominal`; None for 1).
+    pub nominal: Option<f64>,
     /// Description, with `{i}` and `{label}` as for [`Param::description`].
     pub description: &'static str,
     /// What `{label}` stands for, per element.
@@ -208,8 +210,17 @@ impl Var {
             start: 0.0,
             min: None,
             max: None,
+            nominal: None,
             description,
             labels: &[],
+        }
+    }
+
+    /// The same variable with nominal value `nominal` (a state's typical magnitude).
+    pub const fn nominal(self, nominal: f64) -> Self {
+        Var {
+            nominal: Some(nominal),
+            ..self
         }
     }
 

@@ -28,6 +28,9 @@ pub struct Driver<M: Model<NX, NU>, const NX: usize, const NU: usize> {
     auto: Option<AutoPolicy>,
     /// Buffers of [`Simulation::output_derivatives`], made at its first call.
     differences: Scratch,
+    /// The time of Model Exchange evaluations (fmi2SetTime); None for co-simulation, where the
+    /// integrator keeps the time.
+    me_time: Option<f64>,
 }
 
 /// [`Differences`] made on first use and not copied with the driver (an FMU state need not
@@ -148,6 +151,7 @@ impl<M: Model<NX, NU>, const NX: usize, const NU: usize> Driver<M, NX, NU> {
             fsal_inputs: None,
             auto: None,
             differences: Scratch::default(),
+            me_time: None,
         }
     }
 
@@ -178,6 +182,25 @@ impl<M: Model<NX, NU>, const NX: usize, const NU: usize> Driver<M, NX, NU> {
 
     fn inputs_from_values(values: &[f64], derivs: &[f64], t0: f64) -> InputSignal<NU> {
         InputSignal::from_values(values, derivs, M::LAYOUT.inputs, t0)
+    }
+
+    /// The checks and the model's initialization that co-simulation and Model Exchange share:
+    /// the parameters, the start values the model may replace, and states that are finite.
+    fn prepare(&mut self, values: &mut [f64], t0: f64) -> Result<(), ModelError> {
+        self.load_parameters(values)?;
+        self.model.start(values, t0)?;
+        let x = M::LAYOUT.states.read::<NX>(values);
+        if x.iter().any(|v| !v.is_finite()) {
+            return Err(ModelError::NonFinite {
+                what: "start values of the states",
+            });
+        }
+        Ok(())
+    }
+
+    /// The inputs in `values` as the model receives them.
+    fn held_inputs(values: &[f64]) -> [f64; NU] {
+        std::array::from_fn(|i| values[M::LAYOUT.inputs[i]])
     }
 
     /// Writes the calculated outputs at the state in `values` and the inputs `u` at `t`.
@@ -239,7 +262,6 @@ impl<M: Model<NX, NU>, const NX: usize, const NU: usize> Simulation for Driver<M
         t0: f64,
         tolerance: Option<f64>,
     ) -> Result<(), ModelError> {
-        self.load_parameters(values)?;
         if let Some(tol) = tolerance {
             if !(tol.is_finite() && tol > 0.0) {
                 return Err(ModelError::InvalidParameter {
@@ -249,16 +271,8 @@ impl<M: Model<NX, NU>, const NX: usize, const NU: usize> Simulation for Driver<M
                 });
             }
         }
-        let layout = M::LAYOUT.states;
-        values[layout.w_in] = 0.0;
-        values[layout.w_diss] = 0.0;
-        self.model.start(values, t0)?;
-        let x = layout.read::<NX>(values);
-        if x.iter().any(|v| !v.is_finite()) {
-            return Err(ModelError::NonFinite {
-                what: "start values of the states",
-            });
-        }
+        self.prepare(values, t0)?;
+        let x = M::LAYOUT.states.read::<NX>(values);
         let (choice, settings) = Self::settings(values, tolerance);
         let auto_low = match M::AUTO {
             AutoSolver::Method(tab) => tab,
@@ -278,7 +292,46 @@ impl<M: Model<NX, NU>, const NX: usize, const NU: usize> Simulation for Driver<M
             && settings.rtol >= SolverChoice::AUTO_BS32_MIN_RTOL)
             .then(AutoPolicy::new);
         self.fsal_inputs = None;
+        self.me_time = None;
         self.compute_outputs(values)
+    }
+
+    fn initialize_model_exchange(&mut self, values: &mut [f64], t0: f64) -> Result<(), ModelError> {
+        self.prepare(values, t0)?;
+        self.integrator = None;
+        self.fsal_inputs = None;
+        self.auto = None;
+        self.me_time = Some(t0);
+        self.compute_outputs(values)
+    }
+
+    fn set_time(&mut self, t: f64) {
+        self.me_time = Some(t);
+    }
+
+    fn derivatives(&mut self, values: &[f64], out: &mut [f64]) -> Result<(), ModelError> {
+        let layout = M::LAYOUT.states;
+        let x = layout.read::<NX>(values);
+        let mut dx = SVector::<f64, NX>::zeros();
+        let t = self.time();
+        self.model
+            .rhs(&mut self.cache, t, &x, &Self::held_inputs(values), &mut dx)?;
+        layout.write(out, &dx);
+        Ok(())
+    }
+
+    fn event_indicator_count(&self) -> usize {
+        M::EVENT_INDICATORS
+    }
+
+    fn event_indicators(&mut self, values: &[f64], z: &mut [f64]) -> Result<(), ModelError> {
+        let x = M::LAYOUT.states.read::<NX>(values);
+        self.model
+            .event_indicators(self.time(), &x, &Self::held_inputs(values), z)
+    }
+
+    fn next_time_event(&self, t: f64) -> Option<f64> {
+        self.model.next_time_event(t)
     }
 
     fn do_step(
@@ -346,7 +399,10 @@ impl<M: Model<NX, NU>, const NX: usize, const NU: usize> Simulation for Driver<M
     }
 
     fn time(&self) -> f64 {
-        self.integrator.as_ref().map_or(0.0, Integrator::t)
+        match &self.integrator {
+            Some(i) => i.t(),
+            None => self.me_time.unwrap_or(0.0),
+        }
     }
 
     fn output_derivatives(

@@ -131,9 +131,10 @@ pub trait Model<const NX: usize, const NU: usize>:
     /// CPU has it ([`crate::cpu::use_avx`]). Pays for wide states; the results are the same bits.
     const VECTORIZE: bool = false;
 
-    /// The number of event indicators (zero crossings that end a continuous phase, such as a heel
-    /// strike). The co-simulation driver does not yet locate events; Model Exchange and the
-    /// walking models build on this.
+    /// The number of event indicators: functions of (t, x, u), continuous along a continuous
+    /// phase, whose zero crossings mark where the right-hand side switches (a contact onset) or
+    /// a continuous phase ends (a heel strike). Model Exchange importers locate their crossings;
+    /// the co-simulation driver does not yet.
     const EVENT_INDICATORS: usize = 0;
 
     /// The declaration: name, documentation, every variable and the default experiment.
@@ -145,8 +146,8 @@ pub trait Model<const NX: usize, const NU: usize>:
 
     /// Model-specific initialization at `t0`: checks the start values of the states and may
     /// replace those declared `initial = "approx"` (for example by a static equilibrium), and
-    /// sets outputs that are fixed from initialization on. The works W_in and W_diss are already
-    /// zero.
+    /// sets outputs that are fixed from initialization on. The works W_in and W_diss start at
+    /// their start values (0 unless the importer set others).
     fn start(&self, values: &mut [f64], t0: f64) -> Result<(), ModelError>;
 
     /// dx = f(t, x, u) for the inputs `u` (in the order of [`Layout::inputs`]). Must not allocate;
@@ -180,6 +181,13 @@ pub trait Model<const NX: usize, const NU: usize>:
         _z: &mut [f64],
     ) -> Result<(), ModelError> {
         Ok(())
+    }
+
+    /// The first instant after `t` at which the right-hand side switches as a function of time
+    /// alone (a time event), if there is one. Model Exchange importers stop their integration
+    /// there; a model whose right-hand side is smooth in t has none.
+    fn next_time_event(&self, _t: f64) -> Option<f64> {
+        None
     }
 
     /// Maps the state across the event whose indicator `index` crossed zero at `t` (for example

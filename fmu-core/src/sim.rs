@@ -81,6 +81,9 @@ pub struct Variable {
     pub min: Option<f64>,
     /// Inclusive upper bound, if any.
     pub max: Option<f64>,
+    /// The typical magnitude of a continuous state (FMI's `nominal`), which Model Exchange
+    /// importers scale their absolute tolerance with; None for 1.
+    pub nominal: Option<f64>,
     /// Human-readable description, with frame and sign conventions.
     pub description: String,
 }
@@ -114,6 +117,8 @@ pub struct ModelInfo {
     /// A scenario for the documentation plot: start-value overrides (by name) and a caption.
     /// `None`: the plot shows the default experiment.
     pub example: Option<Example>,
+    /// The number of event indicators ([`crate::model::Model::EVENT_INDICATORS`]).
+    pub event_indicators: usize,
 }
 
 /// A documented scenario of a model (start values that show its behaviour).
@@ -129,6 +134,22 @@ impl ModelInfo {
     /// The start values of every variable, indexed by value reference.
     pub fn start_values(&self) -> Vec<f64> {
         self.variables.iter().map(|v| v.start).collect()
+    }
+
+    /// The continuous states and their derivatives as value references (state, derivative), in
+    /// the order of ModelStructure's `<Derivatives>`, which is the order of the state vector of
+    /// Model Exchange (fmi2GetContinuousStates): every variable that is the derivative of
+    /// another, in table order.
+    pub fn continuous_states(&self) -> Vec<(u32, u32)> {
+        self.variables
+            .iter()
+            .filter_map(|v| match &v.role {
+                Role::State { derivative_of, .. } | Role::Output { derivative_of, .. } => {
+                    derivative_of.map(|s| (s, v.vr))
+                }
+                _ => None,
+            })
+            .collect()
     }
 
     /// Looks a variable up by name.
@@ -187,6 +208,22 @@ pub trait Simulation: Send {
         input_derivatives: &[f64],
         out: &mut [f64],
     ) -> Result<(), ModelError>;
+    /// Model Exchange: what [`Simulation::initialize`] does, without an integrator (the importer
+    /// integrates); evaluations are at `t0` until [`Simulation::set_time`].
+    fn initialize_model_exchange(&mut self, values: &mut [f64], t0: f64) -> Result<(), ModelError>;
+    /// Model Exchange: the time of the next evaluations (fmi2SetTime); `time()` returns it.
+    fn set_time(&mut self, t: f64);
+    /// Model Exchange: the state derivative ẋ = f(t, x, u) at the current time, the states and
+    /// the inputs in `values`, written into `out` at the value references of the states (the
+    /// derivative of the state at value reference k is `out[k]`). Must not allocate.
+    fn derivatives(&mut self, values: &[f64], out: &mut [f64]) -> Result<(), ModelError>;
+    /// The number of event indicators.
+    fn event_indicator_count(&self) -> usize;
+    /// The event indicators at the current time, the states and the inputs in `values`, into `z`
+    /// (`event_indicator_count()` entries). Must not allocate.
+    fn event_indicators(&mut self, values: &[f64], z: &mut [f64]) -> Result<(), ModelError>;
+    /// The first time event after `t`, if any.
+    fn next_time_event(&self, t: f64) -> Option<f64>;
     /// Appends the model's internal state (integrator state included) to `out`.
     fn save_state(&self, out: &mut Vec<f64>);
     /// Restores a state written by `save_state`; refuses a slice of the wrong length or content.
@@ -236,6 +273,7 @@ impl TableBuilder {
             start,
             min,
             max: None,
+            nominal: None,
             description,
         });
     }
@@ -244,6 +282,13 @@ impl TableBuilder {
     pub fn set_max(&mut self, max: f64) {
         if let Some(v) = self.vars.last_mut() {
             v.max = Some(max);
+        }
+    }
+
+    /// Sets the nominal value of the variable pushed last.
+    pub fn set_nominal(&mut self, nominal: f64) {
+        if let Some(v) = self.vars.last_mut() {
+            v.nominal = Some(nominal);
         }
     }
 
@@ -372,6 +417,9 @@ impl TableBuilder {
                 );
                 if let Some(max) = v.max {
                     self.set_max(max);
+                }
+                if let Some(nominal) = v.nominal {
+                    self.set_nominal(nominal);
                 }
             }
         }

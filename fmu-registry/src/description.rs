@@ -18,7 +18,7 @@ use fmu_core::sim::{ModelInfo, Role, StateInit, VarType, Variable};
 use crate::LogCategory;
 use model_description::{
     BaseUnit, Causality, CoSimulation, DefaultExperiment, DisplayUnit, Initial, ModelDescription,
-    ModelStructure, ScalarVariable, SimpleType, SimpleTypeKind, Unit, Unknown, Variability,
+    ModelExchange, ModelStructure, ScalarVariable, SimpleType, SimpleTypeKind, Unit, Unknown, Variability,
     VariableKind, VariableNamingConvention,
 };
 
@@ -41,6 +41,7 @@ fn unit_definition(name: &str) -> Option<(BaseUnit, &'static str)> {
         "N.m" => (b(1, 2, -2, 0), "Torque"),
         "N" => (b(1, 1, -2, 0), "Force"),
         "J" => (b(1, 2, -2, 0), "Energy"),
+        "W" => (b(1, 2, -3, 0), "Power"),
         "kg" => (b(1, 0, 0, 0), "Mass"),
         "kg.m2" => (b(1, 2, 0, 0), "MomentOfInertia"),
         "N/m" => (b(1, 0, -2, 0), "TranslationalSpringConstant"),
@@ -127,7 +128,7 @@ fn scalar_variable(v: &Variable, unit_types: &[(String, String)]) -> ScalarVaria
                 relative_quantity: false,
                 min: v.min,
                 max: v.max,
-                nominal: None,
+                nominal: v.nominal,
                 start: has_start.then_some(v.start),
                 derivative,
                 reinit: false,
@@ -273,6 +274,20 @@ pub fn model_description(info: &ModelInfo) -> Result<ModelDescription, Descripti
         license: Some("MIT OR Apache-2.0".into()),
         generation_tool: Some(format!("fmu-export {}", env!("CARGO_PKG_VERSION"))),
         variable_naming_convention: VariableNamingConvention::Structured,
+        number_of_event_indicators: info.event_indicators as u32,
+        // One library implements both interfaces (FMI 2.0.4, section 2.2.1: the same
+        // modelIdentifier is allowed for both).
+        model_exchange: Some(ModelExchange {
+            model_identifier: info.name.into(),
+            needs_execution_tool: false,
+            // The models have no step events: fmi2CompletedIntegratorStep never asks for one.
+            completed_integrator_step_not_needed: true,
+            can_be_instantiated_only_once_per_process: false,
+            can_not_use_memory_management_functions: true,
+            can_get_and_set_fmu_state: true,
+            can_serialize_fmu_state: true,
+            provides_directional_derivative: true,
+        }),
         co_simulation: Some(CoSimulation {
             model_identifier: info.name.into(),
             needs_execution_tool: false,

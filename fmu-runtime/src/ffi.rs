@@ -1,5 +1,5 @@
-//! The C boundary: every fmi2* function of FMI 2.0 (Co-Simulation, plus the Model Exchange
-//! entry points answered with fmi2Error).
+//! The C boundary: every fmi2* function of FMI 2.0, Co-Simulation and Model Exchange (one library
+//! serves both; fmi2Instantiate's fmuType chooses).
 //!
 //! Each body is one call of [`guard`], which catches panics, checks the component pointer, checks
 //! the state machine (one table, `state.rs`), runs the safe method, maps its result to an
@@ -18,7 +18,7 @@ use fmu_core::sim::VarType;
 use crate::instance::{FmiResult, Instance, Refusal};
 use crate::live;
 use crate::serialize;
-use crate::state::Call;
+use crate::state::{Call, Interface};
 use fmu_registry::registry::models;
 use fmu_registry::LogCategory;
 
@@ -213,11 +213,15 @@ pub unsafe extern "C" fn fmi2Instantiate(
         if instanceName.is_null() || name.as_bytes().is_empty() {
             return fail("instanceName is null or empty; give the instance a name".into());
         }
-        if fmuType != fmi2CoSimulation {
-            return fail(format!(
-                "fmuType {fmuType} is not supported: this FMU implements Co-Simulation (fmi2CoSimulation = 1) only"
-            ));
-        }
+        let interface = match fmuType {
+            t if t == fmi2ModelExchange => Interface::ModelExchange,
+            t if t == fmi2CoSimulation => Interface::CoSimulation,
+            _ => {
+                return fail(format!(
+                    "fmuType {fmuType} is not an FMI 2.0 interface: pass fmi2ModelExchange = 0 or fmi2CoSimulation = 1"
+                ))
+            }
+        };
         if fmuGUID.is_null() {
             return fail("fmuGUID is null".into());
         }
@@ -246,6 +250,7 @@ pub unsafe extern "C" fn fmi2Instantiate(
             guid,
             info,
             entry,
+            interface,
             cb,
             loggingOn != fmi2False,
         ));
@@ -878,30 +883,148 @@ pub unsafe extern "C" fn fmi2GetStringStatus(
     })
 }
 
-// --- Model Exchange: not provided ----------------------------------------------------------
+// --- Model Exchange ------------------------------------------------------------------------
 
-macro_rules! model_exchange_only {
-    ($($name:ident ( $($arg:ident : $ty:ty),* );)*) => {$(
-        /// Model Exchange function: this FMU is Co-Simulation only, so the call is refused.
-        #[no_mangle]
-        pub extern "C" fn $name(c: fmi2Component $(, $arg: $ty)*) -> fmi2Status {
-            $(let _ = $arg;)*
-            guard(c, Call::ModelExchangeOnly, concat!(stringify!($name), " (Model Exchange; this FMU is Co-Simulation only)"), |_| Ok(fmi2OK))
-        }
-    )*};
+/// fmi2EnterEventMode.
+#[no_mangle]
+pub extern "C" fn fmi2EnterEventMode(c: fmi2Component) -> fmi2Status {
+    guard(c, Call::EnterEventMode, "fmi2EnterEventMode", |i| {
+        i.enter_event_mode().map(ok)
+    })
 }
 
-model_exchange_only! {
-    fmi2EnterEventMode();
-    fmi2NewDiscreteStates(info: *mut fmi2EventInfo);
-    fmi2EnterContinuousTimeMode();
-    fmi2CompletedIntegratorStep(noSet: fmi2Boolean, enter: *mut fmi2Boolean, terminate: *mut fmi2Boolean);
-    fmi2SetTime(time: fmi2Real);
-    fmi2SetContinuousStates(x: *const fmi2Real, nx: usize);
-    fmi2GetDerivatives(dx: *mut fmi2Real, nx: usize);
-    fmi2GetEventIndicators(z: *mut fmi2Real, ni: usize);
-    fmi2GetContinuousStates(x: *mut fmi2Real, nx: usize);
-    fmi2GetNominalsOfContinuousStates(x: *mut fmi2Real, nx: usize);
+/// fmi2NewDiscreteStates: the models have no discrete states; reports the next time event.
+#[no_mangle]
+pub unsafe extern "C" fn fmi2NewDiscreteStates(
+    c: fmi2Component,
+    eventInfo: *mut fmi2EventInfo,
+) -> fmi2Status {
+    guard(c, Call::NewDiscreteStates, "fmi2NewDiscreteStates", |i| {
+        if eventInfo.is_null() {
+            return Err(Refusal::error(
+                "fmi2NewDiscreteStates: eventInfo is a null pointer",
+            ));
+        }
+        // SAFETY: non-null, and the caller passes a writable fmi2EventInfo.
+        i.new_discrete_states(&mut *eventInfo).map(ok)
+    })
+}
+
+/// fmi2EnterContinuousTimeMode.
+#[no_mangle]
+pub extern "C" fn fmi2EnterContinuousTimeMode(c: fmi2Component) -> fmi2Status {
+    guard(
+        c,
+        Call::EnterContinuousTimeMode,
+        "fmi2EnterContinuousTimeMode",
+        |i| i.enter_continuous_time_mode().map(ok),
+    )
+}
+
+/// fmi2CompletedIntegratorStep: never asks for an event or for the end of the simulation.
+#[no_mangle]
+pub unsafe extern "C" fn fmi2CompletedIntegratorStep(
+    c: fmi2Component,
+    _noSetFMUStatePriorToCurrentPoint: fmi2Boolean,
+    enterEventMode: *mut fmi2Boolean,
+    terminateSimulation: *mut fmi2Boolean,
+) -> fmi2Status {
+    guard(
+        c,
+        Call::CompletedIntegratorStep,
+        "fmi2CompletedIntegratorStep",
+        |i| {
+            if enterEventMode.is_null() || terminateSimulation.is_null() {
+                return Err(Refusal::error("fmi2CompletedIntegratorStep: enterEventMode or terminateSimulation is a null pointer"));
+            }
+            let (enter, stop) = i.completed_integrator_step();
+            *enterEventMode = if enter { fmi2True } else { fmi2False };
+            *terminateSimulation = if stop { fmi2True } else { fmi2False };
+            Ok(fmi2OK)
+        },
+    )
+}
+
+/// fmi2SetTime.
+#[no_mangle]
+pub extern "C" fn fmi2SetTime(c: fmi2Component, time: fmi2Real) -> fmi2Status {
+    guard_logged(
+        c,
+        Call::SetTime,
+        "fmi2SetTime",
+        || format!("fmi2SetTime({time})"),
+        |i| i.set_time(time).map(ok),
+    )
+}
+
+/// fmi2SetContinuousStates.
+#[no_mangle]
+pub unsafe extern "C" fn fmi2SetContinuousStates(
+    c: fmi2Component,
+    x: *const fmi2Real,
+    nx: usize,
+) -> fmi2Status {
+    guard(c, Call::SetContinuousStates, "fmi2SetContinuousStates", |i| {
+        let x = slice(x, nx, "x")?;
+        i.set_continuous_states(x).map(ok)
+    })
+}
+
+/// fmi2GetContinuousStates.
+#[no_mangle]
+pub unsafe extern "C" fn fmi2GetContinuousStates(
+    c: fmi2Component,
+    x: *mut fmi2Real,
+    nx: usize,
+) -> fmi2Status {
+    guard(c, Call::GetContinuousStates, "fmi2GetContinuousStates", |i| {
+        let out = slice_mut(x, nx, "x")?;
+        i.get_continuous_states(out).map(ok)
+    })
+}
+
+/// fmi2GetDerivatives.
+#[no_mangle]
+pub unsafe extern "C" fn fmi2GetDerivatives(
+    c: fmi2Component,
+    derivatives: *mut fmi2Real,
+    nx: usize,
+) -> fmi2Status {
+    guard(c, Call::GetDerivatives, "fmi2GetDerivatives", |i| {
+        let out = slice_mut(derivatives, nx, "derivatives")?;
+        i.get_derivatives(out).map(ok)
+    })
+}
+
+/// fmi2GetEventIndicators.
+#[no_mangle]
+pub unsafe extern "C" fn fmi2GetEventIndicators(
+    c: fmi2Component,
+    eventIndicators: *mut fmi2Real,
+    ni: usize,
+) -> fmi2Status {
+    guard(c, Call::GetEventIndicators, "fmi2GetEventIndicators", |i| {
+        let out = slice_mut(eventIndicators, ni, "eventIndicators")?;
+        i.get_event_indicators(out).map(ok)
+    })
+}
+
+/// fmi2GetNominalsOfContinuousStates.
+#[no_mangle]
+pub unsafe extern "C" fn fmi2GetNominalsOfContinuousStates(
+    c: fmi2Component,
+    x_nominal: *mut fmi2Real,
+    nx: usize,
+) -> fmi2Status {
+    guard(
+        c,
+        Call::GetNominalsOfContinuousStates,
+        "fmi2GetNominalsOfContinuousStates",
+        |i| {
+            let out = slice_mut(x_nominal, nx, "x_nominal")?;
+            i.get_nominals(out).map(ok)
+        },
+    )
 }
 
 #[cfg(test)]

@@ -18,8 +18,9 @@ use fmu_core::IntegratorError;
 use fmu_registry::registry::ModelEntry;
 use fmu_registry::LogCategory;
 
-use crate::state::{Call, MachineState};
+use crate::state::{Call, Interface, MachineState};
 
+mod model_exchange;
 mod outputs;
 mod snapshot;
 mod values;
@@ -63,6 +64,11 @@ pub struct Instance {
     pub(crate) guid: String,
     pub(crate) info: ModelInfo,
     entry: ModelEntry,
+    /// Model Exchange or Co-Simulation, as fmi2Instantiate's fmuType asked.
+    pub(crate) interface: Interface,
+    /// The continuous states as value references (state, its derivative), in the order of the
+    /// Model Exchange state vector ([`ModelInfo::continuous_states`]).
+    continuous_states: Vec<(u32, u32)>,
     callbacks: fmi2CallbackFunctions,
     logging_on_at_instantiate: bool,
     logging_on: bool,
@@ -116,15 +122,19 @@ impl Instance {
         guid: String,
         info: ModelInfo,
         entry: ModelEntry,
+        interface: Interface,
         callbacks: fmi2CallbackFunctions,
         logging_on: bool,
     ) -> Self {
         let values = info.start_values();
+        let continuous_states = info.continuous_states();
         let n = values.len();
         Instance {
             name,
             guid,
             entry,
+            interface,
+            continuous_states,
             callbacks,
             logging_on_at_instantiate: logging_on,
             logging_on,
@@ -207,23 +217,32 @@ impl Instance {
     /// Checks the state machine for `call` (named `fname` in the message).
     #[inline]
     pub fn check_state(&self, call: Call, fname: &str) -> FmiResult {
-        if call.allowed_in(self.state) {
+        if call.allowed_in(self.state) && call.of().is_none_or(|i| i == self.interface) {
             Ok(())
         } else {
-            Err(self.state_refusal(fname))
+            Err(self.state_refusal(call, fname))
         }
     }
 
     #[cold]
     #[inline(never)]
-    fn state_refusal(&self, fname: &str) -> Refusal {
-        Refusal::error(format!(
-            "{fname}: not allowed in state {}",
-            self.state.name()
-        ))
+    fn state_refusal(&self, call: Call, fname: &str) -> Refusal {
+        match call.of() {
+            Some(i) if i != self.interface => Refusal::error(format!(
+                "{fname}: a {} function, but this instance was instantiated for {} (fmuType of fmi2Instantiate)",
+                i.name(),
+                self.interface.name()
+            )),
+            _ => Refusal::error(format!(
+                "{fname}: not allowed in state {} ({})",
+                self.state.name(),
+                self.interface.name()
+            )),
+        }
     }
 
     /// Moves to the error state (after an internal failure).
+    #[inline]
     pub fn enter_error_state(&mut self) {
         self.state = MachineState::Error;
     }
@@ -317,25 +336,45 @@ impl Instance {
         Ok(())
     }
 
-    /// fmi2ExitInitializationMode: sets up the integrator from the start values.
+    /// fmi2ExitInitializationMode: sets up the integrator from the start values (Co-Simulation),
+    /// or the model's evaluations at the start time (Model Exchange, which then is in EventMode).
     pub fn exit_initialization_mode(&mut self) -> FmiResult {
         // Work on a copy so that a failure leaves the values as the importer set them.
         self.scratch.copy_from_slice(&self.values);
-        self.sim
-            .initialize(&mut self.scratch, self.start_time, self.tolerance)
-            .map_err(|e| Refusal::error(format!("fmi2ExitInitializationMode: {e}")))?;
+        let r = match self.interface {
+            Interface::CoSimulation => {
+                self.sim
+                    .initialize(&mut self.scratch, self.start_time, self.tolerance)
+            }
+            Interface::ModelExchange => self
+                .sim
+                .initialize_model_exchange(&mut self.scratch, self.start_time),
+        };
+        r.map_err(|e| Refusal::error(format!("fmi2ExitInitializationMode: {e}")))?;
         self.check_start_values_kept()?;
         self.values.copy_from_slice(&self.scratch);
         self.time = self.start_time;
-        self.state = MachineState::StepComplete;
         self.outputs_valid = true;
         self.last_step_status = Status::Ok;
         self.wants_terminate = false;
-        let summary = self.sim.solver_summary();
+        let how = match self.interface {
+            Interface::CoSimulation => {
+                self.state = MachineState::StepComplete;
+                format!("integrator: {}", self.sim.solver_summary())
+            }
+            Interface::ModelExchange => {
+                self.state = MachineState::EventMode;
+                format!(
+                    "Model Exchange with {} continuous states and {} event indicators; the importer integrates",
+                    self.continuous_states.len(),
+                    self.sim.event_indicator_count()
+                )
+            }
+        };
         self.log(
             Status::Ok,
             LogCategory::Solver,
-            &format!("initialized at t = {} s; integrator: {summary}", self.time),
+            &format!("initialized at t = {} s; {how}", self.time),
         );
         Ok(())
     }
@@ -375,6 +414,15 @@ impl Instance {
 
     /// fmi2Terminate.
     pub fn terminate(&mut self) -> FmiResult {
+        if self.interface == Interface::ModelExchange {
+            self.log(
+                Status::Ok,
+                LogCategory::Solver,
+                &format!("terminated at t = {} s", self.time),
+            );
+            self.state = MachineState::Terminated;
+            return Ok(());
+        }
         let s = self.sim.stats();
         self.log(
             Status::Ok,

@@ -5,14 +5,15 @@
 //! ```text
 //! magic "EXOSTATE" (8) | format version u32 | GUID length u32 | GUID bytes
 //! | machine state u8 | flags u8 (bit0 stop time defined, bit1 tolerance defined, bit2 terminated,
-//!   bit3 outputs computed, bit4 the last step's input ramp applies)
+//!   bit3 outputs computed, bit4 the last step's input ramp applies, bit5 made by a Model
+//!   Exchange instance)
 //! | time f64 | start time f64 | stop time f64 | tolerance f64 | start of the ramp's step f64
 //! | n_values u32 | values f64 × n | input derivatives f64 × n
 //! | n_model u32 | model words f64 × n_model | FNV-1a 64 checksum of everything before it (u64)
 //! ```
 
 use crate::instance::{Instance, Snapshot};
-use crate::state::MachineState;
+use crate::state::{Interface, MachineState};
 
 const MAGIC: &[u8; 8] = b"EXOSTATE";
 /// Version of the layout; bump it when the layout changes.
@@ -41,7 +42,8 @@ pub fn to_bytes(inst: &Instance, s: &Snapshot) -> Vec<u8> {
         | ((s.tolerance.is_some() as u8) << 1)
         | ((s.wants_terminate as u8) << 2)
         | ((s.outputs_valid as u8) << 3)
-        | ((s.ramp_from.is_some() as u8) << 4);
+        | ((s.ramp_from.is_some() as u8) << 4)
+        | (((inst.interface == Interface::ModelExchange) as u8) << 5);
     out.push(flags);
     for x in [
         s.time,
@@ -131,8 +133,27 @@ pub fn from_bytes(inst: &Instance, data: &[u8]) -> Result<Snapshot, String> {
     let state =
         MachineState::from_code(r.u8("machine state")?).ok_or("unknown machine state code")?;
     let flags = r.u8("flags")?;
-    if flags & !0b1_1111 != 0 {
+    if flags & !0b11_1111 != 0 {
         return Err(format!("unknown flags {flags:#x}"));
+    }
+    let made_by = if flags & 32 != 0 {
+        Interface::ModelExchange
+    } else {
+        Interface::CoSimulation
+    };
+    if made_by != inst.interface {
+        return Err(format!(
+            "the state was made by a {} instance; this instance is {} (instantiate it with the same fmuType)",
+            made_by.name(),
+            inst.interface.name()
+        ));
+    }
+    if !state.belongs_to(inst.interface) {
+        return Err(format!(
+            "machine state {} is not a {} state",
+            state.name(),
+            inst.interface.name()
+        ));
     }
     let time = r.f64("time")?;
     let start_time = r.f64("start time")?;

@@ -56,32 +56,13 @@ const _: fmi::fmi2GetStringStatusTYPE = fmi2GetStringStatus;
 
 #[cfg(test)]
 mod tests {
-    /// The names of the functions `ffi.rs` exports: the `extern "C" fn fmi2*` it defines and the
-    /// Model Exchange ones its `model_exchange_only!` list generates.
+    /// The names of the `extern "C" fn fmi2*` functions `ffi.rs` defines.
     fn exported() -> Vec<String> {
         let src = include_str!("ffi.rs");
-        let mut names = Vec::new();
-        for line in src.lines() {
-            if let Some((_, rest)) = line.split_once("extern \"C\" fn fmi2") {
-                names.push(format!("fmi2{}", rest.split('(').next().unwrap()));
-            }
-        }
-        let list = src
-            .split_once("model_exchange_only! {")
-            .expect("ffi.rs lists the Model Exchange functions")
-            .1;
-        let list = &list[..list.find('}').unwrap()];
-        for line in list.lines() {
-            if let Some(name) = line
-                .trim()
-                .split('(')
-                .next()
-                .filter(|n| n.starts_with("fmi2"))
-            {
-                names.push(name.to_owned());
-            }
-        }
-        names
+        src.lines()
+            .filter_map(|line| line.split_once("extern \"C\" fn fmi2"))
+            .map(|(_, rest)| format!("fmi2{}", rest.split('(').next().unwrap()))
+            .collect()
     }
 
     #[test]

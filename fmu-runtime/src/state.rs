@@ -1,7 +1,31 @@
-//! The FMI 2.0 Co-Simulation state machine in one table: which fmi2 function is allowed in which
-//! state (FMI 2.0.4, section 4.2.4, "State Machine of Calling Sequence from Master to Slave").
+//! The FMI 2.0 state machines in one table: which fmi2 function is allowed in which state, for
+//! Co-Simulation (FMI 2.0.4, section 4.2.4, "State Machine of Calling Sequence from Master to
+//! Slave") and for Model Exchange (section 3.2.3, "State Machine of Calling Sequence").
+//!
+//! The two interfaces share the states Instantiated, InitializationMode, Terminated and Error;
+//! StepComplete and StepFailed belong to Co-Simulation, EventMode and ContinuousTimeMode to Model
+//! Exchange. A function of one interface is refused by an instance of the other ([`Call::of`]).
 
-/// States of a Co-Simulation slave. `StepInProgress` and `StepCanceled` never occur: this FMU is
+/// The interface an instance was instantiated for (fmi2Instantiate's fmuType).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Interface {
+    /// fmi2ModelExchange: the importer integrates.
+    ModelExchange,
+    /// fmi2CoSimulation: the FMU integrates between communication points.
+    CoSimulation,
+}
+
+impl Interface {
+    /// The name in log messages.
+    pub const fn name(self) -> &'static str {
+        match self {
+            Interface::ModelExchange => "Model Exchange",
+            Interface::CoSimulation => "Co-Simulation",
+        }
+    }
+}
+
+/// States of an instance. `StepInProgress` and `StepCanceled` never occur: this FMU is
 /// synchronous (fmi2DoStep never returns fmi2Pending).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum MachineState {
@@ -9,10 +33,14 @@ pub enum MachineState {
     Instantiated,
     /// Between fmi2EnterInitializationMode and fmi2ExitInitializationMode.
     InitializationMode,
-    /// Initialized; the last step (if any) completed.
+    /// Co-Simulation: initialized; the last step (if any) completed.
     StepComplete,
-    /// The last fmi2DoStep returned fmi2Discard.
+    /// Co-Simulation: the last fmi2DoStep returned fmi2Discard.
     StepFailed,
+    /// Model Exchange: after fmi2ExitInitializationMode or fmi2EnterEventMode.
+    EventMode,
+    /// Model Exchange: after fmi2EnterContinuousTimeMode; the importer integrates.
+    ContinuousTimeMode,
     /// After fmi2Terminate.
     Terminated,
     /// After an internal failure: only fmi2Reset, fmi2FreeInstance and the getters are allowed.
@@ -28,6 +56,8 @@ impl MachineState {
             MachineState::StepFailed => 1 << 3,
             MachineState::Terminated => 1 << 4,
             MachineState::Error => 1 << 5,
+            MachineState::EventMode => 1 << 6,
+            MachineState::ContinuousTimeMode => 1 << 7,
         }
     }
 
@@ -38,6 +68,8 @@ impl MachineState {
             MachineState::InitializationMode => "InitializationMode",
             MachineState::StepComplete => "StepComplete",
             MachineState::StepFailed => "StepFailed",
+            MachineState::EventMode => "EventMode",
+            MachineState::ContinuousTimeMode => "ContinuousTimeMode",
             MachineState::Terminated => "Terminated",
             MachineState::Error => "Error",
         }
@@ -52,6 +84,8 @@ impl MachineState {
             MachineState::StepFailed => 3,
             MachineState::Terminated => 4,
             MachineState::Error => 5,
+            MachineState::EventMode => 6,
+            MachineState::ContinuousTimeMode => 7,
         }
     }
 
@@ -64,8 +98,23 @@ impl MachineState {
             3 => MachineState::StepFailed,
             4 => MachineState::Terminated,
             5 => MachineState::Error,
+            6 => MachineState::EventMode,
+            7 => MachineState::ContinuousTimeMode,
             _ => return None,
         })
+    }
+
+    /// Whether an instance of `interface` can be in this state.
+    pub const fn belongs_to(self, interface: Interface) -> bool {
+        match self {
+            MachineState::StepComplete | MachineState::StepFailed => {
+                matches!(interface, Interface::CoSimulation)
+            }
+            MachineState::EventMode | MachineState::ContinuousTimeMode => {
+                matches!(interface, Interface::ModelExchange)
+            }
+            _ => true,
+        }
     }
 }
 
@@ -75,6 +124,9 @@ const DONE: u8 = MachineState::StepComplete.bit();
 const FAIL: u8 = MachineState::StepFailed.bit();
 const TERM: u8 = MachineState::Terminated.bit();
 const ERR: u8 = MachineState::Error.bit();
+const EVT: u8 = MachineState::EventMode.bit();
+const CONT: u8 = MachineState::ContinuousTimeMode.bit();
+const ANY: u8 = INST | INIT | DONE | FAIL | EVT | CONT | TERM | ERR;
 
 /// Every fmi2 function that takes an instance.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -96,37 +148,80 @@ pub enum Call {
     SerializeFmuState,
     DeSerializeFmuState,
     GetDirectionalDerivative,
+    // Co-Simulation
     SetRealInputDerivatives,
     GetRealOutputDerivatives,
     DoStep,
     CancelStep,
     GetStatus,
-    ModelExchangeOnly,
+    // Model Exchange
+    EnterEventMode,
+    NewDiscreteStates,
+    EnterContinuousTimeMode,
+    CompletedIntegratorStep,
+    SetTime,
+    SetContinuousStates,
+    GetEventIndicators,
+    GetContinuousStates,
+    GetDerivatives,
+    GetNominalsOfContinuousStates,
 }
 
 impl Call {
     /// The states in which the call is allowed.
     const fn mask(self) -> u8 {
         match self {
-            Call::SetDebugLogging => INST | INIT | DONE | FAIL | TERM | ERR,
-            Call::FreeInstance | Call::Reset => INST | INIT | DONE | FAIL | TERM | ERR,
+            Call::SetDebugLogging | Call::FreeInstance | Call::Reset => ANY,
             Call::SetupExperiment | Call::EnterInitializationMode => INST,
             Call::ExitInitializationMode => INIT,
-            Call::Terminate => DONE | FAIL,
-            Call::GetVariable | Call::GetDirectionalDerivative => INIT | DONE | FAIL | TERM | ERR,
-            Call::SetVariable | Call::SetRealInputDerivatives => INST | INIT | DONE,
+            Call::Terminate => DONE | FAIL | EVT | CONT,
+            Call::GetVariable | Call::GetDirectionalDerivative => {
+                INIT | DONE | FAIL | EVT | CONT | TERM | ERR
+            }
+            // Parameters and start values before the end of initialization, inputs after it
+            // (the value rules are in instance/values.rs).
+            Call::SetVariable => INST | INIT | DONE | EVT | CONT,
             Call::GetFmuState
             | Call::SetFmuState
             | Call::FreeFmuState
             | Call::SerializedFmuStateSize
             | Call::SerializeFmuState
-            | Call::DeSerializeFmuState => INST | INIT | DONE | FAIL | TERM | ERR,
+            | Call::DeSerializeFmuState => ANY,
+            Call::SetRealInputDerivatives => INST | INIT | DONE,
             Call::GetRealOutputDerivatives => DONE | FAIL | TERM | ERR,
             Call::DoStep => DONE,
             // Only allowed while an asynchronous step is in progress, which never happens here.
             Call::CancelStep => 0,
             Call::GetStatus => DONE | FAIL | TERM,
-            Call::ModelExchangeOnly => 0,
+            Call::EnterEventMode => EVT | CONT,
+            Call::NewDiscreteStates | Call::EnterContinuousTimeMode => EVT,
+            Call::CompletedIntegratorStep | Call::SetContinuousStates => CONT,
+            Call::SetTime => EVT | CONT,
+            Call::GetEventIndicators | Call::GetContinuousStates => INIT | EVT | CONT | TERM | ERR,
+            Call::GetDerivatives => EVT | CONT | TERM | ERR,
+            Call::GetNominalsOfContinuousStates => INST | EVT | CONT | TERM | ERR,
+        }
+    }
+
+    /// The interface the function belongs to; None for the functions both have.
+    pub const fn of(self) -> Option<Interface> {
+        match self {
+            Call::SetRealInputDerivatives
+            | Call::GetRealOutputDerivatives
+            | Call::DoStep
+            | Call::CancelStep
+            | Call::GetStatus => Some(Interface::CoSimulation),
+            Call::EnterEventMode
+            | Call::NewDiscreteStates
+            | Call::EnterContinuousTimeMode
+            | Call::CompletedIntegratorStep
+            | Call::SetTime
+            | Call::SetContinuousStates
+            | Call::GetEventIndicators
+            | Call::GetContinuousStates
+            | Call::GetDerivatives
+            | Call::GetNominalsOfContinuousStates => Some(Interface::ModelExchange),
+            _ => None,
         }
     }
 
@@ -153,9 +248,38 @@ mod tests {
         assert!(Call::SetFmuState.allowed_in(S::StepFailed));
         assert!(!Call::CancelStep.allowed_in(S::StepComplete));
         assert!(Call::Reset.allowed_in(S::Error) && Call::FreeInstance.allowed_in(S::Error));
-        for c in 0..6 {
+    }
+
+    #[test]
+    fn model_exchange_table_follows_the_standard() {
+        use MachineState as S;
+        // Section 3.2.3: the event loop and the continuous-time loop.
+        assert!(Call::NewDiscreteStates.allowed_in(S::EventMode));
+        assert!(!Call::NewDiscreteStates.allowed_in(S::ContinuousTimeMode));
+        assert!(Call::EnterContinuousTimeMode.allowed_in(S::EventMode));
+        assert!(Call::EnterEventMode.allowed_in(S::ContinuousTimeMode));
+        assert!(Call::EnterEventMode.allowed_in(S::EventMode));
+        assert!(Call::SetContinuousStates.allowed_in(S::ContinuousTimeMode));
+        assert!(!Call::SetContinuousStates.allowed_in(S::EventMode));
+        assert!(Call::CompletedIntegratorStep.allowed_in(S::ContinuousTimeMode));
+        assert!(!Call::CompletedIntegratorStep.allowed_in(S::EventMode));
+        assert!(Call::SetTime.allowed_in(S::EventMode) && Call::SetTime.allowed_in(S::ContinuousTimeMode));
+        assert!(!Call::SetTime.allowed_in(S::Instantiated));
+        assert!(Call::GetNominalsOfContinuousStates.allowed_in(S::Instantiated));
+        assert!(!Call::GetDerivatives.allowed_in(S::InitializationMode));
+        assert!(Call::GetContinuousStates.allowed_in(S::InitializationMode));
+        assert!(Call::Terminate.allowed_in(S::EventMode) && Call::Terminate.allowed_in(S::ContinuousTimeMode));
+        assert!(!Call::DoStep.allowed_in(S::ContinuousTimeMode));
+        // Each interface's functions belong to it, and each interface's states too.
+        assert_eq!(Call::DoStep.of(), Some(Interface::CoSimulation));
+        assert_eq!(Call::GetDerivatives.of(), Some(Interface::ModelExchange));
+        assert_eq!(Call::GetVariable.of(), None);
+        assert!(!S::EventMode.belongs_to(Interface::CoSimulation));
+        assert!(!S::StepComplete.belongs_to(Interface::ModelExchange));
+        assert!(S::Terminated.belongs_to(Interface::ModelExchange));
+        for c in 0..8 {
             assert_eq!(S::from_code(c).unwrap().code(), c);
         }
-        assert!(S::from_code(6).is_none());
+        assert!(S::from_code(8).is_none());
     }
 }

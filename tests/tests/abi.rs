@@ -58,10 +58,14 @@ fn wrong_guid_and_type_are_refused_with_a_reason() {
         .expect("refused");
     assert!(e.to_string().contains("GUID"), "{e}");
     let e = f
-        .instantiate_with("x", &f.md.guid.clone(), fmi2ModelExchange, None)
+        .instantiate_with("x", &f.md.guid.clone(), 7, None)
         .err()
         .expect("refused");
-    assert!(e.to_string().contains("Co-Simulation"), "{e}");
+    assert!(e.to_string().contains("fmuType 7"), "{e}");
+    // The library serves Model Exchange too.
+    assert!(f
+        .instantiate_with("x", &f.md.guid.clone(), fmi2ModelExchange, None)
+        .is_ok());
     // A null or odd resource location is fine.
     assert!(f
         .instantiate_with("x", &f.md.guid.clone(), fmi2CoSimulation, None)

@@ -73,7 +73,7 @@ pub const PARAMETERS: [Param<Params>; 4] = [
 ];
 
 /// Every variable after the parameters and the solver settings, declared once, in table order.
-pub const VARIABLES: [Var; 10] = [
+pub const VARIABLES: [Var; 12] = [
     Var::real(
         "tau",
         Names::One,
@@ -134,12 +134,12 @@ pub const VARIABLES: [Var; 10] = [
         "J",
         "E_kin + E_pot",
     ),
-    // Integrals: they depend on no state or input at the same instant.
+    // The works are integrated states, with P_in and P_diss (at the end) their derivatives.
     Var::real(
         "W_in",
         Names::One,
         1,
-        Kind::output(&[]),
+        Kind::state(None),
         "J",
         "work done by tau since the start",
     ),
@@ -147,7 +147,7 @@ pub const VARIABLES: [Var; 10] = [
         "W_diss",
         Names::One,
         1,
-        Kind::output(&[]),
+        Kind::state(None),
         "J",
         "energy dissipated by the hinge damping since the start",
     ),
@@ -160,6 +160,28 @@ pub const VARIABLES: [Var; 10] = [
         "bob position, {label}",
     )
     .labelled(&["forward", "up"]),
+    Var::real(
+        "P_in",
+        Names::One,
+        1,
+        Kind::Output {
+            derivative_of: Some("W_in"),
+            depends_on: &["tau", "omega"],
+        },
+        "W",
+        "power of tau, tau omega: the derivative of W_in",
+    ),
+    Var::real(
+        "P_diss",
+        Names::One,
+        1,
+        Kind::Output {
+            derivative_of: Some("W_diss"),
+            depends_on: &["omega"],
+        },
+        "W",
+        "power dissipated by the hinge damping, d omega^2: the derivative of W_diss",
+    ),
 ];
 
 /// Value references of the variable table, from the declarations.
@@ -195,6 +217,10 @@ pub mod vr {
     pub const X: u32 = var("x");
     /// y of the bob (m).
     pub const Y: u32 = var("y");
+    /// P_in (W), the derivative of W_in.
+    pub const P_IN: u32 = var("P_in");
+    /// P_diss (W), the derivative of W_diss.
+    pub const P_DISS: u32 = var("P_diss");
     /// Number of variables.
     pub const COUNT: u32 = crate::declare::table_len(&super::PARAMETERS, &super::VARIABLES);
 }
@@ -255,6 +281,7 @@ m l^2 theta'' = tau - d theta' - m g l sin(theta). theta from the downward verti
             tolerance: 1e-6,
         },
         example: None,
+        event_indicators: <DampedPendulum as Model<NX, NU>>::EVENT_INDICATORS,
     }
 }
 
@@ -324,6 +351,8 @@ impl Model<NX, NU> for DampedPendulum {
         values[vr::E_TOTAL as usize] = e_kin + e_pot;
         values[vr::X as usize] = l * theta.sin();
         values[vr::Y as usize] = -l * theta.cos();
+        values[vr::P_IN as usize] = u[0] * omega;
+        values[vr::P_DISS as usize] = self.p.d * omega * omega;
         Ok(())
     }
 }

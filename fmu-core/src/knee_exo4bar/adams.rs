@@ -84,6 +84,17 @@ impl ContactLaw {
         }
     }
 
+    /// The normal force before the clamp at zero, k δ^e + STEP(δ, 0, 0, depth, c_max)·δ̇ with
+    /// δ = −y, for a point below the floor (`y` < 0) moving up at `vy`; None above it.
+    pub fn unclamped_normal(&self, y: f64, vy: f64) -> Option<f64> {
+        let pen = -y;
+        if !(pen > 0.0) {
+            return None;
+        }
+        let elastic = self.stiffness * self.depth * (pen / self.depth).powf(self.exponent);
+        Some(elastic + step(pen, 0.0, 0.0, self.depth, self.damping) * -vy)
+    }
+
     /// The force on a body point at height `y` (m, the floor is y = 0) moving with velocity
     /// (`vx`, `vy`) in m/s. Zero above the floor. The normal force is Adams' IMPACT,
     /// F_n = k_A δ^e + STEP(δ, 0, 0, depth, damping)·δ̇ with δ = −y, clamped at zero so that the

@@ -767,6 +767,33 @@ impl KneeExo4Bar {
         (gf, p_in, p_diss)
     }
 
+    /// The heel, toe and contralateral sole at time `t`, each with its velocity (the
+    /// contralateral sole's includes its prescribed extension), and that extension's velocity.
+    fn contact_points(
+        &self,
+        q: &Coords,
+        qd: &Coords,
+        t: f64,
+        an: &Angles,
+    ) -> ([(Pt, Vector2<f64>); 3], Vector2<f64>) {
+        let hip = Pt::hip(q);
+        let knee = hip.add(self.params.l_thigh, &an.thigh, 0.0, qd);
+        let (l_contra, dl_contra) = self.contra_length(t);
+        // Velocity of the contralateral sole from its prescribed extension, along −torso axis.
+        let v_ext = e(an.torso.a + PI) * dl_contra;
+        let with_velocity = |pt: Pt, v_extra: Vector2<f64>| {
+            let v = pt.velocity(qd) + v_extra;
+            (pt, v)
+        };
+        let z = Vector2::zeros();
+        let points = [
+            with_velocity(knee.add(self.heel.len, &an.shank, self.heel.off, qd), z),
+            with_velocity(knee.add(self.toe.len, &an.shank, self.toe.off, qd), z),
+            with_velocity(hip.add(l_contra, &an.torso, PI, qd), v_ext),
+        ];
+        (points, v_ext)
+    }
+
     /// The contact forces at the heel, toe and contralateral foot at time `t`, their
     /// generalized force, and the power (W) the prescribed extension of the contralateral leg
     /// puts in through its contact force.
@@ -778,28 +805,48 @@ impl KneeExo4Bar {
         an: &Angles,
     ) -> ([ContactForce; 3], Coords, f64) {
         let p = &self.params;
-        let hip = Pt::hip(q);
-        let knee = hip.add(p.l_thigh, &an.thigh, 0.0, qd);
         let mut gf = Coords::zeros();
-        let (l_contra, dl_contra) = self.contra_length(t);
-        // Velocity of the contralateral sole from its prescribed extension, along −torso axis.
-        let v_ext = e(an.torso.a + PI) * dl_contra;
-        let mut contact = |pt: Pt, v_extra: Vector2<f64>| {
-            let v = pt.velocity(qd) + v_extra;
+        let (points, v_ext) = self.contact_points(q, qd, t, an);
+        let forces = points.map(|(pt, v)| {
             let f = p.contact.force(pt.p.y, v.x, v.y);
             if f.normal != 0.0 || f.tangential != 0.0 {
                 gf += pt.j.transpose() * Vector2::new(f.tangential, f.normal);
             }
             f
-        };
-        let z = Vector2::zeros();
-        let heel = contact(knee.add(self.heel.len, &an.shank, self.heel.off, qd), z);
-        let toe = contact(knee.add(self.toe.len, &an.shank, self.toe.off, qd), z);
-        let contra = contact(hip.add(l_contra, &an.torso, PI, qd), v_ext);
+        });
+        let contra = &forces[2];
         // The leg pushes its sole into the floor with −F while extending at v_ext: it does the
         // work −F·v_ext on the model (the contact's dissipation uses the sole's total velocity).
         let p_ext = -(contra.tangential * v_ext.x + contra.normal * v_ext.y);
-        ([heel, toe, contra], gf, p_ext)
+        (forces, gf, p_ext)
+    }
+
+    /// The event indicators of the contact law at (q, q̇) and time `t`, where its force switches
+    /// from one formula to another, for the heel, toe and contralateral sole in this order:
+    /// - `[0..3]`: the height y of each point, whose zero crossing is a contact onset or a
+    ///   lift-off (the force is zero above the floor and the IMPACT law below it);
+    /// - `[3..6]`: the unclamped normal force k δ^e + STEP(δ, 0, 0, depth, c_max)·δ̇ while the
+    ///   point is below the floor, and its height y above it (so the function is continuous at
+    ///   the onset, where both are zero): it crosses zero where the clamp at zero takes over
+    ///   (the floor would pull) or lets go.
+    ///
+    /// The friction law is smooth (STEP functions through zero slip), so stick and slip are no
+    /// switches.
+    pub fn contact_switches(&self, q: &Coords, qd: &Coords, t: f64) -> Result<[f64; 6], ModelError> {
+        Self::check_coords(q)?;
+        let cl = self.fourbar.solve(q[QP]);
+        let an = self.angles(q, &cl);
+        let (points, _) = self.contact_points(q, qd, t, &an);
+        let mut z = [0.0; 6];
+        for (k, (pt, v)) in points.iter().enumerate() {
+            let y = pt.p.y;
+            z[k] = y;
+            z[3 + k] = match self.params.contact.unclamped_normal(y, v.y) {
+                Some(f) => f,
+                None => y,
+            };
+        }
+        Ok(z)
     }
 
     /// Everything at (q, q̇) and time `t` (s) with crank torque `tau_crank` and stability torque

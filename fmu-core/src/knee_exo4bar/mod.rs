@@ -219,6 +219,10 @@ pub mod vr {
     /// knee_x (m): first of the drawing points, x and y interleaved (the last rows of
     /// [`super::VARIABLES`]).
     pub const POINTS: u32 = var("knee_x");
+    /// P_in (W), the derivative of W_in; P_diss follows.
+    pub const P_IN: u32 = var("P_in");
+    /// P_diss (W), the derivative of W_diss.
+    pub const P_DISS: u32 = var("P_diss");
     /// Number of variables.
     pub const COUNT: u32 = crate::declare::table_len(&super::PARAMETERS, &super::VARIABLES);
 
@@ -231,7 +235,8 @@ pub mod vr {
             && var("ddphi_crank") == QDD + 4
             && var("Ft_foot") == FN_HEEL + 7
             && var("spring_thigh_y") == POINTS + 19
-            && COUNT == POINTS + 20,
+            && P_IN == POINTS + 20
+            && COUNT == P_IN + 2,
         "VARIABLES must keep these blocks in their order"
     );
 }
@@ -364,20 +369,20 @@ const fn acceleration(of: &'static str) -> Kind {
 /// Every variable after the parameters and the solver settings, declared once, in table order.
 /// The inputs and the positions start at the default standing posture and its holding torques
 /// ([`variables`]); the rest at the start values given here.
-pub const VARIABLES: [Var; 63] = [
+pub const VARIABLES: [Var; 65] = [
     Var::real("init_equilibrium", Names::One, 1, Kind::Parameter, "", "at initialization keep x_hip, theta_torso, phi_crank, solve y_hip and theta_thigh for static equilibrium and report the holding torques in tau_crank_static and tau_stab_static").of_type(VarType::Boolean).start(1.0),
     Var::real("tau_crank", Names::One, 1, Kind::Input, "N.m", "crank torque of the motor on the hip belt, acting on the crank (the reaction acts on the torso), counter-clockwise positive; start value: the holding torque of the default posture"),
     Var::real("tau_stab", Names::One, 1, Kind::Input, "N.m", "stability torque on the torso about its planar joint (from the ground), counter-clockwise positive; start value: the holding torque of the default posture"),
-    Var::real("x_hip", Names::One, 1, Kind::state(None), "m", "hip axis x (forward), m; with y_hip and theta_torso the planar joint of the torso (state)"),
-    Var::real("y_hip", Names::One, 1, approx_state(), "m", "hip axis height above the floor (state)"),
-    Var::real("theta_torso", Names::One, 1, Kind::state(None), "rad", "torso pitch from the upward vertical, counter-clockwise positive (positive leans back) (state)"),
-    Var::real("theta_thigh", Names::One, 1, approx_state(), "rad", "thigh direction (hip to knee) from the downward vertical, counter-clockwise positive (positive swings the thigh forward) (state)"),
-    Var::real("phi_crank", Names::One, 1, Kind::state(None), "rad", "crank angle relative to the thigh (four-bar input), counter-clockwise from the hip-to-knee direction (state)"),
-    Var::real("vx_hip", Names::One, 1, Kind::state(Some("x_hip")), "m/s", "time derivative of x_hip (state)"),
-    Var::real("vy_hip", Names::One, 1, Kind::state(Some("y_hip")), "m/s", "time derivative of y_hip (state)"),
-    Var::real("w_torso", Names::One, 1, Kind::state(Some("theta_torso")), "rad/s", "time derivative of theta_torso (state)"),
-    Var::real("w_thigh", Names::One, 1, Kind::state(Some("theta_thigh")), "rad/s", "time derivative of theta_thigh (state)"),
-    Var::real("dphi_crank", Names::One, 1, Kind::state(Some("phi_crank")), "rad/s", "time derivative of phi_crank (state)"),
+    Var::real("x_hip", Names::One, 1, Kind::state(None), "m", "hip axis x (forward), m; with y_hip and theta_torso the planar joint of the torso (state)").nominal(1.0),
+    Var::real("y_hip", Names::One, 1, approx_state(), "m", "hip axis height above the floor (state)").nominal(1.0),
+    Var::real("theta_torso", Names::One, 1, Kind::state(None), "rad", "torso pitch from the upward vertical, counter-clockwise positive (positive leans back) (state)").nominal(1.0),
+    Var::real("theta_thigh", Names::One, 1, approx_state(), "rad", "thigh direction (hip to knee) from the downward vertical, counter-clockwise positive (positive swings the thigh forward) (state)").nominal(1.0),
+    Var::real("phi_crank", Names::One, 1, Kind::state(None), "rad", "crank angle relative to the thigh (four-bar input), counter-clockwise from the hip-to-knee direction (state)").nominal(1.0),
+    Var::real("vx_hip", Names::One, 1, Kind::state(Some("x_hip")), "m/s", "time derivative of x_hip (state)").nominal(1.0),
+    Var::real("vy_hip", Names::One, 1, Kind::state(Some("y_hip")), "m/s", "time derivative of y_hip (state)").nominal(1.0),
+    Var::real("w_torso", Names::One, 1, Kind::state(Some("theta_torso")), "rad/s", "time derivative of theta_torso (state)").nominal(1.0),
+    Var::real("w_thigh", Names::One, 1, Kind::state(Some("theta_thigh")), "rad/s", "time derivative of theta_thigh (state)").nominal(1.0),
+    Var::real("dphi_crank", Names::One, 1, Kind::state(Some("phi_crank")), "rad/s", "time derivative of phi_crank (state)").nominal(1.0),
     Var::real("ax_hip", Names::One, 1, acceleration("vx_hip"), "m/s2", "time derivative of vx_hip"),
     Var::real("ay_hip", Names::One, 1, acceleration("vy_hip"), "m/s2", "time derivative of vy_hip"),
     Var::real("dw_torso", Names::One, 1, acceleration("w_torso"), "rad/s2", "time derivative of w_torso"),
@@ -403,8 +408,9 @@ pub const VARIABLES: [Var; 63] = [
     Var::real("E_kin", Names::One, 1, Kind::output(STATES), "J", "kinetic energy"),
     Var::real("E_pot", Names::One, 1, Kind::output(POSITIONS), "J", "potential energy: gravity (y = 0 at the floor), balance spring, contact springs"),
     Var::real("E_total", Names::One, 1, Kind::output(STATES), "J", "E_kin + E_pot"),
-    Var::real("W_in", Names::One, 1, Kind::output(&[]), "J", "work done by tau_crank and tau_stab since the start"),
-    Var::real("W_diss", Names::One, 1, Kind::output(&[]), "J", "energy dissipated by joint damping, contact damping and friction since the start"),
+    // The works are integrated states, with P_in and P_diss (at the end) their derivatives.
+    Var::real("W_in", Names::One, 1, Kind::state(None), "J", "work done by tau_crank and tau_stab since the start").nominal(10.0),
+    Var::real("W_diss", Names::One, 1, Kind::state(None), "J", "energy dissipated by joint damping, contact damping and friction since the start").nominal(10.0),
     Var::real("k_spring_used", Names::One, 1, Kind::output(&[]), "N/m", "balance spring stiffness in use"),
     Var::real("tau_crank_static", Names::One, 1, Kind::output(&[]), "N.m", "crank torque holding the start posture (init_equilibrium; 0 otherwise)"),
     Var::real("tau_stab_static", Names::One, 1, Kind::output(&[]), "N.m", "stability torque holding the start posture (init_equilibrium; 0 otherwise)"),
@@ -428,6 +434,8 @@ pub const VARIABLES: [Var; 63] = [
     Var::real("spring_torso_y", Names::One, 1, Kind::output(POSITIONS), "m", "y of the balance spring anchor on the hip belt"),
     Var::real("spring_thigh_x", Names::One, 1, Kind::output(POSITIONS), "m", "x of the balance spring anchor on the thigh"),
     Var::real("spring_thigh_y", Names::One, 1, Kind::output(POSITIONS), "m", "y of the balance spring anchor on the thigh"),
+    Var::real("P_in", Names::One, 1, Kind::Output { derivative_of: Some("W_in"), depends_on: STATES_INPUTS }, "W", "power of tau_crank and tau_stab and of the prescribed extension of the contralateral leg; the derivative of W_in"),
+    Var::real("P_diss", Names::One, 1, Kind::Output { derivative_of: Some("W_diss"), depends_on: STATES }, "W", "power dissipated by joint damping, contact damping and friction; the derivative of W_diss"),
 ];
 
 /// The variable table of KneeExo4Bar, from [`PARAMETERS`], the solver settings and
@@ -458,6 +466,7 @@ pub fn info() -> ModelInfo {
             tolerance: 1e-6,
         },
         example: None,
+        event_indicators: <KneeExo4Bar as Model<NX, NU>>::EVENT_INDICATORS,
     }
 }
 
@@ -507,9 +516,38 @@ impl Model<NX, NU> for KneeExo4Bar {
     };
     const POSITIONS: usize = NQ;
     const AUTO: AutoSolver = AutoSolver::Method(&BS32);
+    const EVENT_INDICATORS: usize = 6;
 
     fn info() -> ModelInfo {
         info()
+    }
+
+    /// The switches of the contact law ([`KneeExo4Bar::contact_switches`]).
+    fn event_indicators(
+        &self,
+        t: f64,
+        x: &State,
+        _u: &[f64; NU],
+        z: &mut [f64],
+    ) -> Result<(), ModelError> {
+        let (q, qd) = split(x);
+        z.copy_from_slice(&self.contact_switches(&q, &qd, t)?);
+        Ok(())
+    }
+
+    /// The corners of the contralateral leg's extension (its STEP functions start and end, where
+    /// the rate of the extension has a kink): shift_time, shift_time + shift_duration,
+    /// return_time and return_time + shift_duration, when the leg extends at all.
+    fn next_time_event(&self, t: f64) -> Option<f64> {
+        let p = self.params();
+        if p.contra_extension == 0.0 {
+            return None;
+        }
+        let d = p.shift_duration;
+        [p.shift_time, p.shift_time + d, p.return_time, p.return_time + d]
+            .into_iter()
+            .filter(|&c| c > t)
+            .reduce(f64::min)
     }
 
     fn from_parameters(values: &[f64]) -> Result<Self, ModelError> {
@@ -594,6 +632,8 @@ impl Model<NX, NU> for KneeExo4Bar {
         set(values, vr::E_KIN, ev.e_kin);
         set(values, vr::E_POT, ev.e_pot);
         set(values, vr::E_TOTAL, ev.e_kin + ev.e_pot);
+        set(values, vr::P_IN, ev.p_in);
+        set(values, vr::P_DISS, ev.p_diss);
         set(values, vr::K_SPRING_USED, self.k_spring());
         let pts = self.points(&q, t);
         let list = [

@@ -190,6 +190,10 @@ pub mod vr {
     pub const C_X: u32 = var("C_x");
     /// C_y[1..5] (m).
     pub const C_Y: u32 = var("C_y");
+    /// P_in (W).
+    pub const P_IN: u32 = var("P_in");
+    /// P_diss (W).
+    pub const P_DISS: u32 = var("P_diss");
     /// Number of variables.
     pub const COUNT: u32 = crate::declare::table_len(&super::PARAMETERS, &super::VARIABLES);
 
@@ -270,6 +274,8 @@ fn equilibrium_knowns(i: usize) -> Vec<u32> {
 const STATES: &[&str] = &["phi", "xi", "dphi", "dxi"];
 const POSITIONS: &[&str] = &["phi", "xi"];
 const STATES_INPUTS: &[&str] = &["tau", "F", "phi", "xi", "dphi", "dxi"];
+const VELOCITIES: &[&str] = &["dphi", "dxi"];
+const VELOCITIES_INPUTS: &[&str] = &["tau", "F", "dphi", "dxi"];
 
 const fn acceleration(of: &'static str) -> Kind {
     Kind::Output {
@@ -280,29 +286,32 @@ const fn acceleration(of: &'static str) -> Kind {
 
 /// Every variable after the parameters and the solver settings, declared once, in table order.
 /// Start values: 0 unless given; `phi` starts upright and `xi` at the springs' free lengths
-/// ([`variables`]).
-pub const VARIABLES: [Var; 20] = [
+/// ([`variables`]). The nominal values of the states are their typical magnitudes in a step
+/// (docs/MODEL.md, "Model Exchange").
+pub const VARIABLES: [Var; 22] = [
     Var::real("init_equilibrium", Names::One, 1, Kind::Parameter, "", "start the link springs in static equilibrium for the start angles (the xi start values are then the first guess)").of_type(VarType::Boolean),
     Var::real("tau", Names::Indexed, NL, Kind::Input, "N.m", "hinge torque, hinge {i}: {label}; acts on the child link, counter-clockwise positive").labelled(&HINGE_NAMES),
     Var::real("F", Names::Indexed, NL, Kind::Input, "N", "axial force in link {i} ({label}), extending positive").labelled(&LINK_NAMES),
-    Var::real("phi", Names::Indexed, NL, Kind::state(None), "rad", "relative angle, hinge {i}: {label}, counter-clockwise positive").labelled(&HINGE_NAMES),
-    Var::real("xi", Names::Indexed, NL, Kind::State { derivative_of: None, approx: Some(equilibrium_knowns) }, "m", "spring section length, link {i} ({label}); with init_equilibrium the start value is the first guess of the static equilibrium that initialization solves").labelled(&LINK_NAMES).min(0.0),
-    Var::real("dphi", Names::Indexed, NL, Kind::state(Some("phi")), "rad/s", "angular velocity of phi[{i}]"),
-    Var::real("dxi", Names::Indexed, NL, Kind::state(Some("xi")), "m/s", "rate of xi[{i}]"),
+    Var::real("phi", Names::Indexed, NL, Kind::state(None), "rad", "relative angle, hinge {i}: {label}, counter-clockwise positive").labelled(&HINGE_NAMES).nominal(1.0),
+    Var::real("xi", Names::Indexed, NL, Kind::State { derivative_of: None, approx: Some(equilibrium_knowns) }, "m", "spring section length, link {i} ({label}); with init_equilibrium the start value is the first guess of the static equilibrium that initialization solves").labelled(&LINK_NAMES).min(0.0).nominal(0.1),
+    Var::real("dphi", Names::Indexed, NL, Kind::state(Some("phi")), "rad/s", "angular velocity of phi[{i}]").nominal(1.0),
+    Var::real("dxi", Names::Indexed, NL, Kind::state(Some("xi")), "m/s", "rate of xi[{i}]").nominal(0.1),
     Var::real("ddphi", Names::Indexed, NL, acceleration("dphi"), "rad/s2", "angular acceleration of phi[{i}]"),
     Var::real("ddxi", Names::Indexed, NL, acceleration("dxi"), "m/s2", "acceleration of xi[{i}]"),
     Var::real("E_kin", Names::One, 1, Kind::output(STATES), "J", "kinetic energy"),
     Var::real("E_pot", Names::One, 1, Kind::output(POSITIONS), "J", "potential energy: gravity (y = 0 at the stance ankle) plus hinge and link springs"),
     Var::real("E_total", Names::One, 1, Kind::output(STATES), "J", "E_kin + E_pot"),
-    // The works are integrals: they depend on no state or input at the same instant.
-    Var::real("W_in", Names::One, 1, Kind::output(&[]), "J", "work done by the inputs tau and F since the start"),
-    Var::real("W_diss", Names::One, 1, Kind::output(&[]), "J", "energy dissipated by the hinge and link damping since the start"),
+    // The works are integrated states, with P_in and P_diss (at the end) their derivatives.
+    Var::real("W_in", Names::One, 1, Kind::state(None), "J", "work done by the inputs tau and F since the start").nominal(10.0),
+    Var::real("W_diss", Names::One, 1, Kind::state(None), "J", "energy dissipated by the hinge and link damping since the start").nominal(10.0),
     Var::real("A_x", Names::Indexed, 6, Kind::output(POSITIONS), "m", "x of hinge point {label}").labelled(&POINT_NAMES),
     Var::real("A_y", Names::Indexed, 6, Kind::output(POSITIONS), "m", "y of hinge point {label}").labelled(&POINT_NAMES),
     Var::real("B_x", Names::Indexed, NL, Kind::output(POSITIONS), "m", "x of the bottom (B_i = first hinge + l_part e_i) of the spring section of link {i} ({label})").labelled(&LINK_NAMES),
     Var::real("B_y", Names::Indexed, NL, Kind::output(POSITIONS), "m", "y of the bottom (B_i = first hinge + l_part e_i) of the spring section of link {i} ({label})").labelled(&LINK_NAMES),
     Var::real("C_x", Names::Indexed, NL, Kind::output(POSITIONS), "m", "x of the top (C_i = B_i + xi e_i) of the spring section of link {i} ({label})").labelled(&LINK_NAMES),
     Var::real("C_y", Names::Indexed, NL, Kind::output(POSITIONS), "m", "y of the top (C_i = B_i + xi e_i) of the spring section of link {i} ({label})").labelled(&LINK_NAMES),
+    Var::real("P_in", Names::One, 1, Kind::Output { derivative_of: Some("W_in"), depends_on: VELOCITIES_INPUTS }, "W", "power of the inputs: sum of tau[i] dphi[i] + F[i] dxi[i]; the derivative of W_in"),
+    Var::real("P_diss", Names::One, 1, Kind::Output { derivative_of: Some("W_diss"), depends_on: VELOCITIES }, "W", "power dissipated by the hinge and link damping; the derivative of W_diss"),
 ];
 
 /// The variable table of PassiveExo5, from [`PARAMETERS`], the solver settings and
@@ -326,6 +335,7 @@ pub fn info() -> ModelInfo {
         variables: variables(),
         experiment: Experiment { start: 0.0, stop: PHASE_DURATION, step: 1e-3, tolerance: 1e-6 },
         example: Some(example()),
+        event_indicators: <PassiveExo5 as Model<NX, { 2 * NL }>>::EVENT_INDICATORS,
     }
 }
 
@@ -478,6 +488,10 @@ impl Model<NX, { 2 * NL }> for PassiveExo5 {
         for i in 0..NQ {
             values[vr::DDPHI as usize + i] = qdd[i];
         }
+        let qd_arr: [f64; NQ] = qd.into();
+        let (p_in, p_diss) = self.powers(&qd_arr, tau, f);
+        values[vr::P_IN as usize] = p_in;
+        values[vr::P_DISS as usize] = p_diss;
         let (e_kin, e_pot) = (ws.kinetic_energy(&qd), ws.potential_energy(self, &q));
         values[vr::E_KIN as usize] = e_kin;
         values[vr::E_POT as usize] = e_pot;

@@ -5,7 +5,7 @@ use fmi::{fmi2FMUstate, Status};
 use fmu_core::sim::Simulation;
 
 use super::Instance;
-use crate::state::MachineState;
+use crate::state::{Interface, MachineState};
 
 /// A saved FMU state (fmi2GetFMUstate), owned by the [`Snapshots`] of the instance that made it.
 pub struct Snapshot {
@@ -116,10 +116,12 @@ impl Instance {
 
     /// Restores a snapshot (fmi2SetFMUstate).
     fn restore(&mut self, s: &Snapshot) {
-        self.state = match s.state {
-            // A state saved in the error state restores to the last consistent one it had.
-            MachineState::Error => MachineState::StepFailed,
-            st => st,
+        self.state = match (s.state, self.interface) {
+            // A state saved in the error state restores to one from which the importer can go
+            // on: a failed step, or an event to handle.
+            (MachineState::Error, Interface::CoSimulation) => MachineState::StepFailed,
+            (MachineState::Error, Interface::ModelExchange) => MachineState::EventMode,
+            (st, _) => st,
         };
         self.time = s.time;
         self.values.clone_from(&s.values);
@@ -131,6 +133,10 @@ impl Instance {
         self.tolerance = s.tolerance;
         self.wants_terminate = s.wants_terminate;
         self.sim = s.sim.clone_box();
+        if self.interface == Interface::ModelExchange {
+            // The evaluations are at the saved time (a deserialized model has none of its own).
+            self.sim.set_time(self.time);
+        }
         self.outputs_valid = s.outputs_valid
             && self.state != MachineState::Instantiated
             && self.state != MachineState::InitializationMode;

@@ -1,0 +1,174 @@
+//! The Model Exchange functions (FMI 2.0.4, chapter 3): the importer integrates the continuous
+//! states x, setting the time and x and reading ẋ and the event indicators; the FMU evaluates.
+//!
+//! The state vector is the one `<Derivatives>` declares, in its order: every model integrates
+//! x = (q, q̇, W_in, W_diss), and the derivative variables are q̇, q̈ and the powers P_in, P_diss.
+//! The models have no discrete states: an event (a zero crossing of an event indicator, a time
+//! event, a step event) changes nothing but lets the importer restart its integration where the
+//! right-hand side switches, so fmi2NewDiscreteStates asks for no further iteration.
+
+use fmi::{fmi2EventInfo, fmi2False, fmi2True, Status};
+use fmu_registry::LogCategory;
+
+use super::{FmiResult, Instance, Refusal};
+use crate::state::MachineState;
+
+impl Instance {
+    /// The number of continuous states.
+    pub fn continuous_state_count(&self) -> usize {
+        self.continuous_states.len()
+    }
+
+    /// Refuses an array length that differs from the model's count of `what`.
+    fn check_len(&self, fname: &str, what: &str, n: usize, expected: usize) -> FmiResult {
+        if n == expected {
+            return Ok(());
+        }
+        Err(Refusal::error(format!(
+            "{fname}: {n} {what} passed, but the model {} has {expected} (see modelDescription.xml: {})",
+            self.info.name,
+            if what == "event indicators" {
+                "numberOfEventIndicators"
+            } else {
+                "the <Derivatives> of <ModelStructure>"
+            }
+        )))
+    }
+
+    /// fmi2SetTime: the time of the next evaluations. Any finite time is accepted: an importer
+    /// may go back within a step it rejected or while it locates an event.
+    pub fn set_time(&mut self, t: f64) -> FmiResult {
+        if !t.is_finite() {
+            return Err(Refusal::error(format!(
+                "fmi2SetTime: time {t} is not finite"
+            )));
+        }
+        self.time = t;
+        self.sim.set_time(t);
+        self.outputs_valid = false;
+        Ok(())
+    }
+
+    /// fmi2SetContinuousStates: all states at once, all finite, or none is set.
+    pub fn set_continuous_states(&mut self, x: &[f64]) -> FmiResult {
+        const F: &str = "fmi2SetContinuousStates";
+        self.check_len(F, "states", x.len(), self.continuous_states.len())?;
+        if let Some(k) = x.iter().position(|v| !v.is_finite()) {
+            let name = &self.info.variables[self.continuous_states[k].0 as usize].name;
+            return Err(Refusal::error(format!(
+                "{F}: refusing {} for state {k} ({name}): values must be finite",
+                x[k]
+            )));
+        }
+        for (&(state, _), &v) in self.continuous_states.iter().zip(x) {
+            self.values[state as usize] = v;
+        }
+        self.outputs_valid = false;
+        Ok(())
+    }
+
+    /// fmi2GetContinuousStates.
+    pub fn get_continuous_states(&self, out: &mut [f64]) -> FmiResult {
+        self.check_len(
+            "fmi2GetContinuousStates",
+            "states",
+            out.len(),
+            self.continuous_states.len(),
+        )?;
+        for (o, &(state, _)) in out.iter_mut().zip(&self.continuous_states) {
+            *o = self.values[state as usize];
+        }
+        Ok(())
+    }
+
+    /// fmi2GetNominalsOfContinuousStates: each state's declared nominal value (1 where none is
+    /// declared), the typical magnitude an importer scales its absolute tolerance with.
+    pub fn get_nominals(&self, out: &mut [f64]) -> FmiResult {
+        self.check_len(
+            "fmi2GetNominalsOfContinuousStates",
+            "states",
+            out.len(),
+            self.continuous_states.len(),
+        )?;
+        for (o, &(state, _)) in out.iter_mut().zip(&self.continuous_states) {
+            *o = self.info.variables[state as usize].nominal.unwrap_or(1.0);
+        }
+        Ok(())
+    }
+
+    /// fmi2GetDerivatives: ẋ at the current time, states and inputs. A state at which the
+    /// model cannot be evaluated (a singular mass matrix, say) is fmi2Discard, so that the
+    /// importer retries with a smaller step (FMI 2.0.4, section 2.1.3).
+    pub fn get_derivatives(&mut self, out: &mut [f64]) -> FmiResult {
+        const F: &str = "fmi2GetDerivatives";
+        self.check_len(F, "derivatives", out.len(), self.continuous_states.len())?;
+        self.sim
+            .derivatives(&self.values, &mut self.scratch)
+            .map_err(|e| Refusal::discard(format!("{F} at t = {} s: {e}", self.time)))?;
+        for (o, &(state, _)) in out.iter_mut().zip(&self.continuous_states) {
+            *o = self.scratch[state as usize];
+        }
+        Ok(())
+    }
+
+    /// fmi2GetEventIndicators.
+    pub fn get_event_indicators(&mut self, out: &mut [f64]) -> FmiResult {
+        const F: &str = "fmi2GetEventIndicators";
+        self.check_len(
+            F,
+            "event indicators",
+            out.len(),
+            self.sim.event_indicator_count(),
+        )?;
+        if out.is_empty() {
+            return Ok(());
+        }
+        if self.state == MachineState::InitializationMode {
+            // Parameters and start values may have changed since the last evaluation.
+            self.sim
+                .load_parameters(&self.values)
+                .map_err(|e| Refusal::error(format!("{F}: {e}")))?;
+        }
+        self.sim
+            .event_indicators(&self.values, out)
+            .map_err(|e| Refusal::discard(format!("{F} at t = {} s: {e}", self.time)))
+    }
+
+    /// fmi2EnterEventMode.
+    pub fn enter_event_mode(&mut self) -> FmiResult {
+        self.state = MachineState::EventMode;
+        Ok(())
+    }
+
+    /// fmi2NewDiscreteStates: no discrete state changes, so no further iteration is needed;
+    /// the next time event, if the model has one after the current time.
+    pub fn new_discrete_states(&mut self, info: &mut fmi2EventInfo) -> FmiResult {
+        let next = self.sim.next_time_event(self.time);
+        info.newDiscreteStatesNeeded = fmi2False;
+        info.terminateSimulation = fmi2False;
+        info.nominalsOfContinuousStatesChanged = fmi2False;
+        info.valuesOfContinuousStatesChanged = fmi2False;
+        info.nextEventTimeDefined = if next.is_some() { fmi2True } else { fmi2False };
+        info.nextEventTime = next.unwrap_or(0.0);
+        if let Some(t) = next {
+            self.log(
+                Status::Ok,
+                LogCategory::Solver,
+                &format!("event at t = {} s; next time event at t = {t} s", self.time),
+            );
+        }
+        Ok(())
+    }
+
+    /// fmi2EnterContinuousTimeMode.
+    pub fn enter_continuous_time_mode(&mut self) -> FmiResult {
+        self.state = MachineState::ContinuousTimeMode;
+        Ok(())
+    }
+
+    /// fmi2CompletedIntegratorStep: the models need no step events and never ask to stop.
+    /// Returns (enterEventMode, terminateSimulation).
+    pub fn completed_integrator_step(&mut self) -> (bool, bool) {
+        (false, false)
+    }
+}
