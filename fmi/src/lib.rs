@@ -1,12 +1,17 @@
-//! FFI types of the FMI 2.0 C API.
+//! FFI types of the FMI 2.0 and FMI 3.0 C APIs.
 //!
-//! This crate mirrors the two standard headers `fmi2TypesPlatform.h` and `fmi2FunctionTypes.h`
-//! of FMI 2.0: the platform type aliases, the status/type/status-kind codes, the two structs
-//! ([`fmi2CallbackFunctions`], [`fmi2EventInfo`]) and the function-pointer type of every `fmi2*`
-//! function (common, Model Exchange and Co-Simulation).
+//! The crate root mirrors the two standard headers `fmi2TypesPlatform.h` and
+//! `fmi2FunctionTypes.h` of FMI 2.0: the platform type aliases, the status/type/status-kind
+//! codes, the two structs ([`fmi2CallbackFunctions`], [`fmi2EventInfo`]) and the
+//! function-pointer type of every `fmi2*` function (common, Model Exchange and Co-Simulation).
+//!
+//! The [`fmi3`] module mirrors `fmi3PlatformTypes.h` and `fmi3FunctionTypes.h` of FMI 3.0.1 in
+//! the same style (every `fmi3*` function of Model Exchange, Co-Simulation and Scheduled
+//! Execution); its items are re-exported here. Every FMI 3 name starts with `fmi3`, so the two
+//! versions share the root without clashes.
 //!
 //! It contains types only. The single piece of logic is the safe [`Status`] enum with its
-//! conversions from and to the raw [`fmi2Status`] code.
+//! conversions from and to the raw [`fmi2Status`] code (FMI 2.0 only).
 //!
 //! # Why the C enums are integer aliases
 //!
@@ -30,6 +35,9 @@
 
 use core::ffi::{c_char, c_int, c_uint, c_void, CStr};
 use core::fmt;
+
+pub mod fmi3;
+pub use fmi3::*;
 
 // ------------------------------------------------------------------------------------------
 // fmi2TypesPlatform.h
