@@ -298,7 +298,7 @@ pub fn logger() -> fmi2CallbackLogger {
 
 macro_rules! api {
     ($($field:ident : $ty:ty = $sym:literal),* $(,)?) => {
-        /// Every FMI 2.0 Co-Simulation function of a loaded binary.
+        /// Every FMI 2.0 function of a loaded binary (Co-Simulation and Model Exchange).
         #[allow(missing_docs, non_snake_case)]
         pub struct Api { $(pub $field: $ty,)* }
         impl Api {
@@ -346,6 +346,16 @@ api! {
     get_integer_status: fmi2GetIntegerStatusTYPE = b"fmi2GetIntegerStatus\0",
     get_boolean_status: fmi2GetBooleanStatusTYPE = b"fmi2GetBooleanStatus\0",
     get_string_status: fmi2GetStringStatusTYPE = b"fmi2GetStringStatus\0",
+    enter_event_mode: fmi2EnterEventModeTYPE = b"fmi2EnterEventMode\0",
+    new_discrete_states: fmi2NewDiscreteStatesTYPE = b"fmi2NewDiscreteStates\0",
+    enter_continuous_time_mode: fmi2EnterContinuousTimeModeTYPE = b"fmi2EnterContinuousTimeMode\0",
+    completed_integrator_step: fmi2CompletedIntegratorStepTYPE = b"fmi2CompletedIntegratorStep\0",
+    set_time: fmi2SetTimeTYPE = b"fmi2SetTime\0",
+    set_continuous_states: fmi2SetContinuousStatesTYPE = b"fmi2SetContinuousStates\0",
+    get_derivatives: fmi2GetDerivativesTYPE = b"fmi2GetDerivatives\0",
+    get_event_indicators: fmi2GetEventIndicatorsTYPE = b"fmi2GetEventIndicators\0",
+    get_continuous_states: fmi2GetContinuousStatesTYPE = b"fmi2GetContinuousStates\0",
+    get_nominals_of_continuous_states: fmi2GetNominalsOfContinuousStatesTYPE = b"fmi2GetNominalsOfContinuousStates\0",
 }
 
 /// A loaded FMU.
@@ -429,6 +439,17 @@ impl Fmu {
     pub fn instantiate(&self, name: &str) -> Result<Instance<'_>, ImportError> {
         let guid = self.md.guid.clone();
         self.instantiate_with(name, &guid, fmi2CoSimulation, Some(&self.resource_uri()))
+    }
+
+    /// Instantiates for Model Exchange with the FMU's own GUID.
+    pub fn instantiate_model_exchange(&self, name: &str) -> Result<Instance<'_>, ImportError> {
+        let guid = self.md.guid.clone();
+        self.instantiate_with(name, &guid, fmi2ModelExchange, Some(&self.resource_uri()))
+    }
+
+    /// The number of continuous states (the `<Derivatives>` of ModelStructure).
+    pub fn continuous_state_count(&self) -> usize {
+        self.md.model_structure.derivatives.len()
     }
 
     /// Instantiates with explicit arguments (for misuse tests).
@@ -660,6 +681,97 @@ impl Instance<'_> {
             )
         })?;
         Ok(s)
+    }
+    /// fmi2EnterEventMode.
+    pub fn enter_event_mode(&self) -> Result<(), CallError> {
+        check("fmi2EnterEventMode", unsafe {
+            (self.fmu.api.enter_event_mode)(self.c)
+        })
+    }
+    /// fmi2NewDiscreteStates.
+    pub fn new_discrete_states(&self) -> Result<fmi2EventInfo, CallError> {
+        let mut info = fmi2EventInfo {
+            newDiscreteStatesNeeded: fmi2True,
+            terminateSimulation: fmi2True,
+            nominalsOfContinuousStatesChanged: fmi2True,
+            valuesOfContinuousStatesChanged: fmi2True,
+            nextEventTimeDefined: fmi2True,
+            nextEventTime: f64::NAN,
+        };
+        check("fmi2NewDiscreteStates", unsafe {
+            (self.fmu.api.new_discrete_states)(self.c, &mut info)
+        })?;
+        Ok(info)
+    }
+    /// fmi2EnterContinuousTimeMode.
+    pub fn enter_continuous_time_mode(&self) -> Result<(), CallError> {
+        check("fmi2EnterContinuousTimeMode", unsafe {
+            (self.fmu.api.enter_continuous_time_mode)(self.c)
+        })
+    }
+    /// fmi2CompletedIntegratorStep: (enterEventMode, terminateSimulation).
+    pub fn completed_integrator_step(&self) -> Result<(bool, bool), CallError> {
+        let (mut enter, mut stop) = (fmi2True, fmi2True);
+        check("fmi2CompletedIntegratorStep", unsafe {
+            (self.fmu.api.completed_integrator_step)(self.c, fmi2True, &mut enter, &mut stop)
+        })?;
+        Ok((enter != fmi2False, stop != fmi2False))
+    }
+    /// fmi2SetTime.
+    pub fn set_time(&self, t: f64) -> Result<(), CallError> {
+        check("fmi2SetTime", unsafe { (self.fmu.api.set_time)(self.c, t) })
+    }
+    /// fmi2SetContinuousStates.
+    pub fn set_continuous_states(&self, x: &[f64]) -> Result<(), CallError> {
+        check("fmi2SetContinuousStates", unsafe {
+            (self.fmu.api.set_continuous_states)(self.c, x.as_ptr(), x.len())
+        })
+    }
+    /// fmi2GetContinuousStates.
+    pub fn get_continuous_states(&self, x: &mut [f64]) -> Result<(), CallError> {
+        check("fmi2GetContinuousStates", unsafe {
+            (self.fmu.api.get_continuous_states)(self.c, x.as_mut_ptr(), x.len())
+        })
+    }
+    /// fmi2GetDerivatives.
+    pub fn get_derivatives(&self, dx: &mut [f64]) -> Result<(), CallError> {
+        check("fmi2GetDerivatives", unsafe {
+            (self.fmu.api.get_derivatives)(self.c, dx.as_mut_ptr(), dx.len())
+        })
+    }
+    /// fmi2GetEventIndicators.
+    pub fn get_event_indicators(&self, z: &mut [f64]) -> Result<(), CallError> {
+        check("fmi2GetEventIndicators", unsafe {
+            (self.fmu.api.get_event_indicators)(self.c, z.as_mut_ptr(), z.len())
+        })
+    }
+    /// fmi2GetNominalsOfContinuousStates.
+    pub fn get_nominals(&self, x: &mut [f64]) -> Result<(), CallError> {
+        check("fmi2GetNominalsOfContinuousStates", unsafe {
+            (self.fmu.api.get_nominals_of_continuous_states)(self.c, x.as_mut_ptr(), x.len())
+        })
+    }
+    /// fmi2GetDirectionalDerivative.
+    pub fn get_directional_derivative(
+        &self,
+        unknowns: &[u32],
+        knowns: &[u32],
+        seed: &[f64],
+        out: &mut [f64],
+    ) -> Result<(), CallError> {
+        assert_eq!(knowns.len(), seed.len());
+        assert_eq!(unknowns.len(), out.len());
+        check("fmi2GetDirectionalDerivative", unsafe {
+            (self.fmu.api.get_directional_derivative)(
+                self.c,
+                unknowns.as_ptr(),
+                unknowns.len(),
+                knowns.as_ptr(),
+                knowns.len(),
+                seed.as_ptr(),
+                out.as_mut_ptr(),
+            )
+        })
     }
     /// The messages logged so far.
     pub fn messages(&self) -> Vec<LogRecord> {

@@ -18,8 +18,8 @@ use fmu_core::sim::{ModelInfo, Role, StateInit, VarType, Variable};
 use crate::LogCategory;
 use model_description::{
     BaseUnit, Causality, CoSimulation, DefaultExperiment, DisplayUnit, Initial, ModelDescription,
-    ModelExchange, ModelStructure, ScalarVariable, SimpleType, SimpleTypeKind, Unit, Unknown, Variability,
-    VariableKind, VariableNamingConvention,
+    ModelExchange, ModelStructure, ScalarVariable, SimpleType, SimpleTypeKind, Unit, Unknown,
+    Variability, VariableKind, VariableNamingConvention,
 };
 
 /// The SI decomposition of a unit string of docs/MODEL.md, and its quantity name.

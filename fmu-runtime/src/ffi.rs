@@ -964,10 +964,15 @@ pub unsafe extern "C" fn fmi2SetContinuousStates(
     x: *const fmi2Real,
     nx: usize,
 ) -> fmi2Status {
-    guard(c, Call::SetContinuousStates, "fmi2SetContinuousStates", |i| {
-        let x = slice(x, nx, "x")?;
-        i.set_continuous_states(x).map(ok)
-    })
+    guard(
+        c,
+        Call::SetContinuousStates,
+        "fmi2SetContinuousStates",
+        |i| {
+            let x = slice(x, nx, "x")?;
+            i.set_continuous_states(x).map(ok)
+        },
+    )
 }
 
 /// fmi2GetContinuousStates.
@@ -977,10 +982,15 @@ pub unsafe extern "C" fn fmi2GetContinuousStates(
     x: *mut fmi2Real,
     nx: usize,
 ) -> fmi2Status {
-    guard(c, Call::GetContinuousStates, "fmi2GetContinuousStates", |i| {
-        let out = slice_mut(x, nx, "x")?;
-        i.get_continuous_states(out).map(ok)
-    })
+    guard(
+        c,
+        Call::GetContinuousStates,
+        "fmi2GetContinuousStates",
+        |i| {
+            let out = slice_mut(x, nx, "x")?;
+            i.get_continuous_states(out).map(ok)
+        },
+    )
 }
 
 /// fmi2GetDerivatives.

@@ -263,12 +263,18 @@ mod tests {
         assert!(!Call::SetContinuousStates.allowed_in(S::EventMode));
         assert!(Call::CompletedIntegratorStep.allowed_in(S::ContinuousTimeMode));
         assert!(!Call::CompletedIntegratorStep.allowed_in(S::EventMode));
-        assert!(Call::SetTime.allowed_in(S::EventMode) && Call::SetTime.allowed_in(S::ContinuousTimeMode));
+        assert!(
+            Call::SetTime.allowed_in(S::EventMode)
+                && Call::SetTime.allowed_in(S::ContinuousTimeMode)
+        );
         assert!(!Call::SetTime.allowed_in(S::Instantiated));
         assert!(Call::GetNominalsOfContinuousStates.allowed_in(S::Instantiated));
         assert!(!Call::GetDerivatives.allowed_in(S::InitializationMode));
         assert!(Call::GetContinuousStates.allowed_in(S::InitializationMode));
-        assert!(Call::Terminate.allowed_in(S::EventMode) && Call::Terminate.allowed_in(S::ContinuousTimeMode));
+        assert!(
+            Call::Terminate.allowed_in(S::EventMode)
+                && Call::Terminate.allowed_in(S::ContinuousTimeMode)
+        );
         assert!(!Call::DoStep.allowed_in(S::ContinuousTimeMode));
         // Each interface's functions belong to it, and each interface's states too.
         assert_eq!(Call::DoStep.of(), Some(Interface::CoSimulation));

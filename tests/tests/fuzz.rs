@@ -1,7 +1,9 @@
 //! Drives the C ABI of the packaged PassiveExo5.fmu with random sequences of fmi2* calls and
 //! random arguments: null pointers, wrong states, unknown value references, NaN/Inf/huge values,
 //! bad step sizes and communication points, random and mutated serialized states, stray FMU
-//! state pointers. The process must never crash, every call must return a defined status, every
+//! state pointers, Model Exchange calls with wrong lengths and non-finite states and times. Half
+//! the sequences run on a Co-Simulation instance, half on a Model Exchange one (each calls the
+//! other interface's functions too, which must be refused). The process must never crash, every call must return a defined status, every
 //! refusal must log a reason, and after fmi2Reset (or in a fresh instance) a normal simulation
 //! must give results bit-identical to an untouched instance.
 //!
@@ -76,6 +78,8 @@ fn status_ok(s: fmi2Status) -> bool {
 struct Ctx<'a> {
     fmu: &'a Fmu,
     inst: Instance<'a>,
+    /// The number of continuous states.
+    nx: usize,
     n_vars: u32,
     states: Vec<fmi2FMUstate>,
     bytes: Vec<Vec<u8>>,
@@ -104,7 +108,7 @@ impl Ctx<'_> {
         let vrs: Vec<u32> = (0..n).map(|_| self.random_vr(rng)).collect();
         let null_arrays = rng.chance(0.05);
         unsafe {
-            match rng.below(26) {
+            match rng.below(30) {
                 0 => {
                     let tol = rng.pick(&REALS);
                     let stop = rng.pick(&[0.005, 0.02, 0.1, f64::NAN, -1.0, 1e300]);
@@ -297,6 +301,74 @@ impl Ctx<'_> {
                         out.as_mut_ptr(),
                     )
                 }
+                26 => {
+                    let t = if rng.chance(0.8) {
+                        self.time_guess + rng.pick(&[0.0, 1e-4, 1e-3, -1e-4])
+                    } else {
+                        rng.pick(&REALS)
+                    };
+                    (api.set_time)(c, t)
+                }
+                27 => {
+                    // The current states, perturbed, sometimes non-finite or of the wrong length.
+                    let mut x = vec![0.0; self.nx];
+                    (api.get_continuous_states)(c, x.as_mut_ptr(), self.nx);
+                    for v in x.iter_mut() {
+                        if rng.chance(0.2) {
+                            *v += rng.pick(&REALS);
+                        }
+                    }
+                    let n = rng.pick(&[self.nx, self.nx, self.nx, 0, 1, self.nx + 1]);
+                    x.resize(self.nx + 1, 0.0);
+                    if null_arrays {
+                        (api.set_continuous_states)(c, ptr::null(), n)
+                    } else {
+                        (api.set_continuous_states)(c, x.as_ptr(), n)
+                    }
+                }
+                28 => {
+                    let n = rng.pick(&[self.nx, self.nx, 0, 6, 1, self.nx + 3]);
+                    let mut out = vec![0.0; n.max(1)];
+                    let p = if null_arrays {
+                        ptr::null_mut()
+                    } else {
+                        out.as_mut_ptr()
+                    };
+                    match rng.below(4) {
+                        0 => (api.get_derivatives)(c, p, n),
+                        1 => (api.get_continuous_states)(c, p, n),
+                        2 => (api.get_nominals_of_continuous_states)(c, p, n),
+                        _ => (api.get_event_indicators)(c, p, n),
+                    }
+                }
+                29 => match rng.below(4) {
+                    0 => (api.enter_event_mode)(c),
+                    1 => {
+                        let mut info = fmi2EventInfo {
+                            newDiscreteStatesNeeded: 0,
+                            terminateSimulation: 0,
+                            nominalsOfContinuousStatesChanged: 0,
+                            valuesOfContinuousStatesChanged: 0,
+                            nextEventTimeDefined: 0,
+                            nextEventTime: 0.0,
+                        };
+                        let p = if null_arrays {
+                            ptr::null_mut()
+                        } else {
+                            &mut info as *mut fmi2EventInfo
+                        };
+                        (api.new_discrete_states)(c, p)
+                    }
+                    2 => (api.enter_continuous_time_mode)(c),
+                    _ => {
+                        let (mut a, mut b) = (0, 0);
+                        if null_arrays {
+                            (api.completed_integrator_step)(c, 1, ptr::null_mut(), &mut b)
+                        } else {
+                            (api.completed_integrator_step)(c, 1, &mut a, &mut b)
+                        }
+                    }
+                },
                 _ => {
                     let kind = rng.pick(&[0, 1, 2, 3, 4, -1]);
                     match rng.below(6) {
@@ -353,6 +425,36 @@ fn normal_run(fmu: &Fmu, inst: &Instance) -> Vec<f64> {
     all
 }
 
+/// A normal Model Exchange run: 20 forward-Euler steps of 1 ms with a torque at the hip, through
+/// the event iteration and Continuous-Time Mode.
+fn normal_run_me(fmu: &Fmu, inst: &Instance) -> Vec<f64> {
+    inst.setup_experiment(None, 0.0, None).unwrap();
+    inst.set_real(&[fmu.vr("tau[3]"), fmu.vr("F[2]")], &[4.0, -30.0])
+        .unwrap();
+    inst.enter_initialization_mode().unwrap();
+    inst.exit_initialization_mode().unwrap();
+    inst.new_discrete_states().unwrap();
+    inst.enter_continuous_time_mode().unwrap();
+    let nx = fmu.continuous_state_count();
+    let outs: Vec<u32> = fmu.vrs(&["phi[1]", "E_total", "W_in", "A_x[5]"]);
+    let (mut x, mut dx, mut y) = (vec![0.0; nx], vec![0.0; nx], vec![0.0; outs.len()]);
+    let mut all = Vec::new();
+    for k in 0..20 {
+        inst.get_continuous_states(&mut x).unwrap();
+        inst.get_derivatives(&mut dx).unwrap();
+        for (x, d) in x.iter_mut().zip(&dx) {
+            *x += 1e-3 * d;
+        }
+        inst.set_time((k + 1) as f64 * 1e-3).unwrap();
+        inst.set_continuous_states(&x).unwrap();
+        inst.completed_integrator_step().unwrap();
+        inst.get_real(&outs, &mut y).unwrap();
+        all.extend_from_slice(&y);
+        all.extend_from_slice(&dx);
+    }
+    all
+}
+
 fn bits(v: &[f64]) -> Vec<u64> {
     v.iter().map(|x| x.to_bits()).collect()
 }
@@ -365,16 +467,37 @@ fn random_call_sequences_never_crash_always_log_and_leave_no_trace() {
         .unwrap_or(10_000);
     let fmu = Fmu::load(&built_fmu("PassiveExo5")).unwrap();
     let reference = bits(&normal_run(&fmu, &fmu.instantiate("reference").unwrap()));
+    let reference_me = bits(&normal_run_me(
+        &fmu,
+        &fmu.instantiate_model_exchange("reference").unwrap(),
+    ));
+    // The run each interface's instances are compared with after a reset.
+    let normal = |me: bool, inst: &Instance| {
+        if me {
+            bits(&normal_run_me(&fmu, inst))
+        } else {
+            bits(&normal_run(&fmu, inst))
+        }
+    };
+    let new_instance = |me: bool, name: &str| {
+        if me {
+            fmu.instantiate_model_exchange(name).unwrap()
+        } else {
+            fmu.instantiate(name).unwrap()
+        }
+    };
     let n_vars = fmu.md.model_variables.len() as u32;
     let mut calls = 0u64;
     let mut refusals = 0u64;
     let mut discards = 0u64;
     for seq in 0..sequences {
         let mut rng = Rng(0x9E37_79B9_7F4A_7C15 ^ (seq.wrapping_mul(0xD134_2543_DE82_EF95) | 1));
-        let inst = fmu.instantiate("fuzz").unwrap();
+        let me = seq % 2 == 1;
+        let inst = new_instance(me, "fuzz");
         let mut ctx = Ctx {
             fmu: &fmu,
             inst,
+            nx: fmu.continuous_state_count(),
             n_vars,
             states: Vec::new(),
             bytes: Vec::new(),
@@ -389,6 +512,10 @@ fn random_call_sequences_never_crash_always_log_and_leave_no_trace() {
                 .unwrap();
             ctx.inst.enter_initialization_mode().unwrap();
             ctx.inst.exit_initialization_mode().unwrap();
+            if me && rng.chance(0.7) {
+                ctx.inst.new_discrete_states().unwrap();
+                ctx.inst.enter_continuous_time_mode().unwrap();
+            }
         }
         let len = 5 + rng.below(40);
         for k in 0..len {
@@ -417,17 +544,18 @@ fn random_call_sequences_never_crash_always_log_and_leave_no_trace() {
         }
         // Whatever happened, a reset gives the untouched behaviour back, bit for bit.
         ctx.inst.reset().unwrap();
+        let expected = if me { &reference_me } else { &reference };
         assert_eq!(
-            bits(&normal_run(&fmu, &ctx.inst)),
-            reference,
+            &normal(me, &ctx.inst),
+            expected,
             "sequence {seq}: reset did not restore the instance"
         );
-        if seq % 1000 == 0 {
+        if seq % 1000 < 2 {
             // And so does a fresh instance created after all that.
-            let fresh = fmu.instantiate("fresh").unwrap();
+            let fresh = new_instance(me, "fresh");
             assert_eq!(
-                bits(&normal_run(&fmu, &fresh)),
-                reference,
+                &normal(me, &fresh),
+                expected,
                 "sequence {seq}: a fresh instance differs"
             );
         }

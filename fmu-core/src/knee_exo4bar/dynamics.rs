@@ -832,7 +832,12 @@ impl KneeExo4Bar {
     ///
     /// The friction law is smooth (STEP functions through zero slip), so stick and slip are no
     /// switches.
-    pub fn contact_switches(&self, q: &Coords, qd: &Coords, t: f64) -> Result<[f64; 6], ModelError> {
+    pub fn contact_switches(
+        &self,
+        q: &Coords,
+        qd: &Coords,
+        t: f64,
+    ) -> Result<[f64; 6], ModelError> {
         Self::check_coords(q)?;
         let cl = self.fourbar.solve(q[QP]);
         let an = self.angles(q, &cl);

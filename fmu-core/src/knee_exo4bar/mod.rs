@@ -544,10 +544,15 @@ impl Model<NX, NU> for KneeExo4Bar {
             return None;
         }
         let d = p.shift_duration;
-        [p.shift_time, p.shift_time + d, p.return_time, p.return_time + d]
-            .into_iter()
-            .filter(|&c| c > t)
-            .reduce(f64::min)
+        [
+            p.shift_time,
+            p.shift_time + d,
+            p.return_time,
+            p.return_time + d,
+        ]
+        .into_iter()
+        .filter(|&c| c > t)
+        .reduce(f64::min)
     }
 
     fn from_parameters(values: &[f64]) -> Result<Self, ModelError> {

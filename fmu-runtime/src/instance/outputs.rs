@@ -119,8 +119,12 @@ impl Instance {
         Ok(())
     }
 
-    /// fmi2GetDirectionalDerivative: Σ_j ∂unknown_i/∂known_j · dv_j by central differences of the
-    /// output function (outputs as functions of states and inputs at the current instant).
+    /// fmi2GetDirectionalDerivative: Σ_j ∂unknown_i/∂known_j · dv_j of the output function
+    /// (outputs and state derivatives as functions of the states and inputs at the current
+    /// instant), by the fourth-order central difference
+    /// (8 [y(+ε) − y(−ε)] − [y(+2ε) − y(−2ε)]) / 12ε along dv: its truncation error is O(ε⁴), so
+    /// with ε = 1e-4 of the knowns' scale the result is accurate to about 1e-10 relative where the
+    /// model is smooth (across a contact onset of KneeExo4Bar no difference quotient is).
     pub fn get_directional_derivative(
         &mut self,
         unknowns: &[u32],
@@ -162,29 +166,35 @@ impl Instance {
             return Ok(());
         }
         // The outputs at the current time: with the inputs where a ramp has brought them.
-        let base = if self.fill_now() {
-            &self.now
-        } else {
-            &self.values
-        };
+        let ramp = self.fill_now();
+        let base = if ramp { &self.now } else { &self.values };
         let scale = knowns
             .iter()
             .fold(1.0f64, |a, &vr| a.max(base[vr as usize].abs()));
-        let eps = 1e-6 * scale / norm;
-        self.scratch.copy_from_slice(base);
-        self.scratch2.copy_from_slice(base);
-        for (&vr, &d) in knowns.iter().zip(dv) {
-            self.scratch[vr as usize] += eps * d;
-            self.scratch2[vr as usize] -= eps * d;
+        let eps = 1e-4 * scale / norm;
+        // The sum of weight · y(base + h·dv) over h = ±ε, ±2ε, kept in scratch2 (indexed by
+        // value reference) so that the importer's array is written only once it is complete.
+        self.scratch2.fill(0.0);
+        for (h, weight) in [
+            (eps, 8.0),
+            (-eps, -8.0),
+            (2.0 * eps, -1.0),
+            (-2.0 * eps, 1.0),
+        ] {
+            let base = if ramp { &self.now } else { &self.values };
+            self.scratch.copy_from_slice(base);
+            for (&vr, &d) in knowns.iter().zip(dv) {
+                self.scratch[vr as usize] += h * d;
+            }
+            self.sim
+                .compute_outputs(&mut self.scratch)
+                .map_err(|e| Refusal::error(format!("{F}: {e}")))?;
+            for (acc, y) in self.scratch2.iter_mut().zip(&self.scratch) {
+                *acc += weight * y;
+            }
         }
-        self.sim
-            .compute_outputs(&mut self.scratch)
-            .map_err(|e| Refusal::error(format!("{F}: {e}")))?;
-        self.sim
-            .compute_outputs(&mut self.scratch2)
-            .map_err(|e| Refusal::error(format!("{F}: {e}")))?;
-        for (i, &vr) in unknowns.iter().enumerate() {
-            out[i] = (self.scratch[vr as usize] - self.scratch2[vr as usize]) / (2.0 * eps);
+        for (o, &vr) in out.iter_mut().zip(unknowns) {
+            *o = self.scratch2[vr as usize] / (12.0 * eps);
         }
         Ok(())
     }

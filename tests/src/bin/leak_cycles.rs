@@ -1,5 +1,5 @@
-//! Runs N instantiate / initialize / step / FMU-state / free cycles of PassiveExo5.fmu, for the
-//! leak tests (run under LeakSanitizer and valgrind by tests/tests/leaks.rs). Prints the peak
+//! Runs N instantiate / initialize / step / FMU-state / free cycles of PassiveExo5.fmu, each once
+//! through Co-Simulation and once through Model Exchange, for the leak tests (run under LeakSanitizer and valgrind by tests/tests/leaks.rs). Prints the peak
 //! resident memory after a tenth of the cycles and at the end, so that growth shows.
 //!
 //! Usage: `leak_cycles FMU N [LOADS]` (LOADS: extra load/unload cycles of the library).
@@ -42,6 +42,43 @@ fn cycle(fmu: &Fmu, k: usize) {
     let _ = i.deserialize(&bytes[..10]);
     i.terminate().unwrap();
     i.reset().unwrap();
+    cycle_model_exchange(fmu, k);
+}
+
+/// The same through Model Exchange: the event iteration, a few Euler steps, FMU states.
+fn cycle_model_exchange(fmu: &Fmu, k: usize) {
+    let i = fmu
+        .instantiate_model_exchange("leak-me")
+        .expect("instantiate");
+    i.setup_experiment(None, 0.0, None).unwrap();
+    i.set_real(&[fmu.vr("tau[1]")], &[(k % 7) as f64]).unwrap();
+    i.enter_initialization_mode().unwrap();
+    i.exit_initialization_mode().unwrap();
+    i.new_discrete_states().unwrap();
+    i.enter_continuous_time_mode().unwrap();
+    let nx = fmu.continuous_state_count();
+    let (mut x, mut dx, mut z) = (vec![0.0; nx], vec![0.0; nx], vec![0.0; 0]);
+    for s in 0..3 {
+        i.get_continuous_states(&mut x).unwrap();
+        i.get_derivatives(&mut dx).unwrap();
+        i.get_event_indicators(&mut z).unwrap();
+        for (x, d) in x.iter_mut().zip(&dx) {
+            *x += 1e-3 * d;
+        }
+        i.set_time((s + 1) as f64 * 1e-3).unwrap();
+        i.set_continuous_states(&x).unwrap();
+        i.completed_integrator_step().unwrap();
+    }
+    let st = i.get_state().unwrap();
+    let bytes = i.serialize(st).unwrap();
+    let st2 = i.deserialize(&bytes).unwrap();
+    i.set_state(st2).unwrap();
+    i.free_state(st).unwrap();
+    i.free_state(st2).unwrap();
+    let _unfreed = i.get_state().unwrap();
+    let _ = i.set_continuous_states(&x[..1]);
+    let _ = i.get_derivatives(&mut dx[..2]);
+    i.terminate().unwrap();
 }
 
 fn main() {
