@@ -105,6 +105,16 @@ pub enum Error {
         code: u32,
     },
 
+    /// The FMI 2.0 description has no FMI 3.0 translation with the same variables: two
+    /// variables share a value reference (allowed across base types in FMI 2.0, but FMI 3.0
+    /// refers to variables by value reference, which must be unique), or an index does not
+    /// name a variable.
+    #[error("cannot write FMI 3.0: {message}")]
+    Fmi3Translation {
+        /// What cannot be translated, naming the variables concerned.
+        message: String,
+    },
+
     /// The XML writer failed (should not happen when writing to memory).
     #[error("XML writer failed: {0}")]
     Write(String),

@@ -12,7 +12,10 @@
 //! * [`ModelDescription::content_guid`] derives a deterministic GUID from the content;
 //! * [`ModelDescription::validate`] checks the rules of the standard that the schema cannot
 //!   express (an interface element present, causality/variability/initial combinations,
-//!   start values, ModelStructure, units).
+//!   start values, ModelStructure, units);
+//! * [`fmi3::to_fmi3_xml`] writes the FMI 3.0 modelDescription.xml of the same model, for
+//!   FMUs built in both versions from one declaration ([`fmi3::validate`] checks the rules
+//!   FMI 3.0 adds).
 //!
 //! # Example
 //!
@@ -71,6 +74,7 @@
 #![warn(missing_docs)]
 
 mod error;
+pub mod fmi3;
 mod guid;
 mod names;
 mod parse;

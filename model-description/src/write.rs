@@ -4,7 +4,7 @@ use quick_xml::events::{BytesDecl, BytesEnd, BytesStart, BytesText, Event};
 use quick_xml::Writer;
 
 use crate::{
-    BaseUnit, CoSimulation, DefaultExperiment, Error, ModelDescription, ModelExchange,
+    BaseUnit, CoSimulation, DefaultExperiment, Error, LogCategory, ModelDescription, ModelExchange,
     ModelStructure, ScalarVariable, SimpleType, SimpleTypeKind, Unit, Unknown, VariableKind,
 };
 
@@ -20,31 +20,43 @@ pub(crate) enum Mode {
 }
 
 pub(crate) fn to_xml(md: &ModelDescription, mode: Mode) -> Result<String, Error> {
-    let mut out = Out {
-        writer: Writer::new_with_indent(Vec::new(), b' ', 2),
-        mode,
-    };
-    out.event(Event::Decl(BytesDecl::new("1.0", Some("UTF-8"), None)))?;
+    let mut out = Out::document(mode)?;
     write_root(&mut out, md)?;
-    let mut bytes = out.writer.into_inner();
-    bytes.push(b'\n');
-    // Everything written comes from `&str`s and ASCII markup.
-    String::from_utf8(bytes).map_err(|e| Error::Write(e.to_string()))
+    out.finish()
 }
 
-struct Out {
+/// A UTF-8 XML document being written, indented by two spaces.
+pub(crate) struct Out {
     writer: Writer<Vec<u8>>,
     mode: Mode,
 }
 
 impl Out {
+    /// A document with its XML declaration written.
+    pub(crate) fn document(mode: Mode) -> Result<Out, Error> {
+        let mut out = Out {
+            writer: Writer::new_with_indent(Vec::new(), b' ', 2),
+            mode,
+        };
+        out.event(Event::Decl(BytesDecl::new("1.0", Some("UTF-8"), None)))?;
+        Ok(out)
+    }
+
+    /// The document text, ending with a newline.
+    pub(crate) fn finish(self) -> Result<String, Error> {
+        let mut bytes = self.writer.into_inner();
+        bytes.push(b'\n');
+        // Everything written comes from `&str`s and ASCII markup.
+        String::from_utf8(bytes).map_err(|e| Error::Write(e.to_string()))
+    }
+
     fn event(&mut self, event: Event<'_>) -> Result<(), Error> {
         self.writer
             .write_event(event)
             .map_err(|e| Error::Write(e.to_string()))
     }
 
-    fn attrs(&self, element: &'static str, context: String) -> Attrs {
+    pub(crate) fn attrs(&self, element: &'static str, context: String) -> Attrs {
         Attrs {
             element,
             context,
@@ -53,23 +65,23 @@ impl Out {
         }
     }
 
-    fn start(&mut self, attrs: &Attrs) -> Result<(), Error> {
+    pub(crate) fn start(&mut self, attrs: &Attrs) -> Result<(), Error> {
         self.event(Event::Start(attrs.to_start()))
     }
 
-    fn empty(&mut self, attrs: &Attrs) -> Result<(), Error> {
+    pub(crate) fn empty(&mut self, attrs: &Attrs) -> Result<(), Error> {
         self.event(Event::Empty(attrs.to_start()))
     }
 
-    fn start_plain(&mut self, name: &'static str) -> Result<(), Error> {
+    pub(crate) fn start_plain(&mut self, name: &'static str) -> Result<(), Error> {
         self.event(Event::Start(BytesStart::new(name)))
     }
 
-    fn empty_plain(&mut self, name: &'static str) -> Result<(), Error> {
+    pub(crate) fn empty_plain(&mut self, name: &'static str) -> Result<(), Error> {
         self.event(Event::Empty(BytesStart::new(name)))
     }
 
-    fn end(&mut self, name: &'static str) -> Result<(), Error> {
+    pub(crate) fn end(&mut self, name: &'static str) -> Result<(), Error> {
         self.event(Event::End(BytesEnd::new(name)))
     }
 
@@ -80,7 +92,7 @@ impl Out {
 }
 
 /// The attributes of one element, in the order they are added.
-struct Attrs {
+pub(crate) struct Attrs {
     element: &'static str,
     /// Human-readable location for error messages, e.g. `ScalarVariable "phi"`.
     context: String,
@@ -107,7 +119,7 @@ impl Attrs {
         }
     }
 
-    fn str(&mut self, key: &'static str, value: &str) -> Result<(), Error> {
+    pub(crate) fn str(&mut self, key: &'static str, value: &str) -> Result<(), Error> {
         if self.mode == Mode::Document {
             if let Some(c) = value.chars().find(|&c| !is_xml10_char(c)) {
                 return Err(Error::InvalidCharacter {
@@ -120,23 +132,23 @@ impl Attrs {
         Ok(())
     }
 
-    fn opt_str(&mut self, key: &'static str, value: Option<&str>) -> Result<(), Error> {
+    pub(crate) fn opt_str(&mut self, key: &'static str, value: Option<&str>) -> Result<(), Error> {
         match value {
             Some(v) => self.str(key, v),
             None => Ok(()),
         }
     }
 
-    fn bool(&mut self, key: &'static str, value: bool) {
+    pub(crate) fn bool(&mut self, key: &'static str, value: bool) {
         self.list
             .push((key, if value { "true" } else { "false" }.to_owned()));
     }
 
-    fn display(&mut self, key: &'static str, value: impl std::fmt::Display) {
+    pub(crate) fn display(&mut self, key: &'static str, value: impl std::fmt::Display) {
         self.list.push((key, value.to_string()));
     }
 
-    fn f64(&mut self, key: &'static str, value: f64) -> Result<(), Error> {
+    pub(crate) fn f64(&mut self, key: &'static str, value: f64) -> Result<(), Error> {
         let text = match format_f64(value) {
             Some(text) => text,
             None if self.mode == Mode::Hash => format!("{value}"),
@@ -151,14 +163,14 @@ impl Attrs {
         Ok(())
     }
 
-    fn opt_f64(&mut self, key: &'static str, value: Option<f64>) -> Result<(), Error> {
+    pub(crate) fn opt_f64(&mut self, key: &'static str, value: Option<f64>) -> Result<(), Error> {
         match value {
             Some(v) => self.f64(key, v),
             None => Ok(()),
         }
     }
 
-    fn opt_display(&mut self, key: &'static str, value: Option<impl std::fmt::Display>) {
+    pub(crate) fn opt_display(&mut self, key: &'static str, value: Option<impl std::fmt::Display>) {
         if let Some(v) = value {
             self.display(key, v);
         }
@@ -208,13 +220,7 @@ fn write_root(out: &mut Out, md: &ModelDescription) -> Result<(), Error> {
     if let Some(cs) = &md.co_simulation {
         write_co_simulation(out, cs)?;
     }
-    if !md.unit_definitions.is_empty() {
-        out.start_plain("UnitDefinitions")?;
-        for unit in &md.unit_definitions {
-            write_unit(out, unit)?;
-        }
-        out.end("UnitDefinitions")?;
-    }
+    write_unit_definitions(out, &md.unit_definitions)?;
     if !md.type_definitions.is_empty() {
         out.start_plain("TypeDefinitions")?;
         for simple_type in &md.type_definitions {
@@ -222,16 +228,7 @@ fn write_root(out: &mut Out, md: &ModelDescription) -> Result<(), Error> {
         }
         out.end("TypeDefinitions")?;
     }
-    if !md.log_categories.is_empty() {
-        out.start_plain("LogCategories")?;
-        for category in &md.log_categories {
-            let mut a = out.attrs("Category", format!("log category {:?}", category.name));
-            a.str("name", &category.name)?;
-            a.opt_str("description", category.description.as_deref())?;
-            out.empty(&a)?;
-        }
-        out.end("LogCategories")?;
-    }
+    write_log_categories(out, &md.log_categories)?;
     if let Some(experiment) = &md.default_experiment {
         write_default_experiment(out, experiment)?;
     }
@@ -247,6 +244,35 @@ fn write_root(out: &mut Out, md: &ModelDescription) -> Result<(), Error> {
     }
     write_model_structure(out, &md.model_structure)?;
     out.end("fmiModelDescription")
+}
+
+/// `<UnitDefinitions>`, left out when there are no units (the schema requires at least one
+/// `<Unit>` in it). The same in FMI 2.0 and 3.0.
+pub(crate) fn write_unit_definitions(out: &mut Out, units: &[Unit]) -> Result<(), Error> {
+    if units.is_empty() {
+        return Ok(());
+    }
+    out.start_plain("UnitDefinitions")?;
+    for unit in units {
+        write_unit(out, unit)?;
+    }
+    out.end("UnitDefinitions")
+}
+
+/// `<LogCategories>`, left out when there are none (the schema requires at least one
+/// `<Category>` in it). The same in FMI 2.0 and 3.0.
+pub(crate) fn write_log_categories(out: &mut Out, categories: &[LogCategory]) -> Result<(), Error> {
+    if categories.is_empty() {
+        return Ok(());
+    }
+    out.start_plain("LogCategories")?;
+    for category in categories {
+        let mut a = out.attrs("Category", format!("log category {:?}", category.name));
+        a.str("name", &category.name)?;
+        a.opt_str("description", category.description.as_deref())?;
+        out.empty(&a)?;
+    }
+    out.end("LogCategories")
 }
 
 fn write_model_exchange(out: &mut Out, me: &ModelExchange) -> Result<(), Error> {
@@ -388,7 +414,11 @@ fn write_simple_type(out: &mut Out, simple_type: &SimpleType) -> Result<(), Erro
     out.end("SimpleType")
 }
 
-fn write_default_experiment(out: &mut Out, experiment: &DefaultExperiment) -> Result<(), Error> {
+/// `<DefaultExperiment>`, the same in FMI 2.0 and 3.0.
+pub(crate) fn write_default_experiment(
+    out: &mut Out,
+    experiment: &DefaultExperiment,
+) -> Result<(), Error> {
     let mut a = out.attrs("DefaultExperiment", String::new());
     a.opt_f64("startTime", experiment.start_time)?;
     a.opt_f64("stopTime", experiment.stop_time)?;
