@@ -109,6 +109,21 @@ mod tests {
             (v[l.w_in].name.as_str(), v[l.w_diss].name.as_str()),
             ("W_in", "W_diss")
         );
+        // Model Exchange's state vector (the order of <Derivatives>) is the driver's
+        // x = (q, q̇, W_in, W_diss), and the works are states with their powers as derivatives.
+        let me_states: Vec<usize> = info
+            .continuous_states()
+            .iter()
+            .map(|(s, _)| *s as usize)
+            .collect();
+        let driver_states: Vec<usize> = (l.first..l.first + 2 * p)
+            .chain([l.w_in, l.w_diss])
+            .collect();
+        assert_eq!(me_states, driver_states, "{}", M::NAME);
+        for k in [l.w_in, l.w_diss] {
+            assert!(matches!(v[k].role, Role::State { .. }), "{}", v[k].name);
+        }
+        assert_eq!(info.event_indicators, M::EVENT_INDICATORS, "{}", M::NAME);
         let s = M::LAYOUT.solver;
         let solver: Vec<&str> = [s.rtol, s.atol, s.max_step, s.solver, s.max_steps]
             .iter()
