@@ -324,6 +324,58 @@ pub fn model_description(info: &ModelInfo) -> Result<ModelDescription, Descripti
     Ok(md)
 }
 
+/// The FMI 3.0 form of `info`'s description: the FMI 2.0 one ([`model_description`]; its GUID is
+/// the FMI 3.0 instantiation token) with what FMI 3.0 needs and FMI 2.0 does without, at the
+/// value references after the table's, which the FMU answers through fmi3GetFloat64:
+/// - the independent variable `time` (the current time);
+/// - for a model with event indicators, one variable per indicator, `event_indicator[k]`
+///   (causality local, continuous, calculated), which FMI 3.0 lists in
+///   `ModelStructure/EventIndicator`.
+///
+/// Returns the description and the 1-based ModelVariables indices of the event indicators, for
+/// [`model_description::fmi3::to_fmi3_xml_with_event_indicators`].
+pub fn fmi3_model_description(
+    info: &ModelInfo,
+) -> Result<(ModelDescription, Vec<u32>), DescriptionError> {
+    let mut md = model_description(info)?;
+    let n = md.model_variables.len() as u32;
+    let real = |with_unit: Option<&str>| {
+        let mut kind = VariableKind::real();
+        if let VariableKind::Real { unit, .. } = &mut kind {
+            *unit = with_unit.map(str::to_string);
+        }
+        kind
+    };
+    let seconds = md.unit_definitions.iter().any(|u| u.name == "s");
+    md.model_variables.push(ScalarVariable {
+        name: "time".into(),
+        value_reference: n,
+        description: Some("simulation time".into()),
+        causality: Causality::Independent,
+        variability: Variability::Continuous,
+        initial: None,
+        can_handle_multiple_set_per_time_instant: None,
+        kind: real(seconds.then_some("s")),
+    });
+    let mut indicators = Vec::with_capacity(info.event_indicators);
+    for k in 1..=info.event_indicators as u32 {
+        md.model_variables.push(ScalarVariable {
+            name: format!("event_indicator[{k}]"),
+            value_reference: n + k,
+            description: Some(format!(
+                "event indicator {k}: a zero crossing marks a switch of the right-hand side (see the model's documentation)"
+            )),
+            causality: Causality::Local,
+            variability: Variability::Continuous,
+            initial: Some(Initial::Calculated),
+            can_handle_multiple_set_per_time_instant: None,
+            kind: real(None),
+        });
+        indicators.push(n + k + 1);
+    }
+    Ok((md, indicators))
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -399,6 +451,33 @@ mod tests {
             .unwrap()
             .iter()
             .any(|d| d.index == pos("tau[3]")));
+    }
+
+    #[test]
+    fn the_fmi3_description_adds_time_and_the_event_indicators_and_is_valid() {
+        for info in [
+            fmu_core::passive_exo5::info(),
+            fmu_core::knee_exo4bar::info(),
+        ] {
+            let (md, indicators) = fmi3_model_description(&info).unwrap();
+            let n = info.variables.len();
+            assert_eq!(md.model_variables.len(), n + 1 + info.event_indicators);
+            assert_eq!(md.model_variables[n].name, "time");
+            assert_eq!(md.model_variables[n].value_reference, n as u32);
+            assert_eq!(indicators.len(), info.event_indicators);
+            assert_eq!(
+                model_description::fmi3::validate(&md, &indicators),
+                Vec::<String>::new()
+            );
+            let xml =
+                model_description::fmi3::to_fmi3_xml_with_event_indicators(&md, &md.guid, &indicators)
+                    .unwrap();
+            assert!(xml.contains("fmiVersion=\"3.0\""));
+            assert_eq!(
+                xml.matches("<EventIndicator ").count(),
+                info.event_indicators
+            );
+        }
     }
 
     #[test]

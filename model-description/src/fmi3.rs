@@ -55,9 +55,21 @@ use crate::{
 /// or ModelStructure index names no variable; [`Error::NonFiniteNumber`] and
 /// [`Error::InvalidCharacter`] as for [`ModelDescription::to_xml`].
 pub fn to_fmi3_xml(md: &ModelDescription, instantiation_token: &str) -> Result<String, Error> {
+    to_fmi3_xml_with_event_indicators(md, instantiation_token, &[])
+}
+
+/// [`to_fmi3_xml`] for a model with event indicators: `event_indicators` are the 1-based
+/// ModelVariables indices of the variables that are the event indicators, in order (FMI 3.0
+/// lists them in `ModelStructure/EventIndicator`; FMI 2.0 has only their number,
+/// `numberOfEventIndicators`, which FMI 3.0 does not have).
+pub fn to_fmi3_xml_with_event_indicators(
+    md: &ModelDescription,
+    instantiation_token: &str,
+    event_indicators: &[u32],
+) -> Result<String, Error> {
     let refs = ValueReferences::new(md)?;
     let mut out = Out::document(Mode::Document)?;
-    write_root(&mut out, md, instantiation_token, &refs)?;
+    write_root(&mut out, md, instantiation_token, &refs, event_indicators)?;
     out.finish()
 }
 
@@ -69,8 +81,9 @@ pub fn to_fmi3_xml(md: &ModelDescription, instantiation_token: &str) -> Result<S
 /// * value references must be unique across all variables (FMI 2.0: per base type);
 /// * a Model Exchange FMU must list its event indicators in `ModelStructure/EventIndicator`,
 ///   which references event-indicator variables; the FMI 2.0 description has only their
-///   number, so a non-zero `numberOfEventIndicators` cannot be carried over.
-pub fn validate(md: &ModelDescription) -> Vec<String> {
+///   number, so a non-zero `numberOfEventIndicators` needs that many `event_indicators`
+///   (1-based ModelVariables indices, as for [`to_fmi3_xml_with_event_indicators`]).
+pub fn validate(md: &ModelDescription, event_indicators: &[u32]) -> Vec<String> {
     let mut problems = Vec::new();
     let independent: Vec<&str> = md
         .model_variables
@@ -87,7 +100,9 @@ pub fn validate(md: &ModelDescription) -> Vec<String> {
     for (index, other) in shared_value_references(md) {
         problems.push(duplicate_message(md, index, other));
     }
-    if md.model_exchange.is_some() && md.number_of_event_indicators > 0 {
+    if md.model_exchange.is_some()
+        && md.number_of_event_indicators as usize != event_indicators.len()
+    {
         problems.push(format!(
             "numberOfEventIndicators=\"{}\" has no FMI 3.0 counterpart: a Model Exchange FMU lists its event indicators as variables in ModelStructure/EventIndicator, and the description has no event-indicator variables, so the FMI 3.0 description declares none",
             md.number_of_event_indicators
@@ -163,6 +178,7 @@ fn write_root(
     md: &ModelDescription,
     instantiation_token: &str,
     refs: &ValueReferences<'_>,
+    event_indicators: &[u32],
 ) -> Result<(), Error> {
     let mut a = out.attrs("fmiModelDescription", String::new());
     a.str("fmiVersion", "3.0")?;
@@ -213,7 +229,7 @@ fn write_root(
         }
         out.end("ModelVariables")?;
     }
-    write_model_structure(out, &md.model_structure, refs)?;
+    write_model_structure(out, &md.model_structure, refs, event_indicators)?;
     out.end("fmiModelDescription")
 }
 
@@ -419,6 +435,7 @@ fn write_model_structure(
     out: &mut Out,
     structure: &ModelStructure,
     refs: &ValueReferences<'_>,
+    event_indicators: &[u32],
 ) -> Result<(), Error> {
     let lists = [
         ("Outputs", "Output", &structure.outputs),
@@ -433,7 +450,7 @@ fn write_model_structure(
             &structure.initial_unknowns,
         ),
     ];
-    if lists.iter().all(|(_, _, list)| list.is_empty()) {
+    if lists.iter().all(|(_, _, list)| list.is_empty()) && event_indicators.is_empty() {
         return out.empty_plain("ModelStructure");
     }
     out.start_plain("ModelStructure")?;
@@ -441,6 +458,15 @@ fn write_model_structure(
         for unknown in list {
             write_unknown(out, fmi2_list, element, unknown, refs)?;
         }
+    }
+    // After InitialUnknown in the schema's sequence; each depends on every known.
+    for &index in event_indicators {
+        let mut a = out.attrs("EventIndicator", "ModelStructure/EventIndicator".into());
+        a.display(
+            "valueReference",
+            refs.of(index, || format!("event indicator index {index}"))?,
+        );
+        out.empty(&a)?;
     }
     out.end("ModelStructure")
 }

@@ -483,7 +483,7 @@ fn variable<'a>(root: &'a El, name: &str) -> &'a El {
 fn fixture_is_valid_fmi2_and_translatable() {
     let md = dual();
     assert_eq!(md.validate(), Vec::<String>::new());
-    assert_eq!(fmi3::validate(&md), Vec::<String>::new());
+    assert_eq!(fmi3::validate(&md, &[]), Vec::<String>::new());
     assert_eq!(md.required_initial_unknowns(), vec![3, 5, 9, 13, 15]);
     // The test of indices against value references needs them to differ.
     for (index, v) in (1u32..).zip(&md.model_variables) {
@@ -971,7 +971,7 @@ fn empty_structure_and_event_indicators() {
     assert!(!xml.contains("numberOfEventIndicators"));
     assert!(!xml.contains("EventIndicator"));
     assert!(root.attr("numberOfEventIndicators").is_none());
-    let problems = fmi3::validate(&md);
+    let problems = fmi3::validate(&md, &[]);
     assert_eq!(problems.len(), 1, "{problems:#?}");
     assert!(
         problems[0].contains("numberOfEventIndicators=\"6\""),
@@ -979,7 +979,7 @@ fn empty_structure_and_event_indicators() {
     );
     // Co-Simulation only: event indicators are internal.
     md.model_exchange = None;
-    assert_eq!(fmi3::validate(&md), Vec::<String>::new());
+    assert_eq!(fmi3::validate(&md, &[]), Vec::<String>::new());
 }
 
 #[test]
@@ -999,7 +999,7 @@ fn shared_value_references_are_refused() {
         err.to_string().starts_with("cannot write FMI 3.0: "),
         "{err}"
     );
-    let problems = fmi3::validate(&md);
+    let problems = fmi3::validate(&md, &[]);
     assert!(
         problems.iter().any(|p| p.contains("\"enable\" (index 22)")),
         "{problems:#?}"
@@ -1051,7 +1051,7 @@ fn fmi3_rules_beyond_fmi2() {
     let mut md = small();
     md.model_variables.remove(0);
     md.model_structure = ModelStructure::default();
-    let problems = fmi3::validate(&md);
+    let problems = fmi3::validate(&md, &[]);
     assert_eq!(problems.len(), 1, "{problems:#?}");
     assert!(
         problems[0].contains("exactly one variable with causality=\"independent\", found 0"),
