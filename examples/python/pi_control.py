@@ -170,20 +170,36 @@ def torque_bounds(table: dict[str, np.ndarray]) -> np.ndarray:
 # the master
 
 
+def _slave(md, unzipdir: str, name: str):
+    """fmpy's Co-Simulation wrapper of the FMU's version (FMU2Slave for FMI 2.0, FMU3Slave for 3.0)."""
+    if md.fmiVersion.startswith("3"):
+        from fmpy.fmi3 import FMU3Slave
+
+        # fmpy keeps FMI 3.0's instantiationToken in `guid`.
+        return FMU3Slave(guid=md.guid, unzipDirectory=unzipdir, modelIdentifier=md.coSimulation.modelIdentifier,
+                         instanceName=name)
+    from fmpy.fmi2 import FMU2Slave
+
+    return FMU2Slave(guid=md.guid, unzipDirectory=unzipdir, modelIdentifier=md.coSimulation.modelIdentifier,
+                     instanceName=name)
+
+
 def run(fmu_path: str | Path, controller_on: bool = True,
         feedforward_csv: str | Path = DEFAULT_FEEDFORWARD) -> np.ndarray:
-    """Co-simulate the FMU over the single-support phase; return the record as a structured array.
+    """Co-simulate the FMU over the single-support phase; return the record as a structured array. The FMU may
+    be an FMI 2.0 or an FMI 3.0 one (`cargo run --release -p fmu-export -- build --out DIR --fmi-version 3`):
+    the loop is the same.
 
     Fields: "time", every output of the FMU in modelDescription order ("phi[1]", ..., "xi[i]", "dphi[i]",
     "dxi[i]", "ddphi[i]", "ddxi[i]", "E_kin", "E_pot", "E_total", "W_in", "W_diss", "A_x[i]", ...), then the
     applied inputs "tau[i]" and the table rows "phi_ref[i]", "dphi_ref[i]", "tau_ff[i]". 361 rows, t_k = k h.
     """
     from fmpy import extract, read_model_description
-    from fmpy.fmi2 import FMU2Slave
 
     fmu_path = str(fmu_path)
     table = load_feedforward(feedforward_csv)
     md = read_model_description(fmu_path)
+    fmi3 = md.fmiVersion.startswith("3")
     vr = {v.name: v.valueReference for v in md.modelVariables}
     outputs = [v.name for v in md.modelVariables if v.causality == "output"]
     for n in _names("phi") + _names("xi") + _names("dphi") + _names("dxi") + _names("tau") + [
@@ -207,24 +223,31 @@ def run(fmu_path: str | Path, controller_on: bool = True,
     ref_tau = [table[n] for n in _names("tau_ff")]
 
     unzipdir = extract(fmu_path)
-    fmu = FMU2Slave(guid=md.guid, unzipDirectory=unzipdir,
-                    modelIdentifier=md.coSimulation.modelIdentifier, instanceName="pi_control")
+    fmu = _slave(md, unzipdir, "pi_control")
+    # The same calls in FMI 2.0 and FMI 3.0, apart from their names: FMI 3.0 reads and writes
+    # Float64 instead of Real, and takes the experiment with fmi3EnterInitializationMode.
+    set_real = fmu.setFloat64 if fmi3 else fmu.setReal
+    get_real = fmu.getFloat64 if fmi3 else fmu.getReal
     try:
         fmu.instantiate()
-        fmu.setupExperiment(tolerance=TOLERANCE, startTime=0.0, stopTime=T_END)
-        fmu.setReal(vr_phi, [float(ref_phi[i][0]) for i in range(NL)])
-        fmu.setReal(vr_dphi, [float(ref_dphi[i][0]) for i in range(NL)])
-        fmu.setReal(vr_xi, [float(ref_xi[i][0]) for i in range(NL)])
-        fmu.setReal(vr_dxi, [0.0] * NL)
+        if not fmi3:
+            fmu.setupExperiment(tolerance=TOLERANCE, startTime=0.0, stopTime=T_END)
+        set_real(vr_phi, [float(ref_phi[i][0]) for i in range(NL)])
+        set_real(vr_dphi, [float(ref_dphi[i][0]) for i in range(NL)])
+        set_real(vr_xi, [float(ref_xi[i][0]) for i in range(NL)])
+        set_real(vr_dxi, [0.0] * NL)
         fmu.setBoolean([vr["init_equilibrium"]], [True])
-        fmu.enterInitializationMode()
+        if fmi3:
+            fmu.enterInitializationMode(tolerance=TOLERANCE, startTime=0.0, stopTime=T_END)
+        else:
+            fmu.enterInitializationMode()
         fmu.exitInitializationMode()
 
         integ = [0.0] * NL
         tau = [0.0] * NL
         for k in range(N_STEPS + 1):
             t_k = k * H
-            y = fmu.getReal(vr_out)
+            y = get_real(vr_out)
             if k < N_STEPS:
                 if controller_on:
                     for i in range(NL):
@@ -245,7 +268,7 @@ def run(fmu_path: str | Path, controller_on: bool = True,
             if k < N_STEPS:
                 if not all(math.isfinite(x) for x in tau):
                     raise RuntimeError(f"non-finite torque at t = {t_k}: {tau}")
-                fmu.setReal(vr_tau, list(tau))
+                set_real(vr_tau, list(tau))
                 fmu.doStep(currentCommunicationPoint=t_k, communicationStepSize=H)
         fmu.terminate()
     finally:

@@ -1,5 +1,6 @@
-//! A small FMI 2.0 Co-Simulation importer: it loads a `.fmu` into the current process and calls
-//! its C functions with typed Rust arguments.
+//! A small FMI importer: it loads a `.fmu` into the current process and calls its C functions
+//! with typed Rust arguments: FMI 2.0 Co-Simulation and Model Exchange here, FMI 3.0 in
+//! [`fmi3`].
 //!
 //! [`Fmu::load`] unpacks the archive with the zip crate into a temporary folder (refusing any
 //! entry that would escape it; the folder is deleted when the [`Fmu`] is dropped), parses
@@ -41,6 +42,8 @@
 //! first six integer arguments travel in the same registers for variadic and non-variadic calls,
 //! so this reads the text an FMU passes as `logger(..., "%s", text)`. Other formats are recorded
 //! verbatim.
+
+pub mod fmi3;
 
 use std::ffi::{c_char, c_void, CStr, CString};
 use std::path::{Component, Path, PathBuf};

@@ -19,11 +19,11 @@ use crate::instance::{FmiResult, Instance, Refusal};
 use crate::live;
 use crate::serialize;
 use crate::state::{Call, Interface};
-use fmu_registry::registry::models;
+use fmu_registry::registry::{models, ModelEntry};
 use fmu_registry::LogCategory;
 
 /// Turns a C array into a slice; a null pointer is refused unless the length is 0.
-unsafe fn slice<'a, T>(p: *const T, n: usize, what: &str) -> FmiResult<&'a [T]> {
+pub(crate) unsafe fn slice<'a, T>(p: *const T, n: usize, what: &str) -> FmiResult<&'a [T]> {
     if n == 0 {
         return Ok(&[]);
     }
@@ -41,7 +41,7 @@ unsafe fn slice<'a, T>(p: *const T, n: usize, what: &str) -> FmiResult<&'a [T]> 
     Ok(std::slice::from_raw_parts(p, n))
 }
 
-unsafe fn slice_mut<'a, T>(p: *mut T, n: usize, what: &str) -> FmiResult<&'a mut [T]> {
+pub(crate) unsafe fn slice_mut<'a, T>(p: *mut T, n: usize, what: &str) -> FmiResult<&'a mut [T]> {
     if n == 0 {
         return Ok(&mut []);
     }
@@ -59,7 +59,7 @@ unsafe fn slice_mut<'a, T>(p: *mut T, n: usize, what: &str) -> FmiResult<&'a mut
     Ok(std::slice::from_raw_parts_mut(p, n))
 }
 
-fn panic_message(p: &Box<dyn std::any::Any + Send>) -> String {
+pub(crate) fn panic_message(p: &Box<dyn std::any::Any + Send>) -> String {
     if let Some(s) = p.downcast_ref::<&str>() {
         (*s).to_string()
     } else if let Some(s) = p.downcast_ref::<String>() {
@@ -70,7 +70,7 @@ fn panic_message(p: &Box<dyn std::any::Any + Send>) -> String {
 }
 
 /// The guard around every instance function.
-fn guard(
+pub(crate) fn guard(
     c: fmi2Component,
     call: Call,
     fname: &'static str,
@@ -81,7 +81,7 @@ fn guard(
 
 /// [`guard`] with the line it logs in category logCalls (formatted only when it is sent): one
 /// line per call, with the call's arguments where they say something.
-fn guard_logged(
+pub(crate) fn guard_logged(
     c: fmi2Component,
     call: Call,
     fname: &'static str,
@@ -98,6 +98,7 @@ fn guard_logged(
     let inst = unsafe { &mut *p };
     let outcome = catch_unwind(AssertUnwindSafe(|| {
         inst.log_call(describe);
+        inst.check_version(fname)?;
         inst.check_state(call, fname)?;
         f(inst)
     }));
@@ -117,7 +118,7 @@ fn guard_logged(
     }
 }
 
-fn ok(_: ()) -> fmi2Status {
+pub(crate) fn ok(_: ()) -> fmi2Status {
     fmi2OK
 }
 
@@ -138,7 +139,7 @@ pub extern "C" fn fmi2GetVersion() -> *const c_char {
 // --- lifecycle -----------------------------------------------------------------------------
 
 /// Logs through the callbacks before an instance exists (fmi2Instantiate failures).
-unsafe fn log_without_instance(
+pub(crate) unsafe fn log_without_instance(
     functions: *const fmi2CallbackFunctions,
     name: &CStr,
     message: &str,
@@ -185,6 +186,31 @@ pub fn file_uri_to_path(uri: &str) -> Option<String> {
     String::from_utf8(out).ok()
 }
 
+/// The model whose GUID (FMI 3.0: instantiation token) is `guid`, or the message that says why
+/// none is.
+pub(crate) fn model_for(guid: &str) -> Result<ModelEntry, String> {
+    let all = models();
+    // The build-time table names every model; this build serves those `models()` lists.
+    let entry = crate::guids::GUIDS
+        .iter()
+        .find(|(_, g)| *g == guid)
+        .and_then(|(n, _)| all.iter().find(|e| e.name == *n));
+    match entry {
+        Some(&e) => Ok(e),
+        None => {
+            let known: Vec<String> = crate::guids::GUIDS
+                .iter()
+                .filter(|(n, _)| all.iter().any(|e| e.name == *n))
+                .map(|(n, g)| format!("{n} {g}"))
+                .collect();
+            Err(format!(
+                "GUID {guid} matches no model of this library (known: {}); the modelDescription.xml and the binary come from different builds: repackage the FMU",
+                known.join(", ")
+            ))
+        }
+    }
+}
+
 /// fmi2Instantiate: checks fmuType and GUID (which selects the model), tolerates a null or
 /// unusual resource location. Returns null and logs the reason on failure.
 #[no_mangle]
@@ -226,22 +252,9 @@ pub unsafe extern "C" fn fmi2Instantiate(
             return fail("fmuGUID is null".into());
         }
         let guid = CStr::from_ptr(fmuGUID).to_string_lossy().into_owned();
-        let all = models();
-        // The build-time table names every model; this build serves those `models()` lists.
-        let entry = crate::guids::GUIDS
-            .iter()
-            .find(|(_, g)| *g == guid)
-            .and_then(|(n, _)| all.iter().find(|e| e.name == *n));
-        let Some(&entry) = entry else {
-            let known: Vec<String> = crate::guids::GUIDS
-                .iter()
-                .filter(|(n, _)| all.iter().any(|e| e.name == *n))
-                .map(|(n, g)| format!("{n} {g}"))
-                .collect();
-            return fail(format!(
-                "GUID {guid} matches no model of this library (known: {}); the modelDescription.xml and the binary come from different builds: repackage the FMU",
-                known.join(", ")
-            ));
+        let entry = match model_for(&guid) {
+            Ok(e) => e,
+            Err(msg) => return fail(msg),
         };
         let info = (entry.info)();
         let cb = *functions;
@@ -251,7 +264,7 @@ pub unsafe extern "C" fn fmi2Instantiate(
             info,
             entry,
             interface,
-            cb,
+            crate::instance::Logger::Fmi2(cb),
             loggingOn != fmi2False,
         ));
         if !fmuResourceLocation.is_null() {
@@ -524,7 +537,12 @@ pub unsafe extern "C" fn fmi2SetString(
 /// fmi2GetFMUstate: a new state, or an update of `*state` if it is one of this instance's.
 #[no_mangle]
 pub unsafe extern "C" fn fmi2GetFMUstate(c: fmi2Component, state: *mut fmi2FMUstate) -> fmi2Status {
-    guard(c, Call::GetFmuState, "fmi2GetFMUstate", |i| {
+    get_fmu_state(c, state, "fmi2GetFMUstate")
+}
+
+/// The body of fmi2GetFMUstate and its FMI 3.0 counterpart, named `fname` in messages.
+pub(crate) unsafe fn get_fmu_state(c: fmi2Component, state: *mut fmi2FMUstate, fname: &'static str) -> fmi2Status {
+    guard(c, Call::GetFmuState, fname, |i| {
         if state.is_null() {
             return Err(Refusal::error(
                 "fmi2GetFMUstate: FMUstate is a null pointer",
@@ -545,7 +563,12 @@ pub unsafe extern "C" fn fmi2GetFMUstate(c: fmi2Component, state: *mut fmi2FMUst
 /// fmi2SetFMUstate.
 #[no_mangle]
 pub unsafe extern "C" fn fmi2SetFMUstate(c: fmi2Component, state: fmi2FMUstate) -> fmi2Status {
-    guard(c, Call::SetFmuState, "fmi2SetFMUstate", |i| {
+    set_fmu_state(c, state, "fmi2SetFMUstate")
+}
+
+/// The body of fmi2SetFMUstate and its FMI 3.0 counterpart, named `fname` in messages.
+pub(crate) unsafe fn set_fmu_state(c: fmi2Component, state: fmi2FMUstate, fname: &'static str) -> fmi2Status {
+    guard(c, Call::SetFmuState, fname, |i| {
         if !i.restore_fmu_state(state) {
             return Err(Refusal::error("fmi2SetFMUstate: the FMUstate is not one made by fmi2GetFMUstate of this instance (or it was freed)"));
         }
@@ -559,7 +582,16 @@ pub unsafe extern "C" fn fmi2FreeFMUstate(
     c: fmi2Component,
     state: *mut fmi2FMUstate,
 ) -> fmi2Status {
-    guard(c, Call::FreeFmuState, "fmi2FreeFMUstate", |i| {
+    free_fmu_state(c, state, "fmi2FreeFMUstate")
+}
+
+/// The body of fmi2FreeFMUstate and its FMI 3.0 counterpart, named `fname` in messages.
+pub(crate) unsafe fn free_fmu_state(
+    c: fmi2Component,
+    state: *mut fmi2FMUstate,
+    fname: &'static str,
+) -> fmi2Status {
+    guard(c, Call::FreeFmuState, fname, |i| {
         if state.is_null() {
             return Err(Refusal::error(
                 "fmi2FreeFMUstate: FMUstate is a null pointer",
@@ -583,10 +615,20 @@ pub unsafe extern "C" fn fmi2SerializedFMUstateSize(
     state: fmi2FMUstate,
     size: *mut usize,
 ) -> fmi2Status {
+    serialized_fmu_state_size(c, state, size, "fmi2SerializedFMUstateSize")
+}
+
+/// The body of fmi2SerializedFMUstateSize and its FMI 3.0 counterpart, named `fname` in messages.
+pub(crate) unsafe fn serialized_fmu_state_size(
+    c: fmi2Component,
+    state: fmi2FMUstate,
+    size: *mut usize,
+    fname: &'static str,
+) -> fmi2Status {
     guard(
         c,
         Call::SerializedFmuStateSize,
-        "fmi2SerializedFMUstateSize",
+        fname,
         |i| {
             let Some(snap) = i.snapshots.get(state) else {
                 return Err(Refusal::error(
@@ -612,7 +654,18 @@ pub unsafe extern "C" fn fmi2SerializeFMUstate(
     bytes: *mut fmi2Byte,
     size: usize,
 ) -> fmi2Status {
-    guard(c, Call::SerializeFmuState, "fmi2SerializeFMUstate", |i| {
+    serialize_fmu_state(c, state, bytes, size, "fmi2SerializeFMUstate")
+}
+
+/// The body of fmi2SerializeFMUstate and its FMI 3.0 counterpart, named `fname` in messages.
+pub(crate) unsafe fn serialize_fmu_state(
+    c: fmi2Component,
+    state: fmi2FMUstate,
+    bytes: *mut fmi2Byte,
+    size: usize,
+    fname: &'static str,
+) -> fmi2Status {
+    guard(c, Call::SerializeFmuState, fname, |i| {
         let Some(snap) = i.snapshots.get(state) else {
             return Err(Refusal::error(
                 "fmi2SerializeFMUstate: the FMUstate is not one of this instance's",
@@ -639,10 +692,21 @@ pub unsafe extern "C" fn fmi2DeSerializeFMUstate(
     size: usize,
     state: *mut fmi2FMUstate,
 ) -> fmi2Status {
+    deserialize_fmu_state(c, bytes, size, state, "fmi2DeSerializeFMUstate")
+}
+
+/// The body of fmi2DeSerializeFMUstate and its FMI 3.0 counterpart, named `fname` in messages.
+pub(crate) unsafe fn deserialize_fmu_state(
+    c: fmi2Component,
+    bytes: *const fmi2Byte,
+    size: usize,
+    state: *mut fmi2FMUstate,
+    fname: &'static str,
+) -> fmi2Status {
     guard(
         c,
         Call::DeSerializeFmuState,
-        "fmi2DeSerializeFMUstate",
+        fname,
         |i| {
             if state.is_null() {
                 return Err(Refusal::error(

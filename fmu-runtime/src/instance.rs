@@ -12,14 +12,17 @@
 
 use std::ffi::CString;
 
-use fmi::{fmi2CallbackFunctions, fmi2String, Status};
+use fmi::{
+    fmi2CallbackFunctions, fmi2String, fmi3InstanceEnvironment, fmi3LogMessageCallback, Status,
+};
 use fmu_core::sim::{ModelInfo, Role, Simulation, VarType};
 use fmu_core::IntegratorError;
 use fmu_registry::registry::ModelEntry;
 use fmu_registry::LogCategory;
 
-use crate::state::{Call, Interface, MachineState};
+use crate::state::{Call, FmiVersion, Interface, MachineState};
 
+mod fmi3;
 mod model_exchange;
 mod outputs;
 mod snapshot;
@@ -58,6 +61,30 @@ impl Refusal {
 /// Result of a safe method.
 pub type FmiResult<T = ()> = Result<T, Refusal>;
 
+/// The importer's logger, as FMI 2.0 (in the callback functions) or FMI 3.0 (a function and the
+/// instance environment) hands it over. Either may be null.
+#[derive(Clone, Copy)]
+pub enum Logger {
+    /// FMI 2.0: `fmi2CallbackFunctions`, whose logger takes a format string.
+    Fmi2(fmi2CallbackFunctions),
+    /// FMI 3.0: `fmi3LogMessageCallback`, which takes the finished message.
+    Fmi3 {
+        /// Passed back as the callback's first argument.
+        environment: fmi3InstanceEnvironment,
+        /// The callback.
+        log: fmi3LogMessageCallback,
+    },
+}
+
+impl Logger {
+    fn is_set(&self) -> bool {
+        match self {
+            Logger::Fmi2(cb) => cb.logger.is_some(),
+            Logger::Fmi3 { log, .. } => log.is_some(),
+        }
+    }
+}
+
 /// One instance of a model.
 pub struct Instance {
     pub(crate) name: CString,
@@ -66,10 +93,12 @@ pub struct Instance {
     entry: ModelEntry,
     /// Model Exchange or Co-Simulation, as fmi2Instantiate's fmuType asked.
     pub(crate) interface: Interface,
+    /// FMI 2.0 or FMI 3.0: which functions the importer calls, and which names the messages use.
+    pub(crate) version: FmiVersion,
     /// The continuous states as value references (state, its derivative), in the order of the
     /// Model Exchange state vector ([`ModelInfo::continuous_states`]).
     continuous_states: Vec<(u32, u32)>,
-    callbacks: fmi2CallbackFunctions,
+    logger: Logger,
     logging_on_at_instantiate: bool,
     logging_on: bool,
     categories: [bool; LogCategory::COUNT],
@@ -123,7 +152,7 @@ impl Instance {
         info: ModelInfo,
         entry: ModelEntry,
         interface: Interface,
-        callbacks: fmi2CallbackFunctions,
+        logger: Logger,
         logging_on: bool,
     ) -> Self {
         let values = info.start_values();
@@ -134,8 +163,12 @@ impl Instance {
             guid,
             entry,
             interface,
+            version: match logger {
+                Logger::Fmi2(_) => FmiVersion::V2,
+                Logger::Fmi3 { .. } => FmiVersion::V3,
+            },
             continuous_states,
-            callbacks,
+            logger,
             logging_on_at_instantiate: logging_on,
             logging_on,
             categories: [true; LogCategory::COUNT],
@@ -173,22 +206,46 @@ impl Instance {
         if !always && !(self.logging_on && self.categories[category.index()]) {
             return;
         }
-        let Some(logger) = self.callbacks.logger else {
-            return;
-        };
-        let text = CString::new(message.replace('\0', " ")).unwrap_or_default();
-        // SAFETY: the logger is the importer's callback from fmi2Instantiate; every string passed
-        // is NUL-terminated and lives across the call; the text goes through "%s", so a '%' in it
-        // is harmless.
-        unsafe {
-            logger(
-                self.callbacks.componentEnvironment,
-                self.name.as_ptr(),
-                status.code(),
-                category.c_name().as_ptr(),
-                c"%s".as_ptr(),
-                text.as_ptr(),
-            );
+        match self.logger {
+            Logger::Fmi2(cb) => {
+                let Some(logger) = cb.logger else {
+                    return;
+                };
+                let text = CString::new(message.replace('\0', " ")).unwrap_or_default();
+                // SAFETY: the logger is the importer's callback from fmi2Instantiate; every
+                // string passed is NUL-terminated and lives across the call; the text goes
+                // through "%s", so a '%' in it is harmless.
+                unsafe {
+                    logger(
+                        cb.componentEnvironment,
+                        self.name.as_ptr(),
+                        status.code(),
+                        category.c_name().as_ptr(),
+                        c"%s".as_ptr(),
+                        text.as_ptr(),
+                    );
+                }
+            }
+            Logger::Fmi3 { environment, log } => {
+                let Some(log) = log else {
+                    return;
+                };
+                // The safe methods name the FMI 2.0 functions; an FMI 3.0 importer reads the
+                // names it called.
+                let text = crate::ffi3::fmi3_names(message);
+                let text = CString::new(text.replace('\0', " ")).unwrap_or_default();
+                // SAFETY: the callback is the importer's from fmi3Instantiate*; both strings are
+                // NUL-terminated and live across the call (FMI 3.0 passes the finished message,
+                // no format).
+                unsafe {
+                    log(
+                        environment,
+                        status.code(),
+                        category.c_name().as_ptr(),
+                        text.as_ptr(),
+                    );
+                }
+            }
         }
     }
 
@@ -208,7 +265,7 @@ impl Instance {
     pub fn log_call(&self, f: impl FnOnce() -> String) {
         if self.logging_on
             && self.categories[LogCategory::Calls.index()]
-            && self.callbacks.logger.is_some()
+            && self.logger.is_set()
         {
             self.log(Status::Ok, LogCategory::Calls, &f());
         }
@@ -217,11 +274,29 @@ impl Instance {
     /// Checks the state machine for `call` (named `fname` in the message).
     #[inline]
     pub fn check_state(&self, call: Call, fname: &str) -> FmiResult {
-        if call.allowed_in(self.state) && call.of().is_none_or(|i| i == self.interface) {
+        if call.allowed(self.version, self.state) && call.of().is_none_or(|i| i == self.interface)
+        {
             Ok(())
         } else {
             Err(self.state_refusal(call, fname))
         }
+    }
+
+    /// Refuses a function of the other version of the standard (`fname` starts with `fmi2` or
+    /// `fmi3`): an instance answers the functions of the version it was instantiated through.
+    #[inline]
+    pub fn check_version(&self, fname: &str) -> FmiResult {
+        let v3 = fname.as_bytes().get(3) == Some(&b'3');
+        if v3 == (self.version == FmiVersion::V3) {
+            return Ok(());
+        }
+        // The function's name without its prefix, so that the FMI 3.0 logger's renaming of
+        // fmi2 names leaves the message as it is.
+        let (called, own) = if v3 { ("3.0", "2.0") } else { ("2.0", "3.0") };
+        Err(Refusal::error(format!(
+            "the FMI {called} function {} was called, but this instance was instantiated through FMI {own}; call the FMI {own} functions",
+            fname.get(4..).unwrap_or(fname)
+        )))
     }
 
     #[cold]
@@ -235,7 +310,7 @@ impl Instance {
             )),
             _ => Refusal::error(format!(
                 "{fname}: not allowed in state {} ({})",
-                self.state.name(),
+                self.state.name_in(self.version),
                 self.interface.name()
             )),
         }

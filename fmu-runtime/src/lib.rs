@@ -22,6 +22,7 @@
 //! product builds leave it off.
 
 pub mod ffi;
+pub mod ffi3;
 pub mod instance;
 pub mod live;
 pub mod serialize;

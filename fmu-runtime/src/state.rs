@@ -25,6 +25,17 @@ impl Interface {
     }
 }
 
+/// The version of the standard an instance was instantiated through (fmi2Instantiate or
+/// fmi3Instantiate*). One library serves both; the state machines differ in a few calls
+/// ([`Call::allowed`]).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum FmiVersion {
+    /// FMI 2.0.
+    V2,
+    /// FMI 3.0.
+    V3,
+}
+
 /// States of an instance. `StepInProgress` and `StepCanceled` never occur: this FMU is
 /// synchronous (fmi2DoStep never returns fmi2Pending).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -72,6 +83,16 @@ impl MachineState {
             MachineState::ContinuousTimeMode => "ContinuousTimeMode",
             MachineState::Terminated => "Terminated",
             MachineState::Error => "Error",
+        }
+    }
+
+    /// Name for log messages in the words of `version`: FMI 3.0 calls StepComplete Step Mode and
+    /// StepFailed Step Discarded.
+    pub const fn name_in(self, version: FmiVersion) -> &'static str {
+        match (version, self) {
+            (FmiVersion::V3, MachineState::StepComplete) => "StepMode",
+            (FmiVersion::V3, MachineState::StepFailed) => "StepDiscarded",
+            _ => self.name(),
         }
     }
 
@@ -165,6 +186,8 @@ pub enum Call {
     GetContinuousStates,
     GetDerivatives,
     GetNominalsOfContinuousStates,
+    // FMI 3.0 only
+    GetVariableDependencies,
 }
 
 impl Call {
@@ -200,7 +223,36 @@ impl Call {
             Call::GetEventIndicators | Call::GetContinuousStates => INIT | EVT | CONT | TERM | ERR,
             Call::GetDerivatives => EVT | CONT | TERM | ERR,
             Call::GetNominalsOfContinuousStates => INST | EVT | CONT | TERM | ERR,
+            Call::GetVariableDependencies => 0,
         }
+    }
+
+    /// The states in which an FMI 3.0 call is allowed (FMI 3.0.1, section 3.2 for Model
+    /// Exchange and 4.2 for Co-Simulation), where they differ from FMI 2.0's: values can be read
+    /// right after instantiation and set after termination, the Model Exchange getters work in
+    /// Initialization Mode but the nominals not before it, and there are no input derivatives
+    /// and no status queries.
+    const fn mask3(self) -> u8 {
+        match self {
+            Call::GetVariable => ANY,
+            Call::SetVariable => INST | INIT | DONE | EVT | CONT | TERM,
+            Call::GetDerivatives
+            | Call::GetEventIndicators
+            | Call::GetContinuousStates
+            | Call::GetNominalsOfContinuousStates => INIT | EVT | CONT | TERM | ERR,
+            Call::GetVariableDependencies => ANY,
+            Call::SetRealInputDerivatives | Call::GetStatus | Call::SetupExperiment => 0,
+            _ => self.mask(),
+        }
+    }
+
+    /// Whether the call is allowed in `state` under the state machine of `version`.
+    pub const fn allowed(self, version: FmiVersion, state: MachineState) -> bool {
+        let mask = match version {
+            FmiVersion::V2 => self.mask(),
+            FmiVersion::V3 => self.mask3(),
+        };
+        mask & state.bit() != 0
     }
 
     /// The interface the function belongs to; None for the functions both have.

@@ -11,7 +11,9 @@ One library serves every model, so one build writes every <Model>.fmu. Fixtures:
 * ``fmu_dir``    the directory holding every built .fmu;
 * ``fmu_file``   a function ``fmu_file("KneeExo4Bar") -> Path`` that fails clearly if that model
                  was not built;
-* ``fmu_path``   the PassiveExo5 FMU (``fmu_file("PassiveExo5")``).
+* ``fmu_path``   the PassiveExo5 FMU (``fmu_file("PassiveExo5")``);
+* ``fmu3_file``  like ``fmu_file`` for the FMI 3.0 FMUs (``--fmi-version 3``, a second build into its own
+                 directory).
 
 To add a model, add a fixture like ``fmu_path`` (e.g. ``knee_fmu_path``) that calls ``fmu_file``.
 The fixture names used by test_sympy_dynamics.py (``reference``, ``rust_binary``,
@@ -36,9 +38,10 @@ BUILD_COMMAND = ["cargo", "run", "--release", "-q", "-p", "fmu-export", "--", "b
 BUILD_TIMEOUT_S = 1800
 
 
-def build_fmus(out_dir: Path) -> subprocess.CompletedProcess:
-    """Runs the packager into ``out_dir``; fails the requesting test with the build output."""
-    cmd = BUILD_COMMAND + [str(out_dir)]
+def build_fmus(out_dir: Path, extra: list[str] | None = None) -> subprocess.CompletedProcess:
+    """Runs the packager into ``out_dir`` (with ``extra`` arguments such as ``--fmi-version 3``); fails
+    the requesting test with the build output."""
+    cmd = BUILD_COMMAND + [str(out_dir)] + (extra or [])
     try:
         res = subprocess.run(cmd, cwd=REPO_ROOT, capture_output=True, text=True,
                              timeout=BUILD_TIMEOUT_S, env=os.environ.copy())
@@ -79,6 +82,22 @@ def fmu_file(fmu_dir):
         if not p.is_file():
             built = sorted(q.name for q in fmu_dir.glob("*.fmu"))
             pytest.fail(f"the packager did not write {p.name} (it wrote: {', '.join(built)})")
+        return p
+
+    return get
+
+
+@pytest.fixture(scope="session")
+def fmu3_file(tmp_path_factory, repo_root):
+    """``fmu3_file(model_name) -> Path`` of the FMI 3.0 FMU (``--fmi-version 3``), built once per session."""
+    out = tmp_path_factory.mktemp("fmus3")
+    build_fmus(out, ["--fmi-version", "3"])
+
+    def get(model: str) -> Path:
+        p = out / f"{model}.fmu"
+        if not p.is_file():
+            built = sorted(q.name for q in out.glob("*.fmu"))
+            pytest.fail(f"the packager did not write {p.name} with --fmi-version 3 (it wrote: {', '.join(built)})")
         return p
 
     return get

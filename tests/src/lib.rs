@@ -11,29 +11,31 @@ use std::path::{Path, PathBuf};
 /// they test (cargo rebuilds the library only when it is out of date).
 pub fn built_fmu(model: &str) -> PathBuf {
     static BUILT: std::sync::OnceLock<PathBuf> = std::sync::OnceLock::new();
-    let dir = BUILT.get_or_init(|| {
-        let root = Path::new(env!("CARGO_MANIFEST_DIR"))
-            .parent()
-            .expect("workspace root")
-            .to_path_buf();
-        let out = root.join("target").join("fmu-test");
-        let status = std::process::Command::new(env!("CARGO"))
-            .args([
-                "run",
-                "--release",
-                "-q",
-                "-p",
-                "fmu-export",
-                "--",
-                "build",
-                "--out",
-            ])
-            .arg(&out)
-            .current_dir(&root)
-            .status()
-            .expect("cargo runs");
-        assert!(status.success(), "the packager failed");
-        out
-    });
-    dir.join(format!("{model}.fmu"))
+    BUILT.get_or_init(|| package("fmu-test", &[])).join(format!("{model}.fmu"))
+}
+
+/// [`built_fmu`] for the FMI 3.0 FMUs: `--fmi-version 3` into `target/fmu-test3/`.
+pub fn built_fmu3(model: &str) -> PathBuf {
+    static BUILT: std::sync::OnceLock<PathBuf> = std::sync::OnceLock::new();
+    BUILT
+        .get_or_init(|| package("fmu-test3", &["--fmi-version", "3"]))
+        .join(format!("{model}.fmu"))
+}
+
+/// Runs the workspace's packager into `target/<folder>` with `extra` arguments.
+fn package(folder: &str, extra: &[&str]) -> PathBuf {
+    let root = Path::new(env!("CARGO_MANIFEST_DIR"))
+        .parent()
+        .expect("workspace root")
+        .to_path_buf();
+    let out = root.join("target").join(folder);
+    let status = std::process::Command::new(env!("CARGO"))
+        .args(["run", "--release", "-q", "-p", "fmu-export", "--", "build", "--out"])
+        .arg(&out)
+        .args(extra)
+        .current_dir(&root)
+        .status()
+        .expect("cargo runs");
+    assert!(status.success(), "the packager failed");
+    out
 }

@@ -19,6 +19,11 @@ impl Instance {
         self.continuous_states.len()
     }
 
+    /// The number of event indicators.
+    pub fn event_indicator_count(&self) -> usize {
+        self.sim.event_indicator_count()
+    }
+
     /// Refuses an array length that differs from the model's count of `what`.
     fn check_len(&self, fname: &str, what: &str, n: usize, expected: usize) -> FmiResult {
         if n == expected {
