@@ -4,6 +4,8 @@
 use fmu_core::sim::{ModelInfo, Role, Simulation, VarType};
 use model_description::{Causality, ModelDescription};
 
+use crate::platform::FmiVersion;
+
 fn esc(s: &str) -> String {
     s.replace('&', "&amp;")
         .replace('<', "&lt;")
@@ -149,15 +151,18 @@ fn svg_plot(t: &[f64], series: &[(String, Vec<f64>)], ylabel: &str, scale: f64) 
     s + "</svg>"
 }
 
-/// The documentation page.
+/// The documentation page of an FMU of `version`; `md` is the model's FMI 2.0 description (the
+/// variables it lists are the model's table; FMI 3.0 adds `time` and the event indicators, which
+/// the page does not list).
 pub fn index_html(
     info: &ModelInfo,
     md: &ModelDescription,
     create: fn() -> Box<dyn Simulation>,
+    version: FmiVersion,
 ) -> String {
     let mut h = String::new();
     h += &format!("<!DOCTYPE html>\n<html lang=\"en\"><head><meta charset=\"utf-8\"><title>{0}</title>\n<style>body{{font-family:sans-serif;max-width:60em;margin:2em auto;padding:0 1em}}table{{border-collapse:collapse}}td,th{{border:1px solid #ccc;padding:2px 6px;font-size:90%}}th{{background:#eee}}</style></head><body>\n<h1>{0}</h1>\n<p>{1}</p>\n<p>{2}</p>\n", esc(info.name), esc(info.description), esc(info.documentation));
-    h += &format!("<p>FMI 2.0 Co-Simulation, GUID <code>{}</code>. Default experiment: {} s to {} s, communication step {} s, tolerance {}.</p>\n", esc(&md.guid), info.experiment.start, info.experiment.stop, info.experiment.step, info.experiment.tolerance);
+    h += &format!("<p>FMI {} Co-Simulation, {} <code>{}</code>. Default experiment: {} s to {} s, communication step {} s, tolerance {}.</p>\n", version.number(), if version == FmiVersion::Fmi2 { "GUID" } else { "instantiationToken" }, esc(&md.guid), info.experiment.start, info.experiment.stop, info.experiment.step, info.experiment.tolerance);
     h += "<h2>Conventions</h2>\n<ul><li>Planar sagittal frame: x forward, y up, gravity along -y; SI units; angles in rad (display unit deg).</li>\n<li>Parameters are fixed: set them before fmi2ExitInitializationMode. States (initial=\"exact\") take their start values as the initial condition.</li>\n<li>A tolerance given to fmi2SetupExperiment replaces the parameter solver_rtol. Every fmi2DoStep lands exactly on t + h.</li>\n<li>Every refused call returns fmi2Error (or fmi2Discard for a step the integrator cannot complete) and logs the reason through the importer's logger.</li></ul>\n";
     match default_run(info, create, 6) {
         Ok((t, series)) => {

@@ -142,6 +142,165 @@ fn errors_name_the_file_and_the_fix() {
     assert!(r.status.success() && h.contains("build"), "{h}");
 }
 
+/// The sorted entry names of the zip at `fmu`.
+fn zip_names(fmu: &Path) -> Vec<String> {
+    let mut z = zip::ZipArchive::new(std::fs::File::open(fmu).unwrap()).unwrap();
+    let mut names: Vec<String> = (0..z.len())
+        .map(|i| z.by_index(i).unwrap().name().unwrap().into_owned())
+        .collect();
+    names.sort();
+    names
+}
+
+/// The bytes of the entry `name` of the zip at `fmu`.
+fn zip_entry(fmu: &Path, name: &str) -> Vec<u8> {
+    let mut z = zip::ZipArchive::new(std::fs::File::open(fmu).unwrap()).unwrap();
+    let mut bytes = Vec::new();
+    std::io::Read::read_to_end(
+        &mut z
+            .by_name(name)
+            .unwrap_or_else(|e| panic!("{}: no {name}: {e}", fmu.display())),
+        &mut bytes,
+    )
+    .unwrap();
+    bytes
+}
+
+/// `--fmi-version 3` writes FMI 3.0 FMUs: fmiVersion="3.0" with the FMI 2.0 GUID as the
+/// instantiationToken (the library checks it), the library under FMI 3.0's platform tuple, and
+/// the knee's six event indicators listed in ModelStructure (PassiveExo5 has none).
+#[cfg(all(target_os = "linux", target_arch = "x86_64"))]
+#[test]
+fn fmi_version_3_writes_fmi3_fmus_with_the_x86_64_linux_binary() {
+    let out = scratch("fmi3");
+    let r = packager()
+        .args(["build", "--fmi-version", "3", "--out"])
+        .arg(&out)
+        .output()
+        .unwrap();
+    let stdout = String::from_utf8_lossy(&r.stdout);
+    assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
+    let list = packager().arg("list").output().unwrap();
+    let list = String::from_utf8_lossy(&list.stdout);
+    for (model, indicators) in [("PassiveExo5", 0), ("KneeExo4Bar", 6)] {
+        let fmu = out.join(format!("{model}.fmu"));
+        assert_eq!(
+            zip_names(&fmu),
+            [
+                format!("binaries/x86_64-linux/{model}.so"),
+                "documentation/index.html".into(),
+                "modelDescription.xml".into()
+            ]
+        );
+        let lib = zip_entry(&fmu, &format!("binaries/x86_64-linux/{model}.so"));
+        assert!(
+            lib.starts_with(b"\x7fELF"),
+            "{model}.so is not an ELF library"
+        );
+        let xml = String::from_utf8(zip_entry(&fmu, "modelDescription.xml")).unwrap();
+        assert!(xml.contains(r#"fmiVersion="3.0""#), "{xml}");
+        assert_eq!(
+            xml.matches("<EventIndicator").count(),
+            indicators,
+            "{model}: {xml}"
+        );
+        // The FMI 2.0 GUID (`list`) is the instantiationToken, and the packager says so.
+        let guid = list
+            .lines()
+            .find_map(|l| l.strip_prefix(&format!("{model} ")))
+            .and_then(|l| l.split_whitespace().next())
+            .unwrap_or_else(|| panic!("`list` does not name {model}: {list}"));
+        assert!(
+            xml.contains(&format!(r#"instantiationToken="{guid}""#)),
+            "{model}: {xml}"
+        );
+        assert!(
+            stdout.contains(&format!(
+                "wrote {} (FMI 3.0, instantiationToken {guid})",
+                fmu.display()
+            )),
+            "{stdout}"
+        );
+        let doc = String::from_utf8(zip_entry(&fmu, "documentation/index.html")).unwrap();
+        assert!(
+            doc.contains("FMI 3.0 Co-Simulation") && doc.contains("<svg"),
+            "{model}: the documentation does not say FMI 3.0 or lacks the plot"
+        );
+    }
+}
+
+/// `--fmi-version 2` is the default spelled out: the same FMUs entry for entry, byte for byte
+/// (SOURCE_DATE_EPOCH fixes generationDateAndTime), and the same `wrote ... (GUID ...)` lines.
+#[test]
+fn fmi_version_2_is_the_default_byte_for_byte() {
+    let (default, explicit) = (scratch("fmi2-default"), scratch("fmi2-explicit"));
+    let mut stdout = Vec::new();
+    for (dir, extra) in [
+        (&default, &[][..]),
+        (&explicit, &["--fmi-version", "2"][..]),
+    ] {
+        let r = packager()
+            .env("SOURCE_DATE_EPOCH", "1700000000")
+            .args(["build", "--out"])
+            .arg(dir)
+            .args(extra)
+            .output()
+            .unwrap();
+        assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
+        stdout.push(String::from_utf8_lossy(&r.stdout).replace(&*dir.to_string_lossy(), "OUT"));
+    }
+    assert_eq!(stdout[0], stdout[1]);
+    assert!(
+        stdout[0].contains("wrote OUT/PassiveExo5.fmu (GUID {"),
+        "{}",
+        stdout[0]
+    );
+    for model in ["PassiveExo5", "KneeExo4Bar"] {
+        let fmu = format!("{model}.fmu");
+        let (a, b) = (default.join(&fmu), explicit.join(&fmu));
+        let names = zip_names(&a);
+        assert_eq!(names, zip_names(&b));
+        assert_eq!(names.len(), 3, "{names:?}");
+        for name in &names {
+            assert!(
+                zip_entry(&a, name) == zip_entry(&b, name),
+                "{model}: {name} differs"
+            );
+        }
+        let xml = String::from_utf8(zip_entry(&a, "modelDescription.xml")).unwrap();
+        assert!(
+            xml.contains(r#"fmiVersion="2.0""#)
+                && xml.contains(r#"generationDateAndTime="2023-11-14T22:13:20Z""#),
+            "{xml}"
+        );
+    }
+}
+
+/// Any other version is a usage error (clap's, exit code 2) that names the allowed values, and
+/// `build --help` documents the option.
+#[test]
+fn fmi_version_other_than_2_or_3_is_refused() {
+    let out = scratch("fmi4");
+    let r = packager()
+        .args(["build", "--fmi-version", "4", "--out"])
+        .arg(&out)
+        .output()
+        .unwrap();
+    let e = String::from_utf8_lossy(&r.stderr);
+    assert_eq!(r.status.code(), Some(2), "{e}");
+    assert!(
+        e.contains("'4'") && e.contains("--fmi-version") && e.contains("[possible values: 2, 3]"),
+        "{e}"
+    );
+    assert!(!out.join("PassiveExo5.fmu").exists());
+    let r = packager().args(["build", "--help"]).output().unwrap();
+    let h = String::from_utf8_lossy(&r.stdout);
+    assert!(
+        r.status.success() && h.contains("--fmi-version <VERSION>"),
+        "{h}"
+    );
+}
+
 /// The glibc versions (`GLIBC_2.2.5` as `[2, 2, 5]`) that the library at `so` asks for, read by
 /// binutils' readelf from its `.gnu.version_r` section (independently of the packager's own ELF
 /// reader, whose one-line report is checked against it).
