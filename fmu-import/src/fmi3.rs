@@ -121,7 +121,9 @@ impl Fmu3 {
             message: message.into(),
         };
         if attribute(&xml, "fmiModelDescription", "fmiVersion").as_deref() != Some("3.0") {
-            return Err(bad("not an FMI 3.0 description (fmiVersion is not \"3.0\")"));
+            return Err(bad(
+                "not an FMI 3.0 description (fmiVersion is not \"3.0\")",
+            ));
         }
         let token = attribute(&xml, "fmiModelDescription", "instantiationToken")
             .ok_or_else(|| bad("no instantiationToken"))?;
@@ -167,7 +169,7 @@ impl Fmu3 {
         token: &str,
         model_exchange: bool,
     ) -> Result<Instance3<'_>, ImportError> {
-        let log: Box<Log> = Box::new(Log::default());
+        let log: Box<Log> = Box::default();
         let env = &*log as *const Log as fmi3InstanceEnvironment;
         let cname = CString::new(name).expect("no NUL in name");
         let ctoken = CString::new(token).expect("no NUL in token");
@@ -344,13 +346,25 @@ impl Instance3<'_> {
     /// fmi3SetFloat64.
     pub fn set_float64(&self, vrs: &[u32], values: &[f64]) -> Result<(), Call3Error> {
         check("fmi3SetFloat64", unsafe {
-            (self.fmu.api.set_float64)(self.c, vrs.as_ptr(), vrs.len(), values.as_ptr(), values.len())
+            (self.fmu.api.set_float64)(
+                self.c,
+                vrs.as_ptr(),
+                vrs.len(),
+                values.as_ptr(),
+                values.len(),
+            )
         })
     }
     /// fmi3SetBoolean.
     pub fn set_boolean(&self, vrs: &[u32], values: &[bool]) -> Result<(), Call3Error> {
         check("fmi3SetBoolean", unsafe {
-            (self.fmu.api.set_boolean)(self.c, vrs.as_ptr(), vrs.len(), values.as_ptr(), values.len())
+            (self.fmu.api.set_boolean)(
+                self.c,
+                vrs.as_ptr(),
+                vrs.len(),
+                values.as_ptr(),
+                values.len(),
+            )
         })
     }
     /// fmi3DoStep.

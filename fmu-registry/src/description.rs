@@ -346,7 +346,16 @@ pub fn fmi3_model_description(
         }
         kind
     };
+    // Time in s, with the model's type of that unit where it has one.
     let seconds = md.unit_definitions.iter().any(|u| u.name == "s");
+    let time_type = md.type_definitions.iter().find_map(|t| match &t.kind {
+        SimpleTypeKind::Real { unit: Some(u), .. } if u == "s" => Some(t.name.clone()),
+        _ => None,
+    });
+    let mut time_kind = real(seconds.then_some("s"));
+    if let VariableKind::Real { declared_type, .. } = &mut time_kind {
+        *declared_type = time_type;
+    }
     md.model_variables.push(ScalarVariable {
         name: "time".into(),
         value_reference: n,
@@ -355,7 +364,7 @@ pub fn fmi3_model_description(
         variability: Variability::Continuous,
         initial: None,
         can_handle_multiple_set_per_time_instant: None,
-        kind: real(seconds.then_some("s")),
+        kind: time_kind,
     });
     let mut indicators = Vec::with_capacity(info.event_indicators);
     for k in 1..=info.event_indicators as u32 {
@@ -469,9 +478,12 @@ mod tests {
                 model_description::fmi3::validate(&md, &indicators),
                 Vec::<String>::new()
             );
-            let xml =
-                model_description::fmi3::to_fmi3_xml_with_event_indicators(&md, &md.guid, &indicators)
-                    .unwrap();
+            let xml = model_description::fmi3::to_fmi3_xml_with_event_indicators(
+                &md,
+                &md.guid,
+                &indicators,
+            )
+            .unwrap();
             assert!(xml.contains("fmiVersion=\"3.0\""));
             assert_eq!(
                 xml.matches("<EventIndicator ").count(),

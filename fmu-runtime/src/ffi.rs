@@ -541,7 +541,11 @@ pub unsafe extern "C" fn fmi2GetFMUstate(c: fmi2Component, state: *mut fmi2FMUst
 }
 
 /// The body of fmi2GetFMUstate and its FMI 3.0 counterpart, named `fname` in messages.
-pub(crate) unsafe fn get_fmu_state(c: fmi2Component, state: *mut fmi2FMUstate, fname: &'static str) -> fmi2Status {
+pub(crate) unsafe fn get_fmu_state(
+    c: fmi2Component,
+    state: *mut fmi2FMUstate,
+    fname: &'static str,
+) -> fmi2Status {
     guard(c, Call::GetFmuState, fname, |i| {
         if state.is_null() {
             return Err(Refusal::error(
@@ -567,7 +571,11 @@ pub unsafe extern "C" fn fmi2SetFMUstate(c: fmi2Component, state: fmi2FMUstate) 
 }
 
 /// The body of fmi2SetFMUstate and its FMI 3.0 counterpart, named `fname` in messages.
-pub(crate) unsafe fn set_fmu_state(c: fmi2Component, state: fmi2FMUstate, fname: &'static str) -> fmi2Status {
+pub(crate) unsafe fn set_fmu_state(
+    c: fmi2Component,
+    state: fmi2FMUstate,
+    fname: &'static str,
+) -> fmi2Status {
     guard(c, Call::SetFmuState, fname, |i| {
         if !i.restore_fmu_state(state) {
             return Err(Refusal::error("fmi2SetFMUstate: the FMUstate is not one made by fmi2GetFMUstate of this instance (or it was freed)"));
@@ -625,25 +633,20 @@ pub(crate) unsafe fn serialized_fmu_state_size(
     size: *mut usize,
     fname: &'static str,
 ) -> fmi2Status {
-    guard(
-        c,
-        Call::SerializedFmuStateSize,
-        fname,
-        |i| {
-            let Some(snap) = i.snapshots.get(state) else {
-                return Err(Refusal::error(
-                    "fmi2SerializedFMUstateSize: the FMUstate is not one of this instance's",
-                ));
-            };
-            if size.is_null() {
-                return Err(Refusal::error(
-                    "fmi2SerializedFMUstateSize: size is a null pointer",
-                ));
-            }
-            *size = serialize::size(i, snap);
-            Ok(fmi2OK)
-        },
-    )
+    guard(c, Call::SerializedFmuStateSize, fname, |i| {
+        let Some(snap) = i.snapshots.get(state) else {
+            return Err(Refusal::error(
+                "fmi2SerializedFMUstateSize: the FMUstate is not one of this instance's",
+            ));
+        };
+        if size.is_null() {
+            return Err(Refusal::error(
+                "fmi2SerializedFMUstateSize: size is a null pointer",
+            ));
+        }
+        *size = serialize::size(i, snap);
+        Ok(fmi2OK)
+    })
 }
 
 /// fmi2SerializeFMUstate.
@@ -703,26 +706,21 @@ pub(crate) unsafe fn deserialize_fmu_state(
     state: *mut fmi2FMUstate,
     fname: &'static str,
 ) -> fmi2Status {
-    guard(
-        c,
-        Call::DeSerializeFmuState,
-        fname,
-        |i| {
-            if state.is_null() {
-                return Err(Refusal::error(
-                    "fmi2DeSerializeFMUstate: FMUstate is a null pointer",
-                ));
-            }
-            let data = slice(bytes as *const u8, size, "serializedState")?;
-            let snap = serialize::from_bytes(i, data)
-                .map_err(|e| Refusal::error(format!("fmi2DeSerializeFMUstate: {e}")))?;
-            match i.snapshots.get_mut(*state) {
-                Some(existing) => *existing = snap,
-                None => *state = i.snapshots.insert(snap),
-            }
-            Ok(fmi2OK)
-        },
-    )
+    guard(c, Call::DeSerializeFmuState, fname, |i| {
+        if state.is_null() {
+            return Err(Refusal::error(
+                "fmi2DeSerializeFMUstate: FMUstate is a null pointer",
+            ));
+        }
+        let data = slice(bytes as *const u8, size, "serializedState")?;
+        let snap = serialize::from_bytes(i, data)
+            .map_err(|e| Refusal::error(format!("fmi2DeSerializeFMUstate: {e}")))?;
+        match i.snapshots.get_mut(*state) {
+            Some(existing) => *existing = snap,
+            None => *state = i.snapshots.insert(snap),
+        }
+        Ok(fmi2OK)
+    })
 }
 
 /// fmi2GetDirectionalDerivative (central finite differences; declared in the description).

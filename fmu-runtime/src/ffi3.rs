@@ -100,11 +100,7 @@ unsafe fn instantiate(
 ) -> fmi3Instance {
     let r = catch_unwind(AssertUnwindSafe(|| {
         let fail = |msg: String| {
-            log_without_instance(
-                instanceEnvironment,
-                logMessage,
-                &format!("{fname}: {msg}"),
-            );
+            log_without_instance(instanceEnvironment, logMessage, &format!("{fname}: {msg}"));
             ptr::null_mut::<c_void>()
         };
         if let Some(why) = refuse {
@@ -190,10 +186,15 @@ pub unsafe extern "C" fn fmi3SetDebugLogging(
     nCategories: usize,
     categories: *const fmi3String,
 ) -> fmi3Status {
-    guard(instance, Call::SetDebugLogging, "fmi3SetDebugLogging", |i| {
-        let cats = slice(categories, nCategories, "categories")?;
-        i.set_debug_logging(loggingOn, cats).map(ok)
-    })
+    guard(
+        instance,
+        Call::SetDebugLogging,
+        "fmi3SetDebugLogging",
+        |i| {
+            let cats = slice(categories, nCategories, "categories")?;
+            i.set_debug_logging(loggingOn, cats).map(ok)
+        },
+    )
 }
 
 /// fmi3InstantiateModelExchange.
@@ -304,7 +305,9 @@ pub extern "C" fn fmi3EnterInitializationMode(
         instance,
         Call::EnterInitializationMode,
         "fmi3EnterInitializationMode",
-        || format!("fmi3EnterInitializationMode(toleranceDefined={toleranceDefined}, tolerance={tolerance}, startTime={startTime}, stopTimeDefined={stopTimeDefined}, stopTime={stopTime})"),
+        || {
+            format!("fmi3EnterInitializationMode(toleranceDefined={toleranceDefined}, tolerance={tolerance}, startTime={startTime}, stopTimeDefined={stopTimeDefined}, stopTime={stopTime})")
+        },
         |i| {
             i.setup_experiment(
                 toleranceDefined.then_some(tolerance),
@@ -459,7 +462,10 @@ pub unsafe extern "C" fn fmi3SetBoolean(
         let vrs = slice(valueReferences, nValueReferences, "valueReferences")?;
         // Read the C bools as bytes: a value other than 0 or 1 is not a valid Rust bool.
         let vals = slice(values as *const u8, nValues, "values")?;
-        let v: Vec<f64> = vals.iter().map(|&b| if b != 0 { 1.0 } else { 0.0 }).collect();
+        let v: Vec<f64> = vals
+            .iter()
+            .map(|&b| if b != 0 { 1.0 } else { 0.0 })
+            .collect();
         i.set_values(vrs, &v, VarType::Boolean, "fmi3SetBoolean")
             .map(ok)
     })
@@ -595,7 +601,9 @@ pub unsafe extern "C" fn fmi3GetNumberOfVariableDependencies(
     const F: &str = "fmi3GetNumberOfVariableDependencies";
     guard(instance, Call::GetVariableDependencies, F, |i| {
         if nDependencies.is_null() {
-            return Err(Refusal::error(format!("{F}: nDependencies is a null pointer")));
+            return Err(Refusal::error(format!(
+                "{F}: nDependencies is a null pointer"
+            )));
         }
         *nDependencies = i.variable_dependencies(valueReference, F)?.len();
         Ok(fmi3OK)
@@ -623,9 +631,17 @@ pub unsafe extern "C" fn fmi3GetVariableDependencies(
                 deps.len()
             )));
         }
-        let e_dep = slice_mut(elementIndicesOfDependent, nDependencies, "elementIndicesOfDependent")?;
+        let e_dep = slice_mut(
+            elementIndicesOfDependent,
+            nDependencies,
+            "elementIndicesOfDependent",
+        )?;
         let ind = slice_mut(independents, nDependencies, "independents")?;
-        let e_ind = slice_mut(elementIndicesOfIndependents, nDependencies, "elementIndicesOfIndependents")?;
+        let e_ind = slice_mut(
+            elementIndicesOfIndependents,
+            nDependencies,
+            "elementIndicesOfIndependents",
+        )?;
         let kinds = slice_mut(dependencyKinds, nDependencies, "dependencyKinds")?;
         for (k, vr) in deps.into_iter().enumerate() {
             e_dep[k] = 0;
@@ -650,7 +666,10 @@ pub unsafe extern "C" fn fmi3GetFMUState(
 
 /// fmi3SetFMUState.
 #[no_mangle]
-pub unsafe extern "C" fn fmi3SetFMUState(instance: fmi3Instance, FMUState: fmi3FMUState) -> fmi3Status {
+pub unsafe extern "C" fn fmi3SetFMUState(
+    instance: fmi3Instance,
+    FMUState: fmi3FMUState,
+) -> fmi3Status {
     crate::ffi::set_fmu_state(instance, FMUState, "fmi3SetFMUState")
 }
 
@@ -751,9 +770,14 @@ pub unsafe extern "C" fn fmi3GetAdjointDerivative(
     _sensitivity: *mut fmi3Float64,
     _nSensitivity: usize,
 ) -> fmi3Status {
-    guard(instance, Call::GetDirectionalDerivative, "fmi3GetAdjointDerivative", |_| {
-        unsupported("fmi3GetAdjointDerivative: this FMU provides directional derivatives, not adjoint ones (providesAdjointDerivatives=\"false\"); use fmi3GetDirectionalDerivative")
-    })
+    guard(
+        instance,
+        Call::GetDirectionalDerivative,
+        "fmi3GetAdjointDerivative",
+        |_| {
+            unsupported("fmi3GetAdjointDerivative: this FMU provides directional derivatives, not adjoint ones (providesAdjointDerivatives=\"false\"); use fmi3GetDirectionalDerivative")
+        },
+    )
 }
 
 // --- what these models do not use ----------------------------------------------------------
@@ -813,7 +837,9 @@ pub unsafe extern "C" fn fmi3UpdateDiscreteStates(
             nextEventTimeDefined,
         ];
         if outs.iter().any(|p| p.is_null()) || nextEventTime.is_null() {
-            return Err(Refusal::error(format!("{F}: an output argument is a null pointer")));
+            return Err(Refusal::error(format!(
+                "{F}: an output argument is a null pointer"
+            )));
         }
         let mut info = fmi2EventInfo {
             newDiscreteStatesNeeded: fmi2False,
@@ -886,10 +912,15 @@ pub unsafe extern "C" fn fmi3SetContinuousStates(
     continuousStates: *const fmi3Float64,
     nContinuousStates: usize,
 ) -> fmi3Status {
-    guard(instance, Call::SetContinuousStates, "fmi3SetContinuousStates", |i| {
-        let x = slice(continuousStates, nContinuousStates, "continuousStates")?;
-        i.set_continuous_states(x).map(ok)
-    })
+    guard(
+        instance,
+        Call::SetContinuousStates,
+        "fmi3SetContinuousStates",
+        |i| {
+            let x = slice(continuousStates, nContinuousStates, "continuousStates")?;
+            i.set_continuous_states(x).map(ok)
+        },
+    )
 }
 
 /// fmi3GetContinuousStateDerivatives.
@@ -917,10 +948,15 @@ pub unsafe extern "C" fn fmi3GetEventIndicators(
     eventIndicators: *mut fmi3Float64,
     nEventIndicators: usize,
 ) -> fmi3Status {
-    guard(instance, Call::GetEventIndicators, "fmi3GetEventIndicators", |i| {
-        let out = slice_mut(eventIndicators, nEventIndicators, "eventIndicators")?;
-        i.get_event_indicators(out).map(ok)
-    })
+    guard(
+        instance,
+        Call::GetEventIndicators,
+        "fmi3GetEventIndicators",
+        |i| {
+            let out = slice_mut(eventIndicators, nEventIndicators, "eventIndicators")?;
+            i.get_event_indicators(out).map(ok)
+        },
+    )
 }
 
 /// fmi3GetContinuousStates.
@@ -930,10 +966,15 @@ pub unsafe extern "C" fn fmi3GetContinuousStates(
     continuousStates: *mut fmi3Float64,
     nContinuousStates: usize,
 ) -> fmi3Status {
-    guard(instance, Call::GetContinuousStates, "fmi3GetContinuousStates", |i| {
-        let out = slice_mut(continuousStates, nContinuousStates, "continuousStates")?;
-        i.get_continuous_states(out).map(ok)
-    })
+    guard(
+        instance,
+        Call::GetContinuousStates,
+        "fmi3GetContinuousStates",
+        |i| {
+            let out = slice_mut(continuousStates, nContinuousStates, "continuousStates")?;
+            i.get_continuous_states(out).map(ok)
+        },
+    )
 }
 
 /// fmi3GetNominalsOfContinuousStates.
@@ -963,7 +1004,9 @@ pub unsafe extern "C" fn fmi3GetNumberOfEventIndicators(
     const F: &str = "fmi3GetNumberOfEventIndicators";
     guard(instance, Call::GetVariableDependencies, F, |i| {
         if nEventIndicators.is_null() {
-            return Err(Refusal::error(format!("{F}: nEventIndicators is a null pointer")));
+            return Err(Refusal::error(format!(
+                "{F}: nEventIndicators is a null pointer"
+            )));
         }
         *nEventIndicators = i.event_indicator_count();
         Ok(fmi3OK)
@@ -979,7 +1022,9 @@ pub unsafe extern "C" fn fmi3GetNumberOfContinuousStates(
     const F: &str = "fmi3GetNumberOfContinuousStates";
     guard(instance, Call::GetVariableDependencies, F, |i| {
         if nContinuousStates.is_null() {
-            return Err(Refusal::error(format!("{F}: nContinuousStates is a null pointer")));
+            return Err(Refusal::error(format!(
+                "{F}: nContinuousStates is a null pointer"
+            )));
         }
         *nContinuousStates = i.continuous_state_count();
         Ok(fmi3OK)

@@ -263,10 +263,7 @@ impl Instance {
     /// Logs a call in category logCalls, formatting only when it will be sent.
     #[inline]
     pub fn log_call(&self, f: impl FnOnce() -> String) {
-        if self.logging_on
-            && self.categories[LogCategory::Calls.index()]
-            && self.logger.is_set()
-        {
+        if self.logging_on && self.categories[LogCategory::Calls.index()] && self.logger.is_set() {
             self.log(Status::Ok, LogCategory::Calls, &f());
         }
     }
@@ -274,8 +271,7 @@ impl Instance {
     /// Checks the state machine for `call` (named `fname` in the message).
     #[inline]
     pub fn check_state(&self, call: Call, fname: &str) -> FmiResult {
-        if call.allowed(self.version, self.state) && call.of().is_none_or(|i| i == self.interface)
-        {
+        if call.allowed(self.version, self.state) && call.of().is_none_or(|i| i == self.interface) {
             Ok(())
         } else {
             Err(self.state_refusal(call, fname))

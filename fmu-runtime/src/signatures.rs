@@ -60,7 +60,8 @@ const _: fmi::fmi3GetVersionTYPE = crate::ffi3::fmi3GetVersion;
 const _: fmi::fmi3SetDebugLoggingTYPE = crate::ffi3::fmi3SetDebugLogging;
 const _: fmi::fmi3InstantiateModelExchangeTYPE = crate::ffi3::fmi3InstantiateModelExchange;
 const _: fmi::fmi3InstantiateCoSimulationTYPE = crate::ffi3::fmi3InstantiateCoSimulation;
-const _: fmi::fmi3InstantiateScheduledExecutionTYPE = crate::ffi3::fmi3InstantiateScheduledExecution;
+const _: fmi::fmi3InstantiateScheduledExecutionTYPE =
+    crate::ffi3::fmi3InstantiateScheduledExecution;
 const _: fmi::fmi3FreeInstanceTYPE = crate::ffi3::fmi3FreeInstance;
 const _: fmi::fmi3EnterInitializationModeTYPE = crate::ffi3::fmi3EnterInitializationMode;
 const _: fmi::fmi3ExitInitializationModeTYPE = crate::ffi3::fmi3ExitInitializationMode;
@@ -95,7 +96,8 @@ const _: fmi::fmi3SetBooleanTYPE = crate::ffi3::fmi3SetBoolean;
 const _: fmi::fmi3SetStringTYPE = crate::ffi3::fmi3SetString;
 const _: fmi::fmi3SetBinaryTYPE = crate::ffi3::fmi3SetBinary;
 const _: fmi::fmi3SetClockTYPE = crate::ffi3::fmi3SetClock;
-const _: fmi::fmi3GetNumberOfVariableDependenciesTYPE = crate::ffi3::fmi3GetNumberOfVariableDependencies;
+const _: fmi::fmi3GetNumberOfVariableDependenciesTYPE =
+    crate::ffi3::fmi3GetNumberOfVariableDependencies;
 const _: fmi::fmi3GetVariableDependenciesTYPE = crate::ffi3::fmi3GetVariableDependencies;
 const _: fmi::fmi3GetFMUStateTYPE = crate::ffi3::fmi3GetFMUState;
 const _: fmi::fmi3SetFMUStateTYPE = crate::ffi3::fmi3SetFMUState;
@@ -121,10 +123,12 @@ const _: fmi::fmi3EnterContinuousTimeModeTYPE = crate::ffi3::fmi3EnterContinuous
 const _: fmi::fmi3CompletedIntegratorStepTYPE = crate::ffi3::fmi3CompletedIntegratorStep;
 const _: fmi::fmi3SetTimeTYPE = crate::ffi3::fmi3SetTime;
 const _: fmi::fmi3SetContinuousStatesTYPE = crate::ffi3::fmi3SetContinuousStates;
-const _: fmi::fmi3GetContinuousStateDerivativesTYPE = crate::ffi3::fmi3GetContinuousStateDerivatives;
+const _: fmi::fmi3GetContinuousStateDerivativesTYPE =
+    crate::ffi3::fmi3GetContinuousStateDerivatives;
 const _: fmi::fmi3GetEventIndicatorsTYPE = crate::ffi3::fmi3GetEventIndicators;
 const _: fmi::fmi3GetContinuousStatesTYPE = crate::ffi3::fmi3GetContinuousStates;
-const _: fmi::fmi3GetNominalsOfContinuousStatesTYPE = crate::ffi3::fmi3GetNominalsOfContinuousStates;
+const _: fmi::fmi3GetNominalsOfContinuousStatesTYPE =
+    crate::ffi3::fmi3GetNominalsOfContinuousStates;
 const _: fmi::fmi3GetNumberOfEventIndicatorsTYPE = crate::ffi3::fmi3GetNumberOfEventIndicators;
 const _: fmi::fmi3GetNumberOfContinuousStatesTYPE = crate::ffi3::fmi3GetNumberOfContinuousStates;
 const _: fmi::fmi3EnterStepModeTYPE = crate::ffi3::fmi3EnterStepMode;
@@ -145,7 +149,11 @@ mod tests {
 
     #[test]
     fn every_fmi3_function_is_exported_with_its_signature() {
-        let checks = include_str!("signatures.rs");
+        // Whitespace-normalized, so that rustfmt's line breaks do not matter.
+        let checks: String = include_str!("signatures.rs")
+            .split_whitespace()
+            .collect::<Vec<_>>()
+            .join(" ");
         let types = include_str!("../../fmi/src/fmi3.rs");
         let names: Vec<&str> = types
             .lines()

@@ -21,6 +21,14 @@
 //! | `completedIntegratorStepNotNeeded` | `needsCompletedIntegratorStep`, negated |
 //! | `canNotUseMemoryManagementFunctions`, `canInterpolateInputs`, `canRunAsynchronuously` | none (FMI 3.0 has no memory callbacks, no input derivatives, no asynchronous `doStep`) |
 //!
+//! Units and nominal values live on the declared types: a Real variable whose `unit` and
+//! `displayUnit` are those of its `declaredType` (every variable of this project's descriptions)
+//! is written without them, since FMI 3.0 takes them from the type; a variable with a `nominal`
+//! gets a type of its own for it, the declared type with that nominal, named
+//! `"<type>, nominal <value>"`. The meaning is the same, and importers whose FMI 3.0 parsers know
+//! only the type attributes (fmi-sim 0.7 refuses `unit`, `displayUnit` and `nominal` on a
+//! `<Float64>`) read the description.
+//!
 //! The capability flags FMI 3.0 adds (adjoint derivatives, per-element dependencies,
 //! `fmi3EvaluateDiscreteStates`, intermediate update, early return, event mode in
 //! Co-Simulation) are written `false`: the FMI 2.0 description promises none of them.
@@ -68,9 +76,84 @@ pub fn to_fmi3_xml_with_event_indicators(
     event_indicators: &[u32],
 ) -> Result<String, Error> {
     let refs = ValueReferences::new(md)?;
+    let types = Types::new(md);
     let mut out = Out::document(Mode::Document)?;
-    write_root(&mut out, md, instantiation_token, &refs, event_indicators)?;
+    write_root(
+        &mut out,
+        md,
+        instantiation_token,
+        &refs,
+        &types,
+        event_indicators,
+    )?;
     out.finish()
+}
+
+/// The declared types of the FMI 3.0 description: those of the FMI 2.0 one, and one per
+/// (declared type, nominal) that a variable uses (see the module documentation).
+struct Types<'a> {
+    md: &'a ModelDescription,
+    /// (base type, nominal, name of the type with that nominal).
+    with_nominal: Vec<(&'a SimpleType, f64, String)>,
+}
+
+impl<'a> Types<'a> {
+    fn new(md: &'a ModelDescription) -> Self {
+        let mut with_nominal: Vec<(&SimpleType, f64, String)> = Vec::new();
+        for v in &md.model_variables {
+            if let VariableKind::Real {
+                declared_type: Some(t),
+                nominal: Some(x),
+                ..
+            } = &v.kind
+            {
+                let Some(base) = md.simple_type(t) else {
+                    continue;
+                };
+                if !with_nominal
+                    .iter()
+                    .any(|(b, y, _)| b.name == base.name && y.to_bits() == x.to_bits())
+                {
+                    with_nominal.push((base, *x, format!("{}, nominal {x}", base.name)));
+                }
+            }
+        }
+        Types { md, with_nominal }
+    }
+
+    /// The type a Real variable is written with, and whether its unit, display unit and nominal
+    /// come from it (so that the variable omits them).
+    fn of_real(
+        &self,
+        declared: Option<&str>,
+        unit: Option<&str>,
+        display: Option<&str>,
+        nominal: Option<f64>,
+    ) -> (Option<String>, bool, bool) {
+        let Some(t) = declared else {
+            return (None, false, false);
+        };
+        let Some(base) = self.md.simple_type(t) else {
+            return (Some(t.to_string()), false, false);
+        };
+        let units_from_type = match &base.kind {
+            SimpleTypeKind::Real {
+                unit: tu,
+                display_unit: td,
+                ..
+            } => tu.as_deref() == unit && (display.is_none() || td.as_deref() == display),
+            _ => false,
+        };
+        let derived = nominal.and_then(|x| {
+            self.with_nominal
+                .iter()
+                .find(|(b, y, _)| b.name == base.name && y.to_bits() == x.to_bits())
+        });
+        match derived {
+            Some((_, _, name)) if units_from_type => (Some(name.clone()), true, true),
+            _ => (Some(t.to_string()), units_from_type, false),
+        }
+    }
 }
 
 /// The rules of FMI 3.0 that a description valid under FMI 2.0 ([`ModelDescription::validate`])
@@ -178,6 +261,7 @@ fn write_root(
     md: &ModelDescription,
     instantiation_token: &str,
     refs: &ValueReferences<'_>,
+    types: &Types<'_>,
     event_indicators: &[u32],
 ) -> Result<(), Error> {
     let mut a = out.attrs("fmiModelDescription", String::new());
@@ -210,7 +294,10 @@ fn write_root(
     if !md.type_definitions.is_empty() {
         out.start_plain("TypeDefinitions")?;
         for simple_type in &md.type_definitions {
-            write_type_definition(out, simple_type)?;
+            write_type_definition(out, simple_type, None)?;
+        }
+        for (base, nominal, name) in &types.with_nominal {
+            write_type_definition(out, base, Some((name, *nominal)))?;
         }
         out.end("TypeDefinitions")?;
     }
@@ -225,7 +312,7 @@ fn write_root(
     } else {
         out.start_plain("ModelVariables")?;
         for (index, variable) in (1u32..).zip(&md.model_variables) {
-            write_variable(out, index, variable, refs)?;
+            write_variable(out, index, variable, refs, types)?;
         }
         out.end("ModelVariables")?;
     }
@@ -300,7 +387,13 @@ fn write_co_simulation(out: &mut Out, cs: &CoSimulation) -> Result<(), Error> {
     out.empty(&a)
 }
 
-fn write_type_definition(out: &mut Out, simple_type: &SimpleType) -> Result<(), Error> {
+/// Writes `simple_type`, or with `with_nominal` = (name, nominal) a copy of it under that name
+/// with that nominal value.
+fn write_type_definition(
+    out: &mut Out,
+    simple_type: &SimpleType,
+    with_nominal: Option<(&str, f64)>,
+) -> Result<(), Error> {
     let context = format!("type definition {:?}", simple_type.name);
     let element = match simple_type.kind {
         SimpleTypeKind::Real { .. } => "Float64Type",
@@ -309,7 +402,7 @@ fn write_type_definition(out: &mut Out, simple_type: &SimpleType) -> Result<(), 
         SimpleTypeKind::String => "StringType",
     };
     let mut a = out.attrs(element, context);
-    a.str("name", &simple_type.name)?;
+    a.str("name", with_nominal.map_or(&simple_type.name, |(n, _)| n))?;
     a.opt_str("description", simple_type.description.as_deref())?;
     match &simple_type.kind {
         SimpleTypeKind::Real {
@@ -324,6 +417,7 @@ fn write_type_definition(out: &mut Out, simple_type: &SimpleType) -> Result<(), 
             a.opt_str("displayUnit", display_unit.as_deref())?;
             a.opt_f64("min", *min)?;
             a.opt_f64("max", *max)?;
+            a.opt_f64("nominal", with_nominal.map(|(_, x)| x))?;
         }
         SimpleTypeKind::Integer { quantity, min, max } => {
             a.opt_str("quantity", quantity.as_deref())?;
@@ -340,6 +434,7 @@ fn write_variable(
     index: u32,
     variable: &ScalarVariable,
     refs: &ValueReferences<'_>,
+    types: &Types<'_>,
 ) -> Result<(), Error> {
     let element = match variable.kind {
         VariableKind::Real { .. } => "Float64",
@@ -358,7 +453,22 @@ fn write_variable(
     if let Some(b) = variable.can_handle_multiple_set_per_time_instant {
         a.bool("canHandleMultipleSetPerTimeInstant", b);
     }
-    a.opt_str("declaredType", variable.kind.declared_type())?;
+    let (declared, units_from_type, nominal_from_type) = match &variable.kind {
+        VariableKind::Real {
+            declared_type,
+            unit,
+            display_unit,
+            nominal,
+            ..
+        } => types.of_real(
+            declared_type.as_deref(),
+            unit.as_deref(),
+            display_unit.as_deref(),
+            *nominal,
+        ),
+        other => (other.declared_type().map(str::to_string), false, false),
+    };
+    a.opt_str("declaredType", declared.as_deref())?;
     a.opt_display("initial", variable.initial);
     match &variable.kind {
         VariableKind::Real {
@@ -375,14 +485,18 @@ fn write_variable(
             reinit,
         } => {
             a.opt_str("quantity", quantity.as_deref())?;
-            a.opt_str("unit", unit.as_deref())?;
-            a.opt_str("displayUnit", display_unit.as_deref())?;
+            if !units_from_type {
+                a.opt_str("unit", unit.as_deref())?;
+                a.opt_str("displayUnit", display_unit.as_deref())?;
+            }
             if *relative_quantity {
                 a.bool("relativeQuantity", true);
             }
             a.opt_f64("min", *min)?;
             a.opt_f64("max", *max)?;
-            a.opt_f64("nominal", *nominal)?;
+            if !nominal_from_type {
+                a.opt_f64("nominal", *nominal)?;
+            }
             a.opt_f64("start", *start)?;
             if let Some(state) = *derivative {
                 let vr = refs.of(state, || {

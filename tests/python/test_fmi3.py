@@ -55,15 +55,22 @@ def test_the_scalar_variables_are_the_fmi2_ones(fmu_file, fmu3_file, model):
     md3 = fmpy.read_model_description(str(fmu3_file(model)))
     v2 = {v.name: v for v in md2.modelVariables}
     v3 = {v.name: v for v in md3.modelVariables}
-    extra = sorted(set(v3) - set(v2))
+    extra = [v.name for v in md3.modelVariables if v.name not in v2]
     assert set(v2) <= set(v3)
     assert extra == ["time"] + [f"event_indicator[{k}]" for k in range(1, md2.numberOfEventIndicators + 1)]
     types = {"Real": "Float64", "Integer": "Int32", "Boolean": "Boolean"}
+
+    def unit(v):
+        # FMI 3.0 takes the unit from the declared type when the variable has none.
+        return v.unit if v.unit is not None else (v.declaredType.unit if v.declaredType else None)
+
     for name, a in v2.items():
         b = v3[name]
-        assert (b.valueReference, b.causality, b.variability, b.unit, b.start) == \
-            (a.valueReference, a.causality, a.variability, a.unit, a.start), name
+        assert (b.valueReference, b.causality, b.variability, unit(b), b.start) == \
+            (a.valueReference, a.causality, a.variability, unit(a), a.start), name
         assert b.type == types[a.type], name
+        nominal = lambda v: v.nominal if v.nominal is not None else (v.declaredType.nominal if v.declaredType else None)
+        assert nominal(b) == nominal(a), name
     assert md3.numberOfContinuousStates == md2.numberOfContinuousStates
     assert md3.numberOfEventIndicators == md2.numberOfEventIndicators
     assert [d.variable.name for d in md3.derivatives] == [d.variable.name for d in md2.derivatives]

@@ -73,9 +73,12 @@ VELOCITIES = DPHI + DXI
 STATES = POSITIONS + VELOCITIES
 ACCELERATIONS = names("ddphi") + names("ddxi")
 INPUTS = names("tau") + names("F")
-ENERGIES = ["E_kin", "E_pot", "E_total", "W_in", "W_diss"]
+ENERGIES = ["E_kin", "E_pot", "E_total"]
+#: The works are integrated states (initial exact, start 0); the powers are their derivatives.
+WORKS = ["W_in", "W_diss"]
+POWERS = ["P_in", "P_diss"]
 DRAWING = names("A_x", 6) + names("A_y", 6) + names("B_x") + names("B_y") + names("C_x") + names("C_y")
-OUTPUTS = STATES + ACCELERATIONS + ENERGIES + DRAWING
+OUTPUTS = STATES + ACCELERATIONS + ENERGIES + WORKS + DRAWING + POWERS
 
 #: docs/MODEL.md: "Unit strings, exactly as they appear in modelDescription.xml".
 MODEL_MD_UNITS = ["rad", "m", "rad/s", "m/s", "N.m", "N", "J", "kg", "kg.m2", "N/m", "N.s/m",
@@ -87,7 +90,7 @@ BASE_UNITS = {
     "m/s": (0, 1, -1, 0), "m/s2": (0, 1, -2, 0), "N.m": (1, 2, -2, 0), "N": (1, 1, -2, 0),
     "J": (1, 2, -2, 0), "kg": (1, 0, 0, 0), "kg.m2": (1, 2, 0, 0), "N/m": (1, 0, -2, 0),
     "N.s/m": (1, 0, -1, 0), "N.m/rad": (1, 2, -2, -1), "N.m.s/rad": (1, 2, -1, -1),
-    "s": (0, 0, 1, 0), "1": (0, 0, 0, 0),
+    "s": (0, 0, 1, 0), "1": (0, 0, 0, 0), "W": (1, 2, -3, 0),
 }
 
 #: Unit of each FMU variable, by name.
@@ -95,7 +98,7 @@ EXPECTED_UNITS = {
     **{n: "rad" for n in PHI}, **{n: "m" for n in XI}, **{n: "rad/s" for n in DPHI},
     **{n: "m/s" for n in DXI}, **{n: "rad/s2" for n in names("ddphi")},
     **{n: "m/s2" for n in names("ddxi")}, **{n: "N.m" for n in names("tau")},
-    **{n: "N" for n in names("F")}, **{n: "J" for n in ENERGIES}, **{n: "m" for n in DRAWING},
+    **{n: "N" for n in names("F")}, **{n: "J" for n in ENERGIES + WORKS}, **{n: "W" for n in POWERS}, **{n: "m" for n in DRAWING},
     "g": "m/s2", "mass_factor": "1", **{n: "kg" for n in names("m")},
     **{n: "m" for n in names("l_part")}, **{n: "kg.m2" for n in names("I_part")},
     **{n: "m" for n in names("xi_rest")}, **{n: "N/m" for n in names("k_link")},
@@ -471,8 +474,13 @@ def test_guid_is_reproducible(repo_root, md, tmp_path):
     assert md2.guid == md.guid
 
 
-def test_cosimulation_capabilities(md):
-    assert md.modelExchange is None, "the FMU must not claim Model Exchange"
+def test_interface_capabilities(md):
+    me = md.modelExchange
+    assert me is not None and me.modelIdentifier == "PassiveExo5"
+    assert me.needsCompletedIntegratorStep is False  # fmpy reads completedIntegratorStepNotNeeded="true" so
+    assert me.canGetAndSetFMUstate is True and me.canSerializeFMUstate is True
+    assert me.providesDirectionalDerivative is True
+    assert me.needsExecutionTool is False and me.canBeInstantiatedOnlyOncePerProcess is False
     cs = md.coSimulation
     assert cs is not None and cs.modelIdentifier == "PassiveExo5"
     assert cs.canHandleVariableCommunicationStepSize is True
@@ -547,10 +555,14 @@ def test_variable_table(md):
         assert (v.type, v.causality, v.variability, v.initial) == \
             ("Real", "output", "continuous", initial), n
         assert float(v.start) == pytest.approx(starts[n], abs=1e-15), n
-    for n in ACCELERATIONS + ENERGIES + DRAWING:
+    for n in ACCELERATIONS + ENERGIES + DRAWING + POWERS:
         v = by_name[n]
         assert (v.causality, v.variability, v.initial) == ("output", "continuous", "calculated"), n
         assert v.start is None, n
+    for n in WORKS:
+        v = by_name[n]
+        assert (v.type, v.causality, v.variability, v.initial) == ("Real", "output", "continuous", "exact"), n
+        assert float(v.start) == 0.0, n
     for n, x in MODEL_MD_DEFAULTS.items():
         v = by_name[n]
         assert (v.type, v.causality, v.variability, v.initial) == \
@@ -585,9 +597,12 @@ def test_model_structure_indices_are_one_based_positions(md, xml_root):
     for der, state in pairs:
         assert by_name[der].derivative is not None and by_name[der].derivative.name == state
 
-    # Derivatives/Unknown: the derivatives of the 20 states, by 1-based index
+    # Derivatives/Unknown: the derivatives of the 22 states (the works' are the powers), by
+    # 1-based index
     ders = [name_at[int(u.get("index"))] for u in ms.find("Derivatives").findall("Unknown")]
-    assert ders == DPHI + DXI + ACCELERATIONS, ders
+    assert ders == DPHI + DXI + ACCELERATIONS + POWERS, ders
+    assert real["P_in"].get("derivative") == str(index_of["W_in"])
+    assert real["P_diss"].get("derivative") == str(index_of["W_diss"])
     first = ms.find("Derivatives").find("Unknown")
     assert name_at[int(first.get("index"))] == "dphi[1]"
     assert name_at[int(real["dphi[1]"].get("derivative"))] == "phi[1]"
@@ -610,13 +625,14 @@ def test_model_structure_indices_are_one_based_positions(md, xml_root):
     assert deps("E_kin") == STATES
     assert deps("E_pot") == POSITIONS
     assert deps("A_x[3]") == POSITIONS
-    assert deps("W_in") == [] and deps("W_diss") == []
+    assert deps("W_in") == ["W_in"] and deps("W_diss") == ["W_diss"]
+    assert deps("P_in") == INPUTS + VELOCITIES and deps("P_diss") == VELOCITIES
 
     # InitialUnknowns: the states initialization may replace, then the calculated outputs; xi
     # after initialization depends on the knowns of the static equilibrium.
     unknowns = ms.find("InitialUnknowns").findall("Unknown")
     init = [name_at[int(u.get("index"))] for u in unknowns]
-    assert init == XI + ACCELERATIONS + ENERGIES + DRAWING
+    assert init == XI + ACCELERATIONS + ENERGIES + DRAWING + POWERS
     def init_deps(k):
         return sorted(name_at[int(i)] for i in unknowns[k].get("dependencies").split())
     # xi[1] carries the whole body above the stance shin's spring; xi[4] the swing shin's lower part
@@ -827,19 +843,27 @@ def test_wrong_guid_makes_instantiate_fail_with_a_reason(md, unzipdir):
     assert bad in recs[0].message and "GUID" in recs[0].message, recs[0].message
 
 
-def test_model_exchange_is_refused(md, unzipdir):
+def test_model_exchange_instantiates_and_a_co_simulation_call_on_it_is_refused(md, unzipdir):
+    """The same library serves Model Exchange (tests/python/test_model_exchange.py runs it); a
+    Co-Simulation function on such an instance is fmi2Error with the reason."""
     name = unique_name("me")
     mark = HUB.mark()
     fmu = FMU2Model(guid=md.guid, unzipDirectory=unzipdir,
-                    modelIdentifier=md.coSimulation.modelIdentifier, instanceName=name)
+                    modelIdentifier=md.modelExchange.modelIdentifier, instanceName=name)
     try:
-        with pytest.raises(Exception, match="Failed to instantiate"):
-            fmu.instantiate(callbacks=HUB.callbacks())
+        fmu.instantiate(callbacks=HUB.callbacks())
+        import ctypes
+        do_step = fmu.dll.fmi2DoStep
+        do_step.argtypes = [ctypes.c_void_p, ctypes.c_double, ctypes.c_double, ctypes.c_int]
+        do_step.restype = ctypes.c_int
+        status = do_step(fmu.component, 0.0, 1e-3, 1)
+        fmu.freeInstance()
     finally:
         fmu.freeLibrary()
+    assert status == FMI_ERROR
     recs = HUB.since(mark, name)
-    assert recs and recs[0].status == FMI_ERROR, recs
-    assert "fmuType" in recs[0].message and "Co-Simulation" in recs[0].message, recs[0].message
+    assert recs and recs[-1].status == FMI_ERROR, recs
+    assert "Co-Simulation function" in recs[-1].message, recs[-1].message
 
 
 def test_empty_instance_name_is_refused(md, unzipdir):

@@ -11,7 +11,9 @@ use std::path::{Path, PathBuf};
 /// they test (cargo rebuilds the library only when it is out of date).
 pub fn built_fmu(model: &str) -> PathBuf {
     static BUILT: std::sync::OnceLock<PathBuf> = std::sync::OnceLock::new();
-    BUILT.get_or_init(|| package("fmu-test", &[])).join(format!("{model}.fmu"))
+    BUILT
+        .get_or_init(|| package("fmu-test", &[]))
+        .join(format!("{model}.fmu"))
 }
 
 /// [`built_fmu`] for the FMI 3.0 FMUs: `--fmi-version 3` into `target/fmu-test3/`.
@@ -30,7 +32,16 @@ fn package(folder: &str, extra: &[&str]) -> PathBuf {
         .to_path_buf();
     let out = root.join("target").join(folder);
     let status = std::process::Command::new(env!("CARGO"))
-        .args(["run", "--release", "-q", "-p", "fmu-export", "--", "build", "--out"])
+        .args([
+            "run",
+            "--release",
+            "-q",
+            "-p",
+            "fmu-export",
+            "--",
+            "build",
+            "--out",
+        ])
         .arg(&out)
         .args(extra)
         .current_dir(&root)

@@ -32,7 +32,8 @@ fn load(model: &str) -> (Fmu3, Fmu) {
 fn run3(f3: &Fmu3, f2: &Fmu, i: &Instance3) -> Vec<f64> {
     let tau = f2.vr("tau[3]");
     i.set_float64(&[tau], &[3.0]).unwrap();
-    i.enter_initialization_mode(Some(1e-6), 0.0, Some(0.36)).unwrap();
+    i.enter_initialization_mode(Some(1e-6), 0.0, Some(0.36))
+        .unwrap();
     i.exit_initialization_mode().unwrap();
     let outs = outputs(f2);
     let mut y = vec![0.0; outs.len()];
@@ -41,7 +42,7 @@ fn run3(f3: &Fmu3, f2: &Fmu, i: &Instance3) -> Vec<f64> {
         let s = i.do_step(k as f64 * 1e-3, 1e-3);
         assert_eq!(s.status, fmi3OK);
         assert!(!s.event_handling_needed && !s.terminate_simulation && !s.early_return);
-        assert_eq!(s.last_successful_time, (k + 1) as f64 * 1e-3);
+        assert_eq!(s.last_successful_time, k as f64 * 1e-3 + 1e-3);
         i.get_float64(&outs, &mut y).unwrap();
         all.extend_from_slice(&y);
     }
@@ -91,8 +92,16 @@ fn fmi3_co_simulation_gives_the_fmi2_trajectory_bit_for_bit() {
         if model == "PassiveExo5" {
             i2.set_real(&[f2.vr("tau[3]")], &[3.0]).unwrap();
         }
-        i2.setup_experiment(Some(1e-6), 0.0, if model == "PassiveExo5" { Some(0.36) } else { None })
-            .unwrap();
+        i2.setup_experiment(
+            Some(1e-6),
+            0.0,
+            if model == "PassiveExo5" {
+                Some(0.36)
+            } else {
+                None
+            },
+        )
+        .unwrap();
         i2.enter_initialization_mode().unwrap();
         i2.exit_initialization_mode().unwrap();
         let outs = outputs(&f2);
@@ -155,7 +164,9 @@ fn fmi3_misuse_is_refused_with_a_reason_and_changes_nothing() {
     assert_eq!(s.status, fmi3Error);
     assert!(last_error(&i).contains("fmi3DoStep: not allowed in state Instantiated"));
     // Values: NaN refused and nothing set; one value per reference.
-    assert!(i.set_float64(&[phi2, f2.vr("phi[3]")], &[0.2, f64::NAN]).is_err());
+    assert!(i
+        .set_float64(&[phi2, f2.vr("phi[3]")], &[0.2, f64::NAN])
+        .is_err());
     assert!(last_error(&i).contains("fmi3SetFloat64"));
     i.get_float64(&[phi2], &mut v).unwrap();
     assert_eq!(v[0], 0.0);
@@ -172,9 +183,7 @@ fn fmi3_misuse_is_refused_with_a_reason_and_changes_nothing() {
         fmi3OK
     );
     // Features the FMU does not have.
-    let st = unsafe {
-        (api.get_interval_decimal)(i.c, &phi2, 1, ptr::null_mut(), ptr::null_mut())
-    };
+    let st = unsafe { (api.get_interval_decimal)(i.c, &phi2, 1, ptr::null_mut(), ptr::null_mut()) };
     assert_eq!(st, fmi3Error);
     assert!(last_error(&i).contains("no clocks"));
     // An FMI 2.0 function of the same library on an FMI 3.0 instance.
@@ -328,7 +337,11 @@ fn random_fmi3_call_sequences_never_crash_always_log_and_leave_no_trace() {
         .unwrap_or(2_000);
     let (f3, f2) = load("PassiveExo5");
     let api = &f3.api;
-    let reference = bits(&run3(&f3, &f2, &f3.instantiate_co_simulation("ref").unwrap()));
+    let reference = bits(&run3(
+        &f3,
+        &f2,
+        &f3.instantiate_co_simulation("ref").unwrap(),
+    ));
     let n_vars = f2.md.model_variables.len() as u64;
     let reals = [0.0, 1.0, -1.0, 1e-3, 1e300, f64::NAN, f64::INFINITY, -50.0];
     let nx = f2.continuous_state_count();
@@ -352,9 +365,22 @@ fn random_fmi3_call_sequences_never_crash_always_log_and_leave_no_trace() {
             let mut out = vec![0.0; nx + 2];
             let s = unsafe {
                 match rng.below(16) {
-                    0 => (api.enter_initialization_mode)(c, rng.below(2) == 0, rng.pick(&reals), 0.0, rng.below(2) == 0, rng.pick(&[0.01, 0.36, -1.0, f64::NAN])),
+                    0 => (api.enter_initialization_mode)(
+                        c,
+                        rng.below(2) == 0,
+                        rng.pick(&reals),
+                        0.0,
+                        rng.below(2) == 0,
+                        rng.pick(&[0.01, 0.36, -1.0, f64::NAN]),
+                    ),
                     1 => (api.exit_initialization_mode)(c),
-                    2 | 3 => (api.set_float64)(c, vrs.as_ptr(), n, vals.as_ptr(), rng.pick(&[n, n, n + 1])),
+                    2 | 3 => (api.set_float64)(
+                        c,
+                        vrs.as_ptr(),
+                        n,
+                        vals.as_ptr(),
+                        rng.pick(&[n, n, n + 1]),
+                    ),
                     4 => (api.get_float64)(c, vrs.as_ptr(), n, out.as_mut_ptr(), n),
                     5 | 6 => {
                         let h = rng.pick(&[1e-3, 5e-4, 0.0, -1e-3, f64::NAN, 1.0]);
@@ -367,11 +393,18 @@ fn random_fmi3_call_sequences_never_crash_always_log_and_leave_no_trace() {
                     }
                     7 => (api.set_time)(c, rng.pick(&[time, time + 1e-3, f64::NAN])),
                     8 => (api.set_continuous_states)(c, out.as_ptr(), rng.pick(&[nx, nx, 3])),
-                    9 => (api.get_continuous_state_derivatives)(c, out.as_mut_ptr(), rng.pick(&[nx, nx, 1])),
+                    9 => (api.get_continuous_state_derivatives)(
+                        c,
+                        out.as_mut_ptr(),
+                        rng.pick(&[nx, nx, 1]),
+                    ),
                     10 => {
-                        let (mut a, mut b, mut d, mut e, mut f, mut g) = (false, false, false, false, false, 0.0);
+                        let (mut a, mut b, mut d, mut e, mut f, mut g) =
+                            (false, false, false, false, false, 0.0);
                         match rng.below(3) {
-                            0 => (api.update_discrete_states)(c, &mut a, &mut b, &mut d, &mut e, &mut f, &mut g),
+                            0 => (api.update_discrete_states)(
+                                c, &mut a, &mut b, &mut d, &mut e, &mut f, &mut g,
+                            ),
                             1 => (api.enter_continuous_time_mode)(c),
                             _ => (api.enter_event_mode)(c),
                         }
@@ -403,11 +436,17 @@ fn random_fmi3_call_sequences_never_crash_always_log_and_leave_no_trace() {
                 }
             };
             calls += 1;
-            assert!((fmi3OK..=fmi3Fatal).contains(&s), "sequence {seq} call {k}: status {s}");
+            assert!(
+                (fmi3OK..=fmi3Fatal).contains(&s),
+                "sequence {seq} call {k}: status {s}"
+            );
             if s != fmi3OK {
                 refusals += 1;
                 let m = i.messages();
-                assert!(m.len() > logged, "sequence {seq} call {k}: status {s} without a reason");
+                assert!(
+                    m.len() > logged,
+                    "sequence {seq} call {k}: status {s} without a reason"
+                );
                 assert_eq!(m.last().unwrap().status, s);
             }
         }

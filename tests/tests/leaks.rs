@@ -1,10 +1,11 @@
-//! Leak checks: 10,000 instantiate/initialize/step/free cycles with every FMU-state function, plus
+//! Leak checks: 10,000 instantiate/initialize/step/free cycles with every FMU-state function (each
+//! in FMI 2.0 Co-Simulation, FMI 2.0 Model Exchange and FMI 3.0 Co-Simulation), plus
 //! 20 load/unload cycles of the library, under valgrind memcheck: zero bytes definitely lost. And
 //! the peak resident memory of a native run does not grow with the number of cycles.
 
 use std::process::Command;
 
-use exo_tests::built_fmu;
+use exo_tests::{built_fmu, built_fmu3};
 
 fn peaks(stdout: &str) -> (u64, u64) {
     let w: Vec<&str> = stdout.split_whitespace().collect();
@@ -31,6 +32,7 @@ fn ten_thousand_cycles_under_valgrind_lose_no_byte() {
         .arg(built_fmu("PassiveExo5"))
         .arg(&cycles)
         .arg("20")
+        .arg(built_fmu3("PassiveExo5"))
         .output()
         .expect("valgrind runs (Debian's valgrind package; scripts/setup.sh installs it)");
     let stderr = String::from_utf8_lossy(&out.stderr);
@@ -82,6 +84,8 @@ fn peak_memory_does_not_grow_with_the_number_of_cycles() {
     let out = Command::new(env!("CARGO_BIN_EXE_leak_cycles"))
         .arg(built_fmu("PassiveExo5"))
         .arg("10000")
+        .arg("0")
+        .arg(built_fmu3("PassiveExo5"))
         .output()
         .unwrap();
     assert!(

@@ -2,10 +2,12 @@
 //! through Co-Simulation and once through Model Exchange, for the leak tests (run under LeakSanitizer and valgrind by tests/tests/leaks.rs). Prints the peak
 //! resident memory after a tenth of the cycles and at the end, so that growth shows.
 //!
-//! Usage: `leak_cycles FMU N [LOADS]` (LOADS: extra load/unload cycles of the library).
+//! Usage: `leak_cycles FMU N [LOADS [FMU3]]` (LOADS: extra load/unload cycles of the library;
+//! FMU3: the FMI 3.0 build of the same model, whose cycles run beside the FMI 2.0 ones).
 
 use std::path::PathBuf;
 
+use fmu_import::fmi3::Fmu3;
 use fmu_import::Fmu;
 
 fn peak_kib() -> u64 {
@@ -81,6 +83,29 @@ fn cycle_model_exchange(fmu: &Fmu, k: usize) {
     i.terminate().unwrap();
 }
 
+/// An FMI 3.0 Co-Simulation cycle: initialize, steps, FMU states, a refused call, free.
+fn cycle_fmi3(fmu3: &Fmu3, tau1: u32, k: usize) {
+    let i = fmu3
+        .instantiate_co_simulation("leak3")
+        .expect("instantiate");
+    i.set_float64(&[tau1], &[(k % 7) as f64]).unwrap();
+    i.enter_initialization_mode(Some(1e-6), 0.0, Some(0.36))
+        .unwrap();
+    i.exit_initialization_mode().unwrap();
+    for s in 0..3 {
+        assert_eq!(i.do_step(s as f64 * 1e-3, 1e-3).status, fmi::fmi3OK);
+    }
+    let st = i.get_state().unwrap();
+    let bytes = i.serialize(st).unwrap();
+    let st2 = i.deserialize(&bytes).unwrap();
+    i.set_state(st2).unwrap();
+    i.free_state(st).unwrap();
+    let _unfreed = i.get_state().unwrap();
+    let _ = i.set_float64(&[9999], &[1.0]);
+    let _ = i.deserialize(&bytes[..10]);
+    i.terminate().unwrap();
+}
+
 fn main() {
     let args: Vec<String> = std::env::args().collect();
     let path = PathBuf::from(args.get(1).expect("usage: leak_cycles FMU N [LOADS]"));
@@ -94,9 +119,16 @@ fn main() {
         cycle(&fmu, 0);
     }
     let fmu = Fmu::load(&path).expect("load");
+    let fmu3 = args
+        .get(4)
+        .map(|p| Fmu3::load(p.as_ref()).expect("load the FMI 3.0 FMU"));
+    let tau1 = fmu.vr("tau[1]");
     let mut early = 0;
     for k in 0..n {
         cycle(&fmu, k);
+        if let Some(f3) = &fmu3 {
+            cycle_fmi3(f3, tau1, k);
+        }
         if k + 1 == (n / 10).max(1) {
             early = peak_kib();
         }
