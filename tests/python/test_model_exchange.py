@@ -12,6 +12,7 @@ examples/python/model_exchange.py, used by examples/python/knee_pi_control.py wi
 from __future__ import annotations
 
 import csv
+import ctypes
 import shutil
 import subprocess
 import sys
@@ -178,3 +179,82 @@ def test_fmi_sim_runs_model_exchange(fmu_file, tmp_path, model, stop):
             err = abs(float(rows[-1][n]) - float(cs[n][-1]))
             print(f"fmi-sim Euler vs co-simulation at {stop} s, {n}: {err:.2e} rad")
             assert err < 0.05, (n, err)
+
+
+@pytest.mark.parametrize("model", ["PassiveExo5", "KneeExo4Bar"])
+def test_the_derivatives_depend_on_the_knowns_their_dependencies_list(fmu_file, model):
+    """ModelStructure/Derivatives by perturbation: at a state that moves, perturb every continuous state and
+    every input in turn (relative 1e-6) and see which derivatives change. Each one that changes must list the
+    known. For PassiveExo5 (damping on, so that P_diss depends on the velocities) the powers' lists are also
+    exact. The accelerations list every state and input; a given state may not show each pair (KneeExo4Bar's
+    x_hip enters only through the contact law), so for them only the first direction is required."""
+    path = fmu_file(model)
+    md = fmpy.read_model_description(str(path))
+    vr = {v.name: v.valueReference for v in md.modelVariables}
+    index = {v.name: k + 1 for k, v in enumerate(md.modelVariables)}
+    name_at = {k + 1: v.name for k, v in enumerate(md.modelVariables)}
+    states = [d.variable.derivative.name for d in md.derivatives]
+    ders = [d.variable.name for d in md.derivatives]
+    inputs = [v.name for v in md.modelVariables if v.causality == "input"]
+    listed = {d.variable.name: {name_at[index[x.name]] for x in d.dependencies} for d in md.derivatives}
+    if model == "PassiveExo5":
+        # Every input and velocity non-zero, so that each term of the powers shows.
+        start = {"phi[2]": 0.3, "phi[4]": -0.2,
+                 **{f"dphi[{i}]": 0.1 * i - 0.25 for i in range(1, 6)},
+                 **{f"dxi[{i}]": 0.01 * i for i in range(1, 6)},
+                 **{f"tau[{i}]": 1.0 + 0.3 * i for i in range(1, 6)},
+                 **{f"F[{i}]": 5.0 * i for i in range(1, 6)},
+                 **{f"d_hinge[{i}]": 0.5 for i in range(1, 6)}, **{f"b_link[{i}]": 20.0 for i in range(1, 6)}}
+    else:
+        start = {"theta_torso": 0.03, "w_thigh": 0.4, "dphi_crank": -0.5, "vx_hip": 0.01, "tau_stab": 2.0}
+    unzipdir = fmpy.extract(str(path))
+    fmu = fmpy.fmi2.FMU2Model(guid=md.guid, unzipDirectory=unzipdir, modelIdentifier=model, instanceName="deps")
+    try:
+        fmu.instantiate()
+        fmu.setupExperiment(startTime=0.0)
+        for n, x in start.items():
+            fmu.setReal([vr[n]], [x])
+        fmu.enterInitializationMode()
+        fmu.exitInitializationMode()
+        fmu.newDiscreteStates()
+        fmu.enterContinuousTimeMode()
+        der_vrs = [vr[n] for n in ders]
+        base = np.array(fmu.getReal(der_vrs))
+        nx = len(states)
+
+        def ptr(a):
+            return a.ctypes.data_as(ctypes.POINTER(ctypes.c_double))
+
+        x0 = np.zeros(nx)
+        fmu.getContinuousStates(ptr(x0), nx)
+        moved = {d: set() for d in ders}
+        for known in states + inputs:
+            if known in states:
+                k = states.index(known)
+                x = x0.copy()
+                x[k] += 1e-6 * max(1.0, abs(x[k]))
+                fmu.setContinuousStates(ptr(x), nx)
+                y = np.array(fmu.getReal(der_vrs))
+                fmu.setContinuousStates(ptr(x0), nx)
+            else:
+                u0 = fmu.getReal([vr[known]])[0]
+                fmu.setReal([vr[known]], [u0 + 1e-6 * max(1.0, abs(u0))])
+                y = np.array(fmu.getReal(der_vrs))
+                fmu.setReal([vr[known]], [u0])
+            for d, a, b in zip(ders, base, y):
+                if a != b:
+                    moved[d].add(known)
+        fmu.terminate()
+    finally:
+        fmu.freeInstance()
+        shutil.rmtree(unzipdir, ignore_errors=True)
+    for d in ders:
+        assert moved[d] <= listed[d], f"{model} {d} depends on {sorted(moved[d] - listed[d])}, not listed"
+    if model == "PassiveExo5":
+        # The powers' lists are exact; the accelerations list every state and input (the mass
+        # matrix couples them all), and each of those moves at least one acceleration.
+        for d in ("P_in", "P_diss"):
+            assert moved[d] == listed[d], f"{d}: listed {sorted(listed[d] - moved[d])} but they do not move it"
+        accelerations = [d for d in ders if d.startswith("dd")]
+        assert set().union(*(moved[d] for d in accelerations)) == set(states[:20]) | set(inputs)
+    assert any(moved[d] for d in ders)
