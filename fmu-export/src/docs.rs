@@ -162,8 +162,18 @@ pub fn index_html(
 ) -> String {
     let mut h = String::new();
     h += &format!("<!DOCTYPE html>\n<html lang=\"en\"><head><meta charset=\"utf-8\"><title>{0}</title>\n<style>body{{font-family:sans-serif;max-width:60em;margin:2em auto;padding:0 1em}}table{{border-collapse:collapse}}td,th{{border:1px solid #ccc;padding:2px 6px;font-size:90%}}th{{background:#eee}}</style></head><body>\n<h1>{0}</h1>\n<p>{1}</p>\n<p>{2}</p>\n", esc(info.name), esc(info.description), esc(info.documentation));
-    h += &format!("<p>FMI {} Co-Simulation, {} <code>{}</code>. Default experiment: {} s to {} s, communication step {} s, tolerance {}.</p>\n", version.number(), if version == FmiVersion::Fmi2 { "GUID" } else { "instantiationToken" }, esc(&md.guid), info.experiment.start, info.experiment.stop, info.experiment.step, info.experiment.tolerance);
-    h += "<h2>Conventions</h2>\n<ul><li>Planar sagittal frame: x forward, y up, gravity along -y; SI units; angles in rad (display unit deg).</li>\n<li>Parameters are fixed: set them before fmi2ExitInitializationMode. States (initial=\"exact\") take their start values as the initial condition.</li>\n<li>A tolerance given to fmi2SetupExperiment replaces the parameter solver_rtol. Every fmi2DoStep lands exactly on t + h.</li>\n<li>Every refused call returns fmi2Error (or fmi2Discard for a step the integrator cannot complete) and logs the reason through the importer's logger.</li></ul>\n";
+    h += &format!("<p>FMI {} Co-Simulation and Model Exchange, {} <code>{}</code>. Default experiment: {} s to {} s, communication step {} s, tolerance {}.</p>\n", version.number(), if version == FmiVersion::Fmi2 { "GUID" } else { "instantiationToken" }, esc(&md.guid), info.experiment.start, info.experiment.stop, info.experiment.step, info.experiment.tolerance);
+    let f = if version == FmiVersion::Fmi2 {
+        "fmi2"
+    } else {
+        "fmi3"
+    };
+    let tolerance_from = if version == FmiVersion::Fmi2 {
+        "fmi2SetupExperiment"
+    } else {
+        "fmi3EnterInitializationMode"
+    };
+    h += &format!("<h2>Conventions</h2>\n<ul><li>Planar sagittal frame: x forward, y up, gravity along -y; SI units; angles in rad (display unit deg).</li>\n<li>Parameters are fixed: set them before {f}ExitInitializationMode. States (initial=\"exact\") take their start values as the initial condition.</li>\n<li>A tolerance given to {tolerance_from} replaces the parameter solver_rtol. Every {f}DoStep lands exactly on t + h.</li>\n<li>Model Exchange: the continuous states are the variables the derivatives of ModelStructure name, in that order; the importer's solver integrates them.</li>\n<li>Every refused call returns {f}Error (or {f}Discard for a step the integrator cannot complete) and logs the reason through the importer's logger.</li></ul>\n");
     match default_run(info, create, 6) {
         Ok((t, series)) => {
             let caption = match &info.example {

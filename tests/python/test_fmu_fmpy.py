@@ -1,4 +1,4 @@
-"""Black-box tests of PassiveExo5.fmu (FMI 2.0 Co-Simulation, linux64) through fmpy and fmi-sim.
+"""Black-box tests of PassiveExo5.fmu (FMI 2.0, linux64; Co-Simulation here, Model Exchange in test_model_exchange.py) through fmpy and fmi-sim.
 
 The FMU is built once per session by conftest.py (fixture ``fmu_path``). Run from the repository
 root:  .venv/bin/python -m pytest -q tests/python

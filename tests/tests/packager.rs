@@ -223,7 +223,9 @@ fn fmi_version_3_writes_fmi3_fmus_with_the_x86_64_linux_binary() {
         );
         let doc = String::from_utf8(zip_entry(&fmu, "documentation/index.html")).unwrap();
         assert!(
-            doc.contains("FMI 3.0 Co-Simulation") && doc.contains("<svg"),
+            doc.contains("FMI 3.0 Co-Simulation and Model Exchange")
+                && doc.contains("fmi3DoStep")
+                && doc.contains("<svg"),
             "{model}: the documentation does not say FMI 3.0 or lacks the plot"
         );
     }
