@@ -303,6 +303,36 @@ mod tests {
     }
 
     #[test]
+    fn fmi3_differs_from_fmi2_where_the_standard_does() {
+        use FmiVersion::{V2, V3};
+        use MachineState as S;
+        // Values are readable right after instantiation in FMI 3.0 only.
+        assert!(Call::GetVariable.allowed(V3, S::Instantiated));
+        assert!(!Call::GetVariable.allowed(V2, S::Instantiated));
+        // The Model Exchange getters work in Initialization Mode; the nominals not before it.
+        assert!(Call::GetDerivatives.allowed(V3, S::InitializationMode));
+        assert!(!Call::GetDerivatives.allowed(V2, S::InitializationMode));
+        assert!(!Call::GetNominalsOfContinuousStates.allowed(V3, S::Instantiated));
+        assert!(Call::GetNominalsOfContinuousStates.allowed(V2, S::Instantiated));
+        // No input derivatives, status queries or fmi3SetupExperiment in FMI 3.0.
+        for c in [
+            Call::SetRealInputDerivatives,
+            Call::GetStatus,
+            Call::SetupExperiment,
+        ] {
+            assert!(!c.allowed(V3, S::StepComplete) && !c.allowed(V3, S::Instantiated));
+        }
+        // The rest is FMI 2.0's table.
+        assert!(
+            Call::DoStep.allowed(V3, S::StepComplete) && !Call::DoStep.allowed(V3, S::StepFailed)
+        );
+        assert!(Call::Terminate.allowed(V3, S::StepFailed));
+        assert_eq!(S::StepComplete.name_in(V3), "StepMode");
+        assert_eq!(S::StepFailed.name_in(V3), "StepDiscarded");
+        assert_eq!(S::StepFailed.name_in(V2), "StepFailed");
+    }
+
+    #[test]
     fn model_exchange_table_follows_the_standard() {
         use MachineState as S;
         // Section 3.2.3: the event loop and the continuous-time loop.
