@@ -309,12 +309,16 @@ pub extern "C" fn fmi3EnterInitializationMode(
             format!("fmi3EnterInitializationMode(toleranceDefined={toleranceDefined}, tolerance={tolerance}, startTime={startTime}, stopTimeDefined={stopTimeDefined}, stopTime={stopTime})")
         },
         |i| {
+            // All or nothing: a refused entry leaves the experiment as it was.
+            let before = i.experiment();
             i.setup_experiment(
                 toleranceDefined.then_some(tolerance),
                 startTime,
                 stopTimeDefined.then_some(stopTime),
             )?;
-            i.enter_initialization_mode().map(ok)
+            i.enter_initialization_mode().map(ok).inspect_err(|_| {
+                i.restore_experiment(before);
+            })
         },
     )
 }

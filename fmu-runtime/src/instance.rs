@@ -396,6 +396,18 @@ impl Instance {
         Ok(())
     }
 
+    /// The experiment fmi2SetupExperiment set: (tolerance, start time, stop time, time), so that
+    /// fmi3EnterInitializationMode, which sets it and then enters Initialization Mode, can put it
+    /// back when entering fails.
+    pub(crate) fn experiment(&self) -> (Option<f64>, f64, Option<f64>, f64) {
+        (self.tolerance, self.start_time, self.stop_time, self.time)
+    }
+
+    /// Puts back an experiment saved by [`Instance::experiment`].
+    pub(crate) fn restore_experiment(&mut self, e: (Option<f64>, f64, Option<f64>, f64)) {
+        (self.tolerance, self.start_time, self.stop_time, self.time) = e;
+    }
+
     /// fmi2EnterInitializationMode.
     pub fn enter_initialization_mode(&mut self) -> FmiResult {
         self.sim

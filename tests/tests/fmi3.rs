@@ -458,3 +458,30 @@ fn random_fmi3_call_sequences_never_crash_always_log_and_leave_no_trace() {
     eprintln!("fmi3 fuzz: {sequences} sequences, {calls} calls, {refusals} refused");
     assert!(refusals > calls / 10);
 }
+
+#[test]
+fn a_refused_fmi3_enter_initialization_mode_leaves_the_experiment_as_it_was() {
+    let (f3, f2) = load("PassiveExo5");
+    let i = f3.instantiate_co_simulation("enter").unwrap();
+    let time = f2.md.model_variables.len() as u32;
+    // A zero part length passes its bound (min 0) but not the model's check at entry.
+    let l1 = f2.vr("l_part[1]");
+    i.set_float64(&[l1], &[0.0]).unwrap();
+    assert!(i
+        .enter_initialization_mode(Some(1e-3), 5.0, Some(6.0))
+        .is_err());
+    assert!(last_error(&i).contains("fmi3EnterInitializationMode"));
+    let mut t = [f64::NAN];
+    i.get_float64(&[time], &mut t).unwrap();
+    assert_eq!(t[0], 0.0, "the start time of the refused call was kept");
+    // Fixed, it enters from the experiment it is given now.
+    i.set_float64(&[l1], &[0.15]).unwrap();
+    i.enter_initialization_mode(None, 0.0, Some(0.01)).unwrap();
+    i.exit_initialization_mode().unwrap();
+    assert_eq!(i.do_step(0.0, 1e-3).status, fmi3OK);
+    assert_eq!(
+        i.do_step(1e-3, 0.02).status,
+        fmi3Error,
+        "the stop time is 0.01"
+    );
+}
