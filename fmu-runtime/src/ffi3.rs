@@ -444,9 +444,11 @@ pub unsafe extern "C" fn fmi3GetBoolean(
     guard(instance, Call::GetVariable, "fmi3GetBoolean", |i| {
         same_length("fmi3GetBoolean", nValueReferences, nValues)?;
         let vrs = slice(valueReferences, nValueReferences, "valueReferences")?;
-        let out = slice_mut(values, nValues, "values")?;
+        // Written as bytes: the importer's array may hold values that are not valid Rust bools
+        // before it is written.
+        let out = slice_mut(values as *mut u8, nValues, "values")?;
         i.get_values(vrs, VarType::Boolean, "fmi3GetBoolean", |k, x| {
-            out[k] = x != 0.0
+            out[k] = u8::from(x != 0.0)
         })
         .map(ok)
     })
@@ -1006,7 +1008,7 @@ pub unsafe extern "C" fn fmi3GetNumberOfEventIndicators(
     nEventIndicators: *mut usize,
 ) -> fmi3Status {
     const F: &str = "fmi3GetNumberOfEventIndicators";
-    guard(instance, Call::GetVariableDependencies, F, |i| {
+    guard(instance, Call::GetNumberOfStates, F, |i| {
         if nEventIndicators.is_null() {
             return Err(Refusal::error(format!(
                 "{F}: nEventIndicators is a null pointer"
@@ -1024,7 +1026,7 @@ pub unsafe extern "C" fn fmi3GetNumberOfContinuousStates(
     nContinuousStates: *mut usize,
 ) -> fmi3Status {
     const F: &str = "fmi3GetNumberOfContinuousStates";
-    guard(instance, Call::GetVariableDependencies, F, |i| {
+    guard(instance, Call::GetNumberOfStates, F, |i| {
         if nContinuousStates.is_null() {
             return Err(Refusal::error(format!(
                 "{F}: nContinuousStates is a null pointer"

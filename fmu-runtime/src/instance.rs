@@ -393,6 +393,9 @@ impl Instance {
         self.start_time = start;
         self.stop_time = stop;
         self.time = start;
+        // Evaluations before the end of initialization (Model Exchange's derivatives and event
+        // indicators in Initialization Mode) are at the start time.
+        self.sim.set_time(start);
         Ok(())
     }
 
@@ -406,6 +409,7 @@ impl Instance {
     /// Puts back an experiment saved by [`Instance::experiment`].
     pub(crate) fn restore_experiment(&mut self, e: (Option<f64>, f64, Option<f64>, f64)) {
         (self.tolerance, self.start_time, self.stop_time, self.time) = e;
+        self.sim.set_time(self.time);
     }
 
     /// fmi2EnterInitializationMode.
@@ -591,7 +595,12 @@ impl Instance {
             }
             Err(e) => {
                 self.time = e.last_successful_time().unwrap_or_else(|| self.sim.time());
-                self.state = MachineState::StepFailed;
+                // FMI 2.0 has a StepFailed state; FMI 3.0 has none: the instance stays in Step
+                // Mode at lastSuccessfulTime, from where the importer may step on or terminate.
+                self.state = match self.version {
+                    FmiVersion::V2 => MachineState::StepFailed,
+                    FmiVersion::V3 => MachineState::StepComplete,
+                };
                 self.last_step_status = Status::Discard;
                 self.outputs_valid = !self.sim.lazy_outputs();
                 self.outputs_after_step = true;

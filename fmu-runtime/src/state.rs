@@ -86,12 +86,11 @@ impl MachineState {
         }
     }
 
-    /// Name for log messages in the words of `version`: FMI 3.0 calls StepComplete Step Mode and
-    /// StepFailed Step Discarded.
+    /// Name for log messages in the words of `version`: FMI 3.0 calls StepComplete Step Mode (and
+    /// has no StepFailed: after a discarded step an FMI 3.0 instance stays in Step Mode).
     pub const fn name_in(self, version: FmiVersion) -> &'static str {
         match (version, self) {
             (FmiVersion::V3, MachineState::StepComplete) => "StepMode",
-            (FmiVersion::V3, MachineState::StepFailed) => "StepDiscarded",
             _ => self.name(),
         }
     }
@@ -188,6 +187,8 @@ pub enum Call {
     GetNominalsOfContinuousStates,
     // FMI 3.0 only
     GetVariableDependencies,
+    /// fmi3GetNumberOfContinuousStates and fmi3GetNumberOfEventIndicators (Model Exchange).
+    GetNumberOfStates,
 }
 
 impl Call {
@@ -223,24 +224,25 @@ impl Call {
             Call::GetEventIndicators | Call::GetContinuousStates => INIT | EVT | CONT | TERM | ERR,
             Call::GetDerivatives => EVT | CONT | TERM | ERR,
             Call::GetNominalsOfContinuousStates => INST | EVT | CONT | TERM | ERR,
-            Call::GetVariableDependencies => 0,
+            Call::GetVariableDependencies | Call::GetNumberOfStates => 0,
         }
     }
 
     /// The states in which an FMI 3.0 call is allowed (FMI 3.0.1, section 3.2 for Model
     /// Exchange and 4.2 for Co-Simulation), where they differ from FMI 2.0's: values can be read
-    /// right after instantiation and set after termination, the Model Exchange getters work in
-    /// Initialization Mode but the nominals not before it, and there are no input derivatives
-    /// and no status queries.
+    /// right after instantiation, the Model Exchange getters work in Initialization Mode but the
+    /// nominals not before it, fmi3EnterEventMode is entered from Continuous-Time Mode only, and
+    /// there are no input derivatives and no status queries.
     const fn mask3(self) -> u8 {
         match self {
             Call::GetVariable => ANY,
-            Call::SetVariable => INST | INIT | DONE | EVT | CONT | TERM,
+            Call::SetVariable => INST | INIT | DONE | EVT | CONT,
+            Call::EnterEventMode => CONT,
             Call::GetDerivatives
             | Call::GetEventIndicators
             | Call::GetContinuousStates
             | Call::GetNominalsOfContinuousStates => INIT | EVT | CONT | TERM | ERR,
-            Call::GetVariableDependencies => ANY,
+            Call::GetVariableDependencies | Call::GetNumberOfStates => ANY,
             Call::SetRealInputDerivatives | Call::GetStatus | Call::SetupExperiment => 0,
             _ => self.mask(),
         }
@@ -272,7 +274,8 @@ impl Call {
             | Call::GetEventIndicators
             | Call::GetContinuousStates
             | Call::GetDerivatives
-            | Call::GetNominalsOfContinuousStates => Some(Interface::ModelExchange),
+            | Call::GetNominalsOfContinuousStates
+            | Call::GetNumberOfStates => Some(Interface::ModelExchange),
             _ => None,
         }
     }
@@ -328,8 +331,12 @@ mod tests {
         );
         assert!(Call::Terminate.allowed(V3, S::StepFailed));
         assert_eq!(S::StepComplete.name_in(V3), "StepMode");
-        assert_eq!(S::StepFailed.name_in(V3), "StepDiscarded");
         assert_eq!(S::StepFailed.name_in(V2), "StepFailed");
+        // fmi3EnterEventMode only from Continuous-Time Mode; no sets after termination.
+        assert!(!Call::EnterEventMode.allowed(V3, S::EventMode));
+        assert!(Call::EnterEventMode.allowed(V2, S::EventMode));
+        assert!(!Call::SetVariable.allowed(V3, S::Terminated));
+        assert_eq!(Call::GetNumberOfStates.of(), Some(Interface::ModelExchange));
     }
 
     #[test]

@@ -485,3 +485,58 @@ fn a_refused_fmi3_enter_initialization_mode_leaves_the_experiment_as_it_was() {
         "the stop time is 0.01"
     );
 }
+
+#[test]
+fn after_fmi3_discard_the_instance_stays_in_step_mode_at_last_successful_time() {
+    // FMI 3.0 has no state of a failed step: the importer may go on from lastSuccessfulTime.
+    let (f3, f2) = load("PassiveExo5");
+    let i = f3.instantiate_co_simulation("discard").unwrap();
+    let budget = f2.vr("solver_max_steps");
+    assert_eq!(
+        unsafe { (f3.api.set_int32)(i.c, &budget, 1, &4, 1) },
+        fmi3OK
+    );
+    i.set_float64(&[f2.vr("tau[3]")], &[20.0]).unwrap();
+    i.enter_initialization_mode(Some(1e-12), 0.0, Some(0.36))
+        .unwrap();
+    i.exit_initialization_mode().unwrap();
+    let mut t = 0.0;
+    for _ in 0..10 {
+        assert_eq!(i.do_step(t, 1e-5).status, fmi3OK);
+        t += 1e-5;
+    }
+    // A 10 ms step at rtol 1e-12 needs far more than 4 internal steps.
+    let s = i.do_step(t, 1e-2);
+    assert_eq!(s.status, fmi3Discard);
+    assert!(
+        !s.terminate_simulation,
+        "a spent step budget leaves a sound state"
+    );
+    let last = s.last_successful_time;
+    assert!(last >= t && last < t + 1e-2, "{last}");
+    assert!(i.messages().last().unwrap().message.contains("fmi3DoStep"));
+    // Still in Step Mode: inputs can be set and the next step starts where the last one ended.
+    i.set_float64(&[f2.vr("tau[3]")], &[19.0]).unwrap();
+    let s = i.do_step(last, 1e-5);
+    assert_eq!(s.status, fmi3OK, "{:?}", i.messages().last());
+    assert_eq!(s.last_successful_time, last + 1e-5);
+}
+
+#[test]
+fn fmi3_derivatives_in_initialization_mode_see_the_parameters_set_there() {
+    let (f3, f2) = load("PassiveExo5");
+    let i = f3.instantiate_model_exchange("init").unwrap();
+    i.set_float64(&[f2.vr("phi[2]")], &[0.3]).unwrap();
+    i.enter_initialization_mode(None, 0.0, None).unwrap();
+    i.set_float64(&[f2.vr("g")], &[4.0]).unwrap();
+    let nx = f2.continuous_state_count();
+    let (mut during, mut after) = (vec![0.0; nx], vec![0.0; nx]);
+    i.get_derivatives(&mut during).unwrap();
+    i.exit_initialization_mode().unwrap();
+    i.get_derivatives(&mut after).unwrap();
+    assert_eq!(
+        during, after,
+        "the derivatives in Initialization Mode use g = 4"
+    );
+    assert!(after.iter().any(|d| *d != 0.0));
+}

@@ -478,3 +478,30 @@ fn model_exchange_instances_on_threads_match_one_by_one() {
         assert_eq!(bits(&alone[k]), bits(&together[k]), "instance {k}");
     }
 }
+
+#[test]
+fn evaluations_in_initialization_mode_are_at_the_start_time() {
+    let fmu = Fmu::load(&built_fmu("KneeExo4Bar")).unwrap();
+    let i = fmu.instantiate_model_exchange("init").unwrap();
+    // The contralateral leg extends from shift_time on: at a start time past it its sole is
+    // lower, so the event indicators see the start time.
+    i.setup_experiment(None, 0.6, None).unwrap();
+    i.set_real(&[fmu.vr("contra_extension")], &[0.05]).unwrap();
+    // Without the static equilibrium, so that the states before and after initialization agree.
+    i.set_boolean(&[fmu.vr("init_equilibrium")], &[false])
+        .unwrap();
+    i.enter_initialization_mode().unwrap();
+    let mut z_init = [0.0; 6];
+    i.get_event_indicators(&mut z_init).unwrap();
+    i.exit_initialization_mode().unwrap();
+    let mut z_event = [0.0; 6];
+    i.get_event_indicators(&mut z_event).unwrap();
+    assert_eq!(
+        z_init, z_event,
+        "the indicators at the start time, before and after exit"
+    );
+    assert!(
+        z_init[2] < -0.04,
+        "the extended sole is in the floor: {z_init:?}"
+    );
+}

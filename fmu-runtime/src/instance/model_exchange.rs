@@ -33,7 +33,7 @@ impl Instance {
             "{fname}: {n} {what} passed, but the model {} has {expected} (see modelDescription.xml: {})",
             self.info.name,
             if what == "event indicators" {
-                "numberOfEventIndicators"
+                "numberOfEventIndicators, or in FMI 3.0 its EventIndicator elements"
             } else {
                 "the <Derivatives> of <ModelStructure>"
             }
@@ -107,6 +107,7 @@ impl Instance {
     pub fn get_derivatives(&mut self, out: &mut [f64]) -> FmiResult {
         const F: &str = "fmi2GetDerivatives";
         self.check_len(F, "derivatives", out.len(), self.continuous_states.len())?;
+        self.parameters_before_init_end(F)?;
         self.sim
             .derivatives(&self.values, &mut self.scratch)
             .map_err(|e| Refusal::discard(format!("{F} at t = {} s: {e}", self.time)))?;
@@ -128,15 +129,24 @@ impl Instance {
         if out.is_empty() {
             return Ok(());
         }
-        if self.state == MachineState::InitializationMode {
-            // Parameters and start values may have changed since the last evaluation.
-            self.sim
-                .load_parameters(&self.values)
-                .map_err(|e| Refusal::error(format!("{F}: {e}")))?;
-        }
+        self.parameters_before_init_end(F)?;
         self.sim
             .event_indicators(&self.values, out)
             .map_err(|e| Refusal::discard(format!("{F} at t = {} s: {e}", self.time)))
+    }
+
+    /// Before the end of initialization the parameters may have changed since the last
+    /// evaluation: the model is rebuilt from them first.
+    fn parameters_before_init_end(&mut self, fname: &str) -> FmiResult {
+        if matches!(
+            self.state,
+            MachineState::Instantiated | MachineState::InitializationMode
+        ) {
+            self.sim
+                .load_parameters(&self.values)
+                .map_err(|e| Refusal::error(format!("{fname}: {e}")))?;
+        }
+        Ok(())
     }
 
     /// fmi2EnterEventMode.

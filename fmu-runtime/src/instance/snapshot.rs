@@ -5,7 +5,7 @@ use fmi::{fmi2FMUstate, Status};
 use fmu_core::sim::Simulation;
 
 use super::Instance;
-use crate::state::{Interface, MachineState};
+use crate::state::{FmiVersion, Interface, MachineState};
 
 /// A saved FMU state (fmi2GetFMUstate), owned by the [`Snapshots`] of the instance that made it.
 pub struct Snapshot {
@@ -116,12 +116,20 @@ impl Instance {
 
     /// Restores a snapshot (fmi2SetFMUstate).
     fn restore(&mut self, s: &Snapshot) {
-        self.state = match (s.state, self.interface) {
+        self.state = match (s.state, self.interface, self.version) {
             // A state saved in the error state restores to one from which the importer can go
-            // on: a failed step, or an event to handle.
-            (MachineState::Error, Interface::CoSimulation) => MachineState::StepFailed,
-            (MachineState::Error, Interface::ModelExchange) => MachineState::EventMode,
-            (st, _) => st,
+            // on: a failed step (FMI 3.0, which has no such state: Step Mode), or an event to
+            // handle.
+            (
+                MachineState::Error | MachineState::StepFailed,
+                Interface::CoSimulation,
+                FmiVersion::V3,
+            ) => MachineState::StepComplete,
+            (MachineState::Error, Interface::CoSimulation, FmiVersion::V2) => {
+                MachineState::StepFailed
+            }
+            (MachineState::Error, Interface::ModelExchange, _) => MachineState::EventMode,
+            (st, _, _) => st,
         };
         self.time = s.time;
         self.values.clone_from(&s.values);

@@ -224,7 +224,7 @@ impl Instance {
                     return Err(Refusal::error(format!(
                         "{fname}: {} is a fixed parameter; it can be set only before fmi2ExitInitializationMode (state is {})",
                         v.name,
-                        self.state.name()
+                        self.state.name_in(self.version)
                     )))
                 }
                 Role::State { .. } if !before_init_end => {
