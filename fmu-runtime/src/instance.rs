@@ -299,6 +299,16 @@ impl Instance {
     #[inline(never)]
     fn state_refusal(&self, call: Call, fname: &str) -> Refusal {
         match call.of() {
+            // FMI 3.0 has an event mode in Co-Simulation too; this FMU does not offer it.
+            Some(_)
+                if call == Call::EnterEventMode
+                    && self.version == FmiVersion::V3
+                    && self.interface == Interface::CoSimulation =>
+            {
+                Refusal::error(format!(
+                    "{fname}: this FMU has no event mode in Co-Simulation (hasEventMode=\"false\"); Co-Simulation instances stay in Step Mode"
+                ))
+            }
             Some(i) if i != self.interface => Refusal::error(format!(
                 "{fname}: a {} function, but this instance was instantiated for {} (fmuType of fmi2Instantiate)",
                 i.name(),

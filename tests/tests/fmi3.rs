@@ -290,10 +290,13 @@ fn fmi3_model_exchange_steps_like_fmi2() {
         }
         assert_eq!(i3.completed_integrator_step().unwrap(), (false, false));
     }
-    // A Model Exchange function on a Co-Simulation instance.
+    // A Model Exchange function on a Co-Simulation instance; event mode, which FMI 3.0 also
+    // has in Co-Simulation, is not offered there.
     let cs = f3.instantiate_co_simulation("cs").unwrap();
     assert!(cs.set_time(0.0).is_err());
     assert!(last_error(&cs).contains("Model Exchange function"));
+    assert_eq!(unsafe { (f3.api.enter_event_mode)(cs.c) }, fmi3Error);
+    assert!(last_error(&cs).contains("hasEventMode"));
 }
 
 #[test]
