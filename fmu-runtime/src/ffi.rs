@@ -211,6 +211,19 @@ pub(crate) fn model_for(guid: &str) -> Result<ModelEntry, String> {
     }
 }
 
+/// Puts a new instance into the table of live instances and returns its component, or the
+/// message for an importer that has as many alive as the table holds (`free` names the function
+/// that frees one).
+pub(crate) fn register(inst: Box<Instance>, free: &str) -> Result<fmi2Component, String> {
+    live::insert(inst).map_err(|inst| {
+        drop(inst);
+        format!(
+            "{} instances are alive in this process, the most this library serves at once; free one with {free} first",
+            live::CAPACITY
+        )
+    })
+}
+
 /// fmi2Instantiate: checks fmuType and GUID (which selects the model), tolerates a null or
 /// unusual resource location. Returns null and logs the reason on failure.
 #[no_mangle]
@@ -272,17 +285,7 @@ pub unsafe extern "C" fn fmi2Instantiate(
             let path = file_uri_to_path(&loc);
             inst.log_call(|| format!("fmi2Instantiate: resource location {loc} (path {path:?}); this model needs no resources"));
         }
-        match live::insert(inst) {
-            Ok(c) => c,
-            Err(inst) => {
-                let msg = format!(
-                    "fmi2Instantiate: {} instances are alive in this process, the most this library serves at once; free one with fmi2FreeInstance first",
-                    live::CAPACITY
-                );
-                drop(inst);
-                fail(msg)
-            }
-        }
+        register(inst, "fmi2FreeInstance").unwrap_or_else(|msg| fail(msg))
     }));
     r.unwrap_or(ptr::null_mut())
 }

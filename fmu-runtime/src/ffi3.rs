@@ -21,7 +21,6 @@ use fmu_core::sim::VarType;
 
 use crate::ffi::{guard, guard_logged, model_for, ok, slice, slice_mut};
 use crate::instance::{FmiResult, Instance, Logger, Refusal};
-use crate::live;
 use crate::state::{Call, Interface};
 use fmu_registry::LogCategory;
 
@@ -139,16 +138,7 @@ unsafe fn instantiate(
                 format!("{fname}: resource path {path}; this model needs no resources")
             });
         }
-        match live::insert(inst) {
-            Ok(c) => c,
-            Err(inst) => {
-                drop(inst);
-                fail(format!(
-                    "{} instances are alive in this process, the most this library serves at once; free one with fmi3FreeInstance first",
-                    live::CAPACITY
-                ))
-            }
-        }
+        crate::ffi::register(inst, "fmi3FreeInstance").unwrap_or_else(fail)
     }));
     r.unwrap_or(ptr::null_mut())
 }
@@ -796,7 +786,7 @@ macro_rules! not_provided {
         #[no_mangle]
         pub extern "C" fn $name(instance: fmi3Instance $(, $arg: $ty)*) -> fmi3Status {
             $(let _ = $arg;)*
-            guard(instance, Call::GetVariableDependencies, stringify!($name), |_| {
+            guard(instance, Call::NotProvided, stringify!($name), |_| {
                 unsupported(concat!(stringify!($name), ": ", $why))
             })
         }

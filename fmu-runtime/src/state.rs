@@ -189,6 +189,9 @@ pub enum Call {
     GetVariableDependencies,
     /// fmi3GetNumberOfContinuousStates and fmi3GetNumberOfEventIndicators (Model Exchange).
     GetNumberOfStates,
+    /// An FMI 3.0 function of a feature these FMUs do not provide (clocks, configuration mode,
+    /// Scheduled Execution): refused in every state with its own reason, not the state's.
+    NotProvided,
 }
 
 impl Call {
@@ -224,7 +227,7 @@ impl Call {
             Call::GetEventIndicators | Call::GetContinuousStates => INIT | EVT | CONT | TERM | ERR,
             Call::GetDerivatives => EVT | CONT | TERM | ERR,
             Call::GetNominalsOfContinuousStates => INST | EVT | CONT | TERM | ERR,
-            Call::GetVariableDependencies | Call::GetNumberOfStates => 0,
+            Call::GetVariableDependencies | Call::GetNumberOfStates | Call::NotProvided => 0,
         }
     }
 
@@ -242,7 +245,7 @@ impl Call {
             | Call::GetEventIndicators
             | Call::GetContinuousStates
             | Call::GetNominalsOfContinuousStates => INIT | EVT | CONT | TERM | ERR,
-            Call::GetVariableDependencies | Call::GetNumberOfStates => ANY,
+            Call::GetVariableDependencies | Call::GetNumberOfStates | Call::NotProvided => ANY,
             Call::SetRealInputDerivatives | Call::GetStatus | Call::SetupExperiment => 0,
             _ => self.mask(),
         }

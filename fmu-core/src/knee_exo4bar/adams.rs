@@ -91,8 +91,22 @@ impl ContactLaw {
         if !(pen > 0.0) {
             return None;
         }
-        let elastic = self.stiffness * self.depth * (pen / self.depth).powf(self.exponent);
-        Some(elastic + step(pen, 0.0, 0.0, self.depth, self.damping) * -vy)
+        let (_, elastic, c) = self.law(pen);
+        Some(elastic + c * -vy)
+    }
+
+    /// At a penetration `pen` > 0: pen / depth, the elastic force k_A δ^e and the damping
+    /// coefficient STEP(δ, 0, 0, depth, c_max), which [`ContactLaw::force`] and
+    /// [`ContactLaw::unclamped_normal`] combine.
+    #[inline]
+    fn law(&self, pen: f64) -> (f64, f64, f64) {
+        let ratio = pen / self.depth;
+        let elastic = self.stiffness * self.depth * ratio.powf(self.exponent);
+        (
+            ratio,
+            elastic,
+            step(pen, 0.0, 0.0, self.depth, self.damping),
+        )
     }
 
     /// The force on a body point at height `y` (m, the floor is y = 0) moving with velocity
@@ -105,11 +119,9 @@ impl ContactLaw {
             return ContactForce::default();
         }
         let pen_rate = -vy;
-        let ratio = pen / self.depth;
-        let elastic = self.stiffness * self.depth * ratio.powf(self.exponent);
+        let (ratio, elastic, c) = self.law(pen);
         let energy = self.stiffness * self.depth * self.depth * ratio.powf(self.exponent + 1.0)
             / (self.exponent + 1.0);
-        let c = step(pen, 0.0, 0.0, self.depth, self.damping);
         let normal = (elastic + c * pen_rate).max(0.0);
         let tangential = self.friction_coefficient(vx) * normal;
         // Power of the contact force on the body minus the rate of the stored energy.

@@ -846,10 +846,7 @@ impl KneeExo4Bar {
         for (k, (pt, v)) in points.iter().enumerate() {
             let y = pt.p.y;
             z[k] = y;
-            z[3 + k] = match self.params.contact.unclamped_normal(y, v.y) {
-                Some(f) => f,
-                None => y,
-            };
+            z[3 + k] = self.params.contact.unclamped_normal(y, v.y).unwrap_or(y);
         }
         Ok(z)
     }

@@ -5,7 +5,6 @@
 use fmu_core::sim::{Role, VarType};
 
 use super::{FmiResult, Instance, Refusal};
-use crate::state::MachineState;
 
 impl Instance {
     /// The value reference of FMI 3.0's `time`: the first after the table's. The event
@@ -40,14 +39,7 @@ impl Instance {
         self.get_values(&table, VarType::Real, F, |k, x| values[k] = x)?;
         let mut z = vec![0.0; nz as usize];
         if vrs.iter().any(|&vr| vr > t) {
-            if matches!(
-                self.state,
-                MachineState::Instantiated | MachineState::InitializationMode
-            ) {
-                self.sim
-                    .load_parameters(&self.values)
-                    .map_err(|e| Refusal::error(format!("{F}: {e}")))?;
-            }
+            self.parameters_before_init_end(F)?;
             self.sim
                 .event_indicators(&self.values, &mut z)
                 .map_err(|e| Refusal::discard(format!("{F} at t = {} s: {e}", self.time)))?;

@@ -137,7 +137,7 @@ impl Instance {
 
     /// Before the end of initialization the parameters may have changed since the last
     /// evaluation: the model is rebuilt from them first.
-    fn parameters_before_init_end(&mut self, fname: &str) -> FmiResult {
+    pub(super) fn parameters_before_init_end(&mut self, fname: &str) -> FmiResult {
         if matches!(
             self.state,
             MachineState::Instantiated | MachineState::InitializationMode
