@@ -48,7 +48,10 @@ struct Cli {
     model: String,
     /// Comma-separated solvers. Ours: auto, dopri5, bs32, rkn32, kn32. diffsol: tsit45,
     /// tr_bdf2, esdirk34, bdf, bdf_cont.
-    #[arg(long, default_value = "auto,dopri5,bs32,kn32,rkn32,tsit45,tr_bdf2,esdirk34,bdf")]
+    #[arg(
+        long,
+        default_value = "auto,dopri5,bs32,kn32,rkn32,tsit45,tr_bdf2,esdirk34,bdf"
+    )]
     solvers: String,
     /// Comma-separated tolerances (rtol = atol).
     #[arg(long, default_value = "1e-3,1e-4,1e-5,1e-6,1e-7,1e-8,1e-9")]
@@ -78,7 +81,10 @@ trait Scenario<M: Model<NX, NU>, const NX: usize, const NU: usize> {
     fn needs_outputs(&self) -> bool;
     /// A fresh controller: given step k, the state and the value array (outputs up to date when
     /// `needs_outputs`), the inputs over [t_k, t_k + h].
-    fn controller(&self, values0: &[f64]) -> Box<dyn FnMut(usize, &SVector<f64, NX>, &[f64]) -> [f64; NU] + '_>;
+    fn controller(
+        &self,
+        values0: &[f64],
+    ) -> Box<dyn FnMut(usize, &SVector<f64, NX>, &[f64]) -> [f64; NU] + '_>;
     /// The angles compared with the reference at every communication point.
     fn measured(&self, x: &SVector<f64, NX>, values: &[f64]) -> Vec<f64>;
     /// The measured angles of the same loop through the FMU at solver auto, tolerance 1e-6.
@@ -120,7 +126,12 @@ impl Scenario<PassiveExo5, 22, 10> for Passive {
     fn steps(&self) -> usize {
         360
     }
-    fn initialized(&self, code: f64, tol: f64, atol: Option<f64>) -> (Vec<f64>, Driver<PassiveExo5, 22, 10>) {
+    fn initialized(
+        &self,
+        code: f64,
+        tol: f64,
+        atol: Option<f64>,
+    ) -> (Vec<f64>, Driver<PassiveExo5, 22, 10>) {
         let info = PassiveExo5::info();
         let mut v = info.start_values();
         let r0 = &self.ff[0];
@@ -136,7 +147,10 @@ impl Scenario<PassiveExo5, 22, 10> for Passive {
     fn needs_outputs(&self) -> bool {
         false
     }
-    fn controller(&self, _v0: &[f64]) -> Box<dyn FnMut(usize, &SVector<f64, 22>, &[f64]) -> [f64; 10] + '_> {
+    fn controller(
+        &self,
+        _v0: &[f64],
+    ) -> Box<dyn FnMut(usize, &SVector<f64, 22>, &[f64]) -> [f64; 10] + '_> {
         // The operations of bench_master's loop (and of passive_pi::Controller). φ and φ̇ are
         // the states 0..5 and 10..15 (q = (φ, ξ), q̇ = (φ̇, ξ̇)).
         let mut integral = [0.0; 5];
@@ -146,7 +160,8 @@ impl Scenario<PassiveExo5, 22, 10> for Passive {
             for i in 0..5 {
                 let e = row.dphi_ref[i] - x[10 + i];
                 integral[i] += e * H;
-                u[i] = row.tau_ff[i] + exo_examples::passive_pi::KP[i] * e
+                u[i] = row.tau_ff[i]
+                    + exo_examples::passive_pi::KP[i] * e
                     + exo_examples::passive_pi::KI[i] * integral[i];
             }
             u
@@ -159,7 +174,11 @@ impl Scenario<PassiveExo5, 22, 10> for Passive {
         // bench_master's loop (examples/examples/bench_master.rs) at its defaults.
         let inst = fmu.instantiate("check").map_err(|e| e.to_string())?;
         let c = |r: Result<(), fmu_import::CallError>| r.map_err(|e| e.to_string());
-        let v = |p: &str| (1..=5).map(|i| fmu.vr(&format!("{p}[{i}]"))).collect::<Vec<u32>>();
+        let v = |p: &str| {
+            (1..=5)
+                .map(|i| fmu.vr(&format!("{p}[{i}]")))
+                .collect::<Vec<u32>>()
+        };
         let (phi, dphi, xi, tau) = (v("phi"), v("dphi"), v("xi"), v("tau"));
         let n = self.steps();
         c(inst.setup_experiment(Some(1e-6), 0.0, Some(n as f64 * H)))?;
@@ -383,7 +402,9 @@ where
         if let Err(e) = model.rhs(&mut cache.borrow_mut(), t, x, &u.get(), dx) {
             // diffsol's closures cannot fail: a non-physical state gives NaN, which fails the
             // step's error test; the error is kept for the report if the run fails.
-            failure.borrow_mut().get_or_insert(format!("{e} at t = {t}"));
+            failure
+                .borrow_mut()
+                .get_or_insert(format!("{e} at t = {t}"));
             dx.fill(f64::NAN);
         }
     };
@@ -395,7 +416,8 @@ where
         y.copy_from_slice(dx.as_slice());
     };
     // Forward-difference Jacobian, one per (t, x, u) diffsol asks at.
-    type Jac<const NX: usize, const NU: usize> = (f64, SVector<f64, NX>, [f64; NU], SMatrix<f64, NX, NX>);
+    type Jac<const NX: usize, const NU: usize> =
+        (f64, SVector<f64, NX>, [f64; NU], SMatrix<f64, NX, NX>);
     let jac: RefCell<Option<Box<Jac<NX, NU>>>> = RefCell::new(None);
     let jac_mul = |x: &[f64], _p: &[f64], t: f64, v: &[f64], y: &mut [f64]| {
         let xv = SVector::<f64, NX>::from_column_slice(x);
@@ -436,10 +458,56 @@ where
     problem.ode_options.max_number_timesteps = usize::MAX;
 
     let mut out = match solver {
-        Solver::Tsit45 => drive(sc, &model, &cache, &u, &eval, &n_rhs, problem.tsit45().map_err(|e| e.to_string())?, &v0, true)?,
-        Solver::TrBdf2 => drive(sc, &model, &cache, &u, &eval, &n_rhs, problem.tr_bdf2::<NalgebraLU<f64>>().map_err(|e| e.to_string())?, &v0, true)?,
-        Solver::Esdirk34 => drive(sc, &model, &cache, &u, &eval, &n_rhs, problem.esdirk34::<NalgebraLU<f64>>().map_err(|e| e.to_string())?, &v0, true)?,
-        Solver::Bdf { reinit } => drive(sc, &model, &cache, &u, &eval, &n_rhs, problem.bdf::<NalgebraLU<f64>>().map_err(|e| e.to_string())?, &v0, reinit)?,
+        Solver::Tsit45 => drive(
+            sc,
+            &model,
+            &cache,
+            &u,
+            &eval,
+            &n_rhs,
+            problem.tsit45().map_err(|e| e.to_string())?,
+            &v0,
+            true,
+        )?,
+        Solver::TrBdf2 => drive(
+            sc,
+            &model,
+            &cache,
+            &u,
+            &eval,
+            &n_rhs,
+            problem
+                .tr_bdf2::<NalgebraLU<f64>>()
+                .map_err(|e| e.to_string())?,
+            &v0,
+            true,
+        )?,
+        Solver::Esdirk34 => drive(
+            sc,
+            &model,
+            &cache,
+            &u,
+            &eval,
+            &n_rhs,
+            problem
+                .esdirk34::<NalgebraLU<f64>>()
+                .map_err(|e| e.to_string())?,
+            &v0,
+            true,
+        )?,
+        Solver::Bdf { reinit } => drive(
+            sc,
+            &model,
+            &cache,
+            &u,
+            &eval,
+            &n_rhs,
+            problem
+                .bdf::<NalgebraLU<f64>>()
+                .map_err(|e| e.to_string())?,
+            &v0,
+            reinit,
+        )?,
         Solver::Ours(..) => unreachable!(),
     }
     .map_err(|e| match failure.borrow().as_ref() {
@@ -499,7 +567,10 @@ where
             let mut dx = SVector::<f64, NX>::zeros();
             n_rhs.set(n_rhs.get() + 1);
             eval(&x, t, &mut dx);
-            st.dy.inner_mut().as_mut_slice().copy_from_slice(dx.as_slice());
+            st.dy
+                .inner_mut()
+                .as_mut_slice()
+                .copy_from_slice(dx.as_slice());
         }
         // t_k + h, the end the FMU computes from fmi2DoStep(t_k, h).
         let t_next = k as f64 * H + H;
@@ -545,7 +616,11 @@ fn max_error(a: &[Vec<f64>], b: &[Vec<f64>]) -> f64 {
         .fold(0.0, |m, e| if e.is_nan() { f64::NAN } else { m.max(e) })
 }
 
-fn run_one<S, M, const NX: usize, const NU: usize>(sc: &S, solver: Solver, tol: f64) -> Result<RunOut, String>
+fn run_one<S, M, const NX: usize, const NU: usize>(
+    sc: &S,
+    solver: Solver,
+    tol: f64,
+) -> Result<RunOut, String>
 where
     S: Scenario<M, NX, NU>,
     M: Model<NX, NU>,
@@ -558,7 +633,11 @@ where
 
 /// Ours in the harness against the FMU through fmu_import, both at solver auto, tolerance 1e-6
 /// and the FMU's default solver_atol.
-fn check_fmu<S, M, const NX: usize, const NU: usize>(sc: &S, model: &str, path: &std::path::Path) -> Result<(), String>
+fn check_fmu<S, M, const NX: usize, const NU: usize>(
+    sc: &S,
+    model: &str,
+    path: &std::path::Path,
+) -> Result<(), String>
 where
     S: Scenario<M, NX, NU>,
     M: Model<NX, NU>,
@@ -586,51 +665,56 @@ fn bench<S, M, const NX: usize, const NU: usize>(
     S: Scenario<M, NX, NU>,
     M: Model<NX, NU>,
 {
-    let reference = run_ours(sc, 1.0, REF_TOL, Some(REF_TOL)).expect("reference run").traj;
-    for &solver in solvers {
-        for &tol in tols {
-            let mut line = format!(
-                "{{\"model\":\"{model}\",\"family\":\"{}\",\"solver\":\"{}\",\"rtol\":{tol:e},\"atol\":{tol:e},\"error_measure\":\"{measure}\",\"reference\":\"fmu-core dopri5 rtol=atol={REF_TOL:e}\"",
-                solver.family(),
-                solver.name()
-            );
-            match run_one(sc, solver, tol) {
-                Err(e) => {
-                    line += &format!(",\"ok\":false,\"error\":{:?}}}", e);
-                }
-                Ok(first) => {
-                    let err = max_error(&first.traj, &reference);
-                    let mut walls = Vec::with_capacity(reps);
-                    let mut failed = None;
-                    for _ in 0..reps {
-                        match run_one(sc, solver, tol) {
-                            Ok(r) => walls.push(r.wall),
-                            Err(e) => {
-                                failed = Some(e);
-                                break;
-                            }
-                        }
-                    }
-                    if let Some(e) = failed {
-                        line += &format!(",\"ok\":false,\"error\":{:?}}}", e);
-                    } else {
-                        let min = walls.iter().copied().fold(f64::INFINITY, f64::min);
-                        let med = median(&mut walls);
-                        line += &format!(
-                            ",\"ok\":true,\"max_angle_error\":{err:e},\"wall_median_s\":{med:e},\"wall_min_s\":{min:e},\"reps\":{reps},\"rhs_evals\":{},\"rhs_evals_jacobian\":{},\"steps\":{},\"rejected\":{},\"jacobians\":{},\"factorizations\":{},\"newton_iterations\":{}}}",
-                            first.rhs_evals,
-                            first.rhs_evals_jacobian,
-                            first.steps,
-                            first.rejected,
-                            first.jacobians,
-                            first.factorizations,
-                            first.newton_iterations
-                        );
-                    }
-                }
+    let reference = run_ours(sc, 1.0, REF_TOL, Some(REF_TOL))
+        .expect("reference run")
+        .traj;
+    // One untimed run per setting (error and counters), then `reps` rounds that time every
+    // setting that ran once each, in turn: the load of a shared machine falls on all settings
+    // alike rather than on whichever ran while another process was busy.
+    let settings: Vec<(Solver, f64)> = solvers
+        .iter()
+        .flat_map(|&s| tols.iter().map(move |&t| (s, t)))
+        .collect();
+    let mut first: Vec<Result<RunOut, String>> =
+        settings.iter().map(|&(s, t)| run_one(sc, s, t)).collect();
+    let mut walls: Vec<Vec<f64>> = vec![Vec::with_capacity(reps); settings.len()];
+    for _ in 0..reps {
+        for (i, &(s, t)) in settings.iter().enumerate() {
+            if first[i].is_err() {
+                continue;
             }
-            println!("{line}");
+            match run_one(sc, s, t) {
+                Ok(r) => walls[i].push(r.wall),
+                Err(e) => first[i] = Err(format!("a timed repetition failed: {e}")),
+            }
         }
+    }
+    for (i, &(solver, tol)) in settings.iter().enumerate() {
+        let mut line = format!(
+            "{{\"model\":\"{model}\",\"family\":\"{}\",\"solver\":\"{}\",\"rtol\":{tol:e},\"atol\":{tol:e},\"error_measure\":\"{measure}\",\"reference\":\"fmu-core dopri5 rtol=atol={REF_TOL:e}\"",
+            solver.family(),
+            solver.name()
+        );
+        match &first[i] {
+            Err(e) => line += &format!(",\"ok\":false,\"error\":{:?}}}", e),
+            Ok(f) => {
+                let err = max_error(&f.traj, &reference);
+                let w = &mut walls[i];
+                let min = w.iter().copied().fold(f64::INFINITY, f64::min);
+                let med = median(w);
+                line += &format!(
+                    ",\"ok\":true,\"max_angle_error\":{err:e},\"wall_median_s\":{med:e},\"wall_min_s\":{min:e},\"reps\":{reps},\"rhs_evals\":{},\"rhs_evals_jacobian\":{},\"steps\":{},\"rejected\":{},\"jacobians\":{},\"factorizations\":{},\"newton_iterations\":{}}}",
+                    f.rhs_evals,
+                    f.rhs_evals_jacobian,
+                    f.steps,
+                    f.rejected,
+                    f.jacobians,
+                    f.factorizations,
+                    f.newton_iterations
+                );
+            }
+        }
+        println!("{line}");
     }
 }
 
@@ -656,7 +740,11 @@ fn main() -> ExitCode {
             }
         }
     }
-    let tols: Result<Vec<f64>, _> = cli.tols.split(',').map(|s| s.trim().parse::<f64>()).collect();
+    let tols: Result<Vec<f64>, _> = cli
+        .tols
+        .split(',')
+        .map(|s| s.trim().parse::<f64>())
+        .collect();
     let Ok(tols) = tols else {
         eprintln!("--tols: comma-separated numbers");
         return ExitCode::FAILURE;
@@ -683,7 +771,14 @@ fn main() -> ExitCode {
             if let Some(p) = &cli.check_fmu {
                 return report(check_fmu(&sc, "PassiveExo5", p));
             }
-            bench(&sc, "PassiveExo5", "max |phi error| over 5 angles x 361 points (rad)", &solvers, &tols, cli.reps);
+            bench(
+                &sc,
+                "PassiveExo5",
+                "max |phi error| over 5 angles x 361 points (rad)",
+                &solvers,
+                &tols,
+                cli.reps,
+            );
         }
         "knee" => {
             let info = KneeExo4Bar::info();
@@ -697,7 +792,14 @@ fn main() -> ExitCode {
             if let Some(p) = &cli.check_fmu {
                 return report(check_fmu(&sc, "KneeExo4Bar", p));
             }
-            bench(&sc, "KneeExo4Bar", "max |knee_angle error| over 1501 points (rad)", &solvers, &tols, cli.reps);
+            bench(
+                &sc,
+                "KneeExo4Bar",
+                "max |knee_angle error| over 1501 points (rad)",
+                &solvers,
+                &tols,
+                cli.reps,
+            );
         }
         m => {
             eprintln!("--model passive|knee, not {m}");
