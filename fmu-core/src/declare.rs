@@ -38,7 +38,7 @@
 //! let _ = MISSPELT;
 //! ```
 use crate::model::SolverVrs;
-use crate::sim::VarType;
+use crate::sim::{StateLayout, VarType};
 
 /// One parameter, or an array of `len` parameters named `name[1]` .. `name[len]`, of the
 /// parameter struct `P`.
@@ -322,6 +322,46 @@ pub const fn var_vr<P>(params: &[Param<P>], vars: &[Var], name: &str) -> u32 {
 /// The number of variables of a model's table laid out as [`solver_vrs`] says.
 pub const fn table_len<P>(params: &[Param<P>], vars: &[Var]) -> u32 {
     (count(params) + SolverVrs::COUNT + var_count(vars)) as u32
+}
+
+/// The nominal value of each integrated state x = (q, q̇, W_in, W_diss) of a model's table laid
+/// out as [`solver_vrs`] says, in the order of x: the `nominal` its declaration gives (1 where it
+/// gives none). The adaptive integrator scales its absolute tolerance by these, and
+/// modelDescription.xml declares the same numbers, so both come from the one declaration.
+/// Evaluated at compile time where used in a constant; a state outside `vars` does not compile.
+pub const fn state_nominals<P, const NX: usize>(
+    params: &[Param<P>],
+    vars: &[Var],
+    states: StateLayout,
+) -> [f64; NX] {
+    let first = count(params) + SolverVrs::COUNT;
+    let mut out = [1.0; NX];
+    let mut s = 0;
+    while s < NX {
+        let vr = if s + 2 < NX {
+            states.first + s
+        } else if s + 2 == NX {
+            states.w_in
+        } else {
+            states.w_diss
+        };
+        assert!(vr >= first, "a state must be a variable, not a parameter");
+        let mut i = 0;
+        let mut at = first;
+        loop {
+            assert!(i < vars.len(), "no variable at the state's value reference");
+            if vr < at + vars[i].len {
+                if let Some(n) = vars[i].nominal {
+                    out[s] = n;
+                }
+                break;
+            }
+            at += vars[i].len;
+            i += 1;
+        }
+        s += 1;
+    }
+    out
 }
 
 /// The position of the parameter (or the first element of the array) `name` in `table`,

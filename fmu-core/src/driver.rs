@@ -283,8 +283,9 @@ impl<M: Model<NX, NU>, const NX: usize, const NU: usize> Simulation for Driver<M
             value: f64::NAN,
             reason: "invalid",
         };
-        self.integrator =
-            Some(Integrator::for_choice(choice, auto_low, settings, t0, x).map_err(bad)?);
+        self.integrator = Some(
+            Integrator::for_choice(choice, auto_low, settings, &M::NOMINALS, t0, x).map_err(bad)?,
+        );
         // Below rtol 1e-7 auto stays with Dormand-Prince 5(4): a tight tolerance asks for
         // accuracy, and at equal tolerance the 5(4) pair is the more accurate one.
         self.auto = (matches!(M::AUTO, AutoSolver::CheaperOfKn32AndDopri5)
@@ -489,7 +490,7 @@ impl<M: Model<NX, NU>, const NX: usize, const NU: usize> Simulation for Driver<M
             return Ok(());
         }
         let words = Integrator::<NX>::WORDS;
-        self.integrator = Some(Integrator::restore_words(&w[..words]).ok_or(bad)?);
+        self.integrator = Some(Integrator::restore_words(&w[..words], &M::NOMINALS).ok_or(bad)?);
         let rest = &w[words..];
         self.fsal_inputs = InputSignal::restore(rest);
         self.auto = match M::AUTO {
@@ -586,6 +587,44 @@ mod tests {
             "{} {fd}",
             out[output]
         );
+    }
+
+    /// The nominal values the integrator scales its absolute tolerance by are the ones the
+    /// variable table (hence modelDescription.xml) declares, state by state (1 where it declares
+    /// none).
+    fn nominals_are_declared<M: Model<NX, NU>, const NX: usize, const NU: usize>() {
+        let info = M::info();
+        let layout = M::LAYOUT.states;
+        let vrs = (layout.first..layout.first + NX - 2).chain([layout.w_in, layout.w_diss]);
+        for (i, vr) in vrs.enumerate() {
+            let v = &info.variables[vr];
+            assert_eq!(v.vr as usize, vr);
+            let declared = v.nominal.unwrap_or(1.0);
+            assert_eq!(M::NOMINALS[i], declared, "{} {}", M::NAME, v.name);
+        }
+    }
+
+    #[test]
+    fn the_absolute_tolerance_scales_by_the_declared_nominals() {
+        nominals_are_declared::<crate::passive_exo5::PassiveExo5, 22, 10>();
+        nominals_are_declared::<crate::knee_exo4bar::KneeExo4Bar, 12, 2>();
+        assert_eq!(
+            crate::passive_exo5::PassiveExo5::NOMINALS[21],
+            10.0,
+            "W_diss"
+        );
+        #[cfg(feature = "test-models")]
+        nominals_are_declared::<crate::damped_pendulum::DampedPendulum, 4, 1>();
+        let mut values = crate::passive_exo5::info().start_values();
+        let mut sim = PassiveExo5Sim::new();
+        sim.initialize(&mut values, 0.0, Some(1e-5)).unwrap();
+        let Some(Integrator::Adaptive(st)) = &sim.integrator else {
+            panic!("adaptive by default")
+        };
+        let expect: [f64; 22] =
+            std::array::from_fn(|i| 1e-5 * crate::passive_exo5::PassiveExo5::NOMINALS[i]);
+        assert_eq!(st.atol().as_slice(), &expect);
+        assert_eq!(expect[crate::passive_exo5::NL], 1e-5 * 0.1, "xi[1]");
     }
 
     #[test]

@@ -115,6 +115,12 @@ pub trait Model<const NX: usize, const NU: usize>:
     /// The value references the driver uses.
     const LAYOUT: Layout<NU>;
 
+    /// The nominal value of each state of x, in the order of x: the absolute tolerance of the
+    /// adaptive integrator is `atol · nominal[i]` for state i. Declare it with
+    /// [`crate::declare::state_nominals`] from the variable table, so that it is the `nominal`
+    /// modelDescription.xml gives.
+    const NOMINALS: [f64; NX];
+
     /// The number P of positions: the first P states are positions, the next P their velocities
     /// (so the Nyström pairs apply).
     const POSITIONS: usize;

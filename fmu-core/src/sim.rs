@@ -447,9 +447,9 @@ impl TableBuilder {
             "solver_atol",
             VarType::Real,
             "1",
-            1e-8,
+            0.0,
             Some(0.0),
-            "absolute tolerance of the adaptive integrator, in the units of each state",
+            "absolute tolerance of the adaptive integrator per unit of each state's nominal value (state i gets solver_atol times its nominal); 0, the default, takes the relative tolerance in use",
         );
         let max_step = next(
             self,

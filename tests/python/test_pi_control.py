@@ -254,21 +254,23 @@ def test_rust_master_agrees(which, fmu, result_on, result_off, tmp_path):
 # accuracy of the integrators on this phase (the README's "1.2e-7 rad accuracy", DESIGN.md's figures)
 
 #: solver -> (max angle error as the README / DESIGN.md write it, accepted internal steps or None) at
-#: rtol = atol = 1e-6, against Dormand-Prince 5(4) at rtol = atol = 1e-13 (bench/results/RESULTS.md's
-#: accuracy). Observed: 1.16e-7 rad in 373 steps (Kutta-Nystrom 3(2)), 3.98e-7 rad in 361 (Runge-Kutta-
-#: Nystrom 3(2)), 5.75e-7 rad in 361 (Bogacki-Shampine 3(2)), 1.16e-7 rad (auto).
-ACCURACY = {5: ("1.2e-7", 373), 4: ("4.0e-7", 361), 2: ("5.7e-7", 361), 0: ("1.2e-7", None)}
+#: the default tolerance, rtol 1e-6 with each state's absolute tolerance rtol × its nominal, against
+#: Dormand-Prince 5(4) at rtol = atol = 1e-13 (bench/results/RESULTS.md's accuracy). Observed:
+#: 6.57e-8 rad in 667 steps (Kutta-Nystrom 3(2)), 2.26e-7 rad in 685 (Runge-Kutta-Nystrom 3(2)),
+#: 3.00e-7 rad in 685 (Bogacki-Shampine 3(2)), 6.54e-8 rad (auto).
+ACCURACY = {5: ("6.6e-8", 667), 4: ("2.3e-7", 685), 2: ("3.0e-7", 685), 0: ("6.5e-8", None)}
 
 
-def _bench_phase(fmu, tmp_path, solver, tol):
+def _bench_phase(fmu, tmp_path, solver, tol, atol=None):
     """(phi at the 361 communication points, integrator statistics) of the bench's Rust master
-    (examples/examples/bench_master.rs: this controller, the FMU's logged statistics)."""
+    (examples/examples/bench_master.rs: this controller, the FMU's logged statistics), with the
+    tolerance `tol` and `solver_atol` = `atol` (None: the FMU's default)."""
     import json
 
     traj = tmp_path / f"traj_{solver}_{tol:g}.csv"
     cmd = ["cargo", "run", "--release", "-q", "-p", "exo-examples", "--example", "bench_master", "--",
-           "phase", "--fmu", str(fmu), "--solver", str(solver), "--rtol", repr(tol), "--atol", repr(tol),
-           "--reps", "1", "--traj", str(traj), "--stats"]
+           "phase", "--fmu", str(fmu), "--solver", str(solver), "--rtol", repr(tol),
+           "--reps", "1", "--traj", str(traj), "--stats"] + ([] if atol is None else ["--atol", repr(atol)])
     r = subprocess.run(cmd, cwd=REPO, capture_output=True, text=True, timeout=1800)
     assert r.returncode == 0, f"{' '.join(cmd)} failed:\n{r.stdout}\n{r.stderr[-4000:]}"
     out = json.loads(r.stdout.strip().splitlines()[-1])
@@ -279,11 +281,11 @@ def _bench_phase(fmu, tmp_path, solver, tol):
 
 @pytest.fixture(scope="module")
 def accurate_phase(fmu, tmp_path_factory):
-    return _bench_phase(fmu, tmp_path_factory.mktemp("accurate"), 1, 1e-13)[0]
+    return _bench_phase(fmu, tmp_path_factory.mktemp("accurate"), 1, 1e-13, atol=1e-13)[0]
 
 
 @pytest.mark.parametrize("solver", sorted(ACCURACY))
-def test_accuracy_at_rtol_atol_1e6_is_the_documented_figure(solver, fmu, accurate_phase, tmp_path):
+def test_accuracy_at_the_default_tolerance_is_the_documented_figure(solver, fmu, accurate_phase, tmp_path):
     text, steps = ACCURACY[solver]
     phi, stats = _bench_phase(fmu, tmp_path, solver, 1e-6)
     err = float(np.max(np.abs(phi - accurate_phase)))

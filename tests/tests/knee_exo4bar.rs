@@ -374,9 +374,11 @@ fn the_seed_co_simulation_with_and_without_the_spring() {
             assert_eq!(fn_foot[k], 0.0, "foot on the floor at {} s", t[k]);
         }
     }
-    // The standing phase is held by the static torque (bumpless start).
+    // The standing phase is held by the static torque (bumpless start): a start that is not
+    // bumpless moves the torque by N·m; what remains is the integrator's error at the tolerance
+    // 1e-6 (absolute 1e-6 rad/s on the velocities the loops read) through the PI gains.
     let tau = with.col("tau_crank");
-    assert!((tau[0] - tau[100]).abs() < 1e-6, "{} {}", tau[0], tau[100]);
+    assert!((tau[0] - tau[100]).abs() < 1e-5, "{} {}", tau[0], tau[100]);
 }
 
 #[test]

@@ -24,6 +24,13 @@ fn feedforward() -> Vec<FeedForward> {
 }
 
 fn run(controller_on: bool) -> Run {
+    run_with(controller_on, Some(1e-6), None)
+}
+
+/// The phase with the tolerance `tolerance` given to fmi2SetupExperiment (None: none given) and
+/// the `solver` parameter `solver` (None: the FMU's default, auto); every other setting the FMU's
+/// default.
+fn run_with(controller_on: bool, tolerance: Option<f64>, solver: Option<i32>) -> Run {
     let ff = feedforward();
     let fmu = Fmu::load(&built_fmu("PassiveExo5")).unwrap();
     let i = fmu.instantiate("pi").unwrap();
@@ -32,7 +39,10 @@ fn run(controller_on: bool) -> Run {
             .map(|k| fmu.vr(&format!("{p}[{k}]")))
             .collect::<Vec<u32>>()
     };
-    i.setup_experiment(Some(1e-6), 0.0, Some(0.36)).unwrap();
+    i.setup_experiment(tolerance, 0.0, Some(0.36)).unwrap();
+    if let Some(code) = solver {
+        i.set_integer(&[fmu.vr("solver")], &[code]).unwrap();
+    }
     i.set_real(&vrs("phi"), &ff[0].phi_ref).unwrap();
     i.set_real(&vrs("dphi"), &ff[0].dphi_ref).unwrap();
     i.set_real(&vrs("xi"), &ff[0].xi_eq).unwrap();
@@ -134,6 +144,37 @@ fn the_rust_master_tracks_the_reference_motion() {
         "energy balance off by {worst} J (scale {} J)",
         r.energy_scale
     );
+}
+
+#[test]
+fn at_the_default_settings_the_angle_error_stays_within_ten_times_the_tolerance() {
+    // Only a tolerance (or none: solver_rtol's 1e-6) from fmi2SetupExperiment, solver auto, and
+    // the absolute tolerance of each state rtol × its nominal. Against Dormand-Prince 5(4) at
+    // 1e-12 (its own error is below 1e-11 rad), over the 361 communication points and 5 angles.
+    let reference = run_with(true, Some(1e-12), Some(1));
+    for tolerance in [
+        None,
+        Some(1e-3),
+        Some(1e-4),
+        Some(1e-5),
+        Some(1e-6),
+        Some(1e-7),
+        Some(1e-8),
+    ] {
+        let r = run_with(true, tolerance, None);
+        let err = r
+            .phi
+            .iter()
+            .zip(&reference.phi)
+            .flat_map(|(a, b)| a.iter().zip(b).map(|(x, y)| (x - y).abs()))
+            .fold(0.0f64, f64::max);
+        let rtol = tolerance.unwrap_or(1e-6);
+        assert!(
+            err <= 10.0 * rtol,
+            "tolerance {tolerance:?}: max angle error {err:e} rad"
+        );
+        assert!(err > 0.0, "a different integration");
+    }
 }
 
 #[test]

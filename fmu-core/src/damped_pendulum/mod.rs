@@ -302,6 +302,8 @@ impl Model<NX, NU> for DampedPendulum {
         inputs: [vr::TAU as usize],
         solver: vr::SOLVERS,
     };
+    const NOMINALS: [f64; NX] =
+        crate::declare::state_nominals(&PARAMETERS, &VARIABLES, Self::LAYOUT.states);
     const POSITIONS: usize = 1;
     const AUTO: AutoSolver = AutoSolver::Method(&BS32);
 

@@ -22,7 +22,9 @@
 //! - Solver settings are parameters as in PassiveExo5 (`solver` 0 auto, 1 Dormand–Prince 5(4),
 //!   2 Bogacki–Shampine 3(2), 3 RK4, 4 Runge–Kutta–Nyström 3(2), 5 Kutta–Nyström 3(2);
 //!   `solver_rtol`, `solver_atol`, `solver_max_step`, `solver_max_steps`); a tolerance given to
-//!   fmi2SetupExperiment replaces `solver_rtol`. Auto is Bogacki–Shampine 3(2) for rtol ≥ 1e-7
+//!   fmi2SetupExperiment replaces `solver_rtol`, and the absolute tolerance of each state is
+//!   `solver_atol` (0, the default: the relative tolerance) times its nominal value (1 for the
+//!   positions and velocities, 10 for the works). Auto is Bogacki–Shampine 3(2) for rtol ≥ 1e-7
 //!   here: an evaluation of this model does not reuse its position part, so the Nyström pairs
 //!   would save nothing.
 //! - Input derivatives extrapolate the inputs linearly over the next communication step only.
@@ -514,6 +516,7 @@ impl Model<NX, NU> for KneeExo4Bar {
         inputs: [vr::TAU_CRANK as usize, vr::TAU_STAB as usize],
         solver: vr::SOLVERS,
     };
+    const NOMINALS: [f64; NX] = crate::declare::state_nominals(&PARAMETERS, &VARIABLES, LAYOUT);
     const POSITIONS: usize = NQ;
     const AUTO: AutoSolver = AutoSolver::Method(&BS32);
     const EVENT_INDICATORS: usize = 6;
@@ -666,10 +669,10 @@ mod tests {
     use super::*;
 
     #[test]
-    fn an_importer_tolerance_tighter_than_solver_atol_takes_effect() {
+    fn the_default_absolute_tolerance_follows_the_importer_tolerance() {
         let values = ModelInfo::start_values(&info());
         let (_, default) = KneeExo4BarSim::settings(&values, None);
-        assert_eq!((default.rtol, default.atol), (1e-6, 1e-8));
+        assert_eq!((default.rtol, default.atol), (1e-6, 1e-6));
         let (_, tight) = KneeExo4BarSim::settings(&values, Some(1e-10));
         assert_eq!((tight.rtol, tight.atol), (1e-10, 1e-10));
     }

@@ -15,7 +15,8 @@ use crate::error::{IntegratorError, ModelError};
 pub struct AdaptiveSettings {
     /// Relative tolerance (1).
     pub rtol: f64,
-    /// Absolute tolerance, in the units of each state component.
+    /// Absolute tolerance per unit of each state component's nominal value: the stepper's
+    /// absolute tolerance of component i is `atol · nominal[i]` ([`AdaptiveStepper::new`]).
     pub atol: f64,
     /// Largest internal step in s (`f64::INFINITY` for none).
     pub max_step: f64,
@@ -36,13 +37,14 @@ impl Default for AdaptiveSettings {
 
 impl AdaptiveSettings {
     /// The settings of a model's solver parameters: the relative tolerance `rtol` (the
-    /// importer's, when it gave one to fmi2SetupExperiment), the parameter `atol`, capped at
-    /// `rtol` so that a tolerance tighter than the default atol still takes effect, the largest
-    /// step, and the step budget per call (a negative budget counts as 0 and fails validation).
+    /// importer's, when it gave one to fmi2SetupExperiment), the parameter `atol` (0, the
+    /// default, stands for `rtol`, so that the absolute tolerance of a state is `rtol` times its
+    /// nominal value and follows the importer's tolerance), the largest step, and the step budget
+    /// per call (a negative budget counts as 0 and fails validation).
     pub fn from_parameters(rtol: f64, atol: f64, max_step: f64, max_steps: f64) -> Self {
         AdaptiveSettings {
             rtol,
-            atol: atol.min(rtol),
+            atol: if atol == 0.0 { rtol } else { atol },
             max_step,
             max_steps: max_steps.max(0.0) as u64,
         }
@@ -83,6 +85,8 @@ const STRETCH: f64 = 1.1;
 pub struct AdaptiveStepper<const N: usize> {
     method: &'static Tableau,
     settings: AdaptiveSettings,
+    /// Absolute tolerance of each component: `settings.atol · nominal[i]`.
+    atol: SVector<f64, N>,
     t: f64,
     pub(super) x: SVector<f64, N>,
     /// Proposed size of the next step in s; 0 when unknown (then an initial step is estimated).
@@ -111,17 +115,25 @@ pub struct AdaptiveSnapshot<const N: usize> {
 }
 
 impl<const N: usize> AdaptiveStepper<N> {
-    /// A stepper at `(t0, x0)` using `method`.
+    /// A stepper at `(t0, x0)` using `method`, with the absolute tolerance `settings.atol ·
+    /// nominal[i]` on component i. Nominal values must be positive and finite.
     pub fn new(
         method: &'static Tableau,
         settings: AdaptiveSettings,
+        nominal: &[f64; N],
         t0: f64,
         x0: SVector<f64, N>,
     ) -> Result<Self, IntegratorError> {
         settings.validate()?;
+        if nominal.iter().any(|n| !(n.is_finite() && *n > 0.0)) {
+            return Err(IntegratorError::InvalidSettings {
+                reason: "nominal values must be positive and finite",
+            });
+        }
         Ok(AdaptiveStepper {
             method,
             settings,
+            atol: SVector::from_fn(|i, _| settings.atol * nominal[i]),
             t: t0,
             x: x0,
             h_next: 0.0,
@@ -140,6 +152,11 @@ impl<const N: usize> AdaptiveStepper<N> {
     /// The settings in use.
     pub fn settings(&self) -> &AdaptiveSettings {
         &self.settings
+    }
+
+    /// The absolute tolerance of each component.
+    pub fn atol(&self) -> &SVector<f64, N> {
+        &self.atol
     }
 
     /// Proposed size of the next internal step in s (0 when not yet known).
@@ -205,11 +222,11 @@ impl<const N: usize> AdaptiveStepper<N> {
         sys.rhs(t, x, &mut self.k[stage])
     }
 
-    /// Weighted RMS norm of `v` with scale atol + rtol·max(|x|, |y|).
+    /// Weighted RMS norm of `v` with scale atol_i + rtol·max(|x_i|, |y_i|).
     fn error_norm(&self, v: &SVector<f64, N>, x: &SVector<f64, N>, y: &SVector<f64, N>) -> f64 {
         let mut sum = 0.0;
         for i in 0..N {
-            let sc = self.settings.atol + self.settings.rtol * x[i].abs().max(y[i].abs());
+            let sc = self.atol[i] + self.settings.rtol * x[i].abs().max(y[i].abs());
             let r = v[i] / sc;
             sum += r * r;
         }
@@ -332,10 +349,12 @@ fn nystrom_positions<const N: usize>(
 }
 
 /// Weighted RMS norm of the error estimate Σ_j coef_j k_j (over the j with `pattern_j` ≠ 0,
-/// accumulated from zero in the order of j) with scale atol + rtol·max(|x|, |y|).
+/// accumulated from zero in the order of j) with scale atol_i + rtol·max(|x_i|, |y_i|).
 #[inline(always)]
+#[allow(clippy::too_many_arguments)]
 fn error_norm<const N: usize>(
-    settings: &AdaptiveSettings,
+    rtol: f64,
+    atol: &SVector<f64, N>,
     k: &[SVector<f64, N>; 7],
     coef: &[f64; 7],
     pattern: &[f64; 7],
@@ -354,7 +373,7 @@ fn error_norm<const N: usize>(
                 v += k[j][e] * coef[j];
             }
         }
-        let sc = settings.atol + settings.rtol * x[e].abs().max(y[e].abs());
+        let sc = atol[e] + rtol * x[e].abs().max(y[e].abs());
         let r = v / sc;
         sq[e] = r * r;
     }
@@ -594,7 +613,16 @@ impl<const N: usize> AdaptiveStepper<N> {
             for j in 0..s {
                 ecoef[j] = h * tab.e[j];
             }
-            let err = error_norm(&self.settings, &self.k, &ecoef, &tab.e, s, &self.x, &self.y);
+            let err = error_norm(
+                self.settings.rtol,
+                &self.atol,
+                &self.k,
+                &ecoef,
+                &tab.e,
+                s,
+                &self.x,
+                &self.y,
+            );
             if err.is_finite() && err <= 1.0 {
                 self.stats.accepted += 1;
                 self.t = if last { t_end } else { self.t + h };

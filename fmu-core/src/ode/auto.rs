@@ -151,6 +151,7 @@ mod tests {
         let mut st = AdaptiveStepper::new(
             &KN32,
             AdaptiveSettings::default(),
+            &[1.0; _],
             0.0,
             nalgebra::SVector::<f64, 22>::zeros(),
         )

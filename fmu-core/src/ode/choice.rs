@@ -61,7 +61,8 @@ impl SolverChoice {
 }
 
 impl<const N: usize> Integrator<N> {
-    /// The stepper `choice` asks for, at `(t0, x0)`: RK4 with the step `settings.max_step`;
+    /// The stepper `choice` asks for, at `(t0, x0)`, with the absolute tolerance
+    /// `settings.atol · nominal[i]` on component i: RK4 with the step `settings.max_step`;
     /// `Auto` starts with the lower-order pair `auto_low` ([`BS32`], or [`KN32`] for a model
     /// whose evaluations reuse their position part) for rtol ≥
     /// [`SolverChoice::AUTO_BS32_MIN_RTOL`] and Dormand–Prince 5(4) below.
@@ -69,22 +70,23 @@ impl<const N: usize> Integrator<N> {
         choice: SolverChoice,
         auto_low: &'static Tableau,
         settings: AdaptiveSettings,
+        nominal: &[f64; N],
         t0: f64,
         x0: SVector<f64, N>,
     ) -> Result<Self, IntegratorError> {
         Ok(match choice {
             SolverChoice::Rk4 => Integrator::Rk4(Rk4Stepper::new(settings.max_step, t0, x0)?),
             SolverChoice::Dopri5 => {
-                Integrator::Adaptive(AdaptiveStepper::new(&DOPRI5, settings, t0, x0)?)
+                Integrator::Adaptive(AdaptiveStepper::new(&DOPRI5, settings, nominal, t0, x0)?)
             }
             SolverChoice::Bs32 => {
-                Integrator::Adaptive(AdaptiveStepper::new(&BS32, settings, t0, x0)?)
+                Integrator::Adaptive(AdaptiveStepper::new(&BS32, settings, nominal, t0, x0)?)
             }
             SolverChoice::Rkn32 => {
-                Integrator::Adaptive(AdaptiveStepper::new(&RKN32, settings, t0, x0)?)
+                Integrator::Adaptive(AdaptiveStepper::new(&RKN32, settings, nominal, t0, x0)?)
             }
             SolverChoice::Kn32 => {
-                Integrator::Adaptive(AdaptiveStepper::new(&KN32, settings, t0, x0)?)
+                Integrator::Adaptive(AdaptiveStepper::new(&KN32, settings, nominal, t0, x0)?)
             }
             SolverChoice::Auto => {
                 let tab = if settings.rtol >= SolverChoice::AUTO_BS32_MIN_RTOL {
@@ -92,7 +94,7 @@ impl<const N: usize> Integrator<N> {
                 } else {
                     &DOPRI5
                 };
-                Integrator::Adaptive(AdaptiveStepper::new(tab, settings, t0, x0)?)
+                Integrator::Adaptive(AdaptiveStepper::new(tab, settings, nominal, t0, x0)?)
             }
         })
     }

@@ -53,9 +53,10 @@ impl<const N: usize> Integrator<N> {
         }
     }
 
-    /// Rebuilds a stepper from words written by [`Integrator::save_words`]; `None` for words of
+    /// Rebuilds a stepper from words written by [`Integrator::save_words`], with the nominal
+    /// values of the model's states (constants of the model, so not saved); `None` for words of
     /// the wrong length, an unknown kind, non-integer or negative counters, or invalid settings.
-    pub fn restore_words(w: &[f64]) -> Option<Self> {
+    pub fn restore_words(w: &[f64], nominal: &[f64; N]) -> Option<Self> {
         if w.len() != Self::WORDS || w.iter().any(|v| !v.is_finite()) {
             return None;
         }
@@ -91,7 +92,7 @@ impl<const N: usize> Integrator<N> {
             } else {
                 &BS32
             };
-            let mut a = AdaptiveStepper::new(tab, settings, t, x).ok()?;
+            let mut a = AdaptiveStepper::new(tab, settings, nominal, t, x).ok()?;
             a.restore(&AdaptiveSnapshot {
                 t,
                 x,

@@ -7,8 +7,8 @@ use nalgebra::SVector;
 use nalgebra::Vector1;
 
 #[test]
-fn a_tight_importer_tolerance_caps_the_absolute_one() {
-    let s = AdaptiveSettings::from_parameters(1e-10, 1e-8, 0.01, 300.0);
+fn an_absolute_tolerance_of_zero_follows_the_relative_one_and_a_positive_one_is_kept() {
+    let s = AdaptiveSettings::from_parameters(1e-10, 0.0, 0.01, 300.0);
     assert_eq!(
         (s.rtol, s.atol, s.max_step, s.max_steps),
         (1e-10, 1e-10, 0.01, 300)
@@ -16,6 +16,56 @@ fn a_tight_importer_tolerance_caps_the_absolute_one() {
     let s = AdaptiveSettings::from_parameters(1e-6, 1e-8, 0.01, -3.0);
     assert_eq!((s.atol, s.max_steps), (1e-8, 0));
     assert!(s.validate().is_err(), "no step budget");
+    let s = AdaptiveSettings::from_parameters(1e-6, 1e-3, 0.01, 3.0);
+    assert_eq!(
+        s.atol, 1e-3,
+        "an explicit atol looser than rtol is the user's choice"
+    );
+}
+
+#[test]
+fn the_absolute_tolerance_of_each_component_is_atol_times_its_nominal() {
+    let settings = AdaptiveSettings::from_parameters(1e-6, 0.0, 1.0, 100.0);
+    let st = AdaptiveStepper::new(
+        &DOPRI5,
+        settings,
+        &[1.0, 0.1, 10.0],
+        0.0,
+        SVector::<f64, 3>::zeros(),
+    )
+    .unwrap();
+    assert_eq!(st.atol().as_slice(), &[1e-6, 1e-6 * 0.1, 1e-6 * 10.0]);
+    for bad in [0.0, -1.0, f64::NAN, f64::INFINITY] {
+        assert!(
+            AdaptiveStepper::new(
+                &DOPRI5,
+                settings,
+                &[1.0, bad, 1.0],
+                0.0,
+                SVector::<f64, 3>::zeros()
+            )
+            .is_err(),
+            "nominal {bad}"
+        );
+    }
+    // The nominal weights the error test: x' = -x from 1e-3 at rtol 1e-3 and atol 1e-6 is held
+    // to an absolute error of 1e-6 with nominal 1, 1e-9 with nominal 1e-3, which takes more
+    // steps: as many as atol 1e-9 takes with nominal 1.
+    let steps = |atol: f64, nominal: f64| {
+        let mut st = AdaptiveStepper::new(
+            &BS32,
+            AdaptiveSettings::from_parameters(1e-3, atol, 1.0, 100_000.0),
+            &[nominal],
+            0.0,
+            Vector1::new(1e-3),
+        )
+        .unwrap();
+        st.advance_to(&mut Decay { k: 1.0 }, 5.0).unwrap();
+        st.stats().accepted
+    };
+    let (loose, scaled) = (steps(1e-6, 1.0), steps(1e-6, 1e-3));
+    assert!(scaled > loose, "{scaled} vs {loose}");
+    assert_eq!(scaled, steps(1e-9, 1.0));
 }
 
 #[test]
@@ -70,7 +120,7 @@ fn fixed_step_error(tab: &'static Tableau, h: f64) -> f64 {
         max_step: h,
         max_steps: 1_000_000,
     };
-    let mut st = AdaptiveStepper::new(tab, settings, 0.0, Vector1::new(1.0)).unwrap();
+    let mut st = AdaptiveStepper::new(tab, settings, &[1.0; _], 0.0, Vector1::new(1.0)).unwrap();
     st.h_next = h;
     let mut sys = Decay { k: 2.0 };
     st.advance_to(&mut sys, 1.0).unwrap();
@@ -127,7 +177,8 @@ fn embedded_error_estimates_have_their_order() {
                 max_step: h,
                 max_steps: 10,
             };
-            let mut st = AdaptiveStepper::new(tab, settings, 0.0, Vector1::new(1.0)).unwrap();
+            let mut st =
+                AdaptiveStepper::new(tab, settings, &[1.0; _], 0.0, Vector1::new(1.0)).unwrap();
             let mut sys = Decay { k: 2.0 };
             st.eval(&mut sys, 0.0, &Vector1::new(1.0), 0).unwrap();
             let x = st.x;
@@ -165,7 +216,8 @@ fn adaptive_meets_its_tolerance_on_problems_with_known_solutions() {
                 atol: 1e-14,
                 ..Default::default()
             };
-            let mut st = AdaptiveStepper::new(tab, settings, 0.0, Vector1::new(1.0)).unwrap();
+            let mut st =
+                AdaptiveStepper::new(tab, settings, &[1.0; _], 0.0, Vector1::new(1.0)).unwrap();
             let mut sys = Decay { k: 1.0 };
             let mut worst_rel: f64 = 0.0;
             for i in 1..=50 {
@@ -187,8 +239,14 @@ fn adaptive_meets_its_tolerance_on_problems_with_known_solutions() {
                 atol: rtol,
                 ..Default::default()
             };
-            let mut st =
-                AdaptiveStepper::new(tab, settings, 0.0, SVector::<f64, 2>::new(1.0, 0.0)).unwrap();
+            let mut st = AdaptiveStepper::new(
+                tab,
+                settings,
+                &[1.0; _],
+                0.0,
+                SVector::<f64, 2>::new(1.0, 0.0),
+            )
+            .unwrap();
             let w = 3.0;
             let mut sys = Oscillator { w };
             let mut worst: f64 = 0.0;
@@ -244,7 +302,7 @@ fn mech_run(
     h0: f64,
 ) -> (SVector<f64, 5>, Stats) {
     let x0 = SVector::<f64, 5>::from(MECH_X0);
-    let mut st = AdaptiveStepper::new(tab, settings, 0.0, x0).unwrap();
+    let mut st = AdaptiveStepper::new(tab, settings, &[1.0; _], 0.0, x0).unwrap();
     st.h_next = h0;
     st.advance_to(&mut Mech { seen: None }, 2.0).unwrap();
     (*st.x(), *st.stats())
@@ -302,7 +360,8 @@ fn three_recorded_steps(tab: &'static Tableau) -> (AdaptiveStepper<5>, Mech) {
         max_step: 0.1,
         max_steps: 100,
     };
-    let mut st = AdaptiveStepper::new(tab, fixed, 0.0, SVector::<f64, 5>::from(MECH_X0)).unwrap();
+    let mut st =
+        AdaptiveStepper::new(tab, fixed, &[1.0; _], 0.0, SVector::<f64, 5>::from(MECH_X0)).unwrap();
     st.h_next = 0.1;
     st.advance_to(&mut sys, 0.3).unwrap();
     (st, sys)
@@ -360,8 +419,14 @@ fn assert_meets_its_tolerance_and_refuses_a_first_order_system(tab: &'static Tab
         );
         last_evals = stats.rhs_evals;
     }
-    let mut st =
-        AdaptiveStepper::new(tab, AdaptiveSettings::default(), 0.0, Vector1::new(1.0)).unwrap();
+    let mut st = AdaptiveStepper::new(
+        tab,
+        AdaptiveSettings::default(),
+        &[1.0; _],
+        0.0,
+        Vector1::new(1.0),
+    )
+    .unwrap();
     assert!(matches!(
         st.advance_to(&mut Decay { k: 1.0 }, 1.0),
         Err(IntegratorError::InvalidSettings { .. })
@@ -430,14 +495,15 @@ fn a_proposal_within_a_tenth_of_the_rest_lands_in_one_step_but_never_beyond_max_
     };
     for (max_step, steps) in [(f64::INFINITY, 1), (0.095, 2)] {
         let settings = AdaptiveSettings { max_step, ..loose };
-        let mut st = AdaptiveStepper::new(&BS32, settings, 0.0, Vector1::new(1.0)).unwrap();
+        let mut st =
+            AdaptiveStepper::new(&BS32, settings, &[1.0; _], 0.0, Vector1::new(1.0)).unwrap();
         st.h_next = 0.095;
         st.advance_to(&mut Decay { k: 1.0 }, 0.1).unwrap();
         assert_eq!(st.t(), 0.1);
         assert_eq!(st.stats().accepted, steps, "max_step {max_step}");
     }
     // A proposal short of the rest by more than a tenth takes two steps.
-    let mut st = AdaptiveStepper::new(&BS32, loose, 0.0, Vector1::new(1.0)).unwrap();
+    let mut st = AdaptiveStepper::new(&BS32, loose, &[1.0; _], 0.0, Vector1::new(1.0)).unwrap();
     st.h_next = 0.09;
     st.advance_to(&mut Decay { k: 1.0 }, 0.1).unwrap();
     assert_eq!(st.stats().accepted, 2);
@@ -460,7 +526,8 @@ fn intervals_of_max_step_each_take_one_step_however_time_rounds() {
             max_step,
             max_steps: 1000,
         };
-        let mut st = AdaptiveStepper::new(pair, settings, 0.0, Vector1::new(1.0)).unwrap();
+        let mut st =
+            AdaptiveStepper::new(pair, settings, &[1.0; _], 0.0, Vector1::new(1.0)).unwrap();
         // The first call starts from the initial-step estimate; count from the second.
         st.advance_to(&mut Decay { k: 0.1 }, comm).unwrap();
         let first = st.stats().accepted;
@@ -485,7 +552,7 @@ fn a_step_shortened_to_land_keeps_the_proposal_it_was_shortened_from() {
         atol: 1e-3,
         ..Default::default()
     };
-    let mut st = AdaptiveStepper::new(&BS32, loose, 0.0, Vector1::new(1.0)).unwrap();
+    let mut st = AdaptiveStepper::new(&BS32, loose, &[1.0; _], 0.0, Vector1::new(1.0)).unwrap();
     st.h_next = 0.3;
     // A sliver of 0.01 s: its own error says "grow by 5" (0.05 s); the 0.3 s proposal stands.
     st.advance_to(&mut Decay { k: 1.0 }, 0.01).unwrap();
@@ -551,7 +618,7 @@ fn a_user_nystrom_tableau_without_fsal_reaches_its_order() {
         atol: 1e-13,
         ..Default::default()
     };
-    let mut r = AdaptiveStepper::new(&DOPRI5, tight, 0.0, x0).unwrap();
+    let mut r = AdaptiveStepper::new(&DOPRI5, tight, &[1.0; _], 0.0, x0).unwrap();
     r.advance_to(&mut Pendulum, 3.0).unwrap();
     let err = |h: f64| {
         let fixed = AdaptiveSettings {
@@ -560,7 +627,7 @@ fn a_user_nystrom_tableau_without_fsal_reaches_its_order() {
             max_step: h,
             max_steps: 1_000_000,
         };
-        let mut st = AdaptiveStepper::new(&RKN3_CLASSICAL, fixed, 0.0, x0).unwrap();
+        let mut st = AdaptiveStepper::new(&RKN3_CLASSICAL, fixed, &[1.0; _], 0.0, x0).unwrap();
         st.h_next = h;
         st.advance_to(&mut Pendulum, 3.0).unwrap();
         assert_eq!(st.t(), 3.0);
@@ -581,8 +648,14 @@ fn tighter_tolerance_costs_more_and_is_more_accurate() {
             atol: rtol,
             ..Default::default()
         };
-        let mut st =
-            AdaptiveStepper::new(&DOPRI5, settings, 0.0, SVector::<f64, 2>::new(1.0, 0.0)).unwrap();
+        let mut st = AdaptiveStepper::new(
+            &DOPRI5,
+            settings,
+            &[1.0; _],
+            0.0,
+            SVector::<f64, 2>::new(1.0, 0.0),
+        )
+        .unwrap();
         st.advance_to(&mut Oscillator { w: 3.0 }, 5.0).unwrap();
         ((st.x()[0] - 15.0f64.cos()).abs(), st.stats().rhs_evals)
     };
@@ -599,8 +672,14 @@ fn max_steps_is_a_typed_error_and_state_stays_at_last_success() {
         max_step: 1.0,
         max_steps: 5,
     };
-    let mut st =
-        AdaptiveStepper::new(&DOPRI5, settings, 0.0, SVector::<f64, 2>::new(1.0, 0.0)).unwrap();
+    let mut st = AdaptiveStepper::new(
+        &DOPRI5,
+        settings,
+        &[1.0; _],
+        0.0,
+        SVector::<f64, 2>::new(1.0, 0.0),
+    )
+    .unwrap();
     let err = st.advance_to(&mut Oscillator { w: 3.0 }, 10.0).unwrap_err();
     match err {
         IntegratorError::MaxStepsExceeded { t, max_steps } => {
@@ -629,8 +708,14 @@ impl OdeSystem<1> for Collapsing {
 
 #[test]
 fn a_non_physical_state_is_a_typed_error_not_a_continuation() {
-    let mut st =
-        AdaptiveStepper::new(&DOPRI5, AdaptiveSettings::default(), 0.0, Vector1::new(1.0)).unwrap();
+    let mut st = AdaptiveStepper::new(
+        &DOPRI5,
+        AdaptiveSettings::default(),
+        &[1.0; _],
+        0.0,
+        Vector1::new(1.0),
+    )
+    .unwrap();
     let err = st.advance_to(&mut Collapsing, 2.0).unwrap_err();
     match err {
         IntegratorError::Model {
@@ -656,13 +741,26 @@ fn save_and_restore_continue_bit_identically() {
         atol: 1e-9,
         ..Default::default()
     };
-    let mut a =
-        AdaptiveStepper::new(&DOPRI5, settings, 0.0, SVector::<f64, 2>::new(1.0, 0.0)).unwrap();
+    let mut a = AdaptiveStepper::new(
+        &DOPRI5,
+        settings,
+        &[1.0; _],
+        0.0,
+        SVector::<f64, 2>::new(1.0, 0.0),
+    )
+    .unwrap();
     let mut sys = Oscillator { w: 3.0 };
     a.advance_to(&mut sys, 0.7).unwrap();
     let snap = a.save();
     a.advance_to(&mut sys, 2.0).unwrap();
-    let mut b = AdaptiveStepper::new(&DOPRI5, settings, 0.0, SVector::<f64, 2>::zeros()).unwrap();
+    let mut b = AdaptiveStepper::new(
+        &DOPRI5,
+        settings,
+        &[1.0; _],
+        0.0,
+        SVector::<f64, 2>::zeros(),
+    )
+    .unwrap();
     b.restore(&snap);
     b.advance_to(&mut sys, 2.0).unwrap();
     assert_eq!(a.x(), b.x());
@@ -681,13 +779,34 @@ fn integrator_words_round_trip_and_refuse_garbage() {
     let mut sys = Oscillator { w: 3.0 };
     for mut i in [
         Integrator::Adaptive(
-            AdaptiveStepper::new(&BS32, settings, 0.0, SVector::<f64, 2>::new(1.0, 0.0)).unwrap(),
+            AdaptiveStepper::new(
+                &BS32,
+                settings,
+                &[1.0; _],
+                0.0,
+                SVector::<f64, 2>::new(1.0, 0.0),
+            )
+            .unwrap(),
         ),
         Integrator::Adaptive(
-            AdaptiveStepper::new(&RKN32, settings, 0.0, SVector::<f64, 2>::new(1.0, 0.0)).unwrap(),
+            AdaptiveStepper::new(
+                &RKN32,
+                settings,
+                &[1.0; _],
+                0.0,
+                SVector::<f64, 2>::new(1.0, 0.0),
+            )
+            .unwrap(),
         ),
         Integrator::Adaptive(
-            AdaptiveStepper::new(&KN32, settings, 0.0, SVector::<f64, 2>::new(1.0, 0.0)).unwrap(),
+            AdaptiveStepper::new(
+                &KN32,
+                settings,
+                &[1.0; _],
+                0.0,
+                SVector::<f64, 2>::new(1.0, 0.0),
+            )
+            .unwrap(),
         ),
         Integrator::Rk4(Rk4Stepper::new(1e-3, 0.0, SVector::<f64, 2>::new(1.0, 0.0)).unwrap()),
     ] {
@@ -699,7 +818,7 @@ fn integrator_words_round_trip_and_refuse_garbage() {
         let mut w = Vec::new();
         i.save_words(&mut w);
         assert_eq!(w.len(), Integrator::<2>::WORDS);
-        let mut j = Integrator::<2>::restore_words(&w).unwrap();
+        let mut j = Integrator::<2>::restore_words(&w, &[1.0; 2]).unwrap();
         advance(&mut i, &mut sys, 0.9);
         advance(&mut j, &mut sys, 0.9);
         let (a, b) = match (&i, &j) {
@@ -714,11 +833,11 @@ fn integrator_words_round_trip_and_refuse_garbage() {
         assert_eq!(i.stats(), j.stats());
         let mut bad = w.clone();
         bad[0] = 7.0;
-        assert!(Integrator::<2>::restore_words(&bad).is_none());
-        assert!(Integrator::<2>::restore_words(&w[1..]).is_none());
+        assert!(Integrator::<2>::restore_words(&bad, &[1.0; 2]).is_none());
+        assert!(Integrator::<2>::restore_words(&w[1..], &[1.0; 2]).is_none());
         let mut bad = w.clone();
         bad[2 * 2 + 4] = 0.5;
-        assert!(Integrator::<2>::restore_words(&bad).is_none());
+        assert!(Integrator::<2>::restore_words(&bad, &[1.0; 2]).is_none());
     }
 }
 
@@ -728,14 +847,20 @@ fn bad_settings_and_targets_are_refused() {
         rtol: f64::NAN,
         ..Default::default()
     };
-    assert!(AdaptiveStepper::new(&DOPRI5, bad, 0.0, Vector1::new(1.0)).is_err());
+    assert!(AdaptiveStepper::new(&DOPRI5, bad, &[1.0; _], 0.0, Vector1::new(1.0)).is_err());
     let bad = AdaptiveSettings {
         max_steps: 0,
         ..Default::default()
     };
-    assert!(AdaptiveStepper::new(&DOPRI5, bad, 0.0, Vector1::new(1.0)).is_err());
-    let mut st =
-        AdaptiveStepper::new(&DOPRI5, AdaptiveSettings::default(), 1.0, Vector1::new(1.0)).unwrap();
+    assert!(AdaptiveStepper::new(&DOPRI5, bad, &[1.0; _], 0.0, Vector1::new(1.0)).is_err());
+    let mut st = AdaptiveStepper::new(
+        &DOPRI5,
+        AdaptiveSettings::default(),
+        &[1.0],
+        1.0,
+        Vector1::new(1.0),
+    )
+    .unwrap();
     assert!(matches!(
         st.advance_to(&mut Decay { k: 1.0 }, 0.5),
         Err(IntegratorError::InvalidTarget { .. })
@@ -746,8 +871,14 @@ fn bad_settings_and_targets_are_refused() {
 
 #[test]
 fn landing_on_many_communication_points_is_exact() {
-    let mut st =
-        AdaptiveStepper::new(&BS32, AdaptiveSettings::default(), 0.0, Vector1::new(1.0)).unwrap();
+    let mut st = AdaptiveStepper::new(
+        &BS32,
+        AdaptiveSettings::default(),
+        &[1.0; _],
+        0.0,
+        Vector1::new(1.0),
+    )
+    .unwrap();
     let mut sys = Decay { k: 1.0 };
     for i in 1..=360 {
         let t = i as f64 * 1e-3;

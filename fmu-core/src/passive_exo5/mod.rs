@@ -14,6 +14,9 @@
 //!   3(2), 3 fixed-step RK4 with step `solver_max_step`, 4 Runge–Kutta–Nyström 3(2), 5
 //!   Kutta–Nyström 3(2)), `solver_rtol`, `solver_atol`, `solver_max_step`, `solver_max_steps`
 //!   (per communication step). A tolerance given to fmi2SetupExperiment replaces `solver_rtol`.
+//!   The absolute tolerance of each state is `solver_atol` times its nominal value (angles and
+//!   their rates 1, ξ and ξ̇ 0.1, the works 10); `solver_atol` = 0, the default, takes the
+//!   relative tolerance.
 //!   "auto" picks, while it runs, whichever of the Kutta–Nyström 3(2) pair ([`KN32`]) and
 //!   Dormand–Prince 5(4) costs fewer evaluations at new coordinates (the costly ones) per
 //!   simulated second ([`AutoPolicy`](crate::ode::auto::AutoPolicy)): the 3(2) pair when the communication step, not the
@@ -31,12 +34,13 @@
 //!   3 at one position, FSAL) costs the same within one call, and at each communication step
 //!   (new inputs) a further update for them and a fourth solve; Bogacki–Shampine three position
 //!   evaluations. On the
-//!   reference phase at 1 ms steps [`KN32`] is also the most accurate of the three (1.2e-7 rad
-//!   against 4.0e-7 and 5.7e-7 rad). Evaluations are still counted one each in the statistics;
+//!   reference phase at 1 ms steps [`KN32`] is also the most accurate of the three (at the
+//!   default tolerance 6.6e-8 rad against 2.3e-7 and 3.0e-7 rad). Evaluations are still counted one each in the statistics;
 //!   the auto policy counts only those at new coordinates, which leaves out the velocity and
 //!   input updates (a fifth to two fifths of a full evaluation each) and the stepper's own work,
-//!   so it leans a little towards Kutta–Nyström 3(2); at the FMU's default atol (1e-8) the two
-//!   cost about the same (within 3 % in wall time), and auto runs either.
+//!   so it leans a little towards Kutta–Nyström 3(2); where the tolerance forces the 3(2) pair
+//!   into about three steps per communication step the two cost about the same, and auto runs
+//!   either.
 //! - `init_equilibrium` (off by default): when on, the link springs start in static equilibrium
 //!   for the start angles; the ξ start values are then only the first guess of the solve.
 //! - Input derivatives (fmi2SetRealInputDerivatives) extrapolate the inputs linearly over the next
@@ -431,6 +435,7 @@ impl Model<NX, { 2 * NL }> for PassiveExo5 {
         inputs: INPUT_VRS,
         solver: vr::SOLVERS,
     };
+    const NOMINALS: [f64; NX] = crate::declare::state_nominals(&PARAMETERS, &VARIABLES, LAYOUT);
     const POSITIONS: usize = NQ;
     const AUTO: AutoSolver = AutoSolver::CheaperOfKn32AndDopri5;
     const LAZY_OUTPUTS: bool = true;

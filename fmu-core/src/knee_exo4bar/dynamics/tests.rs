@@ -226,7 +226,7 @@ fn drop_test(p: Params, tau: (f64, f64)) -> (f64, f64, f64) {
         max_step: 1e-3,
         max_steps: 1_000_000,
     };
-    let mut st = AdaptiveStepper::new(&DOPRI5, settings, 0.0, x).unwrap();
+    let mut st = AdaptiveStepper::new(&DOPRI5, settings, &[1.0; _], 0.0, x).unwrap();
     let mut sys = Sys { model: &model, tau };
     let mut worst: f64 = 0.0;
     let mut scale: f64 = 0.0;
