@@ -6,6 +6,10 @@
 //! bench_master phase --fmu F [--solver S] [--rtol R] [--atol A] [--max-step H] [--reps N]
 //!                    [--t-end T] [--traj OUT.csv] [--stats]
 //! bench_master sweep --fmu F [--runs N] [--threads T] [--t-end T] [--solver S] [--rtol R] [--atol A]
+//! bench_master knee --fmu F [--solver S] [--rtol R] [--atol A] [--max-step H] [--reps N]
+//!                   [--t-end T] [--spring-fraction F] [--traj OUT.csv] [--stats] [--profile DT]
+//! bench_master knee-sweep --fmu F [--runs N] [--threads T] [--t-end T] [--solver S] [--rtol R]
+//!                         [--atol A] [--max-step H]
 //! ```
 //!
 //! `phase` runs the phase `reps` times, each time in a fresh instance (instantiate, set up,
@@ -22,6 +26,15 @@
 //! The loop of every run, per communication step k: fmi2GetReal(φ, φ̇) (10 values),
 //! τ = τ_ff + Kp e + Ki ∫e with e = φ̇_ref − φ̇, fmi2SetReal(τ), fmi2DoStep(t_k, 1 ms). The Python
 //! peers do exactly the same calls.
+//!
+//! `knee` and `knee-sweep` do the same for KneeExo4Bar.fmu under seed 001's two PI loops
+//! (`exo_examples::knee_pi`, the loop of the example knee_pi_control: 1 ms steps over 1.5 s,
+//! spring_fraction 0.5 unless given), reading per communication step only what the controllers
+//! need, fmi2GetReal(w_crank, w_torso), then fmi2SetReal(tau_crank, tau_stab) and fmi2DoStep;
+//! with `--traj` also knee_angle and phi_crank, written with the time at every communication
+//! point. `--profile DT` adds the integrator statistics at t = DT, 2 DT, … (each from an
+//! untimed run of that length, the same steps as the prefix of the full run). `knee-sweep`
+//! varies spring_fraction in [0, 1] and contra_extension in [0.025, 0.045] m.
 
 use std::path::PathBuf;
 use std::process::ExitCode;
@@ -29,6 +42,7 @@ use std::sync::atomic::{AtomicUsize, Ordering};
 use std::time::Instant;
 
 use clap::{Args, Parser, Subcommand};
+use exo_examples::knee_pi;
 use exo_examples::passive_pi::{read_feedforward, FeedForward, KI, KP};
 use fmu_import::{Fmu, Instance};
 
@@ -67,6 +81,86 @@ enum Cmd {
         #[arg(long, default_value_t = 2)]
         threads: usize,
     },
+    /// KneeExo4Bar under seed 001's PI loops, `reps` times in fresh instances.
+    Knee {
+        #[command(flatten)]
+        common: KneeCommon,
+        /// Timed repetitions (after one untimed warm-up run).
+        #[arg(long, default_value_t = 20)]
+        reps: usize,
+        /// Write time, knee_angle and phi_crank at every communication point of the last run.
+        #[arg(long)]
+        traj: Option<PathBuf>,
+        /// Also report the integrator statistics (from a separate, untimed run).
+        #[arg(long)]
+        stats: bool,
+        /// Also report the statistics at t = DT, 2 DT, ... (untimed runs of those lengths).
+        #[arg(long)]
+        profile: Option<f64>,
+    },
+    /// KneeExo4Bar: `runs` parameter sets on `threads` threads of this process.
+    KneeSweep {
+        #[command(flatten)]
+        common: KneeCommon,
+        /// Number of runs (parameter sets).
+        #[arg(long, default_value_t = 100)]
+        runs: usize,
+        /// Threads.
+        #[arg(long, default_value_t = 2)]
+        threads: usize,
+    },
+}
+
+/// Options of the knee subcommands.
+#[derive(Args)]
+struct KneeCommon {
+    /// The FMU (default: dist/KneeExo4Bar.fmu in the repository).
+    #[arg(long)]
+    fmu: Option<PathBuf>,
+    /// The FMU's `solver` parameter (codes as for `phase`).
+    #[arg(long, default_value_t = 0)]
+    solver: i32,
+    /// Relative tolerance (fmi2SetupExperiment).
+    #[arg(long, default_value_t = 1e-6)]
+    rtol: f64,
+    /// The FMU's `solver_atol` (default: the FMU's own).
+    #[arg(long)]
+    atol: Option<f64>,
+    /// The FMU's `solver_max_step` (the RK4 step; default: the FMU's own).
+    #[arg(long)]
+    max_step: Option<f64>,
+    /// Simulated time in s.
+    #[arg(long, default_value_t = knee_pi::T_END)]
+    t_end: f64,
+    /// The model's spring_fraction.
+    #[arg(long, default_value_t = knee_pi::SPRING_WITH)]
+    spring_fraction: f64,
+}
+
+impl KneeCommon {
+    fn setup(&self) -> KneeSetup {
+        KneeSetup {
+            solver: self.solver,
+            rtol: self.rtol,
+            atol: self.atol,
+            max_step: self.max_step,
+            t_end: self.t_end,
+            spring_fraction: self.spring_fraction,
+            contra_extension: knee_pi::CONTRA_EXTENSION,
+        }
+    }
+}
+
+/// Solver settings and parameters of one knee run.
+#[derive(Clone, Copy, Debug)]
+struct KneeSetup {
+    solver: i32,
+    rtol: f64,
+    atol: Option<f64>,
+    max_step: Option<f64>,
+    t_end: f64,
+    spring_fraction: f64,
+    contra_extension: f64,
 }
 
 /// Options of both subcommands.
@@ -306,22 +400,7 @@ fn phase(
     let mut stats = String::from("null");
     if with_stats {
         let out = run_once(fmu, &vrs, ff, &s, false, true)?;
-        // "terminated at t = 0.36 s: A accepted and R rejected steps, E right-hand-side evaluations"
-        if let Some(line) = out.log.iter().find(|m| m.starts_with("terminated at")) {
-            let nums: Vec<u64> = line
-                .split(|c: char| !c.is_ascii_digit() && c != '.')
-                .filter_map(|w| w.parse::<u64>().ok())
-                .collect();
-            if nums.len() >= 3 {
-                let k = nums.len();
-                stats = format!(
-                    "{{\"accepted\":{},\"rejected\":{},\"rhs_evals\":{}}}",
-                    nums[k - 3],
-                    nums[k - 2],
-                    nums[k - 1]
-                );
-            }
-        }
+        stats = parse_stats(&out.log);
     }
     let phase_med = median(&mut phase_t.clone());
     let phase_min = phase_t.iter().cloned().fold(f64::INFINITY, f64::min);
@@ -337,6 +416,27 @@ fn phase(
         s.t_end
     );
     Ok(())
+}
+
+/// The integrator statistics of a run's log as JSON, from the line "terminated at t = T s: A
+/// accepted and R rejected steps, E right-hand-side evaluations"; "null" without it.
+fn parse_stats(log: &[String]) -> String {
+    if let Some(line) = log.iter().find(|m| m.starts_with("terminated at")) {
+        let nums: Vec<u64> = line
+            .split(|c: char| !c.is_ascii_digit() && c != '.')
+            .filter_map(|w| w.parse::<u64>().ok())
+            .collect();
+        if nums.len() >= 3 {
+            let k = nums.len();
+            return format!(
+                "{{\"accepted\":{},\"rejected\":{},\"rhs_evals\":{}}}",
+                nums[k - 3],
+                nums[k - 2],
+                nums[k - 1]
+            );
+        }
+    }
+    "null".into()
 }
 
 /// The i-th parameter set of the sweep: scales in [0.5, 2] from a golden-ratio sequence.
@@ -406,13 +506,242 @@ fn sweep(
     Ok(())
 }
 
+/// One knee run's times in s, and (time, knee_angle, phi_crank) at every communication point if
+/// asked.
+struct KneeOut {
+    loop_s: f64,
+    run_s: f64,
+    traj: Vec<[f64; 3]>,
+    log: Vec<String>,
+}
+
+/// One KneeExo4Bar run in a fresh instance: instantiate, set up, initialize, the stepping loop
+/// of knee_pi (timed alone as `loop_s`), terminate, free (all of it `run_s`).
+fn knee_once(fmu: &Fmu, s: &KneeSetup, record: bool, stats: bool) -> Result<KneeOut, String> {
+    let t_start = Instant::now();
+    let n = (s.t_end / knee_pi::H).round() as usize;
+    let started = knee_pi::start(
+        fmu,
+        "bench",
+        s.spring_fraction,
+        s.rtol,
+        n as f64 * knee_pi::H,
+        |inst| {
+            let c = |r: Result<(), fmu_import::CallError>| r.map_err(|e| err(inst, e));
+            if stats {
+                let off = [c"logCalls".as_ptr()];
+                let on = [c"logSolver".as_ptr()];
+                unsafe {
+                    (fmu.api.set_debug_logging)(inst.c, 0, 1, off.as_ptr());
+                    (fmu.api.set_debug_logging)(inst.c, 1, 1, on.as_ptr());
+                }
+            }
+            c(inst.set_integer(&[fmu.vr("solver")], &[s.solver]))?;
+            if let Some(a) = s.atol {
+                c(inst.set_real(&[fmu.vr("solver_atol")], &[a]))?;
+            }
+            if let Some(m) = s.max_step {
+                c(inst.set_real(&[fmu.vr("solver_max_step")], &[m]))?;
+            }
+            if s.contra_extension != knee_pi::CONTRA_EXTENSION {
+                c(inst.set_real(&[fmu.vr("contra_extension")], &[s.contra_extension]))?;
+            }
+            Ok(())
+        },
+    )?;
+    let vrs = fmu.vrs(&["w_crank", "w_torso", "knee_angle", "phi_crank"]);
+    let vrs = if record { &vrs[..] } else { &vrs[..2] };
+    let reads = knee_pi::Reads {
+        vrs,
+        w_crank: 0,
+        w_torso: 1,
+    };
+    let mut y = [0.0; 4];
+    let mut traj = Vec::with_capacity(if record { n + 1 } else { 0 });
+    let t0 = Instant::now();
+    knee_pi::step_loop(
+        fmu,
+        &started,
+        true,
+        n,
+        reads,
+        &mut y[..vrs.len()],
+        |_, t, y, _, _, _| {
+            if record {
+                traj.push([t, y[2], y[3]]);
+            }
+        },
+    )?;
+    let loop_s = t0.elapsed().as_secs_f64();
+    let inst = &started.inst;
+    inst.terminate().map_err(|e| err(inst, e))?;
+    let log = if stats {
+        inst.messages().into_iter().map(|m| m.message).collect()
+    } else {
+        Vec::new()
+    };
+    drop(started);
+    Ok(KneeOut {
+        loop_s,
+        run_s: t_start.elapsed().as_secs_f64(),
+        traj,
+        log,
+    })
+}
+
+fn knee(
+    s: KneeSetup,
+    reps: usize,
+    traj: Option<PathBuf>,
+    with_stats: bool,
+    profile: Option<f64>,
+    fmu: &Fmu,
+) -> Result<(), String> {
+    let mut last = knee_once(fmu, &s, traj.is_some(), false)?;
+    let mut loop_t = Vec::with_capacity(reps);
+    let mut run_t = Vec::with_capacity(reps);
+    for i in 0..reps {
+        let out = knee_once(fmu, &s, false, false)?;
+        loop_t.push(out.loop_s);
+        run_t.push(out.run_s);
+        if i + 1 == reps && traj.is_none() {
+            last = out;
+        }
+    }
+    if let Some(path) = traj {
+        let mut text = String::from("time,knee_angle,phi_crank\n");
+        for p in &last.traj {
+            text += &format!("{:e},{:e},{:e}\n", p[0], p[1], p[2]);
+        }
+        std::fs::write(&path, text).map_err(|e| format!("cannot write {}: {e}", path.display()))?;
+    }
+    let stats = if with_stats {
+        parse_stats(&knee_once(fmu, &s, false, true)?.log)
+    } else {
+        "null".into()
+    };
+    let profile = match profile {
+        Some(dt) if dt > 0.0 => {
+            let n = (s.t_end / dt).round() as usize;
+            let mut rows = Vec::with_capacity(n);
+            for i in 1..=n {
+                let t_end = (i as f64 * dt).min(s.t_end);
+                let out = knee_once(fmu, &KneeSetup { t_end, ..s }, false, true)?;
+                rows.push(format!("{{\"t\":{t_end},\"stats\":{}}}", parse_stats(&out.log)));
+            }
+            format!("[{}]", rows.join(","))
+        }
+        _ => "null".into(),
+    };
+    let loop_med = median(&mut loop_t.clone());
+    let loop_min = loop_t.iter().cloned().fold(f64::INFINITY, f64::min);
+    let run_med = median(&mut run_t.clone());
+    let run_min = run_t.iter().cloned().fold(f64::INFINITY, f64::min);
+    println!(
+        "{{\"peer\":\"rust_master_knee\",\"solver\":{},\"rtol\":{:e},\"atol\":{},\"max_step\":{},\"t_end\":{},\"spring_fraction\":{},\"reps\":{reps},\
+         \"loop_s_median\":{loop_med:e},\"loop_s_min\":{loop_min:e},\"run_s_median\":{run_med:e},\"run_s_min\":{run_min:e},\
+         \"realtime_factor\":{:e},\"stats\":{stats},\"profile\":{profile}}}",
+        s.solver,
+        s.rtol,
+        s.atol.map_or("null".into(), |a| format!("{a:e}")),
+        s.max_step.map_or("null".into(), |a| format!("{a:e}")),
+        s.t_end,
+        s.spring_fraction,
+        s.t_end / run_min
+    );
+    Ok(())
+}
+
+/// The i-th parameter set of the knee sweep: spring_fraction in [0, 1] and contra_extension in
+/// [0.025, 0.045] m from a golden-ratio sequence.
+fn knee_params(i: usize) -> (f64, f64) {
+    let u = (0.5 + i as f64 * 0.618_033_988_749_895) % 1.0;
+    let v = (0.5 + i as f64 * 0.754_877_666_246_693) % 1.0;
+    (u, 0.025 + 0.02 * v)
+}
+
+fn knee_sweep(base: KneeSetup, runs: usize, threads: usize, fmu: &Fmu) -> Result<(), String> {
+    if threads == 0 {
+        return Err("--threads must be at least 1".into());
+    }
+    let next = AtomicUsize::new(0);
+    let failures = AtomicUsize::new(0);
+    let t0 = Instant::now();
+    let busy: Vec<f64> = std::thread::scope(|scope| {
+        let handles: Vec<_> = (0..threads)
+            .map(|_| {
+                scope.spawn(|| {
+                    let mut busy = 0.0;
+                    loop {
+                        let i = next.fetch_add(1, Ordering::Relaxed);
+                        if i >= runs {
+                            break;
+                        }
+                        let (spring_fraction, contra_extension) = knee_params(i);
+                        let s = KneeSetup {
+                            spring_fraction,
+                            contra_extension,
+                            ..base
+                        };
+                        match knee_once(fmu, &s, false, false) {
+                            Ok(out) => busy += out.run_s,
+                            Err(_) => {
+                                failures.fetch_add(1, Ordering::Relaxed);
+                            }
+                        }
+                    }
+                    busy
+                })
+            })
+            .collect();
+        handles.into_iter().map(|h| h.join().unwrap()).collect()
+    });
+    let wall = t0.elapsed().as_secs_f64();
+    let busy: f64 = busy.iter().sum();
+    println!(
+        "{{\"peer\":\"rust_master_knee_sweep\",\"runs\":{runs},\"threads\":{threads},\"t_end\":{},\"solver\":{},\"rtol\":{:e},\"atol\":{},\
+         \"wall_s\":{wall:e},\"runs_per_s\":{:e},\"busy_s\":{busy:e},\"failures\":{}}}",
+        base.t_end,
+        base.solver,
+        base.rtol,
+        base.atol.map_or("null".into(), |a| format!("{a:e}")),
+        runs as f64 / wall,
+        failures.load(Ordering::Relaxed)
+    );
+    Ok(())
+}
+
 fn main() -> ExitCode {
     let cli = Cli::parse();
     let run = || -> Result<(), String> {
+        let root = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("..");
         let common = match &cli.cmd {
             Cmd::Phase { common, .. } | Cmd::Sweep { common, .. } => common,
+            Cmd::Knee { common, .. } | Cmd::KneeSweep { common, .. } => {
+                let path = common
+                    .fmu
+                    .clone()
+                    .unwrap_or_else(|| root.join("dist/KneeExo4Bar.fmu"));
+                let fmu = Fmu::load(&path).map_err(|e| {
+                    format!("{e} (build the FMU with `cargo run --release -p fmu-export -- build --out dist`)")
+                })?;
+                return match &cli.cmd {
+                    Cmd::Knee {
+                        common,
+                        reps,
+                        traj,
+                        stats,
+                        profile,
+                    } => knee(common.setup(), *reps, traj.clone(), *stats, *profile, &fmu),
+                    Cmd::KneeSweep {
+                        common,
+                        runs,
+                        threads,
+                    } => knee_sweep(common.setup(), *runs, *threads, &fmu),
+                    _ => unreachable!(),
+                };
+            }
         };
-        let root = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("..");
         let fmu_path = common
             .fmu
             .clone()
@@ -439,6 +768,7 @@ fn main() -> ExitCode {
                 runs,
                 threads,
             } => sweep(common.setup(), *runs, *threads, &fmu, &ff),
+            Cmd::Knee { .. } | Cmd::KneeSweep { .. } => unreachable!(),
         }
     };
     match run() {

@@ -7,7 +7,7 @@
 //! checks its figures. The Python master `examples/python/knee_pi_control.py` implements the
 //! same algorithm (the tests require the two to agree to 1e-9).
 
-use fmu_import::{CallError, Fmu};
+use fmu_import::{CallError, Fmu, Instance};
 
 /// Communication step in s.
 pub const H: f64 = 1e-3;
@@ -310,27 +310,34 @@ fn call<T>(r: Result<T, CallError>, what: &str) -> Result<T, String> {
     r.map_err(|e| format!("{what}: {e}"))
 }
 
-/// Runs the co-simulation with the given spring fraction. `crank_pi` false holds the crank
-/// torque at its start value (the negative case of the tests).
-///
-/// The algorithm, exactly (the Python master spells out the same operations in the same
-/// order):
-/// - instantiate; fmi2SetupExperiment(1e-6, 0, 1.5); parameters spring_fraction = F and
-///   contra_extension = 0.035 (every other value at its start value: the user stands on the
-///   exoskeleton leg, knee flexed 5°, init_equilibrium on); enter and exit initialization;
-/// - read tau_crank_static = τc0, tau_stab_static = τs0 and theta_crank = θ0; integrals
-///   Ic = Is = 0;
-/// - for k = 0..1499, t = k·h: read the outputs; ec = ω_ref(t) − w_crank; Ic = Ic + ec·h;
-///   τc = (τc0 + Kp_c·ec) + Ki_c·Ic; es = 0 − w_torso; Is = Is + es·h;
-///   τs = (τs0 + Kp_s·es) + Ki_s·Is; set tau_crank, tau_stab; fmi2DoStep(t, h);
-/// - row k holds the outputs at t_k, the torques applied over [t_k, t_k + h] (row 1500
-///   repeats the last), ω_ref(t_k) and θ0 + offset(t_k).
-pub fn run(fmu: &Fmu, spring_fraction: f64, crank_pi: bool) -> Result<Record, String> {
+/// The start of a run: the instance after initialization and what the master reads there.
+pub struct Started<'a> {
+    /// The initialized instance.
+    pub inst: Instance<'a>,
+    /// tau_crank_static, the crank torque holding the start posture, N·m.
+    pub tau_crank_static: f64,
+    /// tau_stab_static, the stability torque holding the start posture, N·m.
+    pub tau_stab_static: f64,
+    /// theta_crank at the start, rad.
+    pub theta_crank0: f64,
+}
+
+/// Instantiates, sets up the experiment (`tolerance`, 0, `t_end`), sets spring_fraction = F and
+/// contra_extension = [`CONTRA_EXTENSION`], lets `configure` set further values (solver
+/// settings, parameters), initializes and reads the static torques and the start crank angle.
+pub fn start<'a>(
+    fmu: &'a Fmu,
+    name: &str,
+    spring_fraction: f64,
+    tolerance: f64,
+    t_end: f64,
+    configure: impl FnOnce(&Instance) -> Result<(), String>,
+) -> Result<Started<'a>, String> {
     let inst = fmu
-        .instantiate("knee_pi_control")
+        .instantiate(name)
         .map_err(|e| format!("instantiate: {e}"))?;
     call(
-        inst.setup_experiment(Some(TOLERANCE), 0.0, Some(T_END)),
+        inst.setup_experiment(Some(tolerance), 0.0, Some(t_end)),
         "setup",
     )?;
     call(
@@ -340,6 +347,7 @@ pub fn run(fmu: &Fmu, spring_fraction: f64, crank_pi: bool) -> Result<Record, St
         ),
         "parameters",
     )?;
+    configure(&inst)?;
     call(inst.enter_initialization_mode(), "enter initialization")?;
     call(inst.exit_initialization_mode(), "exit initialization")
         .map_err(|e| format!("{e}: {:?}", inst.messages().last()))?;
@@ -355,31 +363,54 @@ pub fn run(fmu: &Fmu, spring_fraction: f64, crank_pi: bool) -> Result<Record, St
         ),
         "start values",
     )?;
-    let (tc0, ts0, th0) = (start[0], start[1], start[2]);
-    let out_vrs: Vec<u32> = fmu.vrs(&OUTPUTS);
-    let k_wc = OUTPUTS.iter().position(|n| *n == "w_crank").unwrap();
-    let k_wt = OUTPUTS.iter().position(|n| *n == "w_torso").unwrap();
+    Ok(Started {
+        inst,
+        tau_crank_static: start[0],
+        tau_stab_static: start[1],
+        theta_crank0: start[2],
+    })
+}
+
+/// What the stepping loop reads at every communication point: the value references `vrs`, of
+/// which `vrs[w_crank]` is w_crank and `vrs[w_torso]` is w_torso (the controllers' inputs).
+#[derive(Debug, Clone, Copy)]
+pub struct Reads<'v> {
+    /// Value references read with one fmi2GetReal per communication point.
+    pub vrs: &'v [u32],
+    /// Position of w_crank in `vrs`.
+    pub w_crank: usize,
+    /// Position of w_torso in `vrs`.
+    pub w_torso: usize,
+}
+
+/// The two PI loops over `n_steps` communication steps of [`H`] from t = 0: for k = 0..=n_steps,
+/// t = k·h, reads `reads.vrs` into `y` (`y.len() == reads.vrs.len()`), computes the torques
+/// for the next step (k < n_steps), calls `observe(k, t, y, tau_crank, tau_stab, w_ref)` (at
+/// k = n_steps with the last step's torques) and, for k < n_steps, sets tau_crank and tau_stab
+/// and calls fmi2DoStep(t, h). Allocates nothing.
+#[allow(clippy::too_many_arguments)]
+pub fn step_loop(
+    fmu: &Fmu,
+    s: &Started,
+    crank_pi: bool,
+    n_steps: usize,
+    reads: Reads,
+    y: &mut [f64],
+    mut observe: impl FnMut(usize, f64, &[f64], f64, f64, f64),
+) -> Result<(), String> {
+    let inst = &s.inst;
     let tau_vrs = [fmu.vr("tau_crank"), fmu.vr("tau_stab")];
-    let mut columns = vec!["time".to_string()];
-    columns.extend(OUTPUTS.iter().map(|s| s.to_string()));
-    columns.extend(EXTRA.iter().map(|s| s.to_string()));
-    let mut rows = Vec::with_capacity(N_STEPS + 1);
-    let mut y = vec![0.0; OUTPUTS.len()];
-    let mut ctl = Controller::new(tc0, ts0, crank_pi);
-    let (mut tc, mut ts) = (tc0, ts0);
-    for k in 0..=N_STEPS {
+    let mut ctl = Controller::new(s.tau_crank_static, s.tau_stab_static, crank_pi);
+    let (mut tc, mut ts) = (s.tau_crank_static, s.tau_stab_static);
+    for k in 0..=n_steps {
         let t = k as f64 * H;
-        call(inst.get_real(&out_vrs, &mut y), "outputs")?;
+        call(inst.get_real(reads.vrs, y), "outputs")?;
         let w_ref = desired_crank_velocity(t);
-        if k < N_STEPS {
-            (tc, ts) = ctl.torques(w_ref, y[k_wc], y[k_wt], H);
+        if k < n_steps {
+            (tc, ts) = ctl.torques(w_ref, y[reads.w_crank], y[reads.w_torso], H);
         }
-        let mut row = Vec::with_capacity(columns.len());
-        row.push(t);
-        row.extend(y.iter().copied());
-        row.extend([tc, ts, w_ref, th0 + desired_crank_offset(t)]);
-        rows.push(row);
-        if k < N_STEPS {
+        observe(k, t, y, tc, ts, w_ref);
+        if k < n_steps {
             if !(tc.is_finite() && ts.is_finite()) {
                 return Err(format!("non-finite torque at t = {t}"));
             }
@@ -388,7 +419,56 @@ pub fn run(fmu: &Fmu, spring_fraction: f64, crank_pi: bool) -> Result<Record, St
                 .map_err(|e| format!("{e} at t = {t}: {:?}", inst.messages().last()))?;
         }
     }
-    call(inst.terminate(), "terminate")?;
+    Ok(())
+}
+
+/// Runs the co-simulation with the given spring fraction and records every output. `crank_pi`
+/// false holds the crank torque at its start value (the negative case of the tests).
+///
+/// The algorithm, exactly (the Python master spells out the same operations in the same
+/// order):
+/// - instantiate; fmi2SetupExperiment(1e-6, 0, 1.5); parameters spring_fraction = F and
+///   contra_extension = 0.035 (every other value at its start value: the user stands on the
+///   exoskeleton leg, knee flexed 5°, init_equilibrium on); enter and exit initialization;
+/// - read tau_crank_static = τc0, tau_stab_static = τs0 and theta_crank = θ0; integrals
+///   Ic = Is = 0;
+/// - for k = 0..1499, t = k·h: read the outputs; ec = ω_ref(t) − w_crank; Ic = Ic + ec·h;
+///   τc = (τc0 + Kp_c·ec) + Ki_c·Ic; es = 0 − w_torso; Is = Is + es·h;
+///   τs = (τs0 + Kp_s·es) + Ki_s·Is; set tau_crank, tau_stab; fmi2DoStep(t, h);
+/// - row k holds the outputs at t_k, the torques applied over [t_k, t_k + h] (row 1500
+///   repeats the last), ω_ref(t_k) and θ0 + offset(t_k).
+///
+/// [`start`] and [`step_loop`] are the parts; bench_master runs them with fewer reads.
+pub fn run(fmu: &Fmu, spring_fraction: f64, crank_pi: bool) -> Result<Record, String> {
+    let s = start(
+        fmu,
+        "knee_pi_control",
+        spring_fraction,
+        TOLERANCE,
+        T_END,
+        |_| Ok(()),
+    )?;
+    let out_vrs: Vec<u32> = fmu.vrs(&OUTPUTS);
+    let reads = Reads {
+        vrs: &out_vrs,
+        w_crank: OUTPUTS.iter().position(|n| *n == "w_crank").unwrap(),
+        w_torso: OUTPUTS.iter().position(|n| *n == "w_torso").unwrap(),
+    };
+    let mut columns = vec!["time".to_string()];
+    columns.extend(OUTPUTS.iter().map(|s| s.to_string()));
+    columns.extend(EXTRA.iter().map(|s| s.to_string()));
+    let mut rows = Vec::with_capacity(N_STEPS + 1);
+    let mut y = vec![0.0; OUTPUTS.len()];
+    let th0 = s.theta_crank0;
+    let width = columns.len();
+    step_loop(fmu, &s, crank_pi, N_STEPS, reads, &mut y, |_, t, y, tc, ts, w_ref| {
+        let mut row = Vec::with_capacity(width);
+        row.push(t);
+        row.extend(y.iter().copied());
+        row.extend([tc, ts, w_ref, th0 + desired_crank_offset(t)]);
+        rows.push(row);
+    })?;
+    call(s.inst.terminate(), "terminate")?;
     Ok(Record { columns, rows })
 }
 
