@@ -91,22 +91,24 @@ impl ContactLaw {
         if !(pen > 0.0) {
             return None;
         }
-        let (_, elastic, c) = self.law(pen);
+        let (elastic, c) = self.law(pen);
         Some(elastic + c * -vy)
     }
 
-    /// At a penetration `pen` > 0: pen / depth, the elastic force k_A δ^e and the damping
-    /// coefficient STEP(δ, 0, 0, depth, c_max), which [`ContactLaw::force`] and
+    /// At a penetration `pen` > 0: the elastic force k_A δ^e and the damping coefficient
+    /// STEP(δ, 0, 0, depth, c_max), which [`ContactLaw::force`] and
     /// [`ContactLaw::unclamped_normal`] combine.
     #[inline]
-    fn law(&self, pen: f64) -> (f64, f64, f64) {
+    fn law(&self, pen: f64) -> (f64, f64) {
         let ratio = pen / self.depth;
-        let elastic = self.stiffness * self.depth * ratio.powf(self.exponent);
-        (
-            ratio,
-            elastic,
-            step(pen, 0.0, 0.0, self.depth, self.damping),
-        )
+        // The Hertz-like default exponent 1.5 without a general power.
+        let power = if self.exponent == 1.5 {
+            ratio * ratio.sqrt()
+        } else {
+            ratio.powf(self.exponent)
+        };
+        let elastic = self.stiffness * self.depth * power;
+        (elastic, step(pen, 0.0, 0.0, self.depth, self.damping))
     }
 
     /// The force on a body point at height `y` (m, the floor is y = 0) moving with velocity
@@ -119,9 +121,9 @@ impl ContactLaw {
             return ContactForce::default();
         }
         let pen_rate = -vy;
-        let (ratio, elastic, c) = self.law(pen);
-        let energy = self.stiffness * self.depth * self.depth * ratio.powf(self.exponent + 1.0)
-            / (self.exponent + 1.0);
+        let (elastic, c) = self.law(pen);
+        // ∫ k_A δ^e dδ = k_A δ^(e+1)/(e+1) = elastic·δ/(e+1).
+        let energy = elastic * pen / (self.exponent + 1.0);
         let normal = (elastic + c * pen_rate).max(0.0);
         let tangential = self.friction_coefficient(vx) * normal;
         // Power of the contact force on the body minus the rate of the stored energy.

@@ -36,7 +36,7 @@ use std::f64::consts::PI;
 use nalgebra::{Cholesky, SMatrix, SVector, Vector2};
 
 use super::adams::{step, step_dx, ContactForce, ContactLaw};
-use super::fourbar::{e, e_perp, Closure, FourBar, GrashofClass};
+use super::fourbar::{e, Closure, FourBar, GrashofClass};
 use crate::error::ModelError;
 
 mod params;
@@ -171,10 +171,58 @@ pub struct Terms {
     pub spring_torque: f64,
 }
 
-/// An angle of the model as a function of q: value, gradient and ∂²/∂φ².
+/// A turn by a fixed angle, as its cosine and sine (computed once, with the model).
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct Rot {
+    c: f64,
+    s: f64,
+}
+
+impl Rot {
+    /// No turn.
+    const ID: Rot = Rot { c: 1.0, s: 0.0 };
+    /// A half turn (π).
+    const HALF: Rot = Rot { c: -1.0, s: 0.0 };
+
+    fn of(a: f64) -> Rot {
+        let (s, c) = a.sin_cos();
+        Rot { c, s }
+    }
+
+    /// The turn whose cosine and sine are the components of the unit vector `u`.
+    fn from_unit(u: Vector2<f64>) -> Rot {
+        Rot { c: u.x, s: u.y }
+    }
+
+    /// `u` turned by this angle.
+    #[inline]
+    fn apply(&self, u: Vector2<f64>) -> Vector2<f64> {
+        Vector2::new(self.c * u.x - self.s * u.y, self.s * u.x + self.c * u.y)
+    }
+}
+
+/// The fixed turns of the body-frame offsets: each body's centre of mass, the foot points, and
+/// the shank relative to the rocker (γ).
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct Rots {
+    torso: Rot,
+    thigh: Rot,
+    crank: Rot,
+    coupler: Rot,
+    shank: Rot,
+    heel: Rot,
+    toe: Rot,
+    ankle: Rot,
+    gamma: Rot,
+}
+
+/// An angle of the model as a function of q: value, its unit vector e(a), gradient and ∂²/∂φ².
+/// The unit vectors come from two sines and cosines (torso, thigh) and the closure's link
+/// directions, turned: one evaluation needs no other trigonometry.
 #[derive(Debug, Clone, Copy)]
 struct Ang {
     a: f64,
+    u: Vector2<f64>,
     j: [f64; NQ],
     dd: f64,
 }
@@ -220,9 +268,10 @@ impl Pt {
         }
     }
 
-    fn add(mut self, len: f64, ang: &Ang, off: f64, qd: &Coords) -> Pt {
-        let al = ang.a + off;
-        let (eu, en) = (e(al), e_perp(al));
+    /// The point `len·e(angle + off)` further along, with `off` as its turn.
+    fn add(mut self, len: f64, ang: &Ang, off: &Rot, qd: &Coords) -> Pt {
+        let eu = off.apply(ang.u);
+        let en = Vector2::new(-eu.y, eu.x);
         self.p += eu * len;
         for k in 0..NQ {
             if ang.j[k] != 0.0 {
@@ -261,6 +310,8 @@ pub struct KneeExo4Bar {
     ankle: BodyPoint,
     /// Spring stiffness in use, N/m.
     k_spring: f64,
+    /// The offsets' turns.
+    rots: Rots,
 }
 
 impl Default for KneeExo4Bar {
@@ -506,6 +557,22 @@ impl KneeExo4Bar {
         } else {
             p.k_spring
         };
+        let (heel, toe, ankle) = (
+            body_point(hu, hv),
+            body_point(tu, tv),
+            body_point(p.l_shank, 0.0),
+        );
+        let rots = Rots {
+            torso: Rot::of(torso.com_off),
+            thigh: Rot::of(thigh.com_off),
+            crank: Rot::of(crank.com_off),
+            coupler: Rot::of(coupler.com_off),
+            shank: Rot::of(shank.com_off),
+            heel: Rot::of(heel.off),
+            toe: Rot::of(toe.off),
+            ankle: Rot::of(ankle.off),
+            gamma: Rot::of(gamma),
+        };
         Ok(KneeExo4Bar {
             params,
             fourbar,
@@ -516,10 +583,11 @@ impl KneeExo4Bar {
             crank,
             coupler,
             shank,
-            heel: body_point(hu, hv),
-            toe: body_point(tu, tv),
-            ankle: body_point(p.l_shank, 0.0),
+            heel,
+            toe,
+            ankle,
             k_spring,
+            rots,
         })
     }
 
@@ -603,31 +671,42 @@ impl KneeExo4Bar {
     fn angles(&self, q: &Coords, cl: &Closure) -> Angles {
         let mut jt = [0.0; NQ];
         jt[QT] = 1.0;
+        let a_torso = PI / 2.0 + q[QT];
         let torso = Ang {
-            a: PI / 2.0 + q[QT],
+            a: a_torso,
+            u: e(a_torso),
             j: jt,
             dd: 0.0,
         };
         let mut jb = [0.0; NQ];
         jb[QB] = 1.0;
+        let a_thigh = -PI / 2.0 + q[QB];
         let thigh = Ang {
-            a: -PI / 2.0 + q[QB],
+            a: a_thigh,
+            u: e(a_thigh),
             j: jb,
             dd: 0.0,
         };
-        let with = |rel: f64, d: f64, dd: f64| {
+        // A link of the four-bar: its angle relative to the thigh, that angle's unit vector in
+        // frame coordinates, and its derivatives by φ.
+        let with = |rel: f64, u_rel: Vector2<f64>, d: f64, dd: f64| {
             let mut j = jb;
             j[QP] = d;
             Ang {
                 a: thigh.a + rel,
+                u: Rot::from_unit(u_rel).apply(thigh.u),
                 j,
                 dd,
             }
         };
-        let crank = with(q[QP], 1.0, 0.0);
-        let coupler = with(cl.chi, cl.dchi, cl.ddchi);
-        let rocker = with(cl.psi, cl.dpsi, cl.ddpsi);
-        let shank = with(cl.psi + self.gamma, cl.dpsi, cl.ddpsi);
+        let crank = with(q[QP], cl.e_phi, 1.0, 0.0);
+        let coupler = with(cl.chi, cl.e_chi, cl.dchi, cl.ddchi);
+        let rocker = with(cl.psi, cl.e_psi, cl.dpsi, cl.ddpsi);
+        let shank = Ang {
+            a: thigh.a + (cl.psi + self.gamma),
+            u: self.rots.gamma.apply(rocker.u),
+            ..rocker
+        };
         Angles {
             torso,
             thigh,
@@ -656,20 +735,22 @@ impl KneeExo4Bar {
         let an = self.angles(q, &cl);
         let z = Coords::zeros();
         let hip = Pt::hip(q);
-        let knee = hip.add(self.params.l_thigh, &an.thigh, 0.0, &z);
-        let on_shank = |bp: &BodyPoint| knee.add(bp.len, &an.shank, bp.off, &z).p;
+        let id = &Rot::ID;
+        let knee = hip.add(self.params.l_thigh, &an.thigh, id, &z);
+        let on_shank = |bp: &BodyPoint, r: &Rot| knee.add(bp.len, &an.shank, r, &z).p;
+        let r = &self.rots;
         Points {
             hip: hip.p,
             knee: knee.p,
-            ankle: on_shank(&self.ankle),
-            heel: on_shank(&self.heel),
-            toe: on_shank(&self.toe),
-            crank: hip.add(self.params.l_crank, &an.crank, 0.0, &z).p,
-            rocker: knee.add(self.params.l_rocker, &an.rocker, 0.0, &z).p,
-            shoulder: hip.add(self.params.l_torso, &an.torso, 0.0, &z).p,
-            contra: hip.add(self.contra_length(t).0, &an.torso, PI, &z).p,
-            spring_torso: hip.add(self.params.spring_a, &an.torso, 0.0, &z).p,
-            spring_thigh: hip.add(self.params.spring_r, &an.thigh, 0.0, &z).p,
+            ankle: on_shank(&self.ankle, &r.ankle),
+            heel: on_shank(&self.heel, &r.heel),
+            toe: on_shank(&self.toe, &r.toe),
+            crank: hip.add(self.params.l_crank, &an.crank, id, &z).p,
+            rocker: knee.add(self.params.l_rocker, &an.rocker, id, &z).p,
+            shoulder: hip.add(self.params.l_torso, &an.torso, id, &z).p,
+            contra: hip.add(self.contra_length(t).0, &an.torso, &Rot::HALF, &z).p,
+            spring_torso: hip.add(self.params.spring_a, &an.torso, id, &z).p,
+            spring_thigh: hip.add(self.params.spring_r, &an.thigh, id, &z).p,
         }
     }
 
@@ -677,20 +758,23 @@ impl KneeExo4Bar {
     /// bodies' Jacobians. No heap allocation.
     pub fn terms(&self, q: &Coords, qd: &Coords) -> Terms {
         let cl = self.fourbar.solve(q[QP]);
-        self.terms_at(q, qd, &cl, &self.angles(q, &cl))
+        self.terms_at(q, qd, &self.angles(q, &cl), true)
     }
 
-    fn terms_at(&self, q: &Coords, qd: &Coords, _cl: &Closure, an: &Angles) -> Terms {
+    /// [`KneeExo4Bar::terms`] at the angles `an`; the kinetic energy only with `energy` (the
+    /// right-hand side does not need it).
+    fn terms_at(&self, q: &Coords, qd: &Coords, an: &Angles, energy: bool) -> Terms {
         let p = &self.params;
+        let r = &self.rots;
         let hip = Pt::hip(q);
-        let knee = hip.add(p.l_thigh, &an.thigh, 0.0, qd);
-        let crank_tip = hip.add(p.l_crank, &an.crank, 0.0, qd);
+        let knee = hip.add(p.l_thigh, &an.thigh, &Rot::ID, qd);
+        let crank_tip = hip.add(p.l_crank, &an.crank, &Rot::ID, qd);
         let bodies = [
-            (&self.torso, hip, &an.torso),
-            (&self.thigh, hip, &an.thigh),
-            (&self.crank, hip, &an.crank),
-            (&self.coupler, crank_tip, &an.coupler),
-            (&self.shank, knee, &an.shank),
+            (&self.torso, hip, &an.torso, &r.torso),
+            (&self.thigh, hip, &an.thigh, &r.thigh),
+            (&self.crank, hip, &an.crank, &r.crank),
+            (&self.coupler, crank_tip, &an.coupler, &r.coupler),
+            (&self.shank, knee, &an.shank, &r.shank),
         ];
         let mut mass = MassMatrix::zeros();
         let mut h = Coords::zeros();
@@ -707,33 +791,45 @@ impl KneeExo4Bar {
                 mass[(k, l)] += p.i_motor * j_rotor[k] * j_rotor[l];
             }
         }
-        for (b, base, ang) in bodies.iter() {
-            let c = base.add(b.com_len, ang, b.com_off, qd);
-            let jt = c.j.transpose();
-            mass += jt * c.j * b.mass;
-            h += jt * c.acc * b.mass;
+        // m JᵀJ + I wᵀw on and above the diagonal (mirrored below), m Jᵀ a_b + I wᵀ α″ φ̇².
+        for (b, base, ang, rot) in bodies.iter() {
+            let c = base.add(b.com_len, ang, rot, qd);
+            let mg = b.mass * p.g;
+            let dd = b.inertia * ang.dd * dphi2;
             for k in 0..NQ {
-                grad_v[k] += b.mass * p.g * c.j[(1, k)];
-                for l in 0..NQ {
-                    mass[(k, l)] += b.inertia * ang.j[k] * ang.j[l];
+                let (jx, jy) = (c.j[(0, k)], c.j[(1, k)]);
+                let (mjx, mjy, iw) = (b.mass * jx, b.mass * jy, b.inertia * ang.j[k]);
+                for l in k..NQ {
+                    mass[(k, l)] += mjx * c.j[(0, l)] + mjy * c.j[(1, l)] + iw * ang.j[l];
                 }
-                h[k] += b.inertia * ang.j[k] * ang.dd * dphi2;
+                h[k] += mjx * c.acc.x + mjy * c.acc.y + ang.j[k] * dd;
+                grad_v[k] += mg * jy;
             }
-            e_grav += b.mass * p.g * c.p.y;
+            e_grav += mg * c.p.y;
+        }
+        for k in 0..NQ {
+            for l in 0..k {
+                mass[(k, l)] = mass[(l, k)];
+            }
         }
         // Balance spring (zero free length): V = ½k(a² + r²) + k a r cos(θ_thigh − θ_torso).
         let hip_angle = q[QB] - q[QT];
         let kar = self.k_spring * p.spring_a * p.spring_r;
+        let (sin_hip, cos_hip) = hip_angle.sin_cos();
         let e_spring =
-            0.5 * self.k_spring * (p.spring_a.powi(2) + p.spring_r.powi(2)) + kar * hip_angle.cos();
-        let spring_torque = kar * hip_angle.sin(); // −∂V/∂θ_thigh
+            0.5 * self.k_spring * (p.spring_a.powi(2) + p.spring_r.powi(2)) + kar * cos_hip;
+        let spring_torque = kar * sin_hip; // −∂V/∂θ_thigh
         grad_v[QB] -= spring_torque;
         grad_v[QT] += spring_torque;
         Terms {
             mass,
             h,
             grad_v,
-            e_kin: 0.5 * qd.dot(&(mass * qd)),
+            e_kin: if energy {
+                0.5 * qd.dot(&(mass * qd))
+            } else {
+                0.0
+            },
             e_grav,
             e_spring,
             spring_torque,
@@ -777,19 +873,20 @@ impl KneeExo4Bar {
         an: &Angles,
     ) -> ([(Pt, Vector2<f64>); 3], Vector2<f64>) {
         let hip = Pt::hip(q);
-        let knee = hip.add(self.params.l_thigh, &an.thigh, 0.0, qd);
+        let knee = hip.add(self.params.l_thigh, &an.thigh, &Rot::ID, qd);
         let (l_contra, dl_contra) = self.contra_length(t);
         // Velocity of the contralateral sole from its prescribed extension, along −torso axis.
-        let v_ext = e(an.torso.a + PI) * dl_contra;
+        let v_ext = Rot::HALF.apply(an.torso.u) * dl_contra;
+        let r = &self.rots;
         let with_velocity = |pt: Pt, v_extra: Vector2<f64>| {
             let v = pt.velocity(qd) + v_extra;
             (pt, v)
         };
         let z = Vector2::zeros();
         let points = [
-            with_velocity(knee.add(self.heel.len, &an.shank, self.heel.off, qd), z),
-            with_velocity(knee.add(self.toe.len, &an.shank, self.toe.off, qd), z),
-            with_velocity(hip.add(l_contra, &an.torso, PI, qd), v_ext),
+            with_velocity(knee.add(self.heel.len, &an.shank, &r.heel, qd), z),
+            with_velocity(knee.add(self.toe.len, &an.shank, &r.toe, qd), z),
+            with_velocity(hip.add(l_contra, &an.torso, &Rot::HALF, qd), v_ext),
         ];
         (points, v_ext)
     }
@@ -862,6 +959,32 @@ impl KneeExo4Bar {
         tau_crank: f64,
         tau_stab: f64,
     ) -> Result<Eval, ModelError> {
+        self.evaluate_with(q, qd, t, tau_crank, tau_stab, true)
+    }
+
+    /// [`KneeExo4Bar::evaluate`] for the right-hand side: the same accelerations and powers,
+    /// without the kinetic energy (`e_kin` is zero, and `e_pot` lacks nothing else).
+    pub fn evaluate_rhs(
+        &self,
+        q: &Coords,
+        qd: &Coords,
+        t: f64,
+        tau_crank: f64,
+        tau_stab: f64,
+    ) -> Result<Eval, ModelError> {
+        self.evaluate_with(q, qd, t, tau_crank, tau_stab, false)
+    }
+
+    #[inline(always)]
+    fn evaluate_with(
+        &self,
+        q: &Coords,
+        qd: &Coords,
+        t: f64,
+        tau_crank: f64,
+        tau_stab: f64,
+        energy: bool,
+    ) -> Result<Eval, ModelError> {
         Self::check_coords(q)?;
         if qd.iter().any(|v| !v.is_finite()) {
             return Err(ModelError::NonFinite { what: "velocities" });
@@ -873,7 +996,7 @@ impl KneeExo4Bar {
             });
         }
         let an = self.angles(q, &cl);
-        let terms = self.terms_at(q, qd, &cl, &an);
+        let terms = self.terms_at(q, qd, &an, energy);
         let (gj, p_in, p_damp) = self.joint_forces(qd, &cl, tau_crank, tau_stab);
         let ([heel, toe, contra], gc, p_ext) = self.contact_forces(q, qd, t, &an);
         let rhs = gj + gc - terms.h - terms.grad_v;
@@ -928,15 +1051,16 @@ impl KneeExo4Bar {
         let an = self.angles(q, &cl);
         let z = Coords::zeros();
         let hip = Pt::hip(q);
-        let knee = hip.add(self.params.l_thigh, &an.thigh, 0.0, &z);
-        let tip = hip.add(self.params.l_crank, &an.crank, 0.0, &z);
-        let c = |b: &Body, base: Pt, a: &Ang| (base.add(b.com_len, a, b.com_off, &z).p, a.a);
+        let knee = hip.add(self.params.l_thigh, &an.thigh, &Rot::ID, &z);
+        let tip = hip.add(self.params.l_crank, &an.crank, &Rot::ID, &z);
+        let r = &self.rots;
+        let c = |b: &Body, base: Pt, a: &Ang, rot: &Rot| (base.add(b.com_len, a, rot, &z).p, a.a);
         [
-            c(&self.torso, hip, &an.torso),
-            c(&self.thigh, hip, &an.thigh),
-            c(&self.crank, hip, &an.crank),
-            c(&self.coupler, tip, &an.coupler),
-            c(&self.shank, knee, &an.shank),
+            c(&self.torso, hip, &an.torso, &r.torso),
+            c(&self.thigh, hip, &an.thigh, &r.thigh),
+            c(&self.crank, hip, &an.crank, &r.crank),
+            c(&self.coupler, tip, &an.coupler, &r.coupler),
+            c(&self.shank, knee, &an.shank, &r.shank),
         ]
     }
 

@@ -122,6 +122,14 @@ pub struct Closure {
     pub a: Vector2<f64>,
     /// Coupler–rocker joint B in frame coordinates (m).
     pub b: Vector2<f64>,
+    /// e(φ), e(χ) and e(ψ): the links' unit vectors in frame coordinates, from the cosines and
+    /// sines the solve computes anyway (the dynamics turn them into absolute directions without
+    /// further trigonometry).
+    pub e_phi: Vector2<f64>,
+    /// e(χ).
+    pub e_chi: Vector2<f64>,
+    /// e(ψ).
+    pub e_psi: Vector2<f64>,
 }
 
 impl Closure {
@@ -181,7 +189,8 @@ impl FourBar {
     /// cannot close.
     pub fn solve(&self, phi: f64) -> Closure {
         let (a, b, c, d) = (self.crank, self.coupler, self.rocker, self.frame);
-        let pa = e(phi) * a;
+        let e_phi = e(phi);
+        let pa = e_phi * a;
         let o4 = Vector2::new(d, 0.0);
         let dv = o4 - pa;
         let dist = dv.norm();
@@ -196,9 +205,10 @@ impl FourBar {
         let s_cp = (chi - psi).sin(); // sin(χ − ψ), zero only at a toggle
         let dpsi = a * (chi - phi).sin() / (c * s_cp);
         let dchi = a * (phi - psi).sin() / (b * (-s_cp));
-        let r = e(phi) * a + e(chi) * (b * dchi * dchi) - e(psi) * (c * dpsi * dpsi);
-        let ddpsi = -r.dot(&e(chi)) / (c * s_cp);
-        let ddchi = r.dot(&e(psi)) / (b * (-s_cp));
+        let (e_chi, e_psi) = (e(chi), e(psi));
+        let r = e_phi * a + e_chi * (b * dchi * dchi) - e_psi * (c * dpsi * dpsi);
+        let ddpsi = -r.dot(&e_chi) / (c * s_cp);
+        let ddchi = r.dot(&e_psi) / (b * (-s_cp));
         Closure {
             phi,
             psi,
@@ -209,6 +219,9 @@ impl FourBar {
             ddchi,
             a: pa,
             b: pb,
+            e_phi,
+            e_chi,
+            e_psi,
         }
     }
 

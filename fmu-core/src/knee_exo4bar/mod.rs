@@ -589,7 +589,7 @@ impl Model<NX, NU> for KneeExo4Bar {
         dx: &mut State,
     ) -> Result<(), ModelError> {
         let (q, qd) = split(x);
-        let ev = self.evaluate(&q, &qd, t, u[0], u[1])?;
+        let ev = self.evaluate_rhs(&q, &qd, t, u[0], u[1])?;
         dx.fixed_rows_mut::<NQ>(0).copy_from(&qd);
         dx.fixed_rows_mut::<NQ>(NQ).copy_from(&ev.qdd);
         dx[2 * NQ] = ev.p_in;
