@@ -16,7 +16,8 @@
 //! The parts, one file each:
 //! - the interface every stepper shares: [`OdeSystem`], [`Stepper`] and [`Stats`];
 //! - the coefficients of the embedded pairs: [`Tableau`], [`Nystrom`], [`DOPRI5`], [`BS32`],
-//!   [`RKN32`], [`KN32`];
+//!   [`RKN32`], [`KN32`]; the stabilized seven-stage Runge–Kutta–Chebyshev method [`RKC72`]
+//!   (for models with a stiff, strongly damped mode);
 //! - the adaptive stepper and its step-size control: [`AdaptiveStepper`], [`AdaptiveSettings`],
 //!   [`AdaptiveSnapshot`];
 //! - the fixed-step stepper [`Rk4Stepper`];
@@ -26,6 +27,7 @@
 
 mod adaptive;
 pub mod auto;
+mod chebyshev;
 mod choice;
 mod interface;
 mod rk4;
@@ -33,6 +35,7 @@ mod saved;
 mod tableau;
 
 pub use adaptive::{AdaptiveSettings, AdaptiveSnapshot, AdaptiveStepper};
+pub use chebyshev::RKC72;
 pub use choice::{Integrator, SolverChoice};
 pub use interface::{OdeSystem, Stats, Stepper};
 pub use rk4::Rk4Stepper;
