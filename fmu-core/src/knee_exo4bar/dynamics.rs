@@ -152,6 +152,17 @@ pub struct Eval {
     pub residual: Coords,
 }
 
+/// The accelerations and powers at one state ([`KneeExo4Bar::evaluate_rhs`]).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Accel {
+    /// Generalized accelerations q̈.
+    pub qdd: Coords,
+    /// Power of the inputs and of the prescribed contralateral leg extension, W.
+    pub p_in: f64,
+    /// Power dissipated by joint damping and the contacts, W.
+    pub p_diss: f64,
+}
+
 /// M(q), h(q, q̇) and the conservative forces of gravity and the balance spring at one state.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Terms {
@@ -274,16 +285,19 @@ impl Pt {
         let en = Vector2::new(-eu.y, eu.x);
         self.p += eu * len;
         for k in 0..NQ {
-            if ang.j[k] != 0.0 {
-                let c = en * (len * ang.j[k]);
-                self.j[(0, k)] += c.x;
-                self.j[(1, k)] += c.y;
-            }
+            let c = en * (len * ang.j[k]);
+            self.j[(0, k)] += c.x;
+            self.j[(1, k)] += c.y;
         }
         let w = ang.rate(qd);
         let dphi = qd[QP];
         self.acc += en * (len * ang.dd * dphi * dphi) - eu * (len * w * w);
         self
+    }
+
+    /// The height of the point `len·e(angle + off)` further along, as [`Pt::add`] computes it.
+    fn height_of(&self, len: f64, ang: &Ang, off: &Rot) -> f64 {
+        self.p.y + off.apply(ang.u).y * len
     }
 
     fn velocity(&self, qd: &Coords) -> Vector2<f64> {
@@ -902,9 +916,26 @@ impl KneeExo4Bar {
         an: &Angles,
     ) -> ([ContactForce; 3], Coords, f64) {
         let p = &self.params;
+        let r = &self.rots;
         let mut gf = Coords::zeros();
-        let (points, v_ext) = self.contact_points(q, qd, t, an);
-        let forces = points.map(|(pt, v)| {
+        // The points of contact_points, each built (Jacobian, velocity) only when it is below
+        // the floor: above it the force is zero.
+        let hip = Pt::hip(q);
+        let knee = hip.add(p.l_thigh, &an.thigh, &Rot::ID, qd);
+        let (l_contra, dl_contra) = self.contra_length(t);
+        let v_ext = Rot::HALF.apply(an.torso.u) * dl_contra;
+        let z = Vector2::zeros();
+        let points = [
+            (&knee, self.heel.len, &an.shank, &r.heel, z),
+            (&knee, self.toe.len, &an.shank, &r.toe, z),
+            (&hip, l_contra, &an.torso, &Rot::HALF, v_ext),
+        ];
+        let forces = points.map(|(base, len, ang, off, v_extra)| {
+            if !(base.height_of(len, ang, off) < 0.0) {
+                return ContactForce::default();
+            }
+            let pt = base.add(len, ang, off, qd);
+            let v = pt.velocity(qd) + v_extra;
             let f = p.contact.force(pt.p.y, v.x, v.y);
             if f.normal != 0.0 || f.tangential != 0.0 {
                 gf += pt.j.transpose() * Vector2::new(f.tangential, f.normal);
@@ -962,8 +993,8 @@ impl KneeExo4Bar {
         self.evaluate_with(q, qd, t, tau_crank, tau_stab, true)
     }
 
-    /// [`KneeExo4Bar::evaluate`] for the right-hand side: the same accelerations and powers,
-    /// without the kinetic energy (`e_kin` is zero, and `e_pot` lacks nothing else).
+    /// What the right-hand side needs of [`KneeExo4Bar::evaluate`]: the same accelerations and
+    /// powers, without the energies and outputs.
     pub fn evaluate_rhs(
         &self,
         q: &Coords,
@@ -971,8 +1002,13 @@ impl KneeExo4Bar {
         t: f64,
         tau_crank: f64,
         tau_stab: f64,
-    ) -> Result<Eval, ModelError> {
-        self.evaluate_with(q, qd, t, tau_crank, tau_stab, false)
+    ) -> Result<Accel, ModelError> {
+        let ev = self.evaluate_with(q, qd, t, tau_crank, tau_stab, false)?;
+        Ok(Accel {
+            qdd: ev.qdd,
+            p_in: ev.p_in,
+            p_diss: ev.p_diss,
+        })
     }
 
     #[inline(always)]

@@ -202,10 +202,14 @@ impl FourBar {
         let pb = pa + u * x + n * (self.branch * h);
         let psi = (pb.y).atan2(pb.x - d);
         let chi = (pb.y - pa.y).atan2(pb.x - pa.x);
-        let s_cp = (chi - psi).sin(); // sin(χ − ψ), zero only at a toggle
-        let dpsi = a * (chi - phi).sin() / (c * s_cp);
-        let dchi = a * (phi - psi).sin() / (b * (-s_cp));
-        let (e_chi, e_psi) = (e(chi), e(psi));
+        // The links' directions from the joints, and the sines of the angles between them as
+        // cross products (sin(β − α) = e(α) × e(β)).
+        let e_chi = (pb - pa) / b;
+        let e_psi = (pb - o4) / c;
+        let cross = |u: Vector2<f64>, v: Vector2<f64>| u.x * v.y - u.y * v.x;
+        let s_cp = cross(e_psi, e_chi); // sin(χ − ψ), zero only at a toggle
+        let dpsi = a * cross(e_phi, e_chi) / (c * s_cp);
+        let dchi = a * cross(e_psi, e_phi) / (b * (-s_cp));
         let r = e_phi * a + e_chi * (b * dchi * dchi) - e_psi * (c * dpsi * dpsi);
         let ddpsi = -r.dot(&e_chi) / (c * s_cp);
         let ddchi = r.dot(&e_psi) / (b * (-s_cp));
