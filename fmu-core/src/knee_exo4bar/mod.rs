@@ -22,9 +22,12 @@
 //! - Solver settings are parameters as in PassiveExo5 (`solver` 0 auto, 1 Dormand–Prince 5(4),
 //!   2 Bogacki–Shampine 3(2), 3 RK4, 4 Runge–Kutta–Nyström 3(2), 5 Kutta–Nyström 3(2);
 //!   `solver_rtol`, `solver_atol`, `solver_max_step`, `solver_max_steps`); a tolerance given to
-//!   fmi2SetupExperiment replaces `solver_rtol`. Auto is Bogacki–Shampine 3(2) for rtol ≥ 1e-7
-//!   here: an evaluation of this model does not reuse its position part, so the Nyström pairs
-//!   would save nothing.
+//!   fmi2SetupExperiment replaces `solver_rtol`. Auto is Kutta–Nyström 3(2) for rtol ≥ 1e-7:
+//!   under seed 001's loops every explicit pair here is held to the stability limit of the
+//!   stiction mode (a real eigenvalue near −3·10⁴ s⁻¹ in stance), and there Kutta–Nyström takes
+//!   about 10 % fewer evaluations than Bogacki–Shampine at every tolerance from 1e-3 to 1e-7 and
+//!   is 2 to 5 times more accurate (bench/knee_work_precision.py). An evaluation has no position
+//!   part to reuse, so the pair's third stage costs a full evaluation.
 //! - Input derivatives extrapolate the inputs linearly over the next communication step only.
 
 pub mod adams;
@@ -40,7 +43,7 @@ use crate::declare::{self, Kind, Names, Param, Var};
 use crate::driver::Driver;
 use crate::error::ModelError;
 use crate::model::{AutoSolver, Layout, Model};
-use crate::ode::BS32;
+use crate::ode::KN32;
 use crate::real;
 #[cfg(doc)]
 use crate::sim::Simulation;
@@ -515,7 +518,7 @@ impl Model<NX, NU> for KneeExo4Bar {
         solver: vr::SOLVERS,
     };
     const POSITIONS: usize = NQ;
-    const AUTO: AutoSolver = AutoSolver::Method(&BS32);
+    const AUTO: AutoSolver = AutoSolver::Method(&KN32);
     const EVENT_INDICATORS: usize = 6;
 
     fn info() -> ModelInfo {
