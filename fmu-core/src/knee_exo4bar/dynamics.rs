@@ -65,6 +65,9 @@ pub const QT: usize = 2;
 pub const QB: usize = 3;
 /// Index of the crank angle φ in q.
 pub const QP: usize = 4;
+/// The angles are q[QA..]: every body angle depends on them alone, and every point moves with
+/// the hip, so each point's Jacobian has the identity in the columns x_hip, y_hip.
+const QA: usize = QT;
 
 /// A rigid body of the model, lumped and expressed in its own frame.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -241,7 +244,7 @@ struct Ang {
 impl Ang {
     fn rate(&self, qd: &Coords) -> f64 {
         let mut w = 0.0;
-        for k in 0..NQ {
+        for k in QA..NQ {
             w += self.j[k] * qd[k];
         }
         w
@@ -284,7 +287,7 @@ impl Pt {
         let eu = off.apply(ang.u);
         let en = Vector2::new(-eu.y, eu.x);
         self.p += eu * len;
-        for k in 0..NQ {
+        for k in QA..NQ {
             let c = en * (len * ang.j[k]);
             self.j[(0, k)] += c.x;
             self.j[(1, k)] += c.y;
@@ -800,27 +803,38 @@ impl KneeExo4Bar {
         j_rotor[QT] = -1.0;
         j_rotor[QB] = 1.0;
         j_rotor[QP] = 1.0;
-        for k in 0..NQ {
-            for l in 0..NQ {
+        for k in QA..NQ {
+            for l in QA..NQ {
                 mass[(k, l)] += p.i_motor * j_rotor[k] * j_rotor[l];
             }
         }
-        // m JᵀJ + I wᵀw on and above the diagonal (mirrored below), m Jᵀ a_b + I wᵀ α″ φ̇².
+        // m JᵀJ + I wᵀw on and above the diagonal (mirrored below), m Jᵀ a_b + I wᵀ α″ φ̇², with
+        // the identity columns of x_hip and y_hip written out: M_xx = M_yy = Σm, M_xy = 0,
+        // M_xk = Σ m J_xk and M_yk = Σ m J_yk for the angles k.
+        let mut m_sum = 0.0;
         for (b, base, ang, rot) in bodies.iter() {
             let c = base.add(b.com_len, ang, rot, qd);
             let mg = b.mass * p.g;
             let dd = b.inertia * ang.dd * dphi2;
-            for k in 0..NQ {
+            for k in QA..NQ {
                 let (jx, jy) = (c.j[(0, k)], c.j[(1, k)]);
                 let (mjx, mjy, iw) = (b.mass * jx, b.mass * jy, b.inertia * ang.j[k]);
+                mass[(QX, k)] += mjx;
+                mass[(QY, k)] += mjy;
                 for l in k..NQ {
                     mass[(k, l)] += mjx * c.j[(0, l)] + mjy * c.j[(1, l)] + iw * ang.j[l];
                 }
                 h[k] += mjx * c.acc.x + mjy * c.acc.y + ang.j[k] * dd;
                 grad_v[k] += mg * jy;
             }
+            m_sum += b.mass;
+            h[QX] += b.mass * c.acc.x;
+            h[QY] += b.mass * c.acc.y;
+            grad_v[QY] += mg;
             e_grav += mg * c.p.y;
         }
+        mass[(QX, QX)] = m_sum;
+        mass[(QY, QY)] = m_sum;
         for k in 0..NQ {
             for l in 0..k {
                 mass[(k, l)] = mass[(l, k)];
