@@ -841,9 +841,11 @@ impl KneeExo4Bar {
             }
         }
         // Balance spring (zero free length): V = ½k(a² + r²) + k a r cos(θ_thigh − θ_torso).
-        let hip_angle = q[QB] - q[QT];
         let kar = self.k_spring * p.spring_a * p.spring_r;
-        let (sin_hip, cos_hip) = hip_angle.sin_cos();
+        // From the unit vectors: thigh.a − torso.a = hip_angle − π, and e(α)·e(β) = cos(β − α),
+        // e(α) × e(β) = sin(β − α).
+        let (ut, ub) = (an.torso.u, an.thigh.u);
+        let (sin_hip, cos_hip) = (ub.x * ut.y - ub.y * ut.x, -(ut.x * ub.x + ut.y * ub.y));
         let e_spring =
             0.5 * self.k_spring * (p.spring_a.powi(2) + p.spring_r.powi(2)) + kar * cos_hip;
         let spring_torque = kar * sin_hip; // −∂V/∂θ_thigh
@@ -1039,7 +1041,9 @@ impl KneeExo4Bar {
         if qd.iter().any(|v| !v.is_finite()) {
             return Err(ModelError::NonFinite { what: "velocities" });
         }
-        let cl = self.fourbar.solve(q[QP]);
+        // The right-hand side (no energy) reads no angle of the closure, only its directions and
+        // derivatives; the angles' `a` fields are then NaN and unused.
+        let cl = self.fourbar.solve_with(q[QP], energy);
         if !(cl.dpsi.is_finite() && cl.ddpsi.is_finite() && cl.ddchi.is_finite()) {
             return Err(ModelError::NonFinite {
                 what: "four-bar closure",

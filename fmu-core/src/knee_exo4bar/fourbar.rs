@@ -188,6 +188,14 @@ impl FourBar {
     /// a Grashof crank-rocker at every φ; for other linkages the result is NaN where the loop
     /// cannot close.
     pub fn solve(&self, phi: f64) -> Closure {
+        self.solve_with(phi, true)
+    }
+
+    /// [`FourBar::solve`], with the angles ψ and χ themselves (two atan2) only when `angles`;
+    /// without, `psi` and `chi` are NaN and everything else is the same (the equations of
+    /// motion need the link directions and the derivatives, not the angles).
+    #[inline]
+    pub fn solve_with(&self, phi: f64, angles: bool) -> Closure {
         let (a, b, c, d) = (self.crank, self.coupler, self.rocker, self.frame);
         let e_phi = e(phi);
         let pa = e_phi * a;
@@ -200,8 +208,11 @@ impl FourBar {
         let x = (b * b - c * c + dist * dist) / (2.0 * dist);
         let h = (b * b - x * x).sqrt();
         let pb = pa + u * x + n * (self.branch * h);
-        let psi = (pb.y).atan2(pb.x - d);
-        let chi = (pb.y - pa.y).atan2(pb.x - pa.x);
+        let (psi, chi) = if angles {
+            ((pb.y).atan2(pb.x - d), (pb.y - pa.y).atan2(pb.x - pa.x))
+        } else {
+            (f64::NAN, f64::NAN)
+        };
         // The links' directions from the joints, and the sines of the angles between them as
         // cross products (sin(β − α) = e(α) × e(β)).
         let e_chi = (pb - pa) / b;

@@ -322,3 +322,29 @@ fn static_equilibrium_is_at_rest_and_keeps_the_given_coordinates() {
     assert_eq!(q[QX], 0.0);
     assert_eq!(q[QT], 0.0);
 }
+
+#[test]
+fn the_right_hand_side_evaluation_gives_the_full_evaluation_s_accelerations_and_powers() {
+    // evaluate_rhs skips the energies and the closure's angles; what it returns must be the same
+    // bits, in and out of contact (the random states put the feet above and below the floor).
+    let mut r = Rng(11);
+    for k in 0..200 {
+        let model = KneeExo4Bar::new(perturbed(&mut r)).unwrap();
+        let (mut q, qd) = random_state(&mut r);
+        if k % 2 == 0 {
+            // Lower the hip so that some contact points are below the floor.
+            q[QY] = r.range(0.7, 0.95);
+        }
+        let (t, tc, ts) = (r.range(0.0, 1.5), r.range(-20.0, 20.0), r.range(-50.0, 50.0));
+        let full = model.evaluate(&q, &qd, t, tc, ts);
+        let lean = model.evaluate_rhs(&q, &qd, t, tc, ts);
+        match (full, lean) {
+            (Ok(f), Ok(l)) => {
+                assert_eq!(f.qdd, l.qdd);
+                assert_eq!((f.p_in, f.p_diss), (l.p_in, l.p_diss));
+            }
+            (Err(a), Err(b)) => assert_eq!(a, b),
+            (f, l) => panic!("{f:?} against {l:?}"),
+        }
+    }
+}
