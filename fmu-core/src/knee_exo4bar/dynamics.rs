@@ -40,12 +40,14 @@ use super::fourbar::{e, Closure, FourBar, GrashofClass};
 use crate::error::ModelError;
 
 mod params;
+mod split;
 mod statics;
 
 #[cfg(test)]
 mod tests;
 
 pub use params::{winter, Params, DEFAULT_KNEE_STANDING};
+pub use split::{PositionPart, RhsCache};
 
 /// Number of generalized coordinates.
 pub const NQ: usize = 5;
@@ -775,12 +777,11 @@ impl KneeExo4Bar {
     /// bodies' Jacobians. No heap allocation.
     pub fn terms(&self, q: &Coords, qd: &Coords) -> Terms {
         let cl = self.fourbar.solve(q[QP]);
-        self.terms_at(q, qd, &self.angles(q, &cl), true)
+        self.terms_at(q, qd, &self.angles(q, &cl))
     }
 
-    /// [`KneeExo4Bar::terms`] at the angles `an`; the kinetic energy only with `energy` (the
-    /// right-hand side does not need it).
-    fn terms_at(&self, q: &Coords, qd: &Coords, an: &Angles, energy: bool) -> Terms {
+    /// [`KneeExo4Bar::terms`] at the angles `an`.
+    fn terms_at(&self, q: &Coords, qd: &Coords, an: &Angles) -> Terms {
         let p = &self.params;
         let r = &self.rots;
         let hip = Pt::hip(q);
@@ -855,11 +856,7 @@ impl KneeExo4Bar {
             mass,
             h,
             grad_v,
-            e_kin: if energy {
-                0.5 * qd.dot(&(mass * qd))
-            } else {
-                0.0
-            },
+            e_kin: 0.5 * qd.dot(&(mass * qd)),
             e_grav,
             e_spring,
             spring_torque,
@@ -1006,11 +1003,12 @@ impl KneeExo4Bar {
         tau_crank: f64,
         tau_stab: f64,
     ) -> Result<Eval, ModelError> {
-        self.evaluate_with(q, qd, t, tau_crank, tau_stab, true)
+        self.evaluate_with(q, qd, t, tau_crank, tau_stab)
     }
 
-    /// What the right-hand side needs of [`KneeExo4Bar::evaluate`]: the same accelerations and
-    /// powers, without the energies and outputs.
+    /// What the right-hand side needs of [`KneeExo4Bar::evaluate`], the accelerations and
+    /// powers, from its position part and its velocity part (dynamics/split.rs): the same
+    /// quantities to rounding, without the energies and outputs.
     pub fn evaluate_rhs(
         &self,
         q: &Coords,
@@ -1019,12 +1017,7 @@ impl KneeExo4Bar {
         tau_crank: f64,
         tau_stab: f64,
     ) -> Result<Accel, ModelError> {
-        let ev = self.evaluate_with(q, qd, t, tau_crank, tau_stab, false)?;
-        Ok(Accel {
-            qdd: ev.qdd,
-            p_in: ev.p_in,
-            p_diss: ev.p_diss,
-        })
+        self.accelerations(&self.position_part(q, t)?, qd, tau_crank, tau_stab)
     }
 
     #[inline(always)]
@@ -1035,22 +1028,19 @@ impl KneeExo4Bar {
         t: f64,
         tau_crank: f64,
         tau_stab: f64,
-        energy: bool,
     ) -> Result<Eval, ModelError> {
         Self::check_coords(q)?;
         if qd.iter().any(|v| !v.is_finite()) {
             return Err(ModelError::NonFinite { what: "velocities" });
         }
-        // The right-hand side (no energy) reads no angle of the closure, only its directions and
-        // derivatives; the angles' `a` fields are then NaN and unused.
-        let cl = self.fourbar.solve_with(q[QP], energy);
+        let cl = self.fourbar.solve(q[QP]);
         if !(cl.dpsi.is_finite() && cl.ddpsi.is_finite() && cl.ddchi.is_finite()) {
             return Err(ModelError::NonFinite {
                 what: "four-bar closure",
             });
         }
         let an = self.angles(q, &cl);
-        let terms = self.terms_at(q, qd, &an, energy);
+        let terms = self.terms_at(q, qd, &an);
         let (gj, p_in, p_damp) = self.joint_forces(qd, &cl, tau_crank, tau_stab);
         let ([heel, toe, contra], gc, p_ext) = self.contact_forces(q, qd, t, &an);
         let rhs = gj + gc - terms.h - terms.grad_v;

@@ -36,7 +36,9 @@ pub mod fourbar;
 
 use nalgebra::SVector;
 
-pub use dynamics::{Coords, Eval, KneeExo4Bar, Params, Points, DEFAULT_KNEE_STANDING, NQ};
+pub use dynamics::{
+    Coords, Eval, KneeExo4Bar, Params, Points, RhsCache, DEFAULT_KNEE_STANDING, NQ,
+};
 use dynamics::{QP, QT};
 
 use crate::declare::{self, Kind, Names, Param, Var};
@@ -508,7 +510,9 @@ fn split(x: &State) -> (Coords, Coords) {
 }
 
 impl Model<NX, NU> for KneeExo4Bar {
-    type Cache = ();
+    /// The position part of the last evaluation: the Kutta–Nyström pair's first stage is at the
+    /// position of the previous step's last one.
+    type Cache = RhsCache;
 
     const NAME: &'static str = "KneeExo4Bar";
 
@@ -585,14 +589,14 @@ impl Model<NX, NU> for KneeExo4Bar {
 
     fn rhs(
         &self,
-        _cache: &mut (),
+        cache: &mut RhsCache,
         t: f64,
         x: &State,
         u: &[f64; NU],
         dx: &mut State,
     ) -> Result<(), ModelError> {
         let (q, qd) = split(x);
-        let ev = self.evaluate_rhs(&q, &qd, t, u[0], u[1])?;
+        let ev = self.accelerations_cached(cache, &q, &qd, t, u[0], u[1])?;
         dx.fixed_rows_mut::<NQ>(0).copy_from(&qd);
         dx.fixed_rows_mut::<NQ>(NQ).copy_from(&ev.qdd);
         dx[2 * NQ] = ev.p_in;
@@ -602,7 +606,7 @@ impl Model<NX, NU> for KneeExo4Bar {
 
     fn outputs(
         &self,
-        _cache: &mut (),
+        _cache: &mut RhsCache,
         t: f64,
         x: &State,
         u: &[f64; NU],

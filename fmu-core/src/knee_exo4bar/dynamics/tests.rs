@@ -325,8 +325,9 @@ fn static_equilibrium_is_at_rest_and_keeps_the_given_coordinates() {
 
 #[test]
 fn the_right_hand_side_evaluation_gives_the_full_evaluation_s_accelerations_and_powers() {
-    // evaluate_rhs skips the energies and the closure's angles; what it returns must be the same
-    // bits, in and out of contact (the random states put the feet above and below the floor).
+    // evaluate_rhs (position part, then velocity part) against evaluate (one pass): the same
+    // quantities to rounding, in and out of contact (the random states put the feet above and
+    // below the floor); and from a cached position part the same bits as from a fresh one.
     let mut r = Rng(11);
     for k in 0..200 {
         let model = KneeExo4Bar::new(perturbed(&mut r)).unwrap();
@@ -340,8 +341,20 @@ fn the_right_hand_side_evaluation_gives_the_full_evaluation_s_accelerations_and_
         let lean = model.evaluate_rhs(&q, &qd, t, tc, ts);
         match (full, lean) {
             (Ok(f), Ok(l)) => {
-                assert_eq!(f.qdd, l.qdd);
-                assert_eq!((f.p_in, f.p_diss), (l.p_in, l.p_diss));
+                let close = |a: f64, b: f64, scale: f64| (a - b).abs() <= 1e-9 * (1.0 + scale);
+                let scale = f.qdd.amax();
+                for i in 0..NQ {
+                    assert!(close(f.qdd[i], l.qdd[i], scale), "{} vs {}", f.qdd, l.qdd);
+                }
+                assert!(close(f.p_in, l.p_in, f.p_in.abs()), "{} vs {}", f.p_in, l.p_in);
+                assert!(close(f.p_diss, l.p_diss, f.p_diss.abs()));
+                // A warm cache at this (t, q), then other velocities and torques.
+                let mut cache = RhsCache::default();
+                model.accelerations_cached(&mut cache, &q, &qd, t, tc, ts).unwrap();
+                let qd2 = qd * 0.5;
+                let warm = model.accelerations_cached(&mut cache, &q, &qd2, t, ts, tc);
+                let cold = model.evaluate_rhs(&q, &qd2, t, ts, tc);
+                assert_eq!(warm, cold);
             }
             (Err(a), Err(b)) => assert_eq!(a, b),
             (f, l) => panic!("{f:?} against {l:?}"),
