@@ -14,7 +14,11 @@
 #   FMU step       one communication step through the FMU's C API from the Rust master
 #                  (bench_master: fmi2GetReal of 10 values, fmi2SetReal of 5, fmi2DoStep), per step,
 #                  instantiation and initialization amortized over the 360 steps of a run
-# PROBE, MASTER and FMU in the environment override the binaries (to measure another build).
+#   knee FMU step  one communication step of KneeExo4Bar under seed 001's PI loops (bench_master
+#                  knee: fmi2GetReal of w_crank and w_torso, fmi2SetReal of the two torques,
+#                  fmi2DoStep), instantiation and initialization amortized over the 1500 steps
+# PROBE, MASTER, FMU and KNEE_FMU in the environment override the binaries (to measure another
+# build).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 command -v valgrind >/dev/null || { echo "callgrind.sh: needs valgrind (apt-get install valgrind)" >&2; exit 1; }
@@ -27,6 +31,7 @@ fi
 PROBE=${PROBE:-$TARGET/release/examples/perf_probe}
 MASTER=${MASTER:-$TARGET/release/examples/bench_master}
 FMU=${FMU:-bench/build/dist/PassiveExo5.fmu}
+KNEE_FMU=${KNEE_FMU:-bench/build/dist/KneeExo4Bar.fmu}
 
 ir() { valgrind --tool=callgrind --callgrind-out-file=/dev/null "$@" 2>&1 | awk '/Collected/ {print $4}'; }
 per() { # per N CMD... with the count as the placeholder {}
@@ -47,6 +52,10 @@ if v=$(per 1 "$PROBE" phase {} 0 1e-6 1e-6); then add "0.36 s phase in fmu-core,
 if [ -x "$MASTER" ] && [ -f "$FMU" ]; then
   if v=$(per 2 "$MASTER" phase --fmu "$FMU" --reps {}); then add "FMU step via the C API, defaults" "$((v / 360))" "Ir per communication step"; fi
   if v=$(per 2 "$MASTER" phase --fmu "$FMU" --reps {} --atol 1e-6); then add "FMU step via the C API, rtol = atol = 1e-6" "$((v / 360))" "Ir per communication step"; fi
+fi
+if [ -x "$MASTER" ] && [ -f "$KNEE_FMU" ]; then
+  if v=$(per 2 "$MASTER" knee --fmu "$KNEE_FMU" --reps {} --atol 1e-6); then add "KneeExo4Bar seed loops, FMU step via the C API, auto, rtol = atol = 1e-6" "$((v / 1500))" "Ir per communication step"; fi
+  if v=$(per 2 "$MASTER" knee --fmu "$KNEE_FMU" --reps {} --solver 2 --atol 1e-6); then add "KneeExo4Bar seed loops, FMU step via the C API, Bogacki-Shampine 3(2), rtol = atol = 1e-6" "$((v / 1500))" "Ir per communication step"; fi
 fi
 
 if [ -z "${NO_WRITE:-}" ]; then
