@@ -95,7 +95,7 @@ def main():
     bad = z[np.abs(R) > 1 + 1e-12]
     print(f"real stability interval [{bad.max():.2f}, 0]; max |E| on [-32.2, -1]: {emax:.2f}")
     print(f"sum b - 1 = {b.sum() - 1:.1e}, b.c - 1/2 = {b @ c - 0.5:.1e}, sum e = {e.sum():.1e}, e.c = {e @ c:.1e}")
-    lit = lambda v: "%.17e" % v
+    lit = lambda v: repr(float(v))  # the shortest digits that give the same double
     print("a: [")
     for i in range(S):
         print("    [" + ", ".join(lit(A[i, j]) if j < S else "0.0" for j in range(7)) + "],")

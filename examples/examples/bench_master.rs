@@ -627,7 +627,10 @@ fn knee(
             for i in 1..=n {
                 let t_end = (i as f64 * dt).min(s.t_end);
                 let out = knee_once(fmu, &KneeSetup { t_end, ..s }, false, true)?;
-                rows.push(format!("{{\"t\":{t_end},\"stats\":{}}}", parse_stats(&out.log)));
+                rows.push(format!(
+                    "{{\"t\":{t_end},\"stats\":{}}}",
+                    parse_stats(&out.log)
+                ));
             }
             format!("[{}]", rows.join(","))
         }

@@ -461,13 +461,21 @@ pub fn run(fmu: &Fmu, spring_fraction: f64, crank_pi: bool) -> Result<Record, St
     let mut y = vec![0.0; OUTPUTS.len()];
     let th0 = s.theta_crank0;
     let width = columns.len();
-    step_loop(fmu, &s, crank_pi, N_STEPS, reads, &mut y, |_, t, y, tc, ts, w_ref| {
-        let mut row = Vec::with_capacity(width);
-        row.push(t);
-        row.extend(y.iter().copied());
-        row.extend([tc, ts, w_ref, th0 + desired_crank_offset(t)]);
-        rows.push(row);
-    })?;
+    step_loop(
+        fmu,
+        &s,
+        crank_pi,
+        N_STEPS,
+        reads,
+        &mut y,
+        |_, t, y, tc, ts, w_ref| {
+            let mut row = Vec::with_capacity(width);
+            row.push(t);
+            row.extend(y.iter().copied());
+            row.extend([tc, ts, w_ref, th0 + desired_crank_offset(t)]);
+            rows.push(row);
+        },
+    )?;
     call(s.inst.terminate(), "terminate")?;
     Ok(Record { columns, rows })
 }

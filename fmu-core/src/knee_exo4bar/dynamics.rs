@@ -767,7 +767,9 @@ impl KneeExo4Bar {
             crank: hip.add(self.params.l_crank, &an.crank, id, &z).p,
             rocker: knee.add(self.params.l_rocker, &an.rocker, id, &z).p,
             shoulder: hip.add(self.params.l_torso, &an.torso, id, &z).p,
-            contra: hip.add(self.contra_length(t).0, &an.torso, &Rot::HALF, &z).p,
+            contra: hip
+                .add(self.contra_length(t).0, &an.torso, &Rot::HALF, &z)
+                .p,
             spring_torso: hip.add(self.params.spring_a, &an.torso, id, &z).p,
             spring_thigh: hip.add(self.params.spring_r, &an.thigh, id, &z).p,
         }

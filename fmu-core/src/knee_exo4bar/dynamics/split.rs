@@ -13,7 +13,7 @@
 use nalgebra::{Cholesky, Vector2, U5};
 
 use super::{
-    Accel, Angles, Coords, Jac, KneeExo4Bar, Pt, Rot, MassMatrix, NQ, QA, QB, QP, QT, QX, QY,
+    Accel, Angles, Coords, Jac, KneeExo4Bar, MassMatrix, Pt, Rot, NQ, QA, QB, QP, QT, QX, QY,
 };
 use crate::error::ModelError;
 use crate::knee_exo4bar::fourbar::Closure;
@@ -267,7 +267,13 @@ impl KneeExo4Bar {
             }
             dd[i] = part.dd[i];
         }
-        let bodies = [&self.torso, &self.thigh, &self.crank, &self.coupler, &self.shank];
+        let bodies = [
+            &self.torso,
+            &self.thigh,
+            &self.crank,
+            &self.coupler,
+            &self.shank,
+        ];
         let mut h = Coords::zeros();
         for (i, b) in bodies.iter().enumerate() {
             let (j, links) = &part.coms[i];

@@ -336,7 +336,11 @@ fn the_right_hand_side_evaluation_gives_the_full_evaluation_s_accelerations_and_
             // Lower the hip so that some contact points are below the floor.
             q[QY] = r.range(0.7, 0.95);
         }
-        let (t, tc, ts) = (r.range(0.0, 1.5), r.range(-20.0, 20.0), r.range(-50.0, 50.0));
+        let (t, tc, ts) = (
+            r.range(0.0, 1.5),
+            r.range(-20.0, 20.0),
+            r.range(-50.0, 50.0),
+        );
         let full = model.evaluate(&q, &qd, t, tc, ts);
         let lean = model.evaluate_rhs(&q, &qd, t, tc, ts);
         match (full, lean) {
@@ -346,11 +350,18 @@ fn the_right_hand_side_evaluation_gives_the_full_evaluation_s_accelerations_and_
                 for i in 0..NQ {
                     assert!(close(f.qdd[i], l.qdd[i], scale), "{} vs {}", f.qdd, l.qdd);
                 }
-                assert!(close(f.p_in, l.p_in, f.p_in.abs()), "{} vs {}", f.p_in, l.p_in);
+                assert!(
+                    close(f.p_in, l.p_in, f.p_in.abs()),
+                    "{} vs {}",
+                    f.p_in,
+                    l.p_in
+                );
                 assert!(close(f.p_diss, l.p_diss, f.p_diss.abs()));
                 // A warm cache at this (t, q), then other velocities and torques.
                 let mut cache = RhsCache::default();
-                model.accelerations_cached(&mut cache, &q, &qd, t, tc, ts).unwrap();
+                model
+                    .accelerations_cached(&mut cache, &q, &qd, t, tc, ts)
+                    .unwrap();
                 let qd2 = qd * 0.5;
                 let warm = model.accelerations_cached(&mut cache, &q, &qd2, t, ts, tc);
                 let cold = model.evaluate_rhs(&q, &qd2, t, ts, tc);
