@@ -122,6 +122,14 @@ pub struct Closure {
     pub a: Vector2<f64>,
     /// Coupler–rocker joint B in frame coordinates (m).
     pub b: Vector2<f64>,
+    /// e(φ), e(χ) and e(ψ): the links' unit vectors in frame coordinates, from the cosines and
+    /// sines the solve computes anyway (the dynamics turn them into absolute directions without
+    /// further trigonometry).
+    pub e_phi: Vector2<f64>,
+    /// e(χ).
+    pub e_chi: Vector2<f64>,
+    /// e(ψ).
+    pub e_psi: Vector2<f64>,
 }
 
 impl Closure {
@@ -180,8 +188,17 @@ impl FourBar {
     /// a Grashof crank-rocker at every φ; for other linkages the result is NaN where the loop
     /// cannot close.
     pub fn solve(&self, phi: f64) -> Closure {
+        self.solve_with(phi, true)
+    }
+
+    /// [`FourBar::solve`], with the angles ψ and χ themselves (two atan2) only when `angles`;
+    /// without, `psi` and `chi` are NaN and everything else is the same (the equations of
+    /// motion need the link directions and the derivatives, not the angles).
+    #[inline]
+    pub fn solve_with(&self, phi: f64, angles: bool) -> Closure {
         let (a, b, c, d) = (self.crank, self.coupler, self.rocker, self.frame);
-        let pa = e(phi) * a;
+        let e_phi = e(phi);
+        let pa = e_phi * a;
         let o4 = Vector2::new(d, 0.0);
         let dv = o4 - pa;
         let dist = dv.norm();
@@ -191,14 +208,22 @@ impl FourBar {
         let x = (b * b - c * c + dist * dist) / (2.0 * dist);
         let h = (b * b - x * x).sqrt();
         let pb = pa + u * x + n * (self.branch * h);
-        let psi = (pb.y).atan2(pb.x - d);
-        let chi = (pb.y - pa.y).atan2(pb.x - pa.x);
-        let s_cp = (chi - psi).sin(); // sin(χ − ψ), zero only at a toggle
-        let dpsi = a * (chi - phi).sin() / (c * s_cp);
-        let dchi = a * (phi - psi).sin() / (b * (-s_cp));
-        let r = e(phi) * a + e(chi) * (b * dchi * dchi) - e(psi) * (c * dpsi * dpsi);
-        let ddpsi = -r.dot(&e(chi)) / (c * s_cp);
-        let ddchi = r.dot(&e(psi)) / (b * (-s_cp));
+        let (psi, chi) = if angles {
+            ((pb.y).atan2(pb.x - d), (pb.y - pa.y).atan2(pb.x - pa.x))
+        } else {
+            (f64::NAN, f64::NAN)
+        };
+        // The links' directions from the joints, and the sines of the angles between them as
+        // cross products (sin(β − α) = e(α) × e(β)).
+        let e_chi = (pb - pa) / b;
+        let e_psi = (pb - o4) / c;
+        let cross = |u: Vector2<f64>, v: Vector2<f64>| u.x * v.y - u.y * v.x;
+        let s_cp = cross(e_psi, e_chi); // sin(χ − ψ), zero only at a toggle
+        let dpsi = a * cross(e_phi, e_chi) / (c * s_cp);
+        let dchi = a * cross(e_psi, e_phi) / (b * (-s_cp));
+        let r = e_phi * a + e_chi * (b * dchi * dchi) - e_psi * (c * dpsi * dpsi);
+        let ddpsi = -r.dot(&e_chi) / (c * s_cp);
+        let ddchi = r.dot(&e_psi) / (b * (-s_cp));
         Closure {
             phi,
             psi,
@@ -209,6 +234,9 @@ impl FourBar {
             ddchi,
             a: pa,
             b: pb,
+            e_phi,
+            e_chi,
+            e_psi,
         }
     }
 

@@ -24,9 +24,12 @@
 //!   `solver_rtol`, `solver_atol`, `solver_max_step`, `solver_max_steps`); a tolerance given to
 //!   fmi2SetupExperiment replaces `solver_rtol`, and the absolute tolerance of each state is
 //!   `solver_atol` (0, the default: the relative tolerance) times its nominal value (1 for the
-//!   positions and velocities, 10 for the works). Auto is Bogacki–Shampine 3(2) for rtol ≥ 1e-7
-//!   here: an evaluation of this model does not reuse its position part, so the Nyström pairs
-//!   would save nothing.
+//!   positions and velocities, 10 for the works). Auto is Kutta–Nyström 3(2) for rtol ≥ 1e-7:
+//!   under seed 001's loops every explicit pair here is held to the stability limit of the
+//!   stiction mode (a real eigenvalue near −3·10⁴ s⁻¹ in stance), and there Kutta–Nyström takes
+//!   about 10 % fewer evaluations than Bogacki–Shampine at every tolerance from 1e-3 to 1e-7 and
+//!   is 2 to 5 times more accurate (bench/knee_work_precision.py); its first stage sits at the
+//!   previous step's position, whose part of the evaluation [`RhsCache`] keeps.
 //! - Input derivatives extrapolate the inputs linearly over the next communication step only.
 
 pub mod adams;
@@ -35,14 +38,16 @@ pub mod fourbar;
 
 use nalgebra::SVector;
 
-pub use dynamics::{Coords, Eval, KneeExo4Bar, Params, Points, DEFAULT_KNEE_STANDING, NQ};
+pub use dynamics::{
+    Coords, Eval, KneeExo4Bar, Params, Points, RhsCache, DEFAULT_KNEE_STANDING, NQ,
+};
 use dynamics::{QP, QT};
 
 use crate::declare::{self, Kind, Names, Param, Var};
 use crate::driver::Driver;
 use crate::error::ModelError;
 use crate::model::{AutoSolver, Layout, Model};
-use crate::ode::BS32;
+use crate::ode::KN32;
 use crate::real;
 #[cfg(doc)]
 use crate::sim::Simulation;
@@ -507,7 +512,9 @@ fn split(x: &State) -> (Coords, Coords) {
 }
 
 impl Model<NX, NU> for KneeExo4Bar {
-    type Cache = ();
+    /// The position part of the last evaluation: the Kutta–Nyström pair's first stage is at the
+    /// position of the previous step's last one.
+    type Cache = RhsCache;
 
     const NAME: &'static str = "KneeExo4Bar";
 
@@ -518,7 +525,7 @@ impl Model<NX, NU> for KneeExo4Bar {
     };
     const NOMINALS: [f64; NX] = crate::declare::state_nominals(&PARAMETERS, &VARIABLES, LAYOUT);
     const POSITIONS: usize = NQ;
-    const AUTO: AutoSolver = AutoSolver::Method(&BS32);
+    const AUTO: AutoSolver = AutoSolver::Method(&KN32);
     const EVENT_INDICATORS: usize = 6;
 
     fn info() -> ModelInfo {
@@ -585,14 +592,14 @@ impl Model<NX, NU> for KneeExo4Bar {
 
     fn rhs(
         &self,
-        _cache: &mut (),
+        cache: &mut RhsCache,
         t: f64,
         x: &State,
         u: &[f64; NU],
         dx: &mut State,
     ) -> Result<(), ModelError> {
         let (q, qd) = split(x);
-        let ev = self.evaluate(&q, &qd, t, u[0], u[1])?;
+        let ev = self.accelerations_cached(cache, &q, &qd, t, u[0], u[1])?;
         dx.fixed_rows_mut::<NQ>(0).copy_from(&qd);
         dx.fixed_rows_mut::<NQ>(NQ).copy_from(&ev.qdd);
         dx[2 * NQ] = ev.p_in;
@@ -602,7 +609,7 @@ impl Model<NX, NU> for KneeExo4Bar {
 
     fn outputs(
         &self,
-        _cache: &mut (),
+        _cache: &mut RhsCache,
         t: f64,
         x: &State,
         u: &[f64; NU],

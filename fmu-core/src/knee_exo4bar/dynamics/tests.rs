@@ -322,3 +322,53 @@ fn static_equilibrium_is_at_rest_and_keeps_the_given_coordinates() {
     assert_eq!(q[QX], 0.0);
     assert_eq!(q[QT], 0.0);
 }
+
+#[test]
+fn the_right_hand_side_evaluation_gives_the_full_evaluation_s_accelerations_and_powers() {
+    // evaluate_rhs (position part, then velocity part) against evaluate (one pass): the same
+    // quantities to rounding, in and out of contact (the random states put the feet above and
+    // below the floor); and from a cached position part the same bits as from a fresh one.
+    let mut r = Rng(11);
+    for k in 0..200 {
+        let model = KneeExo4Bar::new(perturbed(&mut r)).unwrap();
+        let (mut q, qd) = random_state(&mut r);
+        if k % 2 == 0 {
+            // Lower the hip so that some contact points are below the floor.
+            q[QY] = r.range(0.7, 0.95);
+        }
+        let (t, tc, ts) = (
+            r.range(0.0, 1.5),
+            r.range(-20.0, 20.0),
+            r.range(-50.0, 50.0),
+        );
+        let full = model.evaluate(&q, &qd, t, tc, ts);
+        let lean = model.evaluate_rhs(&q, &qd, t, tc, ts);
+        match (full, lean) {
+            (Ok(f), Ok(l)) => {
+                let close = |a: f64, b: f64, scale: f64| (a - b).abs() <= 1e-9 * (1.0 + scale);
+                let scale = f.qdd.amax();
+                for i in 0..NQ {
+                    assert!(close(f.qdd[i], l.qdd[i], scale), "{} vs {}", f.qdd, l.qdd);
+                }
+                assert!(
+                    close(f.p_in, l.p_in, f.p_in.abs()),
+                    "{} vs {}",
+                    f.p_in,
+                    l.p_in
+                );
+                assert!(close(f.p_diss, l.p_diss, f.p_diss.abs()));
+                // A warm cache at this (t, q), then other velocities and torques.
+                let mut cache = RhsCache::default();
+                model
+                    .accelerations_cached(&mut cache, &q, &qd, t, tc, ts)
+                    .unwrap();
+                let qd2 = qd * 0.5;
+                let warm = model.accelerations_cached(&mut cache, &q, &qd2, t, ts, tc);
+                let cold = model.evaluate_rhs(&q, &qd2, t, ts, tc);
+                assert_eq!(warm, cold);
+            }
+            (Err(a), Err(b)) => assert_eq!(a, b),
+            (f, l) => panic!("{f:?} against {l:?}"),
+        }
+    }
+}
