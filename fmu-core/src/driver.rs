@@ -128,7 +128,7 @@ fn advance_avx<M: Model<NX, NU>, const NX: usize, const NU: usize>(
     st.advance_to(sys, t_end)
 }
 
-const SOLVER_CODES: &str = "must be 0 (auto), 1 (Dormand-Prince 5(4)), 2 (Bogacki-Shampine 3(2)), 3 (RK4), 4 (Runge-Kutta-Nystrom 3(2)) or 5 (Kutta-Nystrom 3(2))";
+const SOLVER_CODES: &str = "must be 0 (auto), 1 (Dormand-Prince 5(4)), 2 (Bogacki-Shampine 3(2)), 3 (RK4), 4 (Runge-Kutta-Nystrom 3(2)), 5 (Kutta-Nystrom 3(2)) or 6 (TR-BDF2)";
 
 impl<M: Model<NX, NU>, const NX: usize, const NU: usize> Driver<M, NX, NU> {
     /// Words in a saved state: the integrator's ([`Integrator::WORDS`]), the inputs of its first
@@ -163,6 +163,12 @@ impl<M: Model<NX, NU>, const NX: usize, const NU: usize> Driver<M, NX, NU> {
     /// The model's cache.
     pub fn cache(&self) -> &M::Cache {
         &self.cache
+    }
+
+    /// The stepper of co-simulation (None before initialization and in Model Exchange), for
+    /// counters beyond [`Simulation::stats`] such as the implicit stepper's Jacobians.
+    pub fn integrator(&self) -> Option<&Integrator<NX>> {
+        self.integrator.as_ref()
     }
 
     /// The solver choice and settings the parameters in `values` ask for, with the importer's
@@ -384,6 +390,12 @@ impl<M: Model<NX, NU>, const NX: usize, const NU: usize> Simulation for Driver<M
                 layout.write(values, st.x());
                 r
             }
+            Integrator::Implicit(st) => {
+                // It evaluates f(t, x) at the start of each step itself (no cached stage).
+                let r = st.advance_to(&mut sys, t_end);
+                layout.write(values, st.x());
+                r
+            }
         };
         if M::LAZY_OUTPUTS {
             // Left to step_outputs: computed when an importer reads one, for the state in
@@ -525,6 +537,10 @@ impl<M: Model<NX, NU>, const NX: usize, const NU: usize> Simulation for Driver<M
                 format!("{method} with rtol {}, atol {}, max step {} s, at most {} steps per communication step", s.rtol, s.atol, s.max_step, s.max_steps)
             }
             Some(Integrator::Rk4(st)) => format!("fixed-step RK4 with h = {} s", st.h()),
+            Some(Integrator::Implicit(st)) => {
+                let s = st.settings();
+                format!("TR-BDF2 (implicit, L-stable; finite-difference Jacobian) with rtol {}, atol {}, max step {} s, at most {} steps per communication step", s.rtol, s.atol, s.max_step, s.max_steps)
+            }
             None => "not initialized".into(),
         }
     }
@@ -663,10 +679,13 @@ mod tests {
         sim.step_outputs(values).unwrap();
     }
 
-    /// A restored driver continues bit for bit as the original, and its saved words are
-    /// SAVE_WORDS long (for a model without the switching auto policy too).
-    fn restore_continues_bit_identically<M: Model<NX, NU>, const NX: usize, const NU: usize>() {
+    /// A restored driver with the solver `code` continues bit for bit as the original, and its
+    /// saved words are SAVE_WORDS long (for a model without the switching auto policy too).
+    fn restore_continues_bit_identically<M: Model<NX, NU>, const NX: usize, const NU: usize>(
+        code: f64,
+    ) {
         let mut values = M::info().start_values();
+        values[M::LAYOUT.solver.solver] = code;
         let mut a = Driver::<M, NX, NU>::new();
         a.initialize(&mut values, 0.0, None).unwrap();
         run(&mut a, &mut values, 0, 5);
@@ -692,9 +711,12 @@ mod tests {
 
     #[test]
     fn a_restored_driver_continues_bit_for_bit_for_every_model() {
-        restore_continues_bit_identically::<crate::passive_exo5::PassiveExo5, 22, 10>();
-        restore_continues_bit_identically::<crate::knee_exo4bar::KneeExo4Bar, 12, 2>();
-        #[cfg(feature = "test-models")]
-        restore_continues_bit_identically::<crate::damped_pendulum::DampedPendulum, 4, 1>();
+        // Auto, and the implicit stepper (whose words carry its Jacobian).
+        for code in [0.0, 6.0] {
+            restore_continues_bit_identically::<crate::passive_exo5::PassiveExo5, 22, 10>(code);
+            restore_continues_bit_identically::<crate::knee_exo4bar::KneeExo4Bar, 12, 2>(code);
+            #[cfg(feature = "test-models")]
+            restore_continues_bit_identically::<crate::damped_pendulum::DampedPendulum, 4, 1>(code);
+        }
     }
 }

@@ -280,8 +280,16 @@ fn the_default_experiment_stands_still_to_stop_time() {
 #[test]
 fn a_restored_fmu_state_continues_bit_identically() {
     let fmu = knee_fmu();
+    // Auto, and the implicit TR-BDF2 (whose state carries its Jacobian).
+    for solver in [0, 6] {
+        restored_state_continues(&fmu, solver);
+    }
+}
+
+fn restored_state_continues(fmu: &Fmu, solver: i32) {
     let i = fmu.instantiate("state").unwrap();
     i.setup_experiment(Some(1e-6), 0.0, None).unwrap();
+    i.set_integer(&[fmu.vr("solver")], &[solver]).unwrap();
     i.set_real(&[fmu.vr("contra_extension")], &[0.035]).unwrap();
     i.enter_initialization_mode().unwrap();
     i.exit_initialization_mode().unwrap();

@@ -3,7 +3,9 @@
 
 use nalgebra::SVector;
 
-use super::{AdaptiveSettings, AdaptiveStepper, Rk4Stepper, Stats, Stepper, Tableau};
+use super::{
+    AdaptiveSettings, AdaptiveStepper, ImplicitStepper, Rk4Stepper, Stats, Stepper, Tableau,
+};
 use super::{BS32, DOPRI5, KN32, RKN32};
 use crate::error::IntegratorError;
 
@@ -15,6 +17,8 @@ pub enum Integrator<const N: usize> {
     Adaptive(AdaptiveStepper<N>),
     /// Fixed-step RK4.
     Rk4(Rk4Stepper<N>),
+    /// The implicit TR-BDF2 stepper.
+    Implicit(ImplicitStepper<N>),
 }
 
 /// The `solver` parameter of the models: which stepper integrates.
@@ -34,6 +38,8 @@ pub enum SolverChoice {
     Rkn32 = 4,
     /// The Kutta–Nyström 3(2) pair [`KN32`] (a mechanical system only).
     Kn32 = 5,
+    /// The L-stable implicit TR-BDF2 stepper [`ImplicitStepper`] (for stiff systems).
+    TrBdf2 = 6,
 }
 
 impl SolverChoice {
@@ -43,7 +49,7 @@ impl SolverChoice {
     /// Kutta–Nyström 3(2) in PassiveExo5.
     pub const AUTO_BS32_MIN_RTOL: f64 = 1e-7;
 
-    /// From the Integer parameter value; None for anything but 0, 1, 2, 3, 4, 5.
+    /// From the Integer parameter value; None for anything but 0, 1, 2, 3, 4, 5, 6.
     pub fn from_code(code: f64) -> Option<Self> {
         if code.fract() != 0.0 {
             return None;
@@ -55,6 +61,7 @@ impl SolverChoice {
             3 => Some(SolverChoice::Rk4),
             4 => Some(SolverChoice::Rkn32),
             5 => Some(SolverChoice::Kn32),
+            6 => Some(SolverChoice::TrBdf2),
             _ => None,
         }
     }
@@ -88,6 +95,9 @@ impl<const N: usize> Integrator<N> {
             SolverChoice::Kn32 => {
                 Integrator::Adaptive(AdaptiveStepper::new(&KN32, settings, nominal, t0, x0)?)
             }
+            SolverChoice::TrBdf2 => {
+                Integrator::Implicit(ImplicitStepper::new(settings, nominal, t0, x0)?)
+            }
             SolverChoice::Auto => {
                 let tab = if settings.rtol >= SolverChoice::AUTO_BS32_MIN_RTOL {
                     auto_low
@@ -104,6 +114,7 @@ impl<const N: usize> Integrator<N> {
         match self {
             Integrator::Adaptive(st) => st.t(),
             Integrator::Rk4(st) => st.t(),
+            Integrator::Implicit(st) => st.t(),
         }
     }
 
@@ -112,6 +123,7 @@ impl<const N: usize> Integrator<N> {
         match self {
             Integrator::Adaptive(st) => *st.stats(),
             Integrator::Rk4(st) => *st.stats(),
+            Integrator::Implicit(st) => *st.stats(),
         }
     }
 }

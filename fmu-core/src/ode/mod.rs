@@ -6,6 +6,8 @@
 //!   Runge–Kutta–Nyström 3(2) pair [`RKN32`], FSAL, and the Kutta–Nyström 3(2) pair [`KN32`]),
 //!   relative and absolute tolerance, a maximum step, a maximum step count per call, and a typed
 //!   error when the step size underflows;
+//! - [`ImplicitStepper`]: the adaptive L-stable implicit one-step method TR-BDF2 for stiff
+//!   systems, with simplified Newton on a finite-difference Jacobian it reuses across steps;
 //! - [`Rk4Stepper`]: the classical fixed-step fourth-order Runge–Kutta method.
 //!
 //! A stepper owns the state `x(t)` and moves it to `t_end` exactly: the last internal step is
@@ -19,6 +21,8 @@
 //!   [`RKN32`], [`KN32`];
 //! - the adaptive stepper and its step-size control: [`AdaptiveStepper`], [`AdaptiveSettings`],
 //!   [`AdaptiveSnapshot`];
+//! - the implicit stepper [`ImplicitStepper`], its counters [`ImplicitCounts`] and its complete
+//!   state [`ImplicitSnapshot`];
 //! - the fixed-step stepper [`Rk4Stepper`];
 //! - the `solver` parameter and the stepper a model holds: [`SolverChoice`], [`Integrator`];
 //! - the saved format of an [`Integrator`] as f64 words ([`Integrator::save_words`],
@@ -27,6 +31,7 @@
 mod adaptive;
 pub mod auto;
 mod choice;
+mod implicit;
 mod interface;
 mod rk4;
 mod saved;
@@ -34,9 +39,12 @@ mod tableau;
 
 pub use adaptive::{AdaptiveSettings, AdaptiveSnapshot, AdaptiveStepper};
 pub use choice::{Integrator, SolverChoice};
+pub use implicit::{ImplicitCounts, ImplicitSnapshot, ImplicitStepper};
 pub use interface::{OdeSystem, Stats, Stepper};
 pub use rk4::Rk4Stepper;
 pub use tableau::{Nystrom, Tableau, BS32, DOPRI5, KN32, RKN32};
 
 #[cfg(test)]
 mod tests;
+#[cfg(test)]
+mod tests_implicit;

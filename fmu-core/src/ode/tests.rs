@@ -809,10 +809,15 @@ fn integrator_words_round_trip_and_refuse_garbage() {
             .unwrap(),
         ),
         Integrator::Rk4(Rk4Stepper::new(1e-3, 0.0, SVector::<f64, 2>::new(1.0, 0.0)).unwrap()),
+        Integrator::Implicit(
+            ImplicitStepper::new(settings, &[1.0; _], 0.0, SVector::<f64, 2>::new(1.0, 0.0))
+                .unwrap(),
+        ),
     ] {
         let advance = |i: &mut Integrator<2>, sys: &mut Oscillator, t: f64| match i {
             Integrator::Adaptive(st) => st.advance_to(sys, t).unwrap(),
             Integrator::Rk4(st) => st.advance_to(sys, t).unwrap(),
+            Integrator::Implicit(st) => st.advance_to(sys, t).unwrap(),
         };
         advance(&mut i, &mut sys, 0.3);
         let mut w = Vec::new();
@@ -827,6 +832,10 @@ fn integrator_words_round_trip_and_refuse_garbage() {
                 (*a.x(), *b.x())
             }
             (Integrator::Rk4(a), Integrator::Rk4(b)) => (*a.x(), *b.x()),
+            (Integrator::Implicit(a), Integrator::Implicit(b)) => {
+                assert_eq!(a.counts(), b.counts());
+                (*a.x(), *b.x())
+            }
             _ => panic!("kind changed"),
         };
         assert_eq!(a, b);
@@ -835,8 +844,14 @@ fn integrator_words_round_trip_and_refuse_garbage() {
         bad[0] = 7.0;
         assert!(Integrator::<2>::restore_words(&bad, &[1.0; 2]).is_none());
         assert!(Integrator::<2>::restore_words(&w[1..], &[1.0; 2]).is_none());
+        // The accepted-step counter, which must be an integer.
+        let accepted = if matches!(i, Integrator::Implicit(_)) {
+            2 + 3
+        } else {
+            2 * 2 + 4
+        };
         let mut bad = w.clone();
-        bad[2 * 2 + 4] = 0.5;
+        bad[accepted] = 0.5;
         assert!(Integrator::<2>::restore_words(&bad, &[1.0; 2]).is_none());
     }
 }
