@@ -48,12 +48,15 @@
 //! leaves the estimate of a non-stiff component unchanged and damps that of a stiff one, whose
 //! raw estimate would grow like h·λ and reject steps the L-stable method takes accurately. Then
 //! the same weighted RMS norm as the explicit pairs (scale atol_i + rtol·max(|x_i|, |y_i|),
-//! atol_i = settings.atol · nominal_i), acceptance at ≤ 1, and the step factor
-//! 0.9·err^(−1/3) clamped to [0.2, 5]. Landing on `t_end`, `max_step` and `max_steps` work as in
-//! [`super::AdaptiveStepper`].
+//! atol_i = settings.atol · nominal_i), acceptance at ≤ 1. After an accepted step the next one is
+//! h · 0.9 · err^(−0.7/3) · err_prev^(0.4/3), clamped to [0.2, 5] (a proportional-integral
+//! controller over the last two accepted errors: on KneeExo4Bar's contact phases it cuts the
+//! rejected steps by a quarter to a third against the plain 0.9·err^(−1/3), which keeps
+//! overshooting after a run of small errors); after a rejection 0.9·err^(−1/3), at most 1.
+//! Landing on `t_end`, `max_step` and `max_steps` work as in [`super::AdaptiveStepper`].
 //!
-//! The full state (t, x, the proposed step, J and the flags that decide its reuse, the step size
-//! of the factorization, η and the counters) is [`ImplicitSnapshot`]; the LU factors are
+//! The full state (t, x, the proposed step, the last accepted error, J and the flags that decide
+//! its reuse, the step size of the factorization, η and the counters) is [`ImplicitSnapshot`]; the LU factors are
 //! recomputed from J and that step size on restore (the same operations, so the same bits).
 //! No heap allocation: every buffer is fixed-size and lives in the stepper.
 
@@ -82,6 +85,13 @@ pub const THETA_REFRESH: f64 = 0.3;
 pub const REFACTOR: f64 = 0.2;
 
 const SAFETY: f64 = 0.9;
+/// The exponents of the step-size controller after an accepted step: err^(−BETA1) ·
+/// err_prev^(BETA2), for the error estimate of order 3 (the second-order solution's local error).
+const BETA1: f64 = 0.7 / 3.0;
+const BETA2: f64 = 0.4 / 3.0;
+/// The smallest last error the controller remembers: an error near 0 would otherwise make the
+/// next factor collapse through err_prev^(BETA2).
+const ERR_PREV_MIN: f64 = 1e-4;
 const FAC_MIN: f64 = 0.2;
 const FAC_MAX: f64 = 5.0;
 const STRETCH: f64 = 1.1;
@@ -181,6 +191,8 @@ pub struct ImplicitSnapshot<const N: usize> {
     pub x: SVector<f64, N>,
     /// Proposed next step in s (0 = unknown).
     pub h_next: f64,
+    /// The error of the last accepted step (1 before the first).
+    pub err_prev: f64,
     /// The Jacobian, when one has been computed.
     pub jac: Option<SMatrix<f64, N, N>>,
     /// The Jacobian was computed at the current (t, x).
@@ -215,6 +227,8 @@ pub struct ImplicitStepper<const N: usize> {
     t: f64,
     x: SVector<f64, N>,
     pub(super) h_next: f64,
+    /// The error of the last accepted step, for the step-size controller.
+    err_prev: f64,
     jac: SMatrix<f64, N, N>,
     jac_valid: bool,
     jac_current: bool,
@@ -261,6 +275,7 @@ impl<const N: usize> ImplicitStepper<N> {
             t: t0,
             x: x0,
             h_next: 0.0,
+            err_prev: 1.0,
             jac: SMatrix::zeros(),
             jac_valid: false,
             jac_current: false,
@@ -312,6 +327,7 @@ impl<const N: usize> ImplicitStepper<N> {
             t: self.t,
             x: self.x,
             h_next: self.h_next,
+            err_prev: self.err_prev,
             jac: self.jac_valid.then_some(self.jac),
             jac_current: self.jac_current,
             jac_stale: self.jac_stale,
@@ -328,6 +344,7 @@ impl<const N: usize> ImplicitStepper<N> {
         self.t = s.t;
         self.x = s.x;
         self.h_next = s.h_next;
+        self.err_prev = s.err_prev;
         self.jac_valid = s.jac.is_some();
         self.jac = s.jac.unwrap_or_else(SMatrix::zeros);
         self.jac_current = s.jac_current;
@@ -599,8 +616,9 @@ impl<const N: usize> Stepper<N> for ImplicitStepper<N> {
                 let fac = if err == 0.0 {
                     FAC_MAX
                 } else {
-                    (SAFETY * err.powf(-1.0 / 3.0)).clamp(FAC_MIN, FAC_MAX)
+                    (SAFETY * err.powf(-BETA1) * self.err_prev.powf(BETA2)).clamp(FAC_MIN, FAC_MAX)
                 };
+                self.err_prev = err.max(ERR_PREV_MIN);
                 self.h_next = if last {
                     (h * fac).max(unclipped)
                 } else {

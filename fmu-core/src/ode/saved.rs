@@ -16,10 +16,10 @@ const fn explicit_words(n: usize) -> usize {
 }
 
 /// Words of the implicit stepper: kind, t, x, h, statistics (3), settings (4), the step size of
-/// the factorization, the flags (Jacobian present, current, stale), η, the counters (3), and
-/// the Jacobian (N², column by column).
+/// the factorization, the flags (Jacobian present, current, stale), η, the counters (3), the
+/// last accepted error, and the Jacobian (N², column by column).
 const fn implicit_words(n: usize) -> usize {
-    n * n + n + 18
+    n * n + n + 19
 }
 
 impl<const N: usize> Integrator<N> {
@@ -94,6 +94,7 @@ impl<const N: usize> Integrator<N> {
                     s.counts.jacobians as f64,
                     s.counts.factorizations as f64,
                     s.counts.newton_iterations as f64,
+                    s.err_prev,
                 ]);
                 out.extend(s.jac.unwrap_or_else(SMatrix::zeros).iter());
             }
@@ -108,7 +109,7 @@ impl<const N: usize> Integrator<N> {
         let h_next = w[2 + N];
         let st = &w[3 + N..6 + N];
         let c = &w[6 + N..10 + N];
-        let r = &w[10 + N..18 + N];
+        let r = &w[10 + N..19 + N];
         let counters = [st[0], st[1], st[2], r[5], r[6], r[7], c[3]];
         if counters.iter().any(|v| *v < 0.0 || v.fract() != 0.0) {
             return None;
@@ -119,12 +120,13 @@ impl<const N: usize> Integrator<N> {
             max_step: c[2],
             max_steps: c[3] as u64,
         };
-        let jac = SMatrix::<f64, N, N>::from_column_slice(&w[18 + N..18 + N + N * N]);
+        let jac = SMatrix::<f64, N, N>::from_column_slice(&w[19 + N..19 + N + N * N]);
         let mut s = ImplicitStepper::new(settings, nominal, t, x).ok()?;
         s.restore(&ImplicitSnapshot {
             t,
             x,
             h_next,
+            err_prev: r[8],
             jac: (r[1] != 0.0).then_some(jac),
             jac_current: r[2] != 0.0,
             jac_stale: r[3] != 0.0,

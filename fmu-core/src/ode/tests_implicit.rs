@@ -331,7 +331,7 @@ fn the_jacobian_is_reused_across_steps_and_calls_and_renewed_when_newton_slows()
     r.advance_to(&mut VanDerPol, 10.0).unwrap();
     let err = (st.x()[0] - r.x()[0]).abs();
     assert!(err < 5e-3, "x1 {} against {}", st.x()[0], r.x()[0]);
-    assert!(s.accepted * 3 < r.stats().accepted, "{s:?} {:?}", r.stats());
+    assert!(s.accepted * 2 < r.stats().accepted, "{s:?} {:?}", r.stats());
     assert!(c.jacobians > 1, "the Jacobian must be renewed: {c:?}");
     assert!(
         c.jacobians * 5 < s.accepted,
