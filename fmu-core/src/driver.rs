@@ -391,7 +391,7 @@ impl<M: Model<NX, NU>, const NX: usize, const NU: usize> Simulation for Driver<M
                 r
             }
             Integrator::Implicit(st) => {
-                // It evaluates f(t, x) at the start of each step itself (no cached stage).
+                // It evaluates f(t, x) at the start of each call itself (no stage is kept across calls).
                 let r = st.advance_to(&mut sys, t_end);
                 layout.write(values, st.x());
                 r

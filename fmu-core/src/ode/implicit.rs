@@ -43,6 +43,11 @@
 //! [`REFACTOR`] relative (or J is new); otherwise the old factors serve the simplified Newton
 //! iteration (the residual uses the true h).
 //!
+//! Within one call of [`Stepper::advance_to`] a step starts from the last stage's derivative
+//! k3 = (z − ψ)/(d h) of the step before (the new state is that stage), not a new evaluation;
+//! a call starts with an evaluation, since the importer may have changed the inputs, and so does
+//! a step that needs a new Jacobian (its difference quotients need the evaluated f(t, x)).
+//!
 //! Error control: the estimate `h Σ (b_i − b̂_i) k_i` of the second-order solution is filtered
 //! through the factors, `(I − d h J)⁻¹ · estimate` (the filter of Shampine's stiff solvers): it
 //! leaves the estimate of a non-stiff component unchanged and damps that of a stiff one, whose
@@ -378,6 +383,21 @@ impl<const N: usize> ImplicitStepper<N> {
         (sum / N as f64).sqrt()
     }
 
+    /// Makes `k1` the evaluated f(t, x) if it is the last step's stage (the difference
+    /// quotients of the Jacobian need the evaluated value).
+    fn exact_k1<S: OdeSystem<N>>(
+        &mut self,
+        sys: &mut S,
+        exact: &mut bool,
+    ) -> Result<(), ModelError> {
+        if !*exact {
+            self.stats.rhs_evals += 1;
+            sys.rhs(self.t, &self.x, &mut self.k1)?;
+            *exact = true;
+        }
+        Ok(())
+    }
+
     /// J by forward differences at (t, x), with f(t, x) in `k1`.
     fn jacobian<S: OdeSystem<N>>(&mut self, sys: &mut S) -> Result<(), ModelError> {
         let sq = f64::EPSILON.sqrt();
@@ -486,7 +506,7 @@ impl<const N: usize> Stepper<N> for ImplicitStepper<N> {
         self.jac_current = false;
     }
 
-    /// f(t, x) is evaluated at the start of every step, so there is nothing to forget; the
+    /// f(t, x) is evaluated at the start of every call, so there is nothing to forget; the
     /// Jacobian is kept (its reuse is decided by Newton's convergence).
     fn invalidate_rhs_cache(&mut self) {}
 
@@ -507,8 +527,10 @@ impl<const N: usize> Stepper<N> for ImplicitStepper<N> {
         }
         let mut steps_this_call: u64 = 0;
         let mut last_model_error: Option<ModelError> = None;
-        // Whether k1 holds f(t, x) of the current state (it does after a rejected step).
+        // Whether k1 holds f(t, x) of the current state (it does after a rejected step), and
+        // whether it was evaluated rather than taken from the last stage of the step before.
         let mut k1_valid = false;
+        let mut k1_exact = false;
         loop {
             if !k1_valid {
                 let t = self.t;
@@ -516,6 +538,7 @@ impl<const N: usize> Stepper<N> for ImplicitStepper<N> {
                 sys.rhs(t, &self.x, &mut self.k1)
                     .map_err(|source| IntegratorError::Model { t, source })?;
                 k1_valid = true;
+                k1_exact = true;
             }
             if !(self.h_next > 0.0) {
                 let (span, t) = (t_end - self.t, self.t);
@@ -549,7 +572,8 @@ impl<const N: usize> Stepper<N> for ImplicitStepper<N> {
 
             if !self.jac_valid || self.jac_stale {
                 let t = self.t;
-                self.jacobian(sys)
+                self.exact_k1(sys, &mut k1_exact)
+                    .and_then(|()| self.jacobian(sys))
                     .map_err(|source| IntegratorError::Model { t, source })?;
             }
             if !(self.h_lu > 0.0) || (h / self.h_lu - 1.0).abs() > REFACTOR {
@@ -593,7 +617,8 @@ impl<const N: usize> Stepper<N> for ImplicitStepper<N> {
                 } else {
                     // A Jacobian of an earlier state: recompute it and retry the same step.
                     let t = self.t;
-                    self.jacobian(sys)
+                    self.exact_k1(sys, &mut k1_exact)
+                        .and_then(|()| self.jacobian(sys))
                         .map_err(|source| IntegratorError::Model { t, source })?;
                     self.h_next = if last { unclipped } else { h };
                 }
@@ -608,7 +633,10 @@ impl<const N: usize> Stepper<N> for ImplicitStepper<N> {
                 self.stats.accepted += 1;
                 self.t = if last { t_end } else { self.t + h };
                 self.x = self.z;
-                k1_valid = false;
+                // The last stage's derivative k3 = f(t + h, x_new) up to Newton's residue is the
+                // next step's first stage within this call (the next call has new inputs).
+                self.k1 = self.k3;
+                k1_exact = false;
                 self.jac_current = false;
                 if theta_max > THETA_REFRESH {
                     self.jac_stale = true;

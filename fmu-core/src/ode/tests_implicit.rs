@@ -337,12 +337,14 @@ fn the_jacobian_is_reused_across_steps_and_calls_and_renewed_when_newton_slows()
         c.jacobians * 5 < s.accepted,
         "reused over several steps: {c:?} {s:?}"
     );
-    // Every evaluation is a first stage f(t, x) (one per accepted step: a retry after a
-    // rejection reuses it), a Newton iteration, a Jacobian column, or the initial step estimate.
-    assert_eq!(
-        s.rhs_evals,
-        s.accepted + c.newton_iterations + 2 * c.jacobians + 1,
-        "{s:?} {c:?}"
+    // Every evaluation is a Newton iteration, a Jacobian column, the initial step estimate, or
+    // an evaluated first stage f(t, x): one per call (new inputs), and one before a Jacobian
+    // where the first stage was the last step's k3; within a call the other steps start from
+    // k3, and a retry after a rejection from the same first stage.
+    let first_stages = s.rhs_evals - c.newton_iterations - 2 * c.jacobians - 1;
+    assert!(
+        (100..=100 + c.jacobians).contains(&first_stages),
+        "{first_stages} first stages: {s:?} {c:?}"
     );
 }
 
