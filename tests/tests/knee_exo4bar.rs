@@ -400,3 +400,47 @@ fn without_the_crank_loop_the_crank_does_not_follow_its_profile() {
         m.crank_error
     );
 }
+
+#[path = "../examples/driver_loops/mod.rs"]
+#[allow(dead_code)]
+mod driver_loops;
+
+/// The implicit TR-BDF2 (`solver = 6`) on the seed co-simulation through the driver
+/// (docs/DESIGN.md, TR-BDF2; measured 3449 steps / 523 rejected, 14,636 evaluations, 37
+/// Jacobians and 1.5e-6 rad at tolerance 1e-6, 2.6e-7 rad at 1e-7, against Bogacki–Shampine's
+/// 10,122 / 2641, 39,790 evaluations and 5.6e-7 rad at 1e-6).
+#[test]
+fn tr_bdf2_takes_the_stiff_seed_loop_in_a_third_of_the_explicit_steps() {
+    let reference = driver_loops::knee(1.0, 1e-12).unwrap().traj;
+    let bs32 = driver_loops::knee(2.0, 1e-6).unwrap();
+    let tr = driver_loops::knee(6.0, 1e-6).unwrap();
+    let tight = driver_loops::knee(6.0, 1e-7).unwrap();
+    let err = |o: &driver_loops::Out| driver_loops::max_error(&o.traj, &reference);
+    assert!(
+        tr.steps * 5 < bs32.steps * 2 && tr.rejected * 4 < bs32.rejected,
+        "steps {} / {} against {} / {}",
+        tr.steps,
+        tr.rejected,
+        bs32.steps,
+        bs32.rejected
+    );
+    assert!(
+        tr.rhs * 2 < bs32.rhs,
+        "evaluations {} against {}",
+        tr.rhs,
+        bs32.rhs
+    );
+    assert!(tr.jac > 0 && tr.jac * 50 < tr.steps, "{} Jacobians", tr.jac);
+    assert!(err(&tr) < 3e-6, "knee angle error {} at 1e-6", err(&tr));
+    assert!(
+        err(&tight) < 1e-6,
+        "knee angle error {} at 1e-7",
+        err(&tight)
+    );
+    assert!(
+        tight.rhs * 4 < bs32.rhs * 3,
+        "evaluations at 1e-7 {} against Bogacki-Shampine's {} at 1e-6",
+        tight.rhs,
+        bs32.rhs
+    );
+}
