@@ -1,7 +1,7 @@
 #!/usr/bin/env python3
 """The performance benchmark, in one invocation, side by side on this machine:
 
-    .venv/bin/python bench/run_bench.py            # about 5 minutes; writes bench/results/
+    .venv/bin/python bench/run_bench.py            # about 10 minutes; writes bench/results/
     .venv/bin/python bench/run_bench.py --quick    # fewer repetitions and no scaling runs (a smoke test)
 
 The same work for every peer: the 0.36 s single-support phase of PassiveExo5 under the reference PI +
@@ -34,9 +34,18 @@ The ratios of each equal-harness pair are then measured again in interleaved rou
 one ratio per round, so that both sides of a ratio see the same load of a shared machine; the median of the
 rounds and their spread are reported.
 
+Then KneeExo4Bar: seed 001's two PI loops over 1.5 s at 1 ms steps through the Rust master
+(`bench_master knee`), a work-precision ladder per solver against Dormand-Prince 5(4) at 1e-12 (the error is
+the largest |knee_angle| difference over the 1501 communication points), the same loop through fmpy
+(bench/peers/knee_fmpy.py), and the eigenvalues of its Jacobian along the run (bench/knee_stiffness.py).
+
+Then both models' right-hand sides on diffsol's explicit, SDIRK and BDF methods and on fmu-core's own driver,
+in one in-process harness (bench/peers/diffsol, a crate outside the workspace, built here).
+
 Then the scaling runs: 1,000 parameter sets (k_link and c_hinge scaled in [0.5, 2]) in one process on
 1 and 2 threads (Rust master), and on a dask.distributed LocalCluster of 2 fmpy worker processes
-(bench/scale_dask.py; it also takes --scheduler ADDRESS). Loopback only.
+(bench/scale_dask.py; it also takes --scheduler ADDRESS); and 300 KneeExo4Bar runs (spring_fraction and
+contra_extension varied) on the same backends. Loopback only.
 
 Outputs in bench/results/: RESULTS.md (the tables), results.json (every number), work_precision.png,
 scaling.png. No test asserts on any of these times.
@@ -131,6 +140,7 @@ def build_all() -> dict[str, Path]:
     run([sys.executable, "-m", "pythonfmu", "build", "-f", str(PEERS / "pythonfmu" / "PassiveExo5Py.py"),
          "-d", str(pd), "--no-external-tool"], stdout=subprocess.DEVNULL)
     return {"master": master, "fmu": BUILD / "dist" / "PassiveExo5.fmu", "null": null_fmu,
+            "knee_fmu": BUILD / "dist" / "KneeExo4Bar.fmu",
             "pyfmu": pd / "PassiveExo5Py.fmu", "mujoco_c": mj_c}
 
 
@@ -247,18 +257,22 @@ def ladder_ours():
     """(series, solver code, rtol, atol, max_step, label) of the work-precision ladder of our FMU."""
     out = []
     for r in (1e-3, 1e-4, 1e-5, 1e-6, 1e-7, 1e-8):
-        out.append(("auto, default atol 1e-8", 0, r, None, None, f"rtol {r:g}"))
-    out.append(("auto, atol = rtol", 0, 1e-6, 1e-6, None, "tol 1e-06"))
+        out.append(("auto, defaults (atol = rtol × nominal)", 0, r, None, None, f"rtol {r:g}"))
+    out.append(("auto, solver_atol 1e-5", 0, 1e-6, 1e-5, None, "rtol 1e-06"))
     for r in (1e-3, 1e-4, 1e-5, 1e-6, 1e-7, 1e-8):
-        out.append(("Kutta-Nystrom 3(2), atol = rtol", 5, r, r, None, f"tol {r:g}"))
+        out.append(("Kutta-Nystrom 3(2), atol = rtol × nominal", 5, r, r, None, f"tol {r:g}"))
     for r in (1e-3, 1e-4, 1e-5, 1e-6, 1e-7, 1e-8):
-        out.append(("Runge-Kutta-Nystrom 3(2), atol = rtol", 4, r, r, None, f"tol {r:g}"))
+        out.append(("Runge-Kutta-Nystrom 3(2), atol = rtol × nominal", 4, r, r, None, f"tol {r:g}"))
     for r in (1e-3, 1e-4, 1e-5, 1e-6, 1e-7, 1e-8):
-        out.append(("Bogacki-Shampine 3(2), atol = rtol", 2, r, r, None, f"tol {r:g}"))
+        out.append(("Bogacki-Shampine 3(2), atol = rtol × nominal", 2, r, r, None, f"tol {r:g}"))
     for r in (1e-4, 1e-5, 1e-6, 1e-7, 1e-8, 1e-9, 1e-10):
-        out.append(("Dormand-Prince 5(4), atol = rtol", 1, r, r, None, f"tol {r:g}"))
+        out.append(("Dormand-Prince 5(4), atol = rtol × nominal", 1, r, r, None, f"tol {r:g}"))
     for h in (1e-3, 5e-4, 2.5e-4):
         out.append(("RK4, fixed step", 3, 1e-6, None, h, f"h {h * 1e3:g} ms"))
+    for r in (1e-5, 1e-6, 1e-7, 1e-8):
+        out.append(("TR-BDF2 (implicit), atol = rtol × nominal", 6, r, r, None, f"tol {r:g}"))
+    for r in (1e-4, 1e-5, 1e-6, 1e-7):
+        out.append(("Runge-Kutta-Chebyshev 7-stage, atol = rtol × nominal", 7, r, r, None, f"tol {r:g}"))
     return out
 
 
@@ -430,9 +444,15 @@ def main(argv=None) -> None:
     if ir:
         res["instructions"] = ir
 
+    # --- KneeExo4Bar ----------------------------------------------------------------------------------------
+    res["knee"] = knee_bench(paths, quick)
+
+    # --- diffsol against our steppers, one in-process harness -------------------------------------------
+    res["diffsol"] = diffsol_peer(quick)
+
     # --- scaling ------------------------------------------------------------------------------------------
     if not (quick or args.skip_scale):
-        res["scale"] = scaling(paths, best, args.scheduler)
+        res["scale"] = scaling(paths, best, res["knee"], args.scheduler)
 
     res["load_before"] = load_before
     res["load_after"] = os.getloadavg()
@@ -647,7 +667,7 @@ def _initial_xi(slave, ff) -> list[float]:
     return list(xi)
 
 
-def scaling(paths, best, scheduler):
+def scaling(paths, best, knee, scheduler):
     out = {"rust": [], "dask": []}
     atol_args = ["--atol", repr(best["atol"])] if best["atol"] is not None else []
     ms_args = ["--max-step", repr(best["max_step"])] if best["max_step"] is not None else []
@@ -672,6 +692,178 @@ def scaling(paths, best, scheduler):
     if scheduler:
         dargs += ["--scheduler", scheduler]
     out["dask"] = scale_dask.main(dargs)
+
+    knee_best = knee["best"] or knee["default"]
+    katol = ["--atol", repr(knee_best["atol"])] if knee_best["atol"] is not None else []
+    kms = ["--max-step", repr(knee_best["max_step"])] if knee_best["max_step"] is not None else []
+    kbase = [str(paths["master"]), "knee-sweep", "--fmu", str(paths["knee_fmu"]), "--solver",
+             str(knee_best["solver"]), "--rtol", repr(knee_best["rtol"])] + katol + kms
+    log("scaling, KneeExo4Bar, Rust master: runs 10, 100, 300 on 1 and 2 threads; t_end 0.375, 0.75, 1.5 s")
+    out["knee_rust"] = []
+    for threads in (1, 2):
+        for runs in (10, 100, 300):
+            line = run(kbase + ["--runs", str(runs), "--threads", str(threads)], capture_output=True).stdout
+            out["knee_rust"].append(json.loads(line.strip().splitlines()[-1]))
+        for t_end in (0.375, 0.75):
+            line = run(kbase + ["--runs", "300", "--threads", str(threads), "--t-end", repr(t_end)],
+                       capture_output=True).stdout
+            out["knee_rust"].append(json.loads(line.strip().splitlines()[-1]))
+    log("scaling, KneeExo4Bar, dask.distributed with fmpy workers")
+    kargs = ["--model", "knee", "--fmu", str(paths["knee_fmu"]), "--runs", "10,100,300", "--t-ends", "0.375,0.75",
+             "--time-runs", "300", "--solver", str(knee_best["solver"]), "--rtol", repr(knee_best["rtol"])]
+    if knee_best["atol"] is not None:
+        kargs += ["--atol", repr(knee_best["atol"])]
+    if scheduler:
+        kargs += ["--scheduler", scheduler]
+    out["knee_dask"] = scale_dask.main(kargs)
+    return out
+
+
+KNEE_T = 1.5  # s, seed 001's co-simulation
+KNEE_SOLVERS = {0: "auto", 1: "Dormand-Prince 5(4)", 2: "Bogacki-Shampine 3(2)", 3: "RK4", 4: "Runge-Kutta-Nystrom 3(2)",
+                5: "Kutta-Nystrom 3(2)", 6: "TR-BDF2 (implicit)", 7: "Runge-Kutta-Chebyshev 7-stage"}
+
+
+def knee_ladder():
+    """(series, solver, rtol, atol, max_step, label) of KneeExo4Bar's work-precision ladder."""
+    out = [("auto, defaults (atol = rtol × nominal)", 0, r, None, None, f"rtol {r:g}")
+           for r in (1e-3, 1e-4, 1e-5, 1e-6, 1e-7, 1e-8)]
+    for code in sorted(KNEE_SOLVERS):
+        if code in (0, 3):
+            continue
+        out += [(f"{KNEE_SOLVERS[code]}, atol = rtol × nominal", code, r, r, None, f"tol {r:g}")
+                for r in (1e-3, 1e-4, 1e-5, 1e-6, 1e-7, 1e-8)]
+    out += [("RK4, fixed step", 3, 1e-6, None, h, f"h {h * 1e6:g} µs") for h in (1e-4, 5e-5, 2e-5)]
+    return out
+
+
+def rust_knee(paths, solver: int, rtol: float, atol: float | None = None, max_step: float | None = None,
+              reps: int = 10, stats: bool = True):
+    traj_path = BUILD / "traj_knee.csv"
+    cmd = [str(paths["master"]), "knee", "--fmu", str(paths["knee_fmu"]), "--solver", str(solver), "--rtol",
+           repr(rtol), "--reps", str(reps), "--traj", str(traj_path)]
+    if atol is not None:
+        cmd += ["--atol", repr(atol)]
+    if max_step is not None:
+        cmd += ["--max-step", repr(max_step)]
+    if stats:
+        cmd.append("--stats")
+    p = subprocess.run(cmd, capture_output=True, text=True)
+    if p.returncode != 0:
+        return None, p.stderr.strip()[-300:]
+    knee = [float(line.split(",")[1]) for line in traj_path.read_text().splitlines()[1:]]
+    return json.loads(p.stdout.strip().splitlines()[-1]), knee
+
+
+def knee_bench(paths, quick: bool) -> dict:
+    """KneeExo4Bar under seed 001's PI loops: work-precision through the Rust master against a tight reference,
+    the importer overhead through fmpy, the stiffness along the run."""
+    out: dict = {"rows": []}
+    log("KneeExo4Bar: reference, Dormand-Prince 5(4), rtol = atol = 1e-12")
+    ref_info, ref = rust_knee(paths, 1, 1e-12, 1e-12, reps=1)
+    out["reference_stats"] = ref_info["stats"]
+    reps = 2 if quick else 7
+    ladder = knee_ladder()
+    log(f"KneeExo4Bar through the Rust master: {len(ladder)} settings x {reps} runs")
+    for series, solver, rtol, atol, max_step, label in ladder:
+        info, knee = rust_knee(paths, solver, rtol, atol, max_step, reps=reps)
+        row = dict(series=series, solver=solver, rtol=rtol, atol=atol, max_step=max_step, label=label)
+        if info is None:
+            row["failed"] = knee
+        else:
+            st = info.get("stats") or {}
+            row.update(err=max(abs(a - b) for a, b in zip(knee, ref)), loop_s=info["loop_s_median"],
+                       loop_s_min=info["loop_s_min"], run_s=info["run_s_median"], rhs_evals=st.get("rhs_evals"),
+                       steps=st.get("accepted"), rejected=st.get("rejected"))
+        out["rows"].append(row)
+    ok = [r for r in out["rows"] if "err" in r and r["err"] <= 1e-6]
+    out["best"] = min(ok, key=lambda r: r["loop_s"]) if ok else None
+    out["default"] = next(r for r in out["rows"] if r["solver"] == 0 and r["atol"] is None and r["rtol"] == 1e-6)
+
+    log("KneeExo4Bar through fmpy: the same loop (bench/peers/knee_fmpy.py), defaults")
+    from knee_fmpy import FmpyKnee
+
+    slave = FmpyKnee(paths["knee_fmu"])
+    try:
+        traj, _, _ = slave.run()
+        out["fmpy_vs_rust_default"] = max(abs(a - b) for a, b in zip(traj, rust_knee(paths, 0, 1e-6, reps=1)[1]))
+        times = [slave.run(record=False)[1] for _ in range(3 if quick else 9)]
+        out["fmpy_loop_s"] = sorted(times)[len(times) // 2]
+        out["fmpy_loop_s_min"] = min(times)
+    finally:
+        slave.close()
+
+    log("KneeExo4Bar: eigenvalues of the Jacobian along the run (bench/knee_stiffness.py)")
+    p = subprocess.run([sys.executable, str(HERE / "knee_stiffness.py"), "--fmu", str(paths["knee_fmu"])],
+                       capture_output=True, text=True)
+    if p.returncode == 0:
+        out["stiffness"] = json.loads(p.stdout.strip().splitlines()[-1])
+    else:
+        out["stiffness_failed"] = p.stderr.strip()[-300:]
+    return out
+
+
+def knee_markdown(k: dict) -> list[str]:
+    L = ["## KneeExo4Bar: seed 001's co-simulation\n",
+         f"The work: seed 001's two PI loops (crank velocity and torso) at 1 ms communication steps over "
+         f"{KNEE_T:g} s, spring_fraction 0.5 (per step: fmi2GetReal(w_crank, w_torso), the two PI torques, "
+         "fmi2SetReal(tau_crank, tau_stab), fmi2DoStep), through the Rust master (`bench_master knee`). Cost: "
+         "median wall time of the stepping loop; real-time factor = 1.5 s / cost. Accuracy: the largest "
+         "|knee_angle| error over the 1501 communication points against Dormand–Prince 5(4) at "
+         "rtol = atol = 1e-12.\n"]
+    best, d = k.get("best"), k["default"]
+    if best:
+        L.append(f"- Cheapest setting within 1e-6 rad: {best['series']}, {best['label']}: {fmt_t(best['loop_s'])} "
+                 f"per run, {KNEE_T / best['loop_s']:.0f}× real time (target ≥ 300×), error {best['err']:.1e} rad, "
+                 f"{best['rhs_evals']} evaluations in {best['steps']} steps ({best['rejected']} rejected).")
+    L.append(f"- At the FMU's defaults (auto, rtol 1e-6): {fmt_t(d['loop_s'])}, {KNEE_T / d['loop_s']:.0f}× real "
+             f"time, error {d['err']:.1e} rad, {d['rhs_evals']} evaluations in {d['steps']} steps "
+             f"({d['rejected']} rejected).")
+    if "fmpy_loop_s" in k:
+        L.append(f"- Through fmpy (the same loop in Python, bench/peers/knee_fmpy.py; its knee angles equal the Rust "
+                 f"master's to {k['fmpy_vs_rust_default']:.1e} rad): {fmt_t(k['fmpy_loop_s'])} per run, "
+                 f"{KNEE_T / k['fmpy_loop_s']:.0f}× real time, {k['fmpy_loop_s'] / d['loop_s']:.2f}× the Rust master "
+                 f"at the same setting.")
+    st = k.get("stiffness")
+    if st:
+        L.append("\nHow stiff it is: eigenvalues of ∂f/∂x (central differences of the Model Exchange derivatives "
+                 "at the states and torques of the run; bench/knee_stiffness.py), and the largest step each "
+                 "explicit method's stability region allows along the decaying modes.\n")
+        names = sorted({n for t in st["times"] for n in t.get("h_stable", {})})
+        L.append("| t (s) | contacts | most negative Re λ (1/s) | max abs λ (1/s) | "
+                 + " | ".join(f"stable h, {n}" for n in names) + " |")
+        L.append("|---|---|---|---|" + "---|" * len(names))
+        for t in st["times"]:
+            c = ", ".join(f"{n} {v:.0f} N" for n, v in t.get("contacts", {}).items() if v > 0) or "none"
+            L.append(f"| {t['t']:g} | {c} | {t['min_re']:.3g} | {t['rho']:.3g} | "
+                     + " | ".join(fmt_t(t['h_stable'][n]) for n in names) + " |")
+    L.append("\n| series | setting | max knee-angle error (rad) | wall per run (median) | real-time factor | "
+             "RHS evaluations | steps (rejected) |")
+    L.append("|---|---|---|---|---|---|---|")
+    for r in k["rows"]:
+        if "err" not in r:
+            L.append(f"| {r['series']} | {r['label']} | failed: {r['failed']} | | | | |")
+            continue
+        L.append(f"| {r['series']} | {r['label']} | {r['err']:.1e} | {fmt_t(r['loop_s'])} | "
+                 f"{KNEE_T / r['loop_s']:.0f}× | {r['rhs_evals']} | {r['steps']} ({r['rejected']}) |")
+    L.append("")
+    return L
+
+
+def diffsol_peer(quick: bool) -> dict:
+    """bench/peers/diffsol (a crate outside the workspace): both models' closed loops in-process on diffsol's
+    explicit, SDIRK and BDF methods and on fmu-core's driver, one harness; JSON lines per setting."""
+    crate = PEERS / "diffsol"
+    target = BUILD / "diffsol-target"
+    log("building the diffsol peer (cargo, release; the first build compiles diffsol and faer)")
+    run(["cargo", "build", "--release", "-q", "--manifest-path", str(crate / "Cargo.toml")],
+        env={**os.environ, "CARGO_TARGET_DIR": str(target)})
+    exe = target / "release" / "diffsol_peer"
+    out = {}
+    for model, reps in (("passive", 3 if quick else 15), ("knee", 1 if quick else 5)):
+        log(f"diffsol peer: {model}, {reps} repetitions per setting")
+        text = run([str(exe), "--model", model, "--reps", str(reps)], capture_output=True).stdout
+        out[model] = [json.loads(line) for line in text.splitlines() if line.startswith("{")]
     return out
 
 
@@ -790,9 +982,9 @@ def _scale_groups(sc):
             ("dask + fmpy, 2 workers", sc["dask"]))
 
 
-def _fit(rows):
-    """(fixed s per run, s per simulated second per run) from the 1,000-run rows."""
-    pts = [(r["t_end"], r["wall_s"] / r["runs"]) for r in rows if r["runs"] == 1000]
+def _fit(rows, runs=1000):
+    """(fixed s per run, s per simulated second per run) from the rows of `runs` runs."""
+    pts = [(r["t_end"], r["wall_s"] / r["runs"]) for r in rows if r["runs"] == runs]
     n = len(pts)
     mx = sum(t for t, _ in pts) / n
     my = sum(w for _, w in pts) / n
@@ -818,6 +1010,52 @@ def fmt_t(s: float) -> str:
     if s < 1:
         return f"{s * 1e3:.3g} ms"
     return f"{s:.3g} s"
+
+
+DIFFSOL_NAMES = {"auto": "ours: auto", "dopri5": "ours: Dormand–Prince 5(4)", "bs32": "ours: Bogacki–Shampine 3(2)",
+                 "kn32": "ours: Kutta–Nyström 3(2)", "rkn32": "ours: Runge–Kutta–Nyström 3(2)",
+                 "tsit45": "diffsol: Tsitouras 5(4) (explicit)", "tr_bdf2": "diffsol: TR-BDF2 (SDIRK)",
+                 "esdirk34": "diffsol: ESDIRK 3(4)", "bdf": "diffsol: BDF, restarted at each input change",
+                 "bdf_cont": "diffsol: BDF, history kept across input changes"}
+
+
+def diffsol_markdown(d: dict) -> list[str]:
+    L = ["## Our steppers against diffsol, one harness\n",
+         "`bench/peers/diffsol` (a crate outside the workspace, never shipped) runs each model's closed loop "
+         "in one process without FMI: the same right-hand side (`Model::rhs`), the same controller, the same "
+         "1 ms communication grid, the same start and the same error measure, once on fmu-core's driver (the "
+         "engine behind fmi2DoStep; checked against the packaged FMU: 0 difference) and once on diffsol "
+         "(nalgebra backend, dense LU; the implicit methods get a forward-difference Jacobian, whose "
+         "evaluations are counted). rtol = atol = tol (ours: each state's absolute tolerance tol × its "
+         "nominal). Each method at the cheapest tolerance of its ladder (1e-3 … 1e-9) whose error is ≤ 1e-6 "
+         "rad; the last column is the ratio to the cheapest of ours. PassiveExo5: max |φ error| over the "
+         "361 points; KneeExo4Bar: max |knee_angle error| over the 1501 points, both against our "
+         "Dormand–Prince 5(4) at 1e-12 on the same harness. See bench/peers/diffsol/README.md.\n"]
+    for model, rows in d.items():
+        ok = [r for r in rows if r.get("ok") and r["max_angle_error"] <= 1e-6]
+        by = {}
+        for r in ok:
+            if r["solver"] not in by or r["wall_median_s"] < by[r["solver"]]["wall_median_s"]:
+                by[r["solver"]] = r
+        if not by:
+            continue
+        ours = min((r for r in by.values() if r["family"] == "fmu-core"), key=lambda r: r["wall_median_s"],
+                   default=None)
+        name = rows[0]["model"]
+        L.append(f"**{name}**\n")
+        L.append("| method | tol | error (rad) | wall per run (median / min) | RHS evaluations | steps (rejected) "
+                 "| Jacobians | × our cheapest |")
+        L.append("|---|---|---|---|---|---|---|---|")
+        for r in sorted(by.values(), key=lambda r: r["wall_median_s"]):
+            ratio = f"{r['wall_median_s'] / ours['wall_median_s']:.2f}" if ours else ""
+            L.append(f"| {DIFFSOL_NAMES.get(r['solver'], r['solver'])} | {r['rtol']:g} | {r['max_angle_error']:.1e} | "
+                     f"{fmt_t(r['wall_median_s'])} / {fmt_t(r['wall_min_s'])} | {r['rhs_evals']} | "
+                     f"{r['steps']} ({r['rejected']}) | {r.get('jacobians', 0)} | {ratio} |")
+        missing = sorted({r["solver"] for r in rows} - set(by))
+        if missing:
+            L.append(f"\nNo setting within 1e-6 rad: {', '.join(DIFFSOL_NAMES.get(m, m) for m in missing)}.")
+        L.append("")
+    return L
 
 
 def write_markdown(res) -> None:
@@ -954,11 +1192,26 @@ def write_markdown(res) -> None:
                      f"PythonFMU through fmpy {pf['phase_s'] / ref_t:.0f}× our FMU from the Rust master"
                      if pf else "") if x) + ".")
     d = res["ours_default"]
-    L.append(f"- At the FMU's defaults (solver auto, rtol 1e-6, atol 1e-8) the Rust master runs the phase in "
-             f"{fmt_t(d['phase_s'])} ({T_PHASE / d['phase_s']:.0f}× real time, {d['rhs_evals']} right-hand-side "
-             f"evaluations, error {d['err']:.1e} rad): the default atol 1e-8 asks for far more accuracy than "
-             f"1e-6 rad; there Kutta–Nyström 3(2) needs several steps per communication step and costs "
-             f"about what Dormand–Prince 5(4) (one step of six evaluations) costs, and auto runs either.")
+    L.append(f"- At the FMU's defaults (solver auto, rtol 1e-6, each state's absolute tolerance rtol × its "
+             f"nominal) the Rust master runs the phase in {fmt_t(d['phase_s'])} ({T_PHASE / d['phase_s']:.0f}× real "
+             f"time, {d['rhs_evals']} right-hand-side evaluations in {d['steps']} steps, error {d['err']:.1e} rad, "
+             f"within the tested bound of 10 × rtol; target ≥ 1000×). The link-length rates ξ̇ (about 0.1 m/s, "
+             f"nominal 0.1, so held to 1e-7 m/s) limit the steps there: Kutta–Nyström 3(2) takes about two per "
+             f"communication step where the angles alone need one.")
+    loose = [r for r in rows if r["peer"] == "our FMU, Rust master" and r["solver"] == 0 and r["atol"] is None
+             and r["rtol"] >= 1e-5]
+    if loose:
+        r5 = min(loose, key=lambda r: r["rtol"])
+        L.append(f"- Asked for rtol {r5['rtol']:g} (the same defaults otherwise): {fmt_t(r5['phase_s'])}, "
+                 f"{T_PHASE / r5['phase_s']:.0f}× real time, error {r5['err']:.1e} rad, {r5['rhs_evals']} evaluations "
+                 f"in {r5['steps']} steps: one step per communication step, the floor that inputs changing every "
+                 f"millisecond set.")
+    a5 = next((r for r in rows if r["peer"] == "our FMU, Rust master" and r["solver"] == 0
+               and r["rtol"] == 1e-6 and r["atol"] == 1e-5), None)
+    if a5:
+        L.append(f"- At rtol 1e-6 with `solver_atol` = 1e-5: {fmt_t(a5['phase_s'])}, "
+                 f"{T_PHASE / a5['phase_s']:.0f}× real time, error {a5['err']:.1e} rad, {a5['rhs_evals']} "
+                 f"evaluations in {a5['steps']} steps.")
     r6 = next((r for r in rows if r["peer"] == "our FMU, Rust master" and r["solver"] == 5
                and r["rtol"] == 1e-6), None)
     n6 = next((r for r in rows if r["peer"] == "our FMU, Rust master" and r["solver"] == 4
@@ -966,17 +1219,9 @@ def write_markdown(res) -> None:
     b6 = next((r for r in rows if r["peer"] == "our FMU, Rust master" and r["solver"] == 2
                and r["rtol"] == 1e-6), None)
     if r6:
-        L.append(f"- At rtol 1e-6 with atol 1e-6 (Kutta–Nyström 3(2), what auto runs there): "
+        L.append(f"- Kutta–Nyström 3(2) alone at rtol 1e-6 (what auto runs there): "
                  f"{fmt_t(r6['phase_s'])}, {T_PHASE / r6['phase_s']:.0f}× real time, error {r6['err']:.1e} rad, "
-                 f"{r6['rhs_evals']} evaluations in {r6['steps']} steps "
-                 f"(target: ≥ 1000× at rtol 1e-6).")
-    a6 = next((r for r in rows if r["peer"] == "our FMU, Rust master" and r["solver"] == 0
-               and r["rtol"] == 1e-6 and r["atol"] == 1e-6), None)
-    if a6:
-        L.append(f"- Auto (`solver = 0`) at the same setting: {fmt_t(a6['phase_s'])}, "
-                 f"{T_PHASE / a6['phase_s']:.0f}× real time, error {a6['err']:.1e} rad, {a6['rhs_evals']} "
-                 f"evaluations: Kutta–Nyström 3(2), and a step of Dormand–Prince 5(4) now and then (after 2, "
-                 f"then 128, 256, 512 steps) to check that it is still the dearer one.")
+                 f"{r6['rhs_evals']} evaluations in {r6['steps']} steps.")
     if n6:
         L.append(f"- Runge–Kutta–Nyström 3(2) at the same tolerance: {fmt_t(n6['phase_s'])}, "
                  f"{T_PHASE / n6['phase_s']:.0f}× real time, error {n6['err']:.1e} rad, {n6['rhs_evals']} "
@@ -1037,7 +1282,38 @@ def write_markdown(res) -> None:
             fixed, per_s = _fit(rows)
             r36 = next((r for r in rows if abs(r["t_end"] - 0.36) < 1e-9 and r["runs"] == 1000), None)
             L.append(f"| {label} | {fmt_t(fixed)} | {fmt_t(per_s)} | {fmt_t(r36['wall_s']) if r36 else ''} |")
+        if sc.get("knee_rust"):
+            L.append("KneeExo4Bar: independent runs of seed 001's co-simulation, spring_fraction in [0, 1] and "
+                     "contra_extension in [0.025, 0.045] m (`bench_master knee-sweep`; dask: "
+                     "`bench/scale_dask.py --model knee`), at the knee's equal-accuracy setting.\n")
+            L.append("| backend | runs | simulated time per run | wall | runs/s | simulated s per wall s | failures |")
+            L.append("|---|---|---|---|---|---|---|")
+            for r in sc["knee_rust"]:
+                L.append(f"| Rust master, {r['threads']} thread{'s' if r['threads'] > 1 else ''} | {r['runs']} | "
+                         f"{r['t_end']:g} s | {fmt_t(r['wall_s'])} | {r['runs_per_s']:.1f} | "
+                         f"{r['runs'] * r['t_end'] / r['wall_s']:.0f} | {r['failures']} |")
+            for r in sc.get("knee_dask", []):
+                L.append(f"| dask + fmpy, {r['workers']} workers | {r['runs']} | {r['t_end']:g} s | "
+                         f"{fmt_t(r['wall_s'])} | {r['runs_per_s']:.1f} | "
+                         f"{r['runs'] * r['t_end'] / r['wall_s']:.0f} | {r['failures']} |")
+            L.append("")
+            L.append("| backend | fixed wall per run | wall per simulated second of a run | wall for 300 runs of 1.5 s |")
+            L.append("|---|---|---|---|")
+            groups = (("Rust master, 1 thread", [r for r in sc["knee_rust"] if r["threads"] == 1]),
+                      ("Rust master, 2 threads", [r for r in sc["knee_rust"] if r["threads"] == 2]),
+                      ("dask + fmpy, 2 workers", sc.get("knee_dask", [])))
+            for label, rows in groups:
+                if not rows:
+                    continue
+                fixed, per_s = _fit(rows, 300)
+                r15 = next((r for r in rows if abs(r["t_end"] - 1.5) < 1e-9 and r["runs"] == 300), None)
+                L.append(f"| {label} | {fmt_t(fixed)} | {fmt_t(per_s)} | {fmt_t(r15['wall_s']) if r15 else ''} |")
+            L.append("")
         L.append("\n![scaling](scaling.png)\n")
+    if "knee" in res:
+        L.extend(knee_markdown(res["knee"]))
+    if "diffsol" in res:
+        L.extend(diffsol_markdown(res["diffsol"]))
     hist = res.get("history", [])
     if hist:
         def x(v, digits=1):

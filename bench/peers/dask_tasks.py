@@ -59,3 +59,40 @@ def run_batch(fmu_bytes, indices, t_end: float, solver: int, rtol: float, atol: 
         except Exception:  # a parameter set the FMU refuses counts as a failed run
             out.append((i, None))
     return out, time.perf_counter() - t0
+
+
+def knee_parameters(i: int) -> tuple[float, float]:
+    """The i-th KneeExo4Bar parameter set of the sweep (the same sequence as bench_master.rs's knee-sweep):
+    spring_fraction in [0, 1] and contra_extension in [0.025, 0.045] m."""
+    u = (0.5 + i * 0.618033988749895) % 1.0
+    v = (0.5 + i * 0.754877666246693) % 1.0
+    return u, 0.025 + 0.02 * v
+
+
+def run_knee_batch(fmu_bytes, indices, t_end: float, solver: int, rtol: float, atol: float | None):
+    """The KneeExo4Bar runs `indices` (seed 001's two PI loops, bench/peers/knee_fmpy.py) on this worker;
+    returns ([(index, knee_angle at the end, or None if refused)], seconds)."""
+    from knee_fmpy import FmpyKnee
+
+    key = "knee-" + hashlib.sha1(fmu_bytes).hexdigest()
+    slave = _CACHE.get(key)
+    if slave is None:
+        path = os.path.join(tempfile.gettempdir(), f"exo-{key}-{os.getpid()}.fmu")
+        with open(path, "wb") as f:
+            f.write(fmu_bytes)
+        slave = _CACHE[key] = FmpyKnee(path)
+    n_steps = round(t_end / 1e-3)
+    out = []
+    t0 = time.perf_counter()
+    for i in indices:
+        fraction, extension = knee_parameters(i)
+        start = {"solver": solver, "contra_extension": extension}
+        if atol is not None:
+            start["solver_atol"] = atol
+        try:
+            traj, _, _ = slave.run(start, tolerance=rtol, record=False, n_steps=n_steps,
+                                   spring_fraction=fraction)
+            out.append((i, traj[-1]))
+        except Exception:  # a parameter set the FMU refuses counts as a failed run
+            out.append((i, None))
+    return out, time.perf_counter() - t0

@@ -30,9 +30,8 @@
 //! Not FSAL: with new inputs at every communication step the first stage is evaluated anew at
 //! each step anyway, so seven stages cost seven evaluations per step either way.
 //!
-//! No model's `solver = 0` runs it yet: a saved FMU state records the method as a kind number
-//! (ode/saved.rs), which has none for this pair, so a restored instance would continue with
-//! Bogacki–Shampine 3(2).
+//! It is `solver = 7` of every model (a saved FMU state records it as kind 7) and no model's
+//! `solver = 0`: second order, it pays only at loose accuracy (docs/DESIGN.md).
 
 use super::Tableau;
 
@@ -203,7 +202,8 @@ mod tests {
             max_step: 0.01,
             max_steps: 1_000_000,
         };
-        let mut st = AdaptiveStepper::new(&RKC72, settings, &[1.0], 0.0, Vector1::new(1.0)).unwrap();
+        let mut st =
+            AdaptiveStepper::new(&RKC72, settings, &[1.0], 0.0, Vector1::new(1.0)).unwrap();
         let mut sys = StiffCosine { k };
         // Communication points of 1 ms, as the FMU steps.
         let n = (t_end / 1e-3).round() as usize;
@@ -246,7 +246,8 @@ mod tests {
                     Ok(())
                 }
             }
-            let mut st = AdaptiveStepper::new(&RKC72, settings, &[1.0], 0.0, Vector1::new(1.0)).unwrap();
+            let mut st =
+                AdaptiveStepper::new(&RKC72, settings, &[1.0], 0.0, Vector1::new(1.0)).unwrap();
             let mut t = 0.0;
             while t < 1.0 - 1e-12 {
                 t = (t + h).min(1.0);
