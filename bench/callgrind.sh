@@ -47,15 +47,15 @@ add() { rows+=("| $1 | $2 | $3 |"); echo "$1: $2 $3" >&2; }
 if v=$(per 1000 "$PROBE" rhs {}); then add "one full right-hand-side evaluation" "$v" "Ir"; fi
 if v=$(per 1000 "$PROBE" rhs_new_inputs {}); then add "one evaluation at the cached state, new inputs" "$v" "Ir"; fi
 if v=$(per 1000 "$PROBE" rhs_new_velocities {}); then add "one evaluation at the cached coordinates, new velocities" "$v" "Ir"; fi
-if v=$(per 1 "$PROBE" phase {} 0 1e-6); then add "0.36 s phase in fmu-core, defaults (auto, rtol 1e-6, atol 1e-8)" "$v" "Ir ($((v / 360)) per 1 ms step)"; fi
-if v=$(per 1 "$PROBE" phase {} 0 1e-6 1e-6); then add "0.36 s phase in fmu-core, rtol = atol = 1e-6" "$v" "Ir ($((v / 360)) per 1 ms step)"; fi
+if v=$(per 1 "$PROBE" phase {} 0 1e-6); then add "0.36 s phase in fmu-core, defaults (auto, rtol 1e-6, atol rtol × nominal)" "$v" "Ir ($((v / 360)) per 1 ms step)"; fi
+if v=$(per 1 "$PROBE" phase {} 0 1e-6 1e-5); then add "0.36 s phase in fmu-core, rtol 1e-6, solver_atol 1e-5" "$v" "Ir ($((v / 360)) per 1 ms step)"; fi
 if [ -x "$MASTER" ] && [ -f "$FMU" ]; then
   if v=$(per 2 "$MASTER" phase --fmu "$FMU" --reps {}); then add "FMU step via the C API, defaults" "$((v / 360))" "Ir per communication step"; fi
-  if v=$(per 2 "$MASTER" phase --fmu "$FMU" --reps {} --atol 1e-6); then add "FMU step via the C API, rtol = atol = 1e-6" "$((v / 360))" "Ir per communication step"; fi
+  if v=$(per 2 "$MASTER" phase --fmu "$FMU" --reps {} --atol 1e-5); then add "FMU step via the C API, rtol 1e-6, solver_atol 1e-5" "$((v / 360))" "Ir per communication step"; fi
 fi
 if [ -x "$MASTER" ] && [ -f "$KNEE_FMU" ]; then
-  if v=$(per 2 "$MASTER" knee --fmu "$KNEE_FMU" --reps {} --atol 1e-6); then add "KneeExo4Bar seed loops, FMU step via the C API, auto, rtol = atol = 1e-6" "$((v / 1500))" "Ir per communication step"; fi
-  if v=$(per 2 "$MASTER" knee --fmu "$KNEE_FMU" --reps {} --solver 2 --atol 1e-6); then add "KneeExo4Bar seed loops, FMU step via the C API, Bogacki-Shampine 3(2), rtol = atol = 1e-6" "$((v / 1500))" "Ir per communication step"; fi
+  if v=$(per 2 "$MASTER" knee --fmu "$KNEE_FMU" --reps {}); then add "KneeExo4Bar seed loops, FMU step via the C API, defaults (auto, rtol 1e-6)" "$((v / 1500))" "Ir per communication step"; fi
+  if v=$(per 2 "$MASTER" knee --fmu "$KNEE_FMU" --reps {} --solver 2); then add "KneeExo4Bar seed loops, FMU step via the C API, Bogacki-Shampine 3(2), rtol 1e-6" "$((v / 1500))" "Ir per communication step"; fi
 fi
 
 if [ -z "${NO_WRITE:-}" ]; then

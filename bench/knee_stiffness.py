@@ -17,8 +17,8 @@ on a Model Exchange instance of the same FMU and differentiates fmi2GetDerivativ
 h_stable is the largest step h for which h·λ lies in the method's region of absolute stability (|R(hλ)| ≤ 1
 for its stability polynomial R) for every decaying mode (Re λ < 0; the standing posture's few growing modes,
 Re λ of a few s⁻¹, are the physics the controllers stabilize, not a limit of the method): an explicit step
-longer than that grows the error along the stiffest modes whatever the tolerance. RKC72 is fmu-core's
-seven-stage Runge–Kutta–Chebyshev method (bench/rkc_coefficients.py).
+longer than that grows the error along the stiffest modes whatever the tolerance. RKC72 is a
+seven-stage Runge–Kutta–Chebyshev method (bench/rkc_coefficients.py), measured in bench/results/knee.md.
 """
 from __future__ import annotations
 

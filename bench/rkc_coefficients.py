@@ -1,6 +1,8 @@
 #!/usr/bin/env python3
-"""The coefficients of fmu-core's RKC72 (fmu-core/src/ode/chebyshev.rs): the seven-stage second-order
-Runge–Kutta–Chebyshev method with damping 2/13 as a Butcher tableau, and its error estimate.
+"""The coefficients of RKC72, the seven-stage second-order Runge–Kutta–Chebyshev method with damping 2/13
+as a Butcher tableau, and its error estimate: the stabilized explicit method that bench/results/knee.md
+measured on KneeExo4Bar and that bench/knee_stiffness.py uses for its stable-step column. It was tried as a
+stepper of fmu-core and not kept (bench/results/knee.md says why).
 
     .venv/bin/python bench/rkc_coefficients.py     # prints the Rust rows a, b, e, c and the checks
 

@@ -271,8 +271,6 @@ def ladder_ours():
         out.append(("RK4, fixed step", 3, 1e-6, None, h, f"h {h * 1e3:g} ms"))
     for r in (1e-5, 1e-6, 1e-7, 1e-8):
         out.append(("TR-BDF2 (implicit), atol = rtol × nominal", 6, r, r, None, f"tol {r:g}"))
-    for r in (1e-4, 1e-5, 1e-6, 1e-7):
-        out.append(("Runge-Kutta-Chebyshev 7-stage, atol = rtol × nominal", 7, r, r, None, f"tol {r:g}"))
     return out
 
 
@@ -721,7 +719,7 @@ def scaling(paths, best, knee, scheduler):
 
 KNEE_T = 1.5  # s, seed 001's co-simulation
 KNEE_SOLVERS = {0: "auto", 1: "Dormand-Prince 5(4)", 2: "Bogacki-Shampine 3(2)", 3: "RK4", 4: "Runge-Kutta-Nystrom 3(2)",
-                5: "Kutta-Nystrom 3(2)", 6: "TR-BDF2 (implicit)", 7: "Runge-Kutta-Chebyshev 7-stage"}
+                5: "Kutta-Nystrom 3(2)", 6: "TR-BDF2 (implicit)"}
 
 
 def knee_ladder():

@@ -128,7 +128,7 @@ fn advance_avx<M: Model<NX, NU>, const NX: usize, const NU: usize>(
     st.advance_to(sys, t_end)
 }
 
-const SOLVER_CODES: &str = "must be 0 (auto), 1 (Dormand-Prince 5(4)), 2 (Bogacki-Shampine 3(2)), 3 (RK4), 4 (Runge-Kutta-Nystrom 3(2)), 5 (Kutta-Nystrom 3(2)), 6 (TR-BDF2) or 7 (Runge-Kutta-Chebyshev 7-stage)";
+const SOLVER_CODES: &str = "must be 0 (auto), 1 (Dormand-Prince 5(4)), 2 (Bogacki-Shampine 3(2)), 3 (RK4), 4 (Runge-Kutta-Nystrom 3(2)), 5 (Kutta-Nystrom 3(2)) or 6 (TR-BDF2)";
 
 impl<M: Model<NX, NU>, const NX: usize, const NU: usize> Driver<M, NX, NU> {
     /// Words in a saved state: the integrator's ([`Integrator::WORDS`]), the inputs of its first
@@ -711,9 +711,8 @@ mod tests {
 
     #[test]
     fn a_restored_driver_continues_bit_for_bit_for_every_model() {
-        // Auto, the implicit stepper (whose words carry its Jacobian) and the stabilized
-        // explicit one (a kind of its own in the saved words).
-        for code in [0.0, 6.0, 7.0] {
+        // Auto, and the implicit stepper (whose words carry its Jacobian).
+        for code in [0.0, 6.0] {
             restore_continues_bit_identically::<crate::passive_exo5::PassiveExo5, 22, 10>(code);
             restore_continues_bit_identically::<crate::knee_exo4bar::KneeExo4Bar, 12, 2>(code);
             #[cfg(feature = "test-models")]

@@ -460,8 +460,8 @@ impl TableBuilder {
             Some(0.0),
             "largest internal step; the fixed step of RK4",
         );
-        let solver = next(self, "solver", VarType::Integer, "", 0.0, Some(0.0), "integrator: 0 auto, 1 Dormand-Prince 5(4), 2 Bogacki-Shampine 3(2), 3 fixed-step RK4, 4 Runge-Kutta-Nystrom 3(2), 5 Kutta-Nystrom 3(2), 6 TR-BDF2 (implicit, for stiff dynamics), 7 Runge-Kutta-Chebyshev 7-stage (stabilized explicit, for stiff dynamics without a Jacobian)");
-        self.set_max(7.0);
+        let solver = next(self, "solver", VarType::Integer, "", 0.0, Some(0.0), "integrator: 0 auto, 1 Dormand-Prince 5(4), 2 Bogacki-Shampine 3(2), 3 fixed-step RK4, 4 Runge-Kutta-Nystrom 3(2), 5 Kutta-Nystrom 3(2), 6 TR-BDF2 (implicit, for stiff dynamics)");
+        self.set_max(6.0);
         let max_steps = next(
             self,
             "solver_max_steps",

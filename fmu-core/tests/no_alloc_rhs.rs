@@ -90,7 +90,7 @@ fn a_right_hand_side_evaluation_allocates_nothing() {
 
 #[test]
 fn a_communication_step_allocates_nothing() {
-    for solver in [0.0, 1.0, 2.0, 3.0, 6.0, 7.0] {
+    for solver in [0.0, 1.0, 2.0, 3.0, 6.0] {
         let info = info();
         let mut values = info.start_values();
         values[vr::SOLVER as usize] = solver;

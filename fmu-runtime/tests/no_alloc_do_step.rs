@@ -188,7 +188,6 @@ fn do_step_allocates_nothing_with_every_solver() {
     run_with(4, 1e-6, false); // Runge-Kutta-Nystrom 3(2)
     run_with(5, 1e-6, false); // Kutta-Nystrom 3(2)
     run_with(6, 1e-6, false); // TR-BDF2
-    run_with(7, 1e-6, false); // Runge-Kutta-Chebyshev 7-stage
 }
 
 #[test]

@@ -738,7 +738,7 @@ def test_tighter_tolerance_is_closer_to_tight_reference(fmu_path, tight_referenc
 
 @pytest.mark.parametrize("solver,name", [(1, "Dormand-Prince 5(4)"), (2, "Bogacki-Shampine 3(2)"),
                                          (3, "RK4"), (4, "Runge-Kutta-Nystrom 3(2)"),
-                                         (5, "Kutta-Nystrom 3(2)"), (6, "TR-BDF2"), (7, "Runge-Kutta-Chebyshev")])
+                                         (5, "Kutta-Nystrom 3(2)"), (6, "TR-BDF2")])
 def test_every_solver_choice_runs_and_agrees_with_the_tight_reference(fmu_path, tight_reference,
                                                                        solver, name):
     """Each value of the `solver` parameter integrates the default experiment to within its
@@ -915,7 +915,7 @@ def test_status_kinds_the_slave_cannot_answer_are_discard(new_exo):
 def test_invalid_parameter_refused_at_initialization(new_exo):
     e = new_exo().setup(exit=False)
     refused(e.fmu.setReal, [e.vr("m[1]")], [-1.0], exo=e, expect=["m[1]"])  # min="0"
-    refused(e.fmu.setInteger, [e.vr("solver")], [8], exo=e, expect=["solver", "maximum 7"])
+    refused(e.fmu.setInteger, [e.vr("solver")], [7], exo=e, expect=["solver", "maximum 6"])
     # solver_rtol = 0 passes its min="0" but is not a usable tolerance
     e.set({"solver_rtol": 0.0})
     refused(e.fmu.exitInitializationMode, exo=e, expect=["solver_rtol"])

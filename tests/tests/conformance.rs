@@ -330,11 +330,11 @@ fn integer_bounds_are_checked_at_set_time() {
             "{msg}"
         );
         assert_eq!(
-            i.set_integer(&[solver], &[8]).unwrap_err().status,
+            i.set_integer(&[solver], &[7]).unwrap_err().status,
             fmi2Error
         );
         let msg = i.messages().last().unwrap().message.clone();
-        assert!(msg.contains("solver") && msg.contains("maximum 7"), "{msg}");
+        assert!(msg.contains("solver") && msg.contains("maximum 6"), "{msg}");
         assert_eq!(
             i.set_integer(&[solver], &[-1]).unwrap_err().status,
             fmi2Error

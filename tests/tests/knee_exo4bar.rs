@@ -280,9 +280,8 @@ fn the_default_experiment_stands_still_to_stop_time() {
 #[test]
 fn a_restored_fmu_state_continues_bit_identically() {
     let fmu = knee_fmu();
-    // Auto, the implicit TR-BDF2 (whose state carries its Jacobian) and the stabilized
-    // Runge-Kutta-Chebyshev method.
-    for solver in [0, 6, 7] {
+    // Auto, and the implicit TR-BDF2 (whose state carries its Jacobian).
+    for solver in [0, 6] {
         restored_state_continues(&fmu, solver);
     }
 }

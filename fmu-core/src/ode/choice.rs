@@ -6,7 +6,7 @@ use nalgebra::SVector;
 use super::{
     AdaptiveSettings, AdaptiveStepper, ImplicitStepper, Rk4Stepper, Stats, Stepper, Tableau,
 };
-use super::{BS32, DOPRI5, KN32, RKC72, RKN32};
+use super::{BS32, DOPRI5, KN32, RKN32};
 use crate::error::IntegratorError;
 
 /// Either kind of stepper, as the models hold them, with its complete state as f64 words for
@@ -40,9 +40,6 @@ pub enum SolverChoice {
     Kn32 = 5,
     /// The L-stable implicit TR-BDF2 stepper [`ImplicitStepper`] (for stiff systems).
     TrBdf2 = 6,
-    /// The stabilized explicit seven-stage Runge–Kutta–Chebyshev method [`RKC72`] (for stiff
-    /// systems whose stiff eigenvalues are real, without a Jacobian).
-    Rkc72 = 7,
 }
 
 impl SolverChoice {
@@ -52,7 +49,7 @@ impl SolverChoice {
     /// Kutta–Nyström 3(2) in PassiveExo5.
     pub const AUTO_BS32_MIN_RTOL: f64 = 1e-7;
 
-    /// From the Integer parameter value; None for anything but 0, 1, 2, 3, 4, 5, 6, 7.
+    /// From the Integer parameter value; None for anything but 0, 1, 2, 3, 4, 5, 6.
     pub fn from_code(code: f64) -> Option<Self> {
         if code.fract() != 0.0 {
             return None;
@@ -65,7 +62,6 @@ impl SolverChoice {
             4 => Some(SolverChoice::Rkn32),
             5 => Some(SolverChoice::Kn32),
             6 => Some(SolverChoice::TrBdf2),
-            7 => Some(SolverChoice::Rkc72),
             _ => None,
         }
     }
@@ -101,9 +97,6 @@ impl<const N: usize> Integrator<N> {
             }
             SolverChoice::TrBdf2 => {
                 Integrator::Implicit(ImplicitStepper::new(settings, nominal, t0, x0)?)
-            }
-            SolverChoice::Rkc72 => {
-                Integrator::Adaptive(AdaptiveStepper::new(&RKC72, settings, nominal, t0, x0)?)
             }
             SolverChoice::Auto => {
                 let tab = if settings.rtol >= SolverChoice::AUTO_BS32_MIN_RTOL {

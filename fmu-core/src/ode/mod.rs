@@ -18,8 +18,7 @@
 //! The parts, one file each:
 //! - the interface every stepper shares: [`OdeSystem`], [`Stepper`] and [`Stats`];
 //! - the coefficients of the embedded pairs: [`Tableau`], [`Nystrom`], [`DOPRI5`], [`BS32`],
-//!   [`RKN32`], [`KN32`]; the stabilized seven-stage Runge–Kutta–Chebyshev method [`RKC72`]
-//!   (for models with a stiff, strongly damped mode);
+//!   [`RKN32`], [`KN32`];
 //! - the adaptive stepper and its step-size control: [`AdaptiveStepper`], [`AdaptiveSettings`],
 //!   [`AdaptiveSnapshot`];
 //! - the implicit stepper [`ImplicitStepper`], its counters [`ImplicitCounts`] and its complete
@@ -31,7 +30,6 @@
 
 mod adaptive;
 pub mod auto;
-mod chebyshev;
 mod choice;
 mod implicit;
 mod interface;
@@ -40,7 +38,6 @@ mod saved;
 mod tableau;
 
 pub use adaptive::{AdaptiveSettings, AdaptiveSnapshot, AdaptiveStepper};
-pub use chebyshev::RKC72;
 pub use choice::{Integrator, SolverChoice};
 pub use implicit::{ImplicitCounts, ImplicitSnapshot, ImplicitStepper};
 pub use interface::{OdeSystem, Stats, Stepper};

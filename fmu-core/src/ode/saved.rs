@@ -6,7 +6,7 @@ use nalgebra::{SMatrix, SVector};
 
 use super::{AdaptiveSettings, AdaptiveSnapshot, AdaptiveStepper, Integrator, Rk4Stepper, Stats};
 use super::{
-    ImplicitCounts, ImplicitSnapshot, ImplicitStepper, Stepper, BS32, DOPRI5, KN32, RKC72, RKN32,
+    ImplicitCounts, ImplicitSnapshot, ImplicitStepper, Stepper, BS32, DOPRI5, KN32, RKN32,
 };
 
 /// Words of an explicit stepper: kind, t, x, h, FSAL flag, FSAL stage, statistics (3),
@@ -32,7 +32,7 @@ impl<const N: usize> Integrator<N> {
     };
     /// Appends the complete state ([`Integrator::WORDS`] words; kind 1 Dormand–Prince 5(4),
     /// 2 Bogacki–Shampine 3(2), 3 RK4, 4 Runge–Kutta–Nyström 3(2), 5 Kutta–Nyström 3(2),
-    /// 6 TR-BDF2, 7 Runge–Kutta–Chebyshev 7-stage).
+    /// 6 TR-BDF2).
     pub fn save_words(&self, out: &mut Vec<f64>) {
         let start = out.len();
         match self {
@@ -44,8 +44,6 @@ impl<const N: usize> Integrator<N> {
                     4.0
                 } else if std::ptr::eq(st.method(), &KN32) {
                     5.0
-                } else if std::ptr::eq(st.method(), &RKC72) {
-                    7.0
                 } else {
                     2.0
                 });
@@ -180,15 +178,13 @@ impl<const N: usize> Integrator<N> {
             max_step: c[2],
             max_steps: c[3] as u64,
         };
-        if kind == 1.0 || kind == 2.0 || kind == 4.0 || kind == 5.0 || kind == 7.0 {
+        if kind == 1.0 || kind == 2.0 || kind == 4.0 || kind == 5.0 {
             let tab = if kind == 1.0 {
                 &DOPRI5
             } else if kind == 4.0 {
                 &RKN32
             } else if kind == 5.0 {
                 &KN32
-            } else if kind == 7.0 {
-                &RKC72
             } else {
                 &BS32
             };
