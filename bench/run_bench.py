@@ -1012,6 +1012,7 @@ def fmt_t(s: float) -> str:
 
 DIFFSOL_NAMES = {"auto": "ours: auto", "dopri5": "ours: Dormand–Prince 5(4)", "bs32": "ours: Bogacki–Shampine 3(2)",
                  "kn32": "ours: Kutta–Nyström 3(2)", "rkn32": "ours: Runge–Kutta–Nyström 3(2)",
+                 "ours_tr_bdf2": "ours: TR-BDF2 (implicit)",
                  "tsit45": "diffsol: Tsitouras 5(4) (explicit)", "tr_bdf2": "diffsol: TR-BDF2 (SDIRK)",
                  "esdirk34": "diffsol: ESDIRK 3(4)", "bdf": "diffsol: BDF, restarted at each input change",
                  "bdf_cont": "diffsol: BDF, history kept across input changes"}
@@ -1048,7 +1049,12 @@ def diffsol_markdown(d: dict) -> list[str]:
             ratio = f"{r['wall_median_s'] / ours['wall_median_s']:.2f}" if ours else ""
             L.append(f"| {DIFFSOL_NAMES.get(r['solver'], r['solver'])} | {r['rtol']:g} | {r['max_angle_error']:.1e} | "
                      f"{fmt_t(r['wall_median_s'])} / {fmt_t(r['wall_min_s'])} | {r['rhs_evals']} | "
-                     f"{r['steps']} ({r['rejected']}) | {r.get('jacobians', 0)} | {ratio} |")
+                     f"{r['steps']} ({r['rejected']}) | "
+                     f"{r.get('jacobians', 0) if r['family'] == 'diffsol' else '—'} | {ratio} |")
+        win = min(by.values(), key=lambda r: r["wall_median_s"])
+        ladder = sorted((r for r in rows if r["solver"] == win["solver"] and r.get("ok")), key=lambda r: -r["rtol"])
+        L.append(f"\nThe cheapest, {DIFFSOL_NAMES.get(win['solver'], win['solver'])}, over its whole ladder (tol: "
+                 "error): " + ", ".join(f"{r['rtol']:g}: {r['max_angle_error']:.1e}" for r in ladder) + ".")
         missing = sorted({r["solver"] for r in rows} - set(by))
         if missing:
             L.append(f"\nNo setting within 1e-6 rad: {', '.join(DIFFSOL_NAMES.get(m, m) for m in missing)}.")

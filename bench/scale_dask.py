@@ -84,7 +84,8 @@ def main(argv=None) -> list[dict]:
     try:
         # Read the table first: upload_file also re-imports the modules here (the scheduler of a
         # LocalCluster runs in this process), from a scratch folder outside the repository.
-        table = common.load_feedforward()
+        # By path: after a first call in this process `common` may be the scratch-folder copy.
+        table = common.load_feedforward(HERE.parent / "examples" / "data" / "passive_exo5_feedforward.csv")
         client.upload_file(str(HERE.parent / "examples" / "python" / "knee_pi_control.py"))
         for mod in ("common.py", "fmpy_master.py", "knee_fmpy.py", "dask_tasks.py"):
             client.upload_file(str(PEERS / mod))

@@ -405,10 +405,9 @@ fn without_the_crank_loop_the_crank_does_not_follow_its_profile() {
 #[allow(dead_code)]
 mod driver_loops;
 
-/// The implicit TR-BDF2 (`solver = 6`) on the seed co-simulation through the driver
-/// (docs/DESIGN.md, TR-BDF2; measured 3449 steps / 523 rejected, 14,636 evaluations, 37
-/// Jacobians and 1.5e-6 rad at tolerance 1e-6, 2.6e-7 rad at 1e-7, against Bogacki–Shampine's
-/// 10,122 / 2641, 39,790 evaluations and 5.6e-7 rad at 1e-6).
+/// The implicit TR-BDF2 (`solver = 6`) on the seed co-simulation through the driver, against
+/// Bogacki–Shampine 3(2) (docs/DESIGN.md, TR-BDF2): the stiff stiction mode holds the explicit
+/// pair to its stability limit, the L-stable method is not.
 #[test]
 fn tr_bdf2_takes_the_stiff_seed_loop_in_a_third_of_the_explicit_steps() {
     let reference = driver_loops::knee(1.0, 1e-12).unwrap().traj;

@@ -50,7 +50,7 @@ struct Cli {
     /// tr_bdf2, esdirk34, bdf, bdf_cont.
     #[arg(
         long,
-        default_value = "auto,dopri5,bs32,kn32,rkn32,tsit45,tr_bdf2,esdirk34,bdf"
+        default_value = "auto,dopri5,bs32,kn32,rkn32,ours_tr_bdf2,tsit45,tr_bdf2,esdirk34,bdf"
     )]
     solvers: String,
     /// Comma-separated tolerances (rtol = atol).
@@ -306,6 +306,7 @@ impl Solver {
             "bs32" => Solver::Ours(2.0, "bs32"),
             "rkn32" => Solver::Ours(4.0, "rkn32"),
             "kn32" => Solver::Ours(5.0, "kn32"),
+            "ours_tr_bdf2" => Solver::Ours(6.0, "ours_tr_bdf2"),
             "tsit45" => Solver::Tsit45,
             "tr_bdf2" => Solver::TrBdf2,
             "esdirk34" => Solver::Esdirk34,
