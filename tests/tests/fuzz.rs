@@ -68,7 +68,7 @@ const STEPS: [f64; 11] = [
     1e-300,
     1.0,
 ];
-const INTS: [i32; 8] = [-5, 0, 1, 2, 3, 7, 50, 300];
+const INTS: [i32; 10] = [-5, 0, 1, 2, 3, 5, 6, 7, 50, 300];
 const MAX_STEPS: i32 = 300;
 
 fn status_ok(s: fmi2Status) -> bool {
