@@ -251,7 +251,7 @@ def test_rust_master_agrees(which, fmu, result_on, result_off, tmp_path):
 
 
 # ----------------------------------------------------------------------------------------------------------
-# accuracy of the integrators on this phase (the README's "1.2e-7 rad accuracy", DESIGN.md's figures)
+# accuracy of the integrators on this phase at the default tolerance (README and DESIGN.md figures)
 
 #: solver -> (max angle error as the README / DESIGN.md write it, accepted internal steps or None) at
 #: the default tolerance, rtol 1e-6 with each state's absolute tolerance rtol × its nominal, against
