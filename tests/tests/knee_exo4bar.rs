@@ -443,3 +443,21 @@ fn tr_bdf2_takes_the_stiff_seed_loop_in_a_third_of_the_explicit_steps() {
         bs32.rhs
     );
 }
+
+/// At the FMU's default solver settings (auto, each state's absolute tolerance the tolerance
+/// times its nominal) the seed co-simulation's knee angle stays within 10 × the tolerance of
+/// Dormand–Prince 5(4) at 1e-12, as PassiveExo5's angles do (tests/tests/pi_control.rs).
+#[test]
+fn at_the_default_settings_the_knee_angle_error_stays_within_ten_times_the_tolerance() {
+    let reference = driver_loops::knee(1.0, 1e-12).unwrap().traj;
+    for tol in [1e-3, 1e-4, 1e-5, 1e-6, 1e-7] {
+        // solver_atol = tol is what the default 0 stands for at that tolerance.
+        let run = driver_loops::knee(0.0, tol).unwrap();
+        let err = driver_loops::max_error(&run.traj, &reference);
+        assert!(
+            err <= 10.0 * tol,
+            "tolerance {tol:e}: knee angle error {err:e} rad"
+        );
+        assert!(err > 0.0, "a different integration");
+    }
+}
