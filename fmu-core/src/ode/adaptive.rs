@@ -4,6 +4,7 @@
 
 use nalgebra::SVector;
 
+use super::control::{initial_step, plan_step, Planned, FAC_MAX, FAC_MIN, SAFETY};
 use super::tableau::{
     Tableau, BS32, BS32_TAB, DOPRI5, DOPRI5_TAB, KN32, KN32_TAB, RKN32, RKN32_TAB,
 };
@@ -69,12 +70,6 @@ impl AdaptiveSettings {
         Ok(())
     }
 }
-
-const SAFETY: f64 = 0.9;
-const FAC_MIN: f64 = 0.2;
-const FAC_MAX: f64 = 5.0;
-/// A step lands on the end of the interval when the proposal reaches within this factor of it.
-const STRETCH: f64 = 1.1;
 
 /// An adaptive embedded Runge–Kutta stepper.
 ///
@@ -220,44 +215,6 @@ impl<const N: usize> AdaptiveStepper<N> {
         self.stats.rhs_evals += 1;
         // On an error the stage holds garbage; callers then discard it.
         sys.rhs(t, x, &mut self.k[stage])
-    }
-
-    /// Weighted RMS norm of `v` with scale atol_i + rtol·max(|x_i|, |y_i|).
-    fn error_norm(&self, v: &SVector<f64, N>, x: &SVector<f64, N>, y: &SVector<f64, N>) -> f64 {
-        let mut sum = 0.0;
-        for i in 0..N {
-            let sc = self.atol[i] + self.settings.rtol * x[i].abs().max(y[i].abs());
-            let r = v[i] / sc;
-            sum += r * r;
-        }
-        (sum / N as f64).sqrt()
-    }
-
-    /// Initial step estimate of Hairer, Nørsett & Wanner (II.4), one extra evaluation.
-    fn initial_step<S: OdeSystem<N>>(&mut self, sys: &mut S, span: f64) -> Result<f64, ModelError> {
-        let x0 = self.x;
-        let f0 = self.k[0];
-        let d0 = self.error_norm(&x0, &x0, &x0);
-        let d1 = self.error_norm(&f0, &x0, &x0);
-        let h0 = if d0 < 1e-5 || d1 < 1e-5 {
-            1e-6
-        } else {
-            0.01 * d0 / d1
-        };
-        let h0 = h0.min(span).min(self.settings.max_step);
-        let x1 = x0 + f0 * h0;
-        let t1 = self.t + h0;
-        self.stats.rhs_evals += 1;
-        let mut f1 = SVector::<f64, N>::zeros();
-        sys.rhs(t1, &x1, &mut f1)?;
-        let d2 = self.error_norm(&(f1 - f0), &x0, &x0) / h0;
-        let p = self.method.embedded_order as f64 + 1.0;
-        let h1 = if d1.max(d2) <= 1e-15 {
-            (h0 * 1e-3).max(1e-6)
-        } else {
-            (0.01 / d1.max(d2)).powf(1.0 / p)
-        };
-        Ok((100.0 * h0).min(h1).min(span).min(self.settings.max_step))
     }
 }
 
@@ -520,41 +477,33 @@ impl<const N: usize> AdaptiveStepper<N> {
             self.fsal_valid = true;
         }
         if !(self.h_next > 0.0) {
-            let span = t_end - self.t;
             let t = self.t;
-            self.h_next = self
-                .initial_step(sys, span)
-                .map_err(|source| IntegratorError::Model { t, source })?;
+            let p = self.method.embedded_order as f64 + 1.0;
+            self.h_next = initial_step(
+                sys,
+                t,
+                &self.x,
+                &self.k[0],
+                &self.atol,
+                self.settings.rtol,
+                p,
+                t_end - t,
+                self.settings.max_step,
+                &mut self.stats,
+            )
+            .map_err(|source| IntegratorError::Model { t, source })?;
         }
 
         loop {
-            let remaining = t_end - self.t;
-            let mut h = self.h_next.min(self.settings.max_step);
-            let unclipped = h;
-            // Land exactly: take the rest when the proposal reaches within 10 % of it (as
-            // MATLAB's ode45 does; the step-size factor's safety margin of 0.9 covers the
-            // stretch), so that neither a sliver step nor a second step for the last tenth of
-            // the interval is left. Not beyond the largest step, except by the rounding of an
-            // interval made of max_step-long steps (a hair: a sliver step would follow).
-            let last = h >= remaining * (1.0 - 1e-12)
-                || (h * STRETCH >= remaining
-                    && remaining * (1.0 - 1e-12) <= self.settings.max_step);
-            if last {
-                h = remaining;
-            }
-            let h_min = 16.0 * f64::EPSILON * self.t.abs().max(t_end.abs()).max(1.0);
-            if h < h_min && !last {
-                return Err(match last_model_error {
-                    Some(source) => IntegratorError::Model { t: self.t, source },
-                    None => IntegratorError::StepSizeTooSmall { t: self.t, h },
-                });
-            }
-            if steps_this_call >= self.settings.max_steps {
-                return Err(IntegratorError::MaxStepsExceeded {
-                    t: self.t,
-                    max_steps: self.settings.max_steps,
-                });
-            }
+            let Planned { h, unclipped, last } = plan_step(
+                self.t,
+                t_end,
+                self.h_next,
+                self.settings.max_step,
+                steps_this_call,
+                self.settings.max_steps,
+                &mut last_model_error,
+            )?;
             steps_this_call += 1;
 
             // Stages 1..s-1 (stage 0 is the FSAL value f(t, x)). The stage states are built in

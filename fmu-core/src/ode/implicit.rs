@@ -67,6 +67,7 @@
 
 use nalgebra::{SMatrix, SVector};
 
+use super::control::{initial_step, plan_step, weighted_rms, Planned, FAC_MAX, FAC_MIN, SAFETY};
 use super::{AdaptiveSettings, OdeSystem, Stats, Stepper};
 use crate::error::{IntegratorError, ModelError};
 
@@ -89,7 +90,6 @@ pub const THETA_REFRESH: f64 = 0.3;
 /// The iteration matrix is refactored when |h / h_factored − 1| exceeds this.
 pub const REFACTOR: f64 = 0.2;
 
-const SAFETY: f64 = 0.9;
 /// The exponents of the step-size controller after an accepted step: err^(−BETA1) ·
 /// err_prev^(BETA2), for the error estimate of order 3 (the second-order solution's local error).
 const BETA1: f64 = 0.7 / 3.0;
@@ -97,9 +97,6 @@ const BETA2: f64 = 0.4 / 3.0;
 /// The smallest last error the controller remembers: an error near 0 would otherwise make the
 /// next factor collapse through err_prev^(BETA2).
 const ERR_PREV_MIN: f64 = 1e-4;
-const FAC_MIN: f64 = 0.2;
-const FAC_MAX: f64 = 5.0;
-const STRETCH: f64 = 1.1;
 
 /// The LU factors (partial pivoting) of a fixed-size matrix, in place: unit lower triangle and
 /// upper triangle in `m`, row interchanges in `piv`.
@@ -374,13 +371,7 @@ impl<const N: usize> ImplicitStepper<N> {
 
     /// Weighted RMS norm of `v` with scale atol_i + rtol·max(|x_i|, |y_i|).
     fn norm(&self, v: &SVector<f64, N>, y: &SVector<f64, N>) -> f64 {
-        let mut sum = 0.0;
-        for i in 0..N {
-            let sc = self.atol[i] + self.settings.rtol * self.x[i].abs().max(y[i].abs());
-            let r = v[i] / sc;
-            sum += r * r;
-        }
-        (sum / N as f64).sqrt()
+        weighted_rms(v, &self.x, y, &self.atol, self.settings.rtol)
     }
 
     /// Makes `k1` the evaluated f(t, x) if it is the last step's stage (the difference
@@ -465,30 +456,6 @@ impl<const N: usize> ImplicitStepper<N> {
         }
         Newton::Failed(None)
     }
-
-    /// Initial step estimate of Hairer, Nørsett & Wanner (II.4) for an order-2 estimate, one
-    /// extra evaluation; f(t, x) in `k1`.
-    fn initial_step<S: OdeSystem<N>>(&mut self, sys: &mut S, span: f64) -> Result<f64, ModelError> {
-        let x0 = self.x;
-        let d0 = self.norm(&x0, &x0);
-        let d1 = self.norm(&self.k1, &x0);
-        let h0 = if d0 < 1e-5 || d1 < 1e-5 {
-            1e-6
-        } else {
-            0.01 * d0 / d1
-        };
-        let h0 = h0.min(span).min(self.settings.max_step);
-        let x1 = x0 + self.k1 * h0;
-        self.stats.rhs_evals += 1;
-        sys.rhs(self.t + h0, &x1, &mut self.fz)?;
-        let d2 = self.norm(&(self.fz - self.k1), &x0) / h0;
-        let h1 = if d1.max(d2) <= 1e-15 {
-            (h0 * 1e-3).max(1e-6)
-        } else {
-            (0.01 / d1.max(d2)).powf(1.0 / 3.0)
-        };
-        Ok((100.0 * h0).min(h1).min(span).min(self.settings.max_step))
-    }
 }
 
 impl<const N: usize> Stepper<N> for ImplicitStepper<N> {
@@ -541,33 +508,31 @@ impl<const N: usize> Stepper<N> for ImplicitStepper<N> {
                 k1_exact = true;
             }
             if !(self.h_next > 0.0) {
-                let (span, t) = (t_end - self.t, self.t);
-                self.h_next = self
-                    .initial_step(sys, span)
-                    .map_err(|source| IntegratorError::Model { t, source })?;
+                // The estimate for an error estimate of order 3 (the second-order solution's).
+                let t = self.t;
+                self.h_next = initial_step(
+                    sys,
+                    t,
+                    &self.x,
+                    &self.k1,
+                    &self.atol,
+                    self.settings.rtol,
+                    3.0,
+                    t_end - t,
+                    self.settings.max_step,
+                    &mut self.stats,
+                )
+                .map_err(|source| IntegratorError::Model { t, source })?;
             }
-            let remaining = t_end - self.t;
-            let mut h = self.h_next.min(self.settings.max_step);
-            let unclipped = h;
-            let last = h >= remaining * (1.0 - 1e-12)
-                || (h * STRETCH >= remaining
-                    && remaining * (1.0 - 1e-12) <= self.settings.max_step);
-            if last {
-                h = remaining;
-            }
-            let h_min = 16.0 * f64::EPSILON * self.t.abs().max(t_end.abs()).max(1.0);
-            if h < h_min && !last {
-                return Err(match last_model_error {
-                    Some(source) => IntegratorError::Model { t: self.t, source },
-                    None => IntegratorError::StepSizeTooSmall { t: self.t, h },
-                });
-            }
-            if steps_this_call >= self.settings.max_steps {
-                return Err(IntegratorError::MaxStepsExceeded {
-                    t: self.t,
-                    max_steps: self.settings.max_steps,
-                });
-            }
+            let Planned { h, unclipped, last } = plan_step(
+                self.t,
+                t_end,
+                self.h_next,
+                self.settings.max_step,
+                steps_this_call,
+                self.settings.max_steps,
+                &mut last_model_error,
+            )?;
             steps_this_call += 1;
 
             if !self.jac_valid || self.jac_stale {

@@ -23,6 +23,8 @@
 //!   [`AdaptiveSnapshot`];
 //! - the implicit stepper [`ImplicitStepper`], its counters [`ImplicitCounts`] and its complete
 //!   state [`ImplicitSnapshot`];
+//! - the step-size control both adaptive steppers share (`control`: the step factors, landing
+//!   on the end of a call, the weighted RMS norm, the initial step estimate);
 //! - the fixed-step stepper [`Rk4Stepper`];
 //! - the `solver` parameter and the stepper a model holds: [`SolverChoice`], [`Integrator`];
 //! - the saved format of an [`Integrator`] as f64 words ([`Integrator::save_words`],
@@ -31,6 +33,7 @@
 mod adaptive;
 pub mod auto;
 mod choice;
+mod control;
 mod implicit;
 mod interface;
 mod rk4;
