@@ -94,8 +94,8 @@ impl OdeSystem<1> for Decay {
 }
 
 /// Harmonic oscillator x'' = −w² x with known solution cos(w t).
-struct Oscillator {
-    w: f64,
+pub(super) struct Oscillator {
+    pub(super) w: f64,
 }
 impl OdeSystem<2> for Oscillator {
     fn rhs(
@@ -692,7 +692,7 @@ fn max_steps_is_a_typed_error_and_state_stays_at_last_success() {
 }
 
 /// A system whose state becomes non-physical when x < 0.5 (like a collapsing spring).
-struct Collapsing;
+pub(super) struct Collapsing;
 impl OdeSystem<1> for Collapsing {
     fn rhs(&mut self, _t: f64, x: &Vector1<f64>, dx: &mut Vector1<f64>) -> Result<(), ModelError> {
         if x[0] <= 0.5 {

@@ -1,6 +1,7 @@
 //! Unit tests of the implicit TR-BDF2 stepper: order, stiff decay, tolerances, landing, step
 //! budget, non-physical states, Jacobian reuse and saved states.
 
+use super::tests::{Collapsing, Oscillator};
 use super::*;
 use crate::error::{IntegratorError, ModelError};
 use nalgebra::{SVector, Vector1};
@@ -173,7 +174,7 @@ fn tr_bdf2_meets_its_tolerance_on_problems_with_known_solutions() {
             SVector::<f64, 2>::new(1.0, 0.0),
         )
         .unwrap();
-        let mut sys = Osc;
+        let mut sys = Oscillator { w: 3.0 };
         let mut worst: f64 = 0.0;
         for i in 1..=100 {
             let t = i as f64 * 0.05;
@@ -186,20 +187,6 @@ fn tr_bdf2_meets_its_tolerance_on_problems_with_known_solutions() {
             worst < 10.0 * rtol.powf(2.0 / 3.0),
             "rtol {rtol}: oscillator error {worst}"
         );
-    }
-}
-
-struct Osc;
-impl OdeSystem<2> for Osc {
-    fn rhs(
-        &mut self,
-        _t: f64,
-        x: &SVector<f64, 2>,
-        dx: &mut SVector<f64, 2>,
-    ) -> Result<(), ModelError> {
-        dx[0] = x[1];
-        dx[1] = -9.0 * x[0];
-        Ok(())
     }
 }
 
@@ -228,7 +215,7 @@ fn tr_bdf2_max_steps_is_a_typed_error_and_the_state_stays_at_the_last_success() 
         ..settings(1e-10, 1e-10)
     };
     let mut st = ImplicitStepper::new(s, &[1.0; 2], 0.0, SVector::<f64, 2>::new(1.0, 0.0)).unwrap();
-    match st.advance_to(&mut Osc, 10.0).unwrap_err() {
+    match st.advance_to(&mut Oscillator { w: 3.0 }, 10.0).unwrap_err() {
         IntegratorError::MaxStepsExceeded { t, max_steps } => {
             assert_eq!(max_steps, 5);
             assert_eq!(t, st.t());
@@ -251,24 +238,9 @@ fn tr_bdf2_max_steps_is_a_typed_error_and_the_state_stays_at_the_last_success() 
         panic!("code 6 is the implicit stepper")
     };
     assert!(matches!(
-        st.advance_to(&mut Osc, 10.0),
+        st.advance_to(&mut Oscillator { w: 3.0 }, 10.0),
         Err(IntegratorError::MaxStepsExceeded { .. })
     ));
-}
-
-/// Non-physical for x ≤ 0.5, falling at rate 1.
-struct Collapsing;
-impl OdeSystem<1> for Collapsing {
-    fn rhs(&mut self, _t: f64, x: &Vector1<f64>, dx: &mut Vector1<f64>) -> Result<(), ModelError> {
-        if x[0] <= 0.5 {
-            return Err(ModelError::NonPhysicalLength {
-                link: 1,
-                value: x[0],
-            });
-        }
-        dx[0] = -1.0;
-        Ok(())
-    }
 }
 
 #[test]
