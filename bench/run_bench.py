@@ -665,62 +665,42 @@ def _initial_xi(slave, ff) -> list[float]:
     return list(xi)
 
 
-def scaling(paths, best, knee, scheduler):
-    out = {"rust": [], "dask": []}
-    atol_args = ["--atol", repr(best["atol"])] if best["atol"] is not None else []
-    ms_args = ["--max-step", repr(best["max_step"])] if best["max_step"] is not None else []
-    base = [str(paths["master"]), "sweep", "--fmu", str(paths["fmu"]), "--solver", str(best["solver"]),
-            "--rtol", repr(best["rtol"])] + atol_args + ms_args
-    log("scaling, Rust master: runs 10, 100, 1000 on 1 and 2 threads; t_end 0.09, 0.18, 0.36 s")
+def _scale_one(paths, model: str, setting: dict, runs: tuple, t_ends: tuple, scheduler) -> tuple[list, list]:
+    """Throughput of one model at `setting`: `runs` runs of the whole scenario and the largest number of runs at
+    each shorter simulated time in `t_ends`, on 1 and 2 threads of the Rust master, then on dask with fmpy."""
+    knee = model == "knee"
+    opts = ["--solver", str(setting["solver"]), "--rtol", repr(setting["rtol"])]
+    if setting["atol"] is not None:
+        opts += ["--atol", repr(setting["atol"])]
+    sub, fmu = ("knee-sweep", paths["knee_fmu"]) if knee else ("sweep", paths["fmu"])
+    ms = ["--max-step", repr(setting["max_step"])] if setting["max_step"] is not None else []
+    base = [str(paths["master"]), sub, "--fmu", str(fmu)] + opts + ms
+    n = runs[-1]
+    log(f"scaling, {model}, Rust master: runs {', '.join(map(str, runs))} on 1 and 2 threads; "
+        f"t_end {', '.join(f'{t:g}' for t in t_ends)} s and the whole scenario")
+    rust = []
     for threads in (1, 2):
-        for runs in (10, 100, 1000):
-            line = run(base + ["--runs", str(runs), "--threads", str(threads)], capture_output=True).stdout
-            out["rust"].append(json.loads(line.strip().splitlines()[-1]))
-        for t_end in (0.09, 0.18):
-            line = run(base + ["--runs", "1000", "--threads", str(threads), "--t-end", repr(t_end)],
-                       capture_output=True).stdout
-            out["rust"].append(json.loads(line.strip().splitlines()[-1]))
-    log("scaling, dask.distributed with fmpy workers (bench/scale_dask.py)")
+        cmds = [["--runs", str(r), "--threads", str(threads)] for r in runs]
+        cmds += [["--runs", str(n), "--threads", str(threads), "--t-end", repr(t)] for t in t_ends]
+        for c in cmds:
+            line = run(base + c, capture_output=True).stdout
+            rust.append(json.loads(line.strip().splitlines()[-1]))
+    log(f"scaling, {model}, dask.distributed with fmpy workers (bench/scale_dask.py)")
     import scale_dask
 
-    dargs = ["--fmu", str(paths["fmu"]), "--runs", "10,100,1000", "--t-ends", "0.09,0.18",
-             "--time-runs", "1000", "--solver", str(best["solver"]), "--rtol", repr(best["rtol"])]
-    if best["atol"] is not None:
-        dargs += ["--atol", repr(best["atol"])]
+    dargs = ["--model", model, "--fmu", str(fmu), "--runs", ",".join(map(str, runs)),
+             "--t-ends", ",".join(repr(t) for t in t_ends), "--time-runs", str(n)] + opts
     if scheduler:
         dargs += ["--scheduler", scheduler]
-    out["dask"] = scale_dask.main(dargs)
+    return rust, scale_dask.main(dargs)
 
-    knee_best = knee["best"] or knee["default"]
-    katol = ["--atol", repr(knee_best["atol"])] if knee_best["atol"] is not None else []
-    kms = ["--max-step", repr(knee_best["max_step"])] if knee_best["max_step"] is not None else []
-    kbase = [str(paths["master"]), "knee-sweep", "--fmu", str(paths["knee_fmu"]), "--solver",
-             str(knee_best["solver"]), "--rtol", repr(knee_best["rtol"])] + katol + kms
-    log("scaling, KneeExo4Bar, Rust master: runs 10, 100, 300 on 1 and 2 threads; t_end 0.375, 0.75, 1.5 s")
-    out["knee_rust"] = []
-    for threads in (1, 2):
-        for runs in (10, 100, 300):
-            line = run(kbase + ["--runs", str(runs), "--threads", str(threads)], capture_output=True).stdout
-            out["knee_rust"].append(json.loads(line.strip().splitlines()[-1]))
-        for t_end in (0.375, 0.75):
-            line = run(kbase + ["--runs", "300", "--threads", str(threads), "--t-end", repr(t_end)],
-                       capture_output=True).stdout
-            out["knee_rust"].append(json.loads(line.strip().splitlines()[-1]))
-    log("scaling, KneeExo4Bar, dask.distributed with fmpy workers")
-    kargs = ["--model", "knee", "--fmu", str(paths["knee_fmu"]), "--runs", "10,100,300", "--t-ends", "0.375,0.75",
-             "--time-runs", "300", "--solver", str(knee_best["solver"]), "--rtol", repr(knee_best["rtol"])]
-    if knee_best["atol"] is not None:
-        kargs += ["--atol", repr(knee_best["atol"])]
-    if scheduler:
-        kargs += ["--scheduler", scheduler]
-    out["knee_dask"] = scale_dask.main(kargs)
+
+def scaling(paths, best, knee, scheduler):
+    out = {}
+    out["rust"], out["dask"] = _scale_one(paths, "passive", best, (10, 100, 1000), (0.09, 0.18), scheduler)
+    out["knee_rust"], out["knee_dask"] = _scale_one(paths, "knee", knee["best"] or knee["default"],
+                                                    (10, 100, 300), (0.375, 0.75), scheduler)
     return out
-
-
-KNEE_T = 1.5  # s, seed 001's co-simulation
-KNEE_SOLVERS = {0: "auto", 1: "Dormand-Prince 5(4)", 2: "Bogacki-Shampine 3(2)", 3: "RK4", 4: "Runge-Kutta-Nystrom 3(2)",
-                5: "Kutta-Nystrom 3(2)", 6: "TR-BDF2 (implicit)"}
-
 
 def knee_ladder():
     """(series, solver, rtol, atol, max_step, label) of KneeExo4Bar's work-precision ladder."""
