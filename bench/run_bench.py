@@ -702,6 +702,11 @@ def scaling(paths, best, knee, scheduler):
                                                     (10, 100, 300), (0.375, 0.75), scheduler)
     return out
 
+KNEE_T = 1.5  # s, seed 001's co-simulation
+KNEE_SOLVERS = {0: "auto", 1: "Dormand-Prince 5(4)", 2: "Bogacki-Shampine 3(2)", 3: "RK4", 4: "Runge-Kutta-Nystrom 3(2)",
+                5: "Kutta-Nystrom 3(2)", 6: "TR-BDF2 (implicit)"}
+
+
 def knee_ladder():
     """(series, solver, rtol, atol, max_step, label) of KneeExo4Bar's work-precision ladder."""
     out = [("auto, defaults (atol = rtol × nominal)", 0, r, None, None, f"rtol {r:g}")
@@ -954,10 +959,32 @@ def plot_scaling(res) -> None:
     plt.close(fig)
 
 
-def _scale_groups(sc):
-    return (("Rust master, 1 thread", [r for r in sc["rust"] if r["threads"] == 1]),
-            ("Rust master, 2 threads", [r for r in sc["rust"] if r["threads"] == 2]),
-            ("dask + fmpy, 2 workers", sc["dask"]))
+def _throughput_rows(rust: list, dask: list, digits: int) -> list[str]:
+    """The table of the throughput runs of one model, Rust master rows then dask rows."""
+    L = ["| backend | runs | simulated time per run | wall | runs/s | simulated s per wall s | failures |",
+         "|---|---|---|---|---|---|---|"]
+    for r in rust + dask:
+        who = (f"dask + fmpy, {r['workers']} workers" if "workers" in r
+               else f"Rust master, {r['threads']} thread{'s' if r['threads'] > 1 else ''}")
+        L.append(f"| {who} | {r['runs']} | {r['t_end']:g} s | {fmt_t(r['wall_s'])} | {r['runs_per_s']:.{digits}f} | "
+                 f"{r['runs'] * r['t_end'] / r['wall_s']:.0f} | {r['failures']} |")
+    return L + [""]
+
+
+def _throughput_fit(rust: list, dask: list, runs: int, t_full: float) -> list[str]:
+    """Per backend: the fixed and the per-simulated-second cost of a run, fitted over the rows of `runs` runs."""
+    L = [f"| backend | fixed wall per run | wall per simulated second of a run | wall for {runs:,} runs of {t_full:g} s |",
+         "|---|---|---|---|"]
+    groups = (("Rust master, 1 thread", [r for r in rust if r["threads"] == 1]),
+              ("Rust master, 2 threads", [r for r in rust if r["threads"] == 2]),
+              ("dask + fmpy, 2 workers", dask))
+    for label, rows in groups:
+        if not rows:
+            continue
+        fixed, per_s = _fit(rows, runs)
+        full = next((r for r in rows if abs(r["t_end"] - t_full) < 1e-9 and r["runs"] == runs), None)
+        L.append(f"| {label} | {fmt_t(fixed)} | {fmt_t(per_s)} | {fmt_t(full['wall_s']) if full else ''} |")
+    return L + [""]
 
 
 def _fit(rows, runs=1000):
@@ -1243,56 +1270,21 @@ def write_markdown(res) -> None:
                  f"factors in [0.5, 2]) and a fresh instance, at the equal-accuracy setting. Rust: "
                  f"`bench_master sweep` (threads in one process); dask: `bench/scale_dask.py` (a LocalCluster "
                  f"of 2 worker processes on 127.0.0.1 with fmpy, batches of runs per task).\n")
-        L.append("| backend | runs | simulated time per run | wall | runs/s | simulated s per wall s | failures |")
-        L.append("|---|---|---|---|---|---|---|")
-        for r in sc["rust"]:
-            L.append(f"| Rust master, {r['threads']} thread{'s' if r['threads'] > 1 else ''} | {r['runs']} | "
-                     f"{r['t_end']:g} s | {fmt_t(r['wall_s'])} | {r['runs_per_s']:.0f} | "
-                     f"{r['runs'] * r['t_end'] / r['wall_s']:.0f} | {r['failures']} |")
-        for r in sc["dask"]:
-            L.append(f"| dask + fmpy, {r['workers']} workers | {r['runs']} | {r['t_end']:g} s | "
-                     f"{fmt_t(r['wall_s'])} | {r['runs_per_s']:.0f} | "
-                     f"{r['runs'] * r['t_end'] / r['wall_s']:.0f} | {r['failures']} |")
-        L.append("")
+        L.extend(_throughput_rows(sc["rust"], sc["dask"], 0))
         L.append("How the cost grows: a least-squares fit of wall = runs × (fixed + per_second × simulated time) "
                  "over the 1,000-run rows (simulated time 0.09, 0.18, 0.36 s). `fixed` is what a run costs "
                  "besides integrating (instantiation, initialization, for dask the task and transfer "
                  "overhead), `per_second` what one simulated second costs. Both backends scale linearly in "
                  "the number of runs (the left figure: slope 1 in log-log), and 2 threads give "
                  f"{_speedup(sc):.2f}× one thread.\n")
-        L.append("| backend | fixed wall per run | wall per simulated second of a run | wall for 1,000 runs of 0.36 s |")
-        L.append("|---|---|---|---|")
-        for label, rows in _scale_groups(sc):
-            fixed, per_s = _fit(rows)
-            r36 = next((r for r in rows if abs(r["t_end"] - 0.36) < 1e-9 and r["runs"] == 1000), None)
-            L.append(f"| {label} | {fmt_t(fixed)} | {fmt_t(per_s)} | {fmt_t(r36['wall_s']) if r36 else ''} |")
+        L.extend(_throughput_fit(sc["rust"], sc["dask"], 1000, T_PHASE))
         if sc.get("knee_rust"):
             L.append("KneeExo4Bar: independent runs of seed 001's co-simulation, spring_fraction in [0, 1] and "
                      "contra_extension in [0.025, 0.045] m (`bench_master knee-sweep`; dask: "
-                     "`bench/scale_dask.py --model knee`), at the knee's equal-accuracy setting.\n")
-            L.append("| backend | runs | simulated time per run | wall | runs/s | simulated s per wall s | failures |")
-            L.append("|---|---|---|---|---|---|---|")
-            for r in sc["knee_rust"]:
-                L.append(f"| Rust master, {r['threads']} thread{'s' if r['threads'] > 1 else ''} | {r['runs']} | "
-                         f"{r['t_end']:g} s | {fmt_t(r['wall_s'])} | {r['runs_per_s']:.1f} | "
-                         f"{r['runs'] * r['t_end'] / r['wall_s']:.0f} | {r['failures']} |")
-            for r in sc.get("knee_dask", []):
-                L.append(f"| dask + fmpy, {r['workers']} workers | {r['runs']} | {r['t_end']:g} s | "
-                         f"{fmt_t(r['wall_s'])} | {r['runs_per_s']:.1f} | "
-                         f"{r['runs'] * r['t_end'] / r['wall_s']:.0f} | {r['failures']} |")
-            L.append("")
-            L.append("| backend | fixed wall per run | wall per simulated second of a run | wall for 300 runs of 1.5 s |")
-            L.append("|---|---|---|---|")
-            groups = (("Rust master, 1 thread", [r for r in sc["knee_rust"] if r["threads"] == 1]),
-                      ("Rust master, 2 threads", [r for r in sc["knee_rust"] if r["threads"] == 2]),
-                      ("dask + fmpy, 2 workers", sc.get("knee_dask", [])))
-            for label, rows in groups:
-                if not rows:
-                    continue
-                fixed, per_s = _fit(rows, 300)
-                r15 = next((r for r in rows if abs(r["t_end"] - 1.5) < 1e-9 and r["runs"] == 300), None)
-                L.append(f"| {label} | {fmt_t(fixed)} | {fmt_t(per_s)} | {fmt_t(r15['wall_s']) if r15 else ''} |")
-            L.append("")
+                     "`bench/scale_dask.py --model knee`), at the knee's equal-accuracy setting; the fit over "
+                     "the 300-run rows (simulated time 0.375, 0.75, 1.5 s).\n")
+            L.extend(_throughput_rows(sc["knee_rust"], sc.get("knee_dask", []), 1))
+            L.extend(_throughput_fit(sc["knee_rust"], sc.get("knee_dask", []), 300, KNEE_T))
         L.append("\n![scaling](scaling.png)\n")
     if "knee" in res:
         L.extend(knee_markdown(res["knee"]))
