@@ -401,20 +401,18 @@ fn without_the_crank_loop_the_crank_does_not_follow_its_profile() {
     );
 }
 
-#[path = "../examples/driver_loops/mod.rs"]
-#[allow(dead_code)]
-mod driver_loops;
+mod driver_loop;
 
 /// The implicit TR-BDF2 (`solver = 6`) on the seed co-simulation through the driver, against
 /// Bogacki–Shampine 3(2) (docs/DESIGN.md, TR-BDF2): the stiff stiction mode holds the explicit
 /// pair to its stability limit, the L-stable method is not.
 #[test]
 fn tr_bdf2_takes_the_stiff_seed_loop_in_a_third_of_the_explicit_steps() {
-    let reference = driver_loops::knee(1.0, 1e-12).unwrap().traj;
-    let bs32 = driver_loops::knee(2.0, 1e-6).unwrap();
-    let tr = driver_loops::knee(6.0, 1e-6).unwrap();
-    let tight = driver_loops::knee(6.0, 1e-7).unwrap();
-    let err = |o: &driver_loops::Out| driver_loops::max_error(&o.traj, &reference);
+    let reference = driver_loop::knee(1.0, 1e-12).unwrap().traj;
+    let bs32 = driver_loop::knee(2.0, 1e-6).unwrap();
+    let tr = driver_loop::knee(6.0, 1e-6).unwrap();
+    let tight = driver_loop::knee(6.0, 1e-7).unwrap();
+    let err = |o: &driver_loop::Out| driver_loop::max_error(&o.traj, &reference);
     assert!(
         tr.steps * 5 < bs32.steps * 2 && tr.rejected * 4 < bs32.rejected,
         "steps {} / {} against {} / {}",
@@ -449,11 +447,11 @@ fn tr_bdf2_takes_the_stiff_seed_loop_in_a_third_of_the_explicit_steps() {
 /// Dormand–Prince 5(4) at 1e-12, as PassiveExo5's angles do (tests/tests/pi_control.rs).
 #[test]
 fn at_the_default_settings_the_knee_angle_error_stays_within_ten_times_the_tolerance() {
-    let reference = driver_loops::knee(1.0, 1e-12).unwrap().traj;
+    let reference = driver_loop::knee(1.0, 1e-12).unwrap().traj;
     for tol in [1e-3, 1e-4, 1e-5, 1e-6, 1e-7] {
         // solver_atol = tol is what the default 0 stands for at that tolerance.
-        let run = driver_loops::knee(0.0, tol).unwrap();
-        let err = driver_loops::max_error(&run.traj, &reference);
+        let run = driver_loop::knee(0.0, tol).unwrap();
+        let err = driver_loop::max_error(&run.traj, &reference);
         assert!(
             err <= 10.0 * tol,
             "tolerance {tol:e}: knee angle error {err:e} rad"
