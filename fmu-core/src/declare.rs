@@ -324,7 +324,7 @@ pub const fn table_len<P>(params: &[Param<P>], vars: &[Var]) -> u32 {
     (count(params) + SolverVrs::COUNT + var_count(vars)) as u32
 }
 
-/// The nominal value of each integrated state x = (q, q̇, W_in, W_diss) of a model's table laid
+/// The nominal value of each integrated state x = (q, q̇, W_in, W_diss, …) of a model's table laid
 /// out as [`solver_vrs`] says, in the order of x: the `nominal` its declaration gives (1 where it
 /// gives none). The adaptive integrator scales its absolute tolerance by these, and
 /// modelDescription.xml declares the same numbers, so both come from the one declaration.
@@ -338,13 +338,7 @@ pub const fn state_nominals<P, const NX: usize>(
     let mut out = [1.0; NX];
     let mut s = 0;
     while s < NX {
-        let vr = if s + 2 < NX {
-            states.first + s
-        } else if s + 2 == NX {
-            states.w_in
-        } else {
-            states.w_diss
-        };
+        let vr = states.vr(NX, s);
         assert!(vr >= first, "a state must be a variable, not a parameter");
         let mut i = 0;
         let mut at = first;

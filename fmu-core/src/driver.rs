@@ -289,9 +289,10 @@ impl<M: Model<NX, NU>, const NX: usize, const NU: usize> Simulation for Driver<M
             value: f64::NAN,
             reason: "invalid",
         };
-        self.integrator = Some(
-            Integrator::for_choice(choice, auto_low, settings, &M::NOMINALS, t0, x).map_err(bad)?,
-        );
+        let mut integrator =
+            Integrator::for_choice(choice, auto_low, settings, &M::NOMINALS, t0, x).map_err(bad)?;
+        integrator.exclude_from_error_control(NX - M::QUADRATURES);
+        self.integrator = Some(integrator);
         // Below rtol 1e-7 auto stays with Dormand-Prince 5(4): a tight tolerance asks for
         // accuracy, and at equal tolerance the 5(4) pair is the more accurate one.
         self.auto = (matches!(M::AUTO, AutoSolver::CheaperOfKn32AndDopri5)
@@ -446,8 +447,8 @@ impl<M: Model<NX, NU>, const NX: usize, const NU: usize> Simulation for Driver<M
                     .iter()
                     .filter(|v| v.ty == VarType::Real && matches!(v.role, Role::Output { .. }))
                     .map(|v| v.vr as usize)
-                    // The works are integrated states: their derivatives are the powers above.
-                    .filter(|k| *k != layout.w_in && *k != layout.w_diss)
+                    // The integrals are states: their derivatives are the powers above.
+                    .filter(|k| !layout.integrals.contains(k))
                     .collect(),
                 plus: vec![0.0; n],
                 minus: vec![0.0; n],
@@ -502,7 +503,9 @@ impl<M: Model<NX, NU>, const NX: usize, const NU: usize> Simulation for Driver<M
             return Ok(());
         }
         let words = Integrator::<NX>::WORDS;
-        self.integrator = Some(Integrator::restore_words(&w[..words], &M::NOMINALS).ok_or(bad)?);
+        let mut integrator = Integrator::restore_words(&w[..words], &M::NOMINALS).ok_or(bad)?;
+        integrator.exclude_from_error_control(NX - M::QUADRATURES);
+        self.integrator = Some(integrator);
         let rest = &w[words..];
         self.fsal_inputs = InputSignal::restore(rest);
         self.auto = match M::AUTO {
@@ -575,15 +578,17 @@ mod tests {
         let mut expect = vec![f64::NAN; values.len()];
         M::LAYOUT.states.write(&mut expect, &dx);
         let layout = M::LAYOUT.states;
-        let states = (layout.first..layout.first + NX - 2).chain([layout.w_in, layout.w_diss]);
-        for k in states {
+        for k in layout.vrs(NX) {
             assert_eq!(out[k], expect[k], "state {k}");
         }
         assert!(
             dx.iter().skip(M::POSITIONS).any(|a| *a != 0.0),
             "accelerations all zero"
         );
-        assert!(expect[M::LAYOUT.states.w_in] != 0.0 && expect[M::LAYOUT.states.w_diss] != 0.0);
+        assert!(
+            layout.integrals.iter().take(2).all(|k| expect[*k] != 0.0),
+            "W_in, W_diss"
+        );
         assert_eq!(out[M::LAYOUT.inputs[0]], 3.0);
         // The output ahead and behind along (ẋ, u̇), from the model directly.
         let eps = 1e-6;
@@ -611,8 +616,7 @@ mod tests {
     fn nominals_are_declared<M: Model<NX, NU>, const NX: usize, const NU: usize>() {
         let info = M::info();
         let layout = M::LAYOUT.states;
-        let vrs = (layout.first..layout.first + NX - 2).chain([layout.w_in, layout.w_diss]);
-        for (i, vr) in vrs.enumerate() {
+        for (i, vr) in layout.vrs(NX).enumerate() {
             let v = &info.variables[vr];
             assert_eq!(v.vr as usize, vr);
             let declared = v.nominal.unwrap_or(1.0);
@@ -622,8 +626,8 @@ mod tests {
 
     #[test]
     fn the_absolute_tolerance_scales_by_the_declared_nominals() {
-        nominals_are_declared::<crate::passive_exo5::PassiveExo5, 22, 10>();
-        nominals_are_declared::<crate::knee_exo4bar::KneeExo4Bar, 12, 2>();
+        nominals_are_declared::<crate::passive_exo5::PassiveExo5, 25, 10>();
+        nominals_are_declared::<crate::knee_exo4bar::KneeExo4Bar, 18, 2>();
         assert_eq!(
             crate::passive_exo5::PassiveExo5::NOMINALS[21],
             10.0,
@@ -637,15 +641,19 @@ mod tests {
         let Some(Integrator::Adaptive(st)) = &sim.integrator else {
             panic!("adaptive by default")
         };
-        let expect: [f64; 22] =
-            std::array::from_fn(|i| 1e-5 * crate::passive_exo5::PassiveExo5::NOMINALS[i]);
+        // The effort integrals (the last three states) are quadratures, outside the error
+        // control.
+        let expect: [f64; 25] = std::array::from_fn(|i| match i {
+            22.. => f64::INFINITY,
+            _ => 1e-5 * crate::passive_exo5::PassiveExo5::NOMINALS[i],
+        });
         assert_eq!(st.atol().as_slice(), &expect);
         assert_eq!(expect[crate::passive_exo5::NL], 1e-5 * 0.1, "xi[1]");
     }
 
     #[test]
     fn output_derivatives_take_states_inputs_and_works_exactly_and_outputs_by_differences() {
-        check::<crate::passive_exo5::PassiveExo5, 22, 10>(
+        check::<crate::passive_exo5::PassiveExo5, 25, 10>(
             |v| {
                 v[vr::TAU as usize] = 2.0;
                 v[vr::DPHI as usize] = 0.5;
@@ -654,7 +662,7 @@ mod tests {
             vr::E_KIN as usize,
         );
         let knee = crate::knee_exo4bar::vr::KNEE as usize;
-        check::<crate::knee_exo4bar::KneeExo4Bar, 12, 2>(
+        check::<crate::knee_exo4bar::KneeExo4Bar, 18, 2>(
             |v| v[crate::knee_exo4bar::vr::QD as usize + 4] = 1.0,
             knee,
         );
@@ -713,8 +721,8 @@ mod tests {
     fn a_restored_driver_continues_bit_for_bit_for_every_model() {
         // Auto, and the implicit stepper (whose words carry its Jacobian).
         for code in [0.0, 6.0] {
-            restore_continues_bit_identically::<crate::passive_exo5::PassiveExo5, 22, 10>(code);
-            restore_continues_bit_identically::<crate::knee_exo4bar::KneeExo4Bar, 12, 2>(code);
+            restore_continues_bit_identically::<crate::passive_exo5::PassiveExo5, 25, 10>(code);
+            restore_continues_bit_identically::<crate::knee_exo4bar::KneeExo4Bar, 18, 2>(code);
             #[cfg(feature = "test-models")]
             restore_continues_bit_identically::<crate::damped_pendulum::DampedPendulum, 4, 1>(code);
         }

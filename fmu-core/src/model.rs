@@ -22,7 +22,7 @@ use crate::sim::{ModelInfo, StateLayout};
 /// reference). Every entry is derived from the model's variable declaration.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub struct Layout<const NU: usize> {
-    /// The integrated states x = (q, q̇, W_in, W_diss).
+    /// The integrated states x = (q, q̇, W_in, W_diss, …).
     pub states: StateLayout,
     /// The inputs, in the order the model's [`Model::rhs`] receives them.
     pub inputs: [usize; NU],
@@ -120,6 +120,13 @@ pub trait Model<const NX: usize, const NU: usize>:
     /// [`crate::declare::state_nominals`] from the variable table, so that it is the `nominal`
     /// modelDescription.xml gives.
     const NOMINALS: [f64; NX];
+
+    /// The number of quadratures: the last states of x, integrals of the motion that do not
+    /// feed back into it (the effort measures, such as ∫τ² dt). The co-simulation steppers leave
+    /// them out of their error control ([`crate::ode::Integrator::exclude_from_error_control`]),
+    /// so declaring one changes no step and no other state; Model Exchange importers integrate
+    /// them like any state.
+    const QUADRATURES: usize = 0;
 
     /// The number P of positions: the first P states are positions, the next P their velocities
     /// (so the Nyström pairs apply).

@@ -487,36 +487,54 @@ impl TableBuilder {
 }
 
 /// Where the integrated states of a mechanical model sit in the exporter's value array: the
-/// 2·NQ generalized coordinates and velocities contiguous from `first`, then the works done by
-/// the inputs and dissipated by damping, each at its own value reference. Every model of this
-/// crate integrates x = (q, q̇, W_in, W_diss).
+/// 2·NQ generalized coordinates and velocities contiguous from `first`, then the integrals of
+/// the motion, each at its own value reference, in the order of x. Every model of this crate
+/// integrates x = (q, q̇, W_in, W_diss, …): the works done by the inputs and dissipated by
+/// damping first, then any further integrals (the effort measures), which the model declares as
+/// its [`crate::model::Model::QUADRATURES`].
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub struct StateLayout {
     /// Value reference of `q[0]`; q̇ follows q.
     pub first: usize,
-    /// Value reference of W_in.
-    pub w_in: usize,
-    /// Value reference of W_diss.
-    pub w_diss: usize,
+    /// Value references of the integrals after q̇ (W_in, W_diss, …), in the order of x.
+    pub integrals: &'static [usize],
 }
 
 impl StateLayout {
+    /// The value reference of state `s` of an NX-state vector laid out so.
+    pub const fn vr(&self, nx: usize, s: usize) -> usize {
+        let n = nx - self.integrals.len();
+        if s < n {
+            self.first + s
+        } else {
+            self.integrals[s - n]
+        }
+    }
+
+    /// The value references of the NX states, in the order of x.
+    pub fn vrs(&self, nx: usize) -> impl Iterator<Item = usize> + '_ {
+        let n = nx - self.integrals.len();
+        (self.first..self.first + n).chain(self.integrals.iter().copied())
+    }
+
     /// x from `values`.
     pub fn read<const NX: usize>(&self, values: &[f64]) -> nalgebra::SVector<f64, NX> {
         let mut x = nalgebra::SVector::<f64, NX>::zeros();
-        let n = NX - 2;
+        let n = NX - self.integrals.len();
         x.as_mut_slice()[..n].copy_from_slice(&values[self.first..self.first + n]);
-        x[n] = values[self.w_in];
-        x[n + 1] = values[self.w_diss];
+        for (s, &k) in self.integrals.iter().enumerate() {
+            x[n + s] = values[k];
+        }
         x
     }
 
     /// Writes x into `values`.
     pub fn write<const NX: usize>(&self, values: &mut [f64], x: &nalgebra::SVector<f64, NX>) {
-        let n = NX - 2;
+        let n = NX - self.integrals.len();
         values[self.first..self.first + n].copy_from_slice(&x.as_slice()[..n]);
-        values[self.w_in] = x[n];
-        values[self.w_diss] = x[n + 1];
+        for (s, &k) in self.integrals.iter().enumerate() {
+            values[k] = x[n + s];
+        }
     }
 }
 
@@ -797,8 +815,7 @@ mod tests {
     fn a_state_layout_reads_and_writes_the_states_where_they_are() {
         let layout = super::StateLayout {
             first: 2,
-            w_in: 9,
-            w_diss: 1,
+            integrals: &[9, 1],
         };
         let values: Vec<f64> = (0..10).map(|i| i as f64).collect();
         let x = layout.read::<6>(&values);
@@ -806,6 +823,8 @@ mod tests {
         let mut back = vec![-1.0; 10];
         layout.write(&mut back, &x);
         assert_eq!(back, [-1.0, 1.0, 2.0, 3.0, 4.0, 5.0, -1.0, -1.0, -1.0, 9.0]);
+        assert_eq!(layout.vrs(6).collect::<Vec<_>>(), [2, 3, 4, 5, 9, 1]);
+        assert_eq!(layout.vr(6, 4), 9);
     }
 
     #[test]

@@ -49,6 +49,8 @@ fn unit_definition(name: &str) -> Option<(BaseUnit, &'static str)> {
         "N.m/rad" => (b(1, 2, -2, -1), "RotationalSpringConstant"),
         "N.m.s/rad" => (b(1, 2, -1, -1), "RotationalDampingConstant"),
         "s" => (b(0, 0, 1, 0), "Time"),
+        "N2.m2" => (b(2, 4, -4, 0), "TorqueSquared"),
+        "N2.m2.s" => (b(2, 4, -3, 0), "TorqueSquaredTime"),
         "1" => (b(0, 0, 0, 0), "Dimensionless"),
         _ => return None,
     })

@@ -96,7 +96,8 @@ mod tests {
         }
         let l = M::LAYOUT.states;
         let p = M::POSITIONS;
-        assert_eq!(2 * p + 2, NX);
+        assert_eq!(2 * p + l.integrals.len(), NX);
+        assert_eq!(l.integrals.len(), 2 + M::QUADRATURES, "{}", M::NAME);
         for i in 0..2 * p {
             let derivative_of = match &v[l.first + i].role {
                 Role::State { derivative_of, .. } => *derivative_of,
@@ -106,21 +107,23 @@ mod tests {
             assert_eq!(derivative_of, expect, "{}", v[l.first + i].name);
         }
         assert_eq!(
-            (v[l.w_in].name.as_str(), v[l.w_diss].name.as_str()),
+            (
+                v[l.integrals[0]].name.as_str(),
+                v[l.integrals[1]].name.as_str()
+            ),
             ("W_in", "W_diss")
         );
         // Model Exchange's state vector (the order of <Derivatives>) is the driver's
-        // x = (q, q̇, W_in, W_diss), and the works are states with their powers as derivatives.
+        // x = (q, q̇, W_in, W_diss, quadratures), and the integrals are states with their rates
+        // as derivatives.
         let me_states: Vec<usize> = info
             .continuous_states()
             .iter()
             .map(|(s, _)| *s as usize)
             .collect();
-        let driver_states: Vec<usize> = (l.first..l.first + 2 * p)
-            .chain([l.w_in, l.w_diss])
-            .collect();
+        let driver_states: Vec<usize> = l.vrs(NX).collect();
         assert_eq!(me_states, driver_states, "{}", M::NAME);
-        for k in [l.w_in, l.w_diss] {
+        for &k in l.integrals {
             assert!(matches!(v[k].role, Role::State { .. }), "{}", v[k].name);
         }
         assert_eq!(info.event_indicators, M::EVENT_INDICATORS, "{}", M::NAME);

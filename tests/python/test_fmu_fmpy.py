@@ -78,11 +78,17 @@ ENERGIES = ["E_kin", "E_pot", "E_total"]
 WORKS = ["W_in", "W_diss"]
 POWERS = ["P_in", "P_diss"]
 DRAWING = names("A_x", 6) + names("A_y", 6) + names("B_x") + names("B_y") + names("C_x") + names("C_y")
-OUTPUTS = STATES + ACCELERATIONS + ENERGIES + WORKS + DRAWING + POWERS
+#: The human's effort (docs/MODEL.md §1.5): per-hinge outputs, three integrated states and their
+#: rates.
+EFFORT_OUTPUTS = names("P_human") + names("tau_spring") + names("P_spring")
+EFFORT_STATES = ["W_human_pos", "W_human_neg", "J_tau2"]
+EFFORT_RATES = ["P_human_pos", "P_human_neg", "tau_sq"]
+OUTPUTS = (STATES + ACCELERATIONS + ENERGIES + WORKS + DRAWING + POWERS + EFFORT_OUTPUTS
+           + EFFORT_STATES + EFFORT_RATES)
 
 #: docs/MODEL.md: "Unit strings, exactly as they appear in modelDescription.xml".
 MODEL_MD_UNITS = ["rad", "m", "rad/s", "m/s", "N.m", "N", "J", "kg", "kg.m2", "N/m", "N.s/m",
-                  "N.m/rad", "N.m.s/rad", "m/s2", "s", "1"]
+                  "N.m/rad", "N.m.s/rad", "m/s2", "s", "1", "W", "N2.m2", "N2.m2.s"]
 
 #: SI exponents (kg, m, s, rad) every unit must decompose into.
 BASE_UNITS = {
@@ -91,6 +97,7 @@ BASE_UNITS = {
     "J": (1, 2, -2, 0), "kg": (1, 0, 0, 0), "kg.m2": (1, 2, 0, 0), "N/m": (1, 0, -2, 0),
     "N.s/m": (1, 0, -1, 0), "N.m/rad": (1, 2, -2, -1), "N.m.s/rad": (1, 2, -1, -1),
     "s": (0, 0, 1, 0), "1": (0, 0, 0, 0), "W": (1, 2, -3, 0),
+    "N2.m2": (2, 4, -4, 0), "N2.m2.s": (2, 4, -3, 0),
 }
 
 #: Unit of each FMU variable, by name.
@@ -104,6 +111,9 @@ EXPECTED_UNITS = {
     **{n: "m" for n in names("xi_rest")}, **{n: "N/m" for n in names("k_link")},
     **{n: "N.s/m" for n in names("b_link")}, **{n: "N.m/rad" for n in names("c_hinge")},
     **{n: "rad" for n in names("phi_rest")}, **{n: "N.m.s/rad" for n in names("d_hinge")},
+    **{n: "W" for n in names("P_human") + names("P_spring") + ["P_human_pos", "P_human_neg"]},
+    **{n: "N.m" for n in names("tau_spring")}, "W_human_pos": "J", "W_human_neg": "J",
+    "J_tau2": "N2.m2.s", "tau_sq": "N2.m2",
 }
 
 #: docs/MODEL.md §1.4 parameter table defaults.
@@ -555,11 +565,11 @@ def test_variable_table(md):
         assert (v.type, v.causality, v.variability, v.initial) == \
             ("Real", "output", "continuous", initial), n
         assert float(v.start) == pytest.approx(starts[n], abs=1e-15), n
-    for n in ACCELERATIONS + ENERGIES + DRAWING + POWERS:
+    for n in ACCELERATIONS + ENERGIES + DRAWING + POWERS + EFFORT_OUTPUTS + EFFORT_RATES:
         v = by_name[n]
         assert (v.causality, v.variability, v.initial) == ("output", "continuous", "calculated"), n
         assert v.start is None, n
-    for n in WORKS:
+    for n in WORKS + EFFORT_STATES:
         v = by_name[n]
         assert (v.type, v.causality, v.variability, v.initial) == ("Real", "output", "continuous", "exact"), n
         assert float(v.start) == 0.0, n
@@ -600,7 +610,9 @@ def test_model_structure_indices_are_one_based_positions(md, xml_root):
     # Derivatives/Unknown: the derivatives of the 22 states (the works' are the powers), by
     # 1-based index
     ders = [name_at[int(u.get("index"))] for u in ms.find("Derivatives").findall("Unknown")]
-    assert ders == DPHI + DXI + ACCELERATIONS + POWERS, ders
+    assert ders == DPHI + DXI + ACCELERATIONS + POWERS + EFFORT_RATES, ders
+    for rate, state in zip(EFFORT_RATES, EFFORT_STATES):
+        assert real[rate].get("derivative") == str(index_of[state]), rate
     assert real["P_in"].get("derivative") == str(index_of["W_in"])
     assert real["P_diss"].get("derivative") == str(index_of["W_diss"])
     first = ms.find("Derivatives").find("Unknown")
@@ -627,12 +639,16 @@ def test_model_structure_indices_are_one_based_positions(md, xml_root):
     assert deps("A_x[3]") == POSITIONS
     assert deps("W_in") == ["W_in"] and deps("W_diss") == ["W_diss"]
     assert deps("P_in") == INPUTS + VELOCITIES and deps("P_diss") == VELOCITIES
+    assert deps("P_human[2]") == names("tau") + DPHI and deps("P_human_neg") == names("tau") + DPHI
+    assert deps("tau_spring[3]") == PHI and deps("P_spring[1]") == PHI + DPHI
+    assert deps("tau_sq") == names("tau")
+    assert all(deps(n) == [n] for n in EFFORT_STATES)
 
     # InitialUnknowns: the states initialization may replace, then the calculated outputs; xi
     # after initialization depends on the knowns of the static equilibrium.
     unknowns = ms.find("InitialUnknowns").findall("Unknown")
     init = [name_at[int(u.get("index"))] for u in unknowns]
-    assert init == XI + ACCELERATIONS + ENERGIES + DRAWING + POWERS
+    assert init == XI + ACCELERATIONS + ENERGIES + DRAWING + POWERS + EFFORT_OUTPUTS + EFFORT_RATES
     def init_deps(k):
         return sorted(name_at[int(i)] for i in unknowns[k].get("dependencies").split())
     # xi[1] carries the whole body above the stance shin's spring; xi[4] the swing shin's lower part

@@ -54,7 +54,7 @@ def co_simulation(path: Path, start: dict, stop: float) -> np.ndarray:
                              start_values={**start, "solver_rtol": RTOL, "solver_atol": 1e-12})
 
 
-@pytest.mark.parametrize("model,nx,nz", [("PassiveExo5", 22, 0), ("KneeExo4Bar", 12, 6)])
+@pytest.mark.parametrize("model,nx,nz", [("PassiveExo5", 25, 0), ("KneeExo4Bar", 18, 6)])
 def test_both_interfaces_are_declared_and_validate_cleanly(fmu_file, model, nx, nz):
     path = fmu_file(model)
     assert validate_fmu(str(path)) == []
@@ -65,8 +65,14 @@ def test_both_interfaces_are_declared_and_validate_cleanly(fmu_file, model, nx, 
     assert md.numberOfContinuousStates == nx
     assert md.numberOfEventIndicators == nz
     states = [d.variable.derivative.name for d in md.derivatives]
-    assert states[-2:] == ["W_in", "W_diss"]
-    assert [d.variable.name for d in md.derivatives][-2:] == ["P_in", "P_diss"]
+    rates = [d.variable.name for d in md.derivatives]
+    effort = {"PassiveExo5": ["W_human_pos", "W_human_neg", "J_tau2"],
+              "KneeExo4Bar": ["W_human_pos", "W_human_neg", "J_tau2", "W_motor_pos", "W_motor_neg", "J_motor2"]}
+    # the works, then the effort integrals (quadratures), each with its rate as derivative
+    k = len(effort[model])
+    assert states[-k - 2:] == ["W_in", "W_diss"] + effort[model]
+    assert rates[-k - 2:-k] == ["P_in", "P_diss"]
+    assert rates[-k:][:3] == ["P_human_pos", "P_human_neg", "tau_sq"]
 
 
 def test_cvode_and_the_co_simulation_agree_on_passive_exo5(passive):

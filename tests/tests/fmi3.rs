@@ -140,7 +140,7 @@ fn time_and_the_event_indicators_are_variables() {
     assert!(i.get_float64(&[n + 7], &mut [0.0]).is_err());
     assert!(last_error(&i).contains("unknown value reference"));
     assert_eq!(i.number_of_event_indicators().unwrap(), 6);
-    assert_eq!(i.number_of_continuous_states().unwrap(), 12);
+    assert_eq!(i.number_of_continuous_states().unwrap(), 18);
 }
 
 #[test]

@@ -140,10 +140,40 @@ fn rk4_agrees_with_co_simulation(model: &str, start: &[(&str, f64)], t_end: f64,
     let b = co_simulation(&fmu, start, &names, t_end);
     assert_eq!(a.len(), b.len());
     let mut worst = (0.0f64, String::new());
+    let mut worst_effort = (0.0f64, String::new());
     let mut moved = 0.0f64;
+    // The effort integrals' rates have kinks where a power changes sign (max(P, 0)), which both
+    // integrators cross to second order only, and the co-simulation leaves them out of its
+    // error control: they are compared to 1e-6 of the run's largest work integral (for the
+    // works) or torque integral (for J_tau2, J_motor2).
+    let effort =
+        |n: &str| n.starts_with("W_human") || n.starts_with("W_motor") || n.starts_with("J_");
+    let scale = |prefix: &str| {
+        b.iter()
+            .flat_map(|r| {
+                names
+                    .iter()
+                    .zip(r)
+                    .filter(|(n, _)| n.starts_with(prefix))
+                    .map(|(_, v)| v.abs())
+            })
+            .fold(0.0f64, f64::max)
+    };
+    let (work_scale, sq_scale) = (scale("W_").max(1e-3), scale("J_").max(1e-3));
     for (ra, rb) in a.iter().zip(&b) {
         for (k, name) in names.iter().enumerate() {
             let d = (ra[k] - rb[k]).abs();
+            if effort(name) {
+                let rel = d / if name.starts_with('J') {
+                    sq_scale
+                } else {
+                    work_scale
+                };
+                if rel > worst_effort.0 {
+                    worst_effort = (rel, name.clone());
+                }
+                continue;
+            }
             if d > worst.0 {
                 worst = (d, name.clone());
             }
@@ -163,6 +193,16 @@ fn rk4_agrees_with_co_simulation(model: &str, start: &[(&str, f64)], t_end: f64,
         worst.0
     );
     assert!(moved > 1e-3, "{model}: the run should move ({moved})");
+    eprintln!(
+        "{model}: effort integrals: worst {:.2e} of their scale in {}",
+        worst_effort.0, worst_effort.1
+    );
+    assert!(
+        worst_effort.0 < 1e-6,
+        "{model}: {} differs by {:.3e} of its scale",
+        worst_effort.1,
+        worst_effort.0
+    );
 }
 
 #[test]
@@ -286,7 +326,7 @@ fn directional_derivatives_of_the_derivatives_match_central_differences() {
 
 #[test]
 fn nominals_are_the_declared_ones_and_event_indicators_are_counted() {
-    for (model, nx, nz) in [("PassiveExo5", 22, 0), ("KneeExo4Bar", 12, 6)] {
+    for (model, nx, nz) in [("PassiveExo5", 25, 0), ("KneeExo4Bar", 18, 6)] {
         let fmu = Fmu::load(&built_fmu(model)).unwrap();
         assert_eq!(fmu.continuous_state_count(), nx);
         assert_eq!(fmu.md.number_of_event_indicators, nz);

@@ -296,8 +296,7 @@ impl Model<NX, NU> for DampedPendulum {
     const LAYOUT: Layout<NU> = Layout {
         states: StateLayout {
             first: vr::THETA as usize,
-            w_in: vr::W_IN as usize,
-            w_diss: vr::W_DISS as usize,
+            integrals: &[vr::W_IN as usize, vr::W_DISS as usize],
         },
         inputs: [vr::TAU as usize],
         solver: vr::SOLVERS,

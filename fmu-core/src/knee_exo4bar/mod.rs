@@ -41,7 +41,7 @@ use nalgebra::SVector;
 pub use dynamics::{
     Coords, Eval, KneeExo4Bar, Params, Points, RhsCache, DEFAULT_KNEE_STANDING, NQ,
 };
-use dynamics::{QP, QT};
+use dynamics::{QB, QP, QT};
 
 use crate::declare::{self, Kind, Names, Param, Var};
 use crate::driver::Driver;
@@ -53,8 +53,9 @@ use crate::real;
 use crate::sim::Simulation;
 use crate::sim::{Experiment, ModelInfo, StateLayout, TableBuilder, VarType, Variable};
 
-/// Size of the integrated state (q, q̇, W_in, W_diss).
-pub const NX: usize = 2 * NQ + 2;
+/// Size of the integrated state (q, q̇, W_in, W_diss, then the effort integrals W_human_pos,
+/// W_human_neg, J_tau2, W_motor_pos, W_motor_neg, J_motor2).
+pub const NX: usize = 2 * NQ + 8;
 /// The integrated state.
 pub type State = SVector<f64, NX>;
 /// Number of inputs.
@@ -230,6 +231,12 @@ pub mod vr {
     pub const P_IN: u32 = var("P_in");
     /// P_diss (W), the derivative of W_diss.
     pub const P_DISS: u32 = var("P_diss");
+    /// P_human (W): first of P_human, P_motor, tau_spring, P_spring.
+    pub const P_HUMAN: u32 = var("P_human");
+    /// W_human_pos (J): first of the six effort integrals (states).
+    pub const EFFORT: u32 = var("W_human_pos");
+    /// P_human_pos (W): first of the six effort rates, the derivatives of the integrals.
+    pub const EFFORT_RATES: u32 = var("P_human_pos");
     /// Number of variables.
     pub const COUNT: u32 = crate::declare::table_len(&super::PARAMETERS, &super::VARIABLES);
 
@@ -243,7 +250,10 @@ pub mod vr {
             && var("Ft_foot") == FN_HEEL + 7
             && var("spring_thigh_y") == POINTS + 19
             && P_IN == POINTS + 20
-            && COUNT == P_IN + 2,
+            && P_HUMAN == P_IN + 2
+            && EFFORT == P_HUMAN + 4
+            && EFFORT_RATES == EFFORT + 6
+            && COUNT == EFFORT_RATES + 6,
         "VARIABLES must keep these blocks in their order"
     );
 }
@@ -335,6 +345,7 @@ const STATES: &[&str] = &[
     "w_thigh",
     "dphi_crank",
 ];
+const MOTOR_POWER: &[&str] = &["tau_crank", "w_torso", "w_thigh", "dphi_crank"];
 const STATES_INPUTS: &[&str] = &[
     "tau_crank",
     "tau_stab",
@@ -376,7 +387,7 @@ const fn acceleration(of: &'static str) -> Kind {
 /// Every variable after the parameters and the solver settings, declared once, in table order.
 /// The inputs and the positions start at the default standing posture and its holding torques
 /// ([`variables`]); the rest at the start values given here.
-pub const VARIABLES: [Var; 65] = [
+pub const VARIABLES: [Var; 81] = [
     Var::real("init_equilibrium", Names::One, 1, Kind::Parameter, "", "at initialization keep x_hip, theta_torso, phi_crank, solve y_hip and theta_thigh for static equilibrium and report the holding torques in tau_crank_static and tau_stab_static").of_type(VarType::Boolean).start(1.0),
     Var::real("tau_crank", Names::One, 1, Kind::Input, "N.m", "crank torque of the motor on the hip belt, acting on the crank (the reaction acts on the torso), counter-clockwise positive; start value: the holding torque of the default posture"),
     Var::real("tau_stab", Names::One, 1, Kind::Input, "N.m", "stability torque on the torso about its planar joint (from the ground), counter-clockwise positive; start value: the holding torque of the default posture"),
@@ -443,6 +454,25 @@ pub const VARIABLES: [Var; 65] = [
     Var::real("spring_thigh_y", Names::One, 1, Kind::output(POSITIONS), "m", "y of the balance spring anchor on the thigh"),
     Var::real("P_in", Names::One, 1, Kind::Output { derivative_of: Some("W_in"), depends_on: STATES_INPUTS }, "W", "power of tau_crank and tau_stab and of the prescribed extension of the contralateral leg; the derivative of W_in"),
     Var::real("P_diss", Names::One, 1, Kind::Output { derivative_of: Some("W_diss"), depends_on: STATES }, "W", "power dissipated by joint damping, contact damping and friction; the derivative of W_diss"),
+    // The effort (docs/MODEL.md §2): the human's torque is tau_stab (the person holding the torso
+    // upright over the healthy leg), the exoskeleton's motor torque tau_crank. The six integrals
+    // are states, the six rates after them their derivatives.
+    Var::real("P_human", Names::One, 1, Kind::output(&["tau_stab", "w_torso"]), "W", "power of the human's torque: tau_stab w_torso"),
+    Var::real("P_motor", Names::One, 1, Kind::output(MOTOR_POWER), "W", "power of the crank motor: tau_crank (crank angular velocity - torso angular velocity)"),
+    Var::real("tau_spring", Names::One, 1, Kind::output(&["theta_torso", "theta_thigh"]), "N.m", "moment of the balance spring on the thigh about the hip, counter-clockwise positive (its reaction acts on the torso)"),
+    Var::real("P_spring", Names::One, 1, Kind::output(&["theta_torso", "theta_thigh", "w_torso", "w_thigh"]), "W", "power of the balance spring: tau_spring (w_thigh - w_torso), positive while it returns energy"),
+    Var::real("W_human_pos", Names::One, 1, Kind::state(None), "J", "positive work of tau_stab since the start: the integral of max(P_human, 0)").nominal(10.0),
+    Var::real("W_human_neg", Names::One, 1, Kind::state(None), "J", "negative work of tau_stab since the start, counted positive: the integral of max(-P_human, 0)").nominal(10.0),
+    Var::real("J_tau2", Names::One, 1, Kind::state(None), "N2.m2.s", "integral of tau_stab^2 since the start").nominal(1000.0),
+    Var::real("W_motor_pos", Names::One, 1, Kind::state(None), "J", "positive work of the crank motor since the start: the integral of max(P_motor, 0)").nominal(10.0),
+    Var::real("W_motor_neg", Names::One, 1, Kind::state(None), "J", "negative work of the crank motor since the start, counted positive: the integral of max(-P_motor, 0)").nominal(10.0),
+    Var::real("J_motor2", Names::One, 1, Kind::state(None), "N2.m2.s", "integral of tau_crank^2 since the start").nominal(1000.0),
+    Var::real("P_human_pos", Names::One, 1, Kind::Output { derivative_of: Some("W_human_pos"), depends_on: &["tau_stab", "w_torso"] }, "W", "max(P_human, 0); the derivative of W_human_pos"),
+    Var::real("P_human_neg", Names::One, 1, Kind::Output { derivative_of: Some("W_human_neg"), depends_on: &["tau_stab", "w_torso"] }, "W", "max(-P_human, 0); the derivative of W_human_neg"),
+    Var::real("tau_sq", Names::One, 1, Kind::Output { derivative_of: Some("J_tau2"), depends_on: &["tau_stab"] }, "N2.m2", "tau_stab^2; the derivative of J_tau2"),
+    Var::real("P_motor_pos", Names::One, 1, Kind::Output { derivative_of: Some("W_motor_pos"), depends_on: MOTOR_POWER }, "W", "max(P_motor, 0); the derivative of W_motor_pos"),
+    Var::real("P_motor_neg", Names::One, 1, Kind::Output { derivative_of: Some("W_motor_neg"), depends_on: MOTOR_POWER }, "W", "max(-P_motor, 0); the derivative of W_motor_neg"),
+    Var::real("tau_motor_sq", Names::One, 1, Kind::Output { derivative_of: Some("J_motor2"), depends_on: &["tau_crank"] }, "N2.m2", "tau_crank^2; the derivative of J_motor2"),
 ];
 
 /// The variable table of KneeExo4Bar, from [`PARAMETERS`], the solver settings and
@@ -495,13 +525,46 @@ pub type KneeExo4BarSim = Driver<KneeExo4Bar, NX, NU>;
 /// Where the integrated states are in the value array.
 const LAYOUT: StateLayout = StateLayout {
     first: vr::Q as usize,
-    w_in: vr::W_IN as usize,
-    w_diss: vr::W_DISS as usize,
+    integrals: &[
+        vr::W_IN as usize,
+        vr::W_DISS as usize,
+        vr::EFFORT as usize,
+        vr::EFFORT as usize + 1,
+        vr::EFFORT as usize + 2,
+        vr::EFFORT as usize + 3,
+        vr::EFFORT as usize + 4,
+        vr::EFFORT as usize + 5,
+    ],
 };
 
 /// The state vector from a value array.
 pub fn state_from_values(values: &[f64]) -> State {
     LAYOUT.read(values)
+}
+
+/// The power of the human's torque, tau_stab · θ̇_torso (W).
+fn human_power(qd: &Coords, u: &[f64; NU]) -> f64 {
+    u[1] * qd[QT]
+}
+
+/// The power of the crank motor, tau_crank · (ω_crank − ω_torso) with ω_crank = θ̇_thigh + φ̇_crank
+/// (W): its generalized force is tau_crank (0, 0, −1, 1, 1).
+fn motor_power(qd: &Coords, u: &[f64; NU]) -> f64 {
+    u[0] * (qd[QB] + qd[QP] - qd[QT])
+}
+
+/// The effort rates, the derivatives of (W_human_pos, W_human_neg, J_tau2, W_motor_pos,
+/// W_motor_neg, J_motor2): the positive and negative parts of each power and each torque squared.
+fn effort_rates(qd: &Coords, u: &[f64; NU]) -> [f64; 6] {
+    let (h, m) = (human_power(qd, u), motor_power(qd, u));
+    [
+        h.max(0.0),
+        (-h).max(0.0),
+        u[1] * u[1],
+        m.max(0.0),
+        (-m).max(0.0),
+        u[0] * u[0],
+    ]
 }
 
 fn split(x: &State) -> (Coords, Coords) {
@@ -524,6 +587,7 @@ impl Model<NX, NU> for KneeExo4Bar {
         solver: vr::SOLVERS,
     };
     const NOMINALS: [f64; NX] = crate::declare::state_nominals(&PARAMETERS, &VARIABLES, LAYOUT);
+    const QUADRATURES: usize = 6;
     const POSITIONS: usize = NQ;
     const AUTO: AutoSolver = AutoSolver::Method(&KN32);
     const EVENT_INDICATORS: usize = 6;
@@ -604,6 +668,8 @@ impl Model<NX, NU> for KneeExo4Bar {
         dx.fixed_rows_mut::<NQ>(NQ).copy_from(&ev.qdd);
         dx[2 * NQ] = ev.p_in;
         dx[2 * NQ + 1] = ev.p_diss;
+        let rates = effort_rates(&qd, u);
+        dx.fixed_rows_mut::<6>(2 * NQ + 2).copy_from_slice(&rates);
         Ok(())
     }
 
@@ -649,6 +715,18 @@ impl Model<NX, NU> for KneeExo4Bar {
         set(values, vr::E_TOTAL, ev.e_kin + ev.e_pot);
         set(values, vr::P_IN, ev.p_in);
         set(values, vr::P_DISS, ev.p_diss);
+        let (p_human, p_motor) = (human_power(&qd, u), motor_power(&qd, u));
+        set(values, vr::P_HUMAN, p_human);
+        set(values, vr::P_HUMAN + 1, p_motor);
+        set(values, vr::P_HUMAN + 2, ev.spring_torque);
+        set(
+            values,
+            vr::P_HUMAN + 3,
+            ev.spring_torque * (qd[QB] - qd[QT]),
+        );
+        for (i, r) in effort_rates(&qd, u).iter().enumerate() {
+            set(values, vr::EFFORT_RATES + i as u32, *r);
+        }
         set(values, vr::K_SPRING_USED, self.k_spring());
         let pts = self.points(&q, t);
         let list = [
@@ -682,6 +760,71 @@ mod tests {
         assert_eq!((default.rtol, default.atol), (1e-6, 1e-6));
         let (_, tight) = KneeExo4BarSim::settings(&values, Some(1e-10));
         assert_eq!((tight.rtol, tight.atol), (1e-10, 1e-10));
+    }
+
+    #[test]
+    fn the_effort_outputs_are_the_hand_values_and_standing_still_costs_tau_squared_times_time() {
+        use crate::sim::Simulation;
+        let mut values = ModelInfo::start_values(&info());
+        let mut sim = KneeExo4BarSim::new();
+        sim.initialize(&mut values, 0.0, None).unwrap();
+        let (tc, ts) = (
+            values[vr::TAU_CRANK as usize],
+            values[vr::TAU_STAB as usize],
+        );
+        assert!(
+            tc.abs() > 0.1 && ts.abs() > 0.1,
+            "standing needs both torques"
+        );
+        // At a moving state, by hand.
+        let mut moving = values.clone();
+        let (wt, wb, wp) = (0.3, -1.2, 2.5);
+        moving[vr::QD as usize + QT] = wt;
+        moving[vr::QD as usize + QB] = wb;
+        moving[vr::QD as usize + QP] = wp;
+        sim.compute_outputs(&mut moving).unwrap();
+        let (ph, pm) = (ts * wt, tc * (wb + wp - wt));
+        assert_eq!(moving[vr::P_HUMAN as usize], ph);
+        assert_eq!(moving[vr::P_HUMAN as usize + 1], pm);
+        let spring = moving[vr::P_HUMAN as usize + 2];
+        assert!(spring.abs() > 0.1, "the balancer holds a moment");
+        assert_eq!(moving[vr::P_HUMAN as usize + 3], spring * (wb - wt));
+        let rates = [
+            ph.max(0.0),
+            (-ph).max(0.0),
+            ts * ts,
+            pm.max(0.0),
+            (-pm).max(0.0),
+            tc * tc,
+        ];
+        let mut dx = vec![f64::NAN; values.len()];
+        sim.derivatives(&moving, &mut dx).unwrap();
+        for i in 0..6 {
+            assert_eq!(moving[vr::EFFORT_RATES as usize + i], rates[i], "rate {i}");
+            assert_eq!(dx[vr::EFFORT as usize + i], rates[i], "derivative {i}");
+        }
+        // Standing still under the holding torques for 0.2 s.
+        let derivs = vec![0.0; values.len()];
+        for k in 1..=200 {
+            sim.do_step(&mut values, k as f64 * 1e-3, &derivs).unwrap();
+        }
+        let e = |i: usize| values[vr::EFFORT as usize + i];
+        assert!(
+            (e(2) - ts * ts * 0.2).abs() <= 1e-12 * ts * ts,
+            "J_tau2 {}",
+            e(2)
+        );
+        assert!(
+            (e(5) - tc * tc * 0.2).abs() <= 1e-12 * tc * tc,
+            "J_motor2 {}",
+            e(5)
+        );
+        // Standing settles by micrometres (the start is an equilibrium to the solver's
+        // tolerance, the contacts are stiff): a few µJ, against the 0.1 J the torques would do
+        // turning their joints by 10 mrad.
+        for i in [0, 1, 3, 4] {
+            assert!(e(i) < 1e-5, "no work standing still: {} {}", i, e(i));
+        }
     }
 
     #[test]

@@ -149,9 +149,17 @@ impl<const N: usize> AdaptiveStepper<N> {
         &self.settings
     }
 
-    /// The absolute tolerance of each component.
+    /// The absolute tolerance of each component (infinite for those outside the error control).
     pub fn atol(&self) -> &SVector<f64, N> {
         &self.atol
+    }
+
+    /// Leaves the components from `first` on out of the error control (an infinite absolute
+    /// tolerance, [`super::control::controlled`]).
+    pub fn exclude_from_error_control(&mut self, first: usize) {
+        for i in first..N {
+            self.atol[i] = f64::INFINITY;
+        }
     }
 
     /// Proposed size of the next internal step in s (0 when not yet known).
@@ -345,7 +353,7 @@ fn error_norm<const N: usize>(
         acc[l] += r;
     }
     let sum = (acc[0] + acc[1]) + (acc[2] + acc[3]);
-    (sum / N as f64).sqrt()
+    (sum / super::control::controlled(atol)).sqrt()
 }
 
 impl<const N: usize> Stepper<N> for AdaptiveStepper<N> {

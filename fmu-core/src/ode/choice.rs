@@ -109,6 +109,19 @@ impl<const N: usize> Integrator<N> {
         })
     }
 
+    /// Leaves the components from `first` on out of the step-size control: quadratures,
+    /// integrals of the motion that do not feed back into it (as CVODE treats its quadratures by
+    /// default). They are integrated by the same steps, so their error follows from the
+    /// controlled states', and adding them changes no step and no other component's value. RK4
+    /// has no error control.
+    pub fn exclude_from_error_control(&mut self, first: usize) {
+        match self {
+            Integrator::Adaptive(st) => st.exclude_from_error_control(first),
+            Integrator::Rk4(_) => {}
+            Integrator::Implicit(st) => st.exclude_from_error_control(first),
+        }
+    }
+
     /// Current time in s.
     pub fn t(&self) -> f64 {
         match self {

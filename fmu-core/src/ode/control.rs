@@ -64,7 +64,17 @@ pub(super) fn plan_step(
     Ok(Planned { h, unclipped, last })
 }
 
-/// Weighted RMS norm of `v` with scale atol_i + rtol·max(|x_i|, |y_i|).
+/// The number of components under error control: those with a finite absolute tolerance. A
+/// component left out of it ([`super::Integrator::exclude_from_error_control`]) has an infinite
+/// one, so its scaled error is 0 and adds nothing to a norm's sum, and the norm's mean is over
+/// the others: a quadrature added to a system changes no step size.
+#[inline(always)]
+pub(super) fn controlled<const N: usize>(atol: &SVector<f64, N>) -> f64 {
+    atol.iter().filter(|a| a.is_finite()).count() as f64
+}
+
+/// Weighted RMS norm of `v` with scale atol_i + rtol·max(|x_i|, |y_i|), over the components
+/// under error control ([`controlled`]).
 pub(super) fn weighted_rms<const N: usize>(
     v: &SVector<f64, N>,
     x: &SVector<f64, N>,
@@ -78,7 +88,7 @@ pub(super) fn weighted_rms<const N: usize>(
         let r = v[i] / sc;
         sum += r * r;
     }
-    (sum / N as f64).sqrt()
+    (sum / controlled(atol)).sqrt()
 }
 
 /// Initial step estimate of Hairer, Nørsett & Wanner (II.4) at (t, x0) with f0 = f(t, x0), for

@@ -303,9 +303,19 @@ impl<const N: usize> ImplicitStepper<N> {
         &self.settings
     }
 
-    /// The absolute tolerance of each component.
+    /// The absolute tolerance of each component (infinite for those outside the error control).
     pub fn atol(&self) -> &SVector<f64, N> {
         &self.atol
+    }
+
+    /// Leaves the components from `first` on out of the error control and out of the Newton
+    /// iteration's convergence test (an infinite absolute tolerance,
+    /// [`super::control::controlled`]); the Jacobian's difference quotients still use their
+    /// nominal values.
+    pub fn exclude_from_error_control(&mut self, first: usize) {
+        for i in first..N {
+            self.atol[i] = f64::INFINITY;
+        }
     }
 
     /// Proposed size of the next internal step in s (0 when not yet known).

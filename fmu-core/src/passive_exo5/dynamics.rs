@@ -825,6 +825,29 @@ impl PassiveExo5 {
         (p_in, p_diss)
     }
 
+    /// The effort rates of the hinge torques τ (the human's, docs/MODEL.md §1.5) at the hinge
+    /// velocities φ̇ = `qd[..5]`: (Σ max(τᵢφ̇ᵢ, 0), Σ max(−τᵢφ̇ᵢ, 0), Σ τᵢ²), the derivatives of
+    /// W_human_pos, W_human_neg and J_tau2. The axial forces F are not counted: they act in the
+    /// links, not at a human joint.
+    #[inline(always)]
+    pub fn effort_rates(qd: &[f64; NQ], tau: &[f64; NL]) -> [f64; 3] {
+        let (mut pos, mut neg, mut sq) = (0.0, 0.0, 0.0);
+        for i in 0..NL {
+            let p = tau[i] * qd[i];
+            pos += p.max(0.0);
+            neg += (-p).max(0.0);
+            sq += tau[i] * tau[i];
+        }
+        [pos, neg, sq]
+    }
+
+    /// The torque of each hinge's torsion spring on its child link, −c_hinge (φ − phi_rest)
+    /// (N·m, counter-clockwise positive, the sign convention of τ).
+    pub fn hinge_spring_torques(&self, phi: &[f64; NL]) -> [f64; NL] {
+        let p = &self.params;
+        std::array::from_fn(|i| -p.c_hinge[i] * (phi[i] - p.phi_rest[i]))
+    }
+
     /// Inverse dynamics: the hinge torques τ (N·m) that produce the angular accelerations `phi_dd`
     /// (rad/s²) at (q, q̇) with ξ̈ = 0, and the axial forces F (N) that would hold ξ̈ = 0. Where the
     /// link springs are passive (F = 0), ξ̈ = 0 is the quasi-static assumption of a feed-forward:

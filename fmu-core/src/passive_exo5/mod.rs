@@ -48,6 +48,8 @@
 //! - E_pot takes gravity with y = 0 at the stance ankle and the springs at their rest values.
 
 pub mod dynamics;
+#[cfg(test)]
+mod effort_tests;
 pub mod reference;
 mod trig;
 
@@ -72,8 +74,8 @@ use crate::sim::{Example, Experiment, ModelInfo, StateLayout, TableBuilder, VarT
 /// in s: the default experiment's stop time. The dynamics do not depend on it.
 pub const PHASE_DURATION: f64 = 0.36;
 
-/// Size of the integrated state (φ, ξ, φ̇, ξ̇, W_in, W_diss).
-pub const NX: usize = 22;
+/// Size of the integrated state (φ, ξ, φ̇, ξ̇, W_in, W_diss, W_human_pos, W_human_neg, J_tau2).
+pub const NX: usize = 25;
 /// The integrated state.
 pub type State = SVector<f64, NX>;
 
@@ -198,6 +200,24 @@ pub mod vr {
     pub const P_IN: u32 = var("P_in");
     /// P_diss (W).
     pub const P_DISS: u32 = var("P_diss");
+    /// P_human[1..5] (W).
+    pub const P_HUMAN: u32 = var("P_human");
+    /// tau_spring[1..5] (N.m).
+    pub const TAU_SPRING: u32 = var("tau_spring");
+    /// P_spring[1..5] (W).
+    pub const P_SPRING: u32 = var("P_spring");
+    /// W_human_pos (J), state.
+    pub const W_HUMAN_POS: u32 = var("W_human_pos");
+    /// W_human_neg (J), state.
+    pub const W_HUMAN_NEG: u32 = var("W_human_neg");
+    /// J_tau2 (N2.m2.s), state.
+    pub const J_TAU2: u32 = var("J_tau2");
+    /// P_human_pos (W).
+    pub const P_HUMAN_POS: u32 = var("P_human_pos");
+    /// P_human_neg (W).
+    pub const P_HUMAN_NEG: u32 = var("P_human_neg");
+    /// tau_sq (N2.m2).
+    pub const TAU_SQ: u32 = var("tau_sq");
     /// Number of variables.
     pub const COUNT: u32 = crate::declare::table_len(&super::PARAMETERS, &super::VARIABLES);
 
@@ -280,6 +300,7 @@ const POSITIONS: &[&str] = &["phi", "xi"];
 const STATES_INPUTS: &[&str] = &["tau", "F", "phi", "xi", "dphi", "dxi"];
 const VELOCITIES: &[&str] = &["dphi", "dxi"];
 const VELOCITIES_INPUTS: &[&str] = &["tau", "F", "dphi", "dxi"];
+const HINGE_POWER: &[&str] = &["tau", "dphi"];
 
 const fn acceleration(of: &'static str) -> Kind {
     Kind::Output {
@@ -292,7 +313,7 @@ const fn acceleration(of: &'static str) -> Kind {
 /// Start values: 0 unless given; `phi` starts upright and `xi` at the springs' free lengths
 /// ([`variables`]). The nominal values of the states are their typical magnitudes in a step
 /// (docs/MODEL.md, "Model Exchange").
-pub const VARIABLES: [Var; 22] = [
+pub const VARIABLES: [Var; 31] = [
     Var::real("init_equilibrium", Names::One, 1, Kind::Parameter, "", "start the link springs in static equilibrium for the start angles (the xi start values are then the first guess)").of_type(VarType::Boolean),
     Var::real("tau", Names::Indexed, NL, Kind::Input, "N.m", "hinge torque, hinge {i}: {label}; acts on the child link, counter-clockwise positive").labelled(&HINGE_NAMES),
     Var::real("F", Names::Indexed, NL, Kind::Input, "N", "axial force in link {i} ({label}), extending positive").labelled(&LINK_NAMES),
@@ -316,6 +337,18 @@ pub const VARIABLES: [Var; 22] = [
     Var::real("C_y", Names::Indexed, NL, Kind::output(POSITIONS), "m", "y of the top (C_i = B_i + xi e_i) of the spring section of link {i} ({label})").labelled(&LINK_NAMES),
     Var::real("P_in", Names::One, 1, Kind::Output { derivative_of: Some("W_in"), depends_on: VELOCITIES_INPUTS }, "W", "power of the inputs: sum of tau[i] dphi[i] + F[i] dxi[i]; the derivative of W_in"),
     Var::real("P_diss", Names::One, 1, Kind::Output { derivative_of: Some("W_diss"), depends_on: VELOCITIES }, "W", "power dissipated by the hinge and link damping; the derivative of W_diss"),
+    // The human's effort (docs/MODEL.md §1.5): the hinge torques are the human's, the torsion
+    // springs the exoskeleton's. The three integrals are states, with P_human_pos, P_human_neg
+    // and tau_sq their derivatives.
+    Var::real("P_human", Names::Indexed, NL, Kind::output(HINGE_POWER), "W", "power of the human's hinge torque, hinge {i}: {label}: tau[{i}] dphi[{i}], positive when the human does work").labelled(&HINGE_NAMES),
+    Var::real("tau_spring", Names::Indexed, NL, Kind::output(&["phi"]), "N.m", "torque of the exoskeleton's torsion spring, hinge {i}: {label}: -c_hinge[{i}] (phi[{i}] - phi_rest[{i}]), the sign convention of tau").labelled(&HINGE_NAMES),
+    Var::real("P_spring", Names::Indexed, NL, Kind::output(&["phi", "dphi"]), "W", "power of the torsion spring of hinge {i}: tau_spring[{i}] dphi[{i}], positive while it returns energy"),
+    Var::real("W_human_pos", Names::One, 1, Kind::state(None), "J", "positive work of the human's hinge torques since the start: the integral of the sum over the hinges of max(P_human[i], 0)").nominal(10.0),
+    Var::real("W_human_neg", Names::One, 1, Kind::state(None), "J", "negative work of the human's hinge torques since the start, counted positive: the integral of the sum over the hinges of max(-P_human[i], 0); W_human_pos - W_human_neg is the work of tau").nominal(10.0),
+    Var::real("J_tau2", Names::One, 1, Kind::state(None), "N2.m2.s", "integral of the sum over the hinges of tau[i]^2 since the start (the effort cost)").nominal(1000.0),
+    Var::real("P_human_pos", Names::One, 1, Kind::Output { derivative_of: Some("W_human_pos"), depends_on: HINGE_POWER }, "W", "sum over the hinges of max(P_human[i], 0); the derivative of W_human_pos"),
+    Var::real("P_human_neg", Names::One, 1, Kind::Output { derivative_of: Some("W_human_neg"), depends_on: HINGE_POWER }, "W", "sum over the hinges of max(-P_human[i], 0); the derivative of W_human_neg"),
+    Var::real("tau_sq", Names::One, 1, Kind::Output { derivative_of: Some("J_tau2"), depends_on: &["tau"] }, "N2.m2", "sum over the hinges of tau[i]^2; the derivative of J_tau2"),
 ];
 
 /// The variable table of PassiveExo5, from [`PARAMETERS`], the solver settings and
@@ -390,8 +423,13 @@ pub fn params_from_values(values: &[f64]) -> Params {
 /// Where the integrated states are in the value array.
 const LAYOUT: StateLayout = StateLayout {
     first: vr::PHI as usize,
-    w_in: vr::W_IN as usize,
-    w_diss: vr::W_DISS as usize,
+    integrals: &[
+        vr::W_IN as usize,
+        vr::W_DISS as usize,
+        vr::W_HUMAN_POS as usize,
+        vr::W_HUMAN_NEG as usize,
+        vr::J_TAU2 as usize,
+    ],
 };
 
 /// The state vector from a value array.
@@ -436,6 +474,7 @@ impl Model<NX, { 2 * NL }> for PassiveExo5 {
         solver: vr::SOLVERS,
     };
     const NOMINALS: [f64; NX] = crate::declare::state_nominals(&PARAMETERS, &VARIABLES, LAYOUT);
+    const QUADRATURES: usize = 3;
     const POSITIONS: usize = NQ;
     const AUTO: AutoSolver = AutoSolver::CheaperOfKn32AndDopri5;
     const LAZY_OUTPUTS: bool = true;
@@ -497,6 +536,17 @@ impl Model<NX, { 2 * NL }> for PassiveExo5 {
         let (p_in, p_diss) = self.powers(&qd_arr, tau, f);
         values[vr::P_IN as usize] = p_in;
         values[vr::P_DISS as usize] = p_diss;
+        let phi: [f64; NL] = std::array::from_fn(|i| q[i]);
+        let springs = self.hinge_spring_torques(&phi);
+        for i in 0..NL {
+            values[vr::P_HUMAN as usize + i] = tau[i] * qd[i];
+            values[vr::TAU_SPRING as usize + i] = springs[i];
+            values[vr::P_SPRING as usize + i] = springs[i] * qd[i];
+        }
+        let [pos, neg, sq] = Self::effort_rates(&qd_arr, tau);
+        values[vr::P_HUMAN_POS as usize] = pos;
+        values[vr::P_HUMAN_NEG as usize] = neg;
+        values[vr::TAU_SQ as usize] = sq;
         let (e_kin, e_pot) = (ws.kinetic_energy(&qd), ws.potential_energy(self, &q));
         values[vr::E_KIN as usize] = e_kin;
         values[vr::E_POT as usize] = e_pot;

@@ -40,7 +40,7 @@ pub fn knee(code: f64, tol: f64) -> Result<Out, String> {
     let s = KneeExo4Bar::LAYOUT.solver;
     v[s.solver] = code;
     v[s.atol] = tol;
-    let mut d = Driver::<KneeExo4Bar, 12, 2>::new();
+    let mut d = Driver::<KneeExo4Bar, 18, 2>::new();
     d.initialize(&mut v, 0.0, Some(tol))
         .map_err(|e| e.to_string())?;
     let (ka, wc, wt) = (

@@ -122,7 +122,7 @@ struct Passive {
     dphi: [usize; 5],
 }
 
-impl Scenario<PassiveExo5, 22, 10> for Passive {
+impl Scenario<PassiveExo5, 25, 10> for Passive {
     fn steps(&self) -> usize {
         360
     }
@@ -131,7 +131,7 @@ impl Scenario<PassiveExo5, 22, 10> for Passive {
         code: f64,
         tol: f64,
         atol: Option<f64>,
-    ) -> (Vec<f64>, Driver<PassiveExo5, 22, 10>) {
+    ) -> (Vec<f64>, Driver<PassiveExo5, 25, 10>) {
         let info = PassiveExo5::info();
         let mut v = info.start_values();
         let r0 = &self.ff[0];

@@ -1,4 +1,5 @@
-//! The right-hand side of PassiveExo5's 22 integrated states, x = (φ, ξ, φ̇, ξ̇, W_in, W_diss),
+//! The right-hand side of PassiveExo5's 25 integrated states, x = (φ, ξ, φ̇, ξ̇, W_in, W_diss,
+//! W_human_pos, W_human_neg, J_tau2),
 //! and the cache that lets an evaluation at the coordinates of the last one skip the kinematics
 //! and the factorization of M.
 
@@ -84,9 +85,10 @@ fn coords_of(x: &State) -> (&[f64; NQ], &[f64; NQ]) {
 }
 
 impl PassiveExo5 {
-    /// The right-hand side of the 22 integrated states x = (φ, ξ, φ̇, ξ̇, W_in, W_diss) for hinge
-    /// torques τ (N·m) and axial forces F (N): dx = (φ̇, ξ̇, φ̈, ξ̈, P_in, P_diss). Reuses `cache`
-    /// when x's (q, q̇) is the state it holds. No heap allocation.
+    /// The right-hand side of the 25 integrated states x = (φ, ξ, φ̇, ξ̇, W_in, W_diss,
+    /// W_human_pos, W_human_neg, J_tau2) for hinge torques τ (N·m) and axial forces F (N):
+    /// dx = (φ̇, ξ̇, φ̈, ξ̈, P_in, P_diss, the effort rates of [`PassiveExo5::effort_rates`]).
+    /// Reuses `cache` when x's (q, q̇) is the state it holds. No heap allocation.
     #[inline(always)]
     pub fn state_derivative(
         &self,
@@ -105,8 +107,10 @@ impl PassiveExo5 {
             .accelerations_into(self, qd, tau, f, dqd)?;
         let (p_in, p_diss) = self.powers(qd, tau, f);
         *dq = *qd;
-        let (pw, _) = rest.split_first_chunk_mut::<2>().expect("NX = 2 NQ + 2");
+        let (pw, effort) = rest.split_first_chunk_mut::<2>().expect("NX = 2 NQ + 5");
         store_pairs(pw, &[p_in, p_diss]);
+        let effort: &mut [f64; 3] = effort.try_into().expect("NX = 2 NQ + 5");
+        *effort = Self::effort_rates(qd, tau);
         Ok(())
     }
 }
