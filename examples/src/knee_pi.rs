@@ -44,6 +44,23 @@ pub const EXT_END: f64 = 1.25;
 pub const CONTRA_EXTENSION: f64 = 0.035;
 /// The spring fraction of the run "with the spring" (the model's default, partial).
 pub const SPRING_WITH: f64 = 0.5;
+/// The three balance springs of docs/ASSIST.md §2: (name, spring_fraction, free length (m),
+/// preload (N), hip-belt anchor angle (rad)) as the parameters [`run_with`] sets.
+pub const DESIGNS: [(&str, f64, [(&str, f64); 3]); 3] = [
+    ("none", 0.0, spring(0.0, 0.0, 0.0)),
+    ("balancer", SPRING_WITH, spring(0.0, 0.0, 0.0)),
+    ("biased", 1.0, spring(0.0, 100.0, -60.0 * std::f64::consts::PI / 180.0)),
+];
+
+/// The spring parameters [`run_with`] sets: free length (m), preload (N), anchor angle (rad).
+const fn spring(free_length: f64, preload: f64, anchor_angle: f64) -> [(&'static str, f64); 3] {
+    [
+        ("spring_free_length", free_length),
+        ("spring_preload", preload),
+        ("spring_anchor_angle", anchor_angle),
+    ]
+}
+
 /// End of the seed's standing phase, s (t = 0 to 0.25 s).
 pub const STANDING_END: f64 = 0.25;
 
@@ -306,6 +323,51 @@ pub fn metrics(r: &Record) -> Metrics {
     }
 }
 
+/// What the two input torques cost over a run (N·m, J; the applied torques, rows 0..N−1, each
+/// held over its step h, with the velocities at the step's start: the rectangle rule).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Effort {
+    /// Root mean square of tau_crank.
+    pub crank_rms: f64,
+    /// Largest |tau_crank|.
+    pub crank_peak: f64,
+    /// ∫ tau_crank² dt, N²·m²·s.
+    pub crank_sq: f64,
+    /// ∫ max(P, 0) dt and ∫ max(−P, 0) dt of the crank motor's power
+    /// P = tau_crank (w_crank − w_torso) (it turns the crank relative to the hip belt), J.
+    pub crank_work: (f64, f64),
+    /// Root mean square of tau_stab.
+    pub stab_rms: f64,
+    /// Largest |tau_stab|.
+    pub stab_peak: f64,
+    /// ∫ max(P, 0) dt and ∫ max(−P, 0) dt of P = tau_stab·w_torso, J.
+    pub stab_work: (f64, f64),
+}
+
+/// Evaluates the input torques of a record ([`Effort`]).
+pub fn effort(r: &Record) -> Effort {
+    let (tc, ts) = (r.col("tau_crank"), r.col("tau_stab"));
+    let (wc, wt) = (r.col("w_crank"), r.col("w_torso"));
+    let n = tc.len() - 1;
+    let rms = |v: &[f64]| (v[..n].iter().map(|x| x * x).sum::<f64>() / n as f64).sqrt();
+    let peak = |v: &[f64]| v[..n].iter().fold(0.0, |m: f64, x| m.max(x.abs()));
+    let work = |p: &dyn Fn(usize) -> f64| {
+        (0..n).fold((0.0, 0.0), |(pos, neg), k| {
+            let pk = p(k);
+            (pos + pk.max(0.0) * H, neg + (-pk).max(0.0) * H)
+        })
+    };
+    Effort {
+        crank_rms: rms(&tc),
+        crank_peak: peak(&tc),
+        crank_sq: tc[..n].iter().map(|x| x * x * H).sum(),
+        crank_work: work(&|k| tc[k] * (wc[k] - wt[k])),
+        stab_rms: rms(&ts),
+        stab_peak: peak(&ts),
+        stab_work: work(&|k| ts[k] * wt[k]),
+    }
+}
+
 fn call<T>(r: Result<T, CallError>, what: &str) -> Result<T, String> {
     r.map_err(|e| format!("{what}: {e}"))
 }
@@ -440,13 +502,31 @@ pub fn step_loop(
 ///
 /// [`start`] and [`step_loop`] are the parts; bench_master runs them with fewer reads.
 pub fn run(fmu: &Fmu, spring_fraction: f64, crank_pi: bool) -> Result<Record, String> {
+    run_with(fmu, spring_fraction, crank_pi, &[])
+}
+
+/// [`run`] with further Real parameters set before initialization (name, value), e.g. the
+/// balance spring's free length, preload and anchor angle; with none it is [`run`].
+pub fn run_with(
+    fmu: &Fmu,
+    spring_fraction: f64,
+    crank_pi: bool,
+    params: &[(&str, f64)],
+) -> Result<Record, String> {
     let s = start(
         fmu,
         "knee_pi_control",
         spring_fraction,
         TOLERANCE,
         T_END,
-        |_| Ok(()),
+        |inst| {
+            if params.is_empty() {
+                return Ok(());
+            }
+            let names: Vec<&str> = params.iter().map(|p| p.0).collect();
+            let values: Vec<f64> = params.iter().map(|p| p.1).collect();
+            call(inst.set_real(&fmu.vrs(&names), &values), "parameters")
+        },
     )?;
     let out_vrs: Vec<u32> = fmu.vrs(&OUTPUTS);
     let reads = Reads {

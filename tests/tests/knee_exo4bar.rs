@@ -235,6 +235,9 @@ fn the_fmu_has_the_interface_of_issue_6() {
         "spring_r",
         "spring_fraction",
         "k_spring",
+        "spring_free_length",
+        "spring_preload",
+        "spring_anchor_angle",
         "mu_static",
         "mu_dynamic",
         "solver_rtol",
@@ -387,6 +390,78 @@ fn the_seed_co_simulation_with_and_without_the_spring() {
     // 1e-6 (absolute 1e-6 rad/s on the velocities the loops read) through the PI gains.
     let tau = with.col("tau_crank");
     assert!((tau[0] - tau[100]).abs() < 1e-5, "{} {}", tau[0], tau[100]);
+}
+
+/// The default balance spring (zero free length, no preload, anchor on the torso axis) takes
+/// the floating-point path of the zero-free-length formula ½ k L² = ½ k (a² + r²) + k a r cos β:
+/// tests/data/knee_pi_spring_reference.csv holds every 50th communication point of the seed
+/// co-simulation with the spring (f = 0.5), the states, works, energy, angles and torques as
+/// `knee_pi_control` writes them (`{:e}`, the shortest decimal that reads back to the same f64),
+/// from the code before the spring had a free length, a preload and an anchor angle; the run
+/// must reproduce them bit for bit. A deliberate change of the trajectory (the model, the
+/// integrator, the master) regenerates the file from `out/knee_pi_spring_rust.csv`.
+#[test]
+fn the_default_spring_reproduces_the_reference_run_bit_for_bit() {
+    let reference = include_str!("../data/knee_pi_spring_reference.csv");
+    let mut lines = reference.lines();
+    let cols: Vec<&str> = lines.next().unwrap().split(',').collect();
+    let fmu = knee_fmu();
+    let run = knee_pi::run(&fmu, knee_pi::SPRING_WITH, true).unwrap();
+    let got: Vec<Vec<f64>> = cols.iter().map(|c| run.col(c)).collect();
+    let mut n = 0;
+    for (i, line) in lines.enumerate() {
+        let k = 50 * i;
+        for (j, v) in line.split(',').enumerate() {
+            let want: f64 = v.parse().unwrap();
+            assert_eq!(
+                got[j][k].to_bits(),
+                want.to_bits(),
+                "{} at row {k}: {:e} against {:e}",
+                cols[j],
+                got[j][k],
+                want
+            );
+        }
+        n += 1;
+    }
+    assert_eq!(n, 31);
+    // Setting the new parameters to their defaults changes nothing.
+    let zeros = [
+        ("spring_free_length", 0.0),
+        ("spring_preload", 0.0),
+        ("spring_anchor_angle", 0.0),
+    ];
+    let same = knee_pi::run_with(&fmu, knee_pi::SPRING_WITH, true, &zeros).unwrap();
+    assert_eq!(same.rows, run.rows);
+}
+
+/// Each of the spring's free length, preload and anchor angle, set alone, changes the seed
+/// co-simulation (so the reference test above is not vacuous), in the direction its physics
+/// says: a free length slackens the spring (the hip rises less than with the zero-free-length
+/// spring of the same k), a preload and a forward anchor both raise the hip.
+#[test]
+fn the_new_spring_parameters_change_the_co_simulation() {
+    let fmu = knee_fmu();
+    let f = knee_pi::SPRING_WITH;
+    let base = knee_pi::metrics(&knee_pi::run(&fmu, f, true).unwrap());
+    let with = |name: &str, v: f64| {
+        knee_pi::metrics(&knee_pi::run_with(&fmu, f, true, &[(name, v)]).unwrap())
+    };
+    let slack = with("spring_free_length", 0.1);
+    let preload = with("spring_preload", 25.0);
+    let forward = with("spring_anchor_angle", -10.0 * DEG);
+    assert!(
+        slack.hip_excursion.1 < base.hip_excursion.1 - 0.1,
+        "{slack:?}"
+    );
+    assert!(
+        preload.hip_excursion.1 > base.hip_excursion.1 + 0.1,
+        "{preload:?}"
+    );
+    assert!(
+        forward.hip_excursion.1 > base.hip_excursion.1 + 1.0,
+        "{forward:?}"
+    );
 }
 
 #[test]

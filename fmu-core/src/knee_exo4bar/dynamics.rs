@@ -329,8 +329,39 @@ pub struct KneeExo4Bar {
     ankle: BodyPoint,
     /// Spring stiffness in use, N/m.
     k_spring: f64,
+    /// The balance spring's law, from the parameters and `k_spring`.
+    spring: Spring,
     /// The offsets' turns.
     rots: Rots,
+}
+
+/// The balance spring between the hip-belt anchor, `a` from the hip along the torso axis turned
+/// by the anchor angle α, and the thigh anchor, `r` from the hip along the thigh. With the
+/// anchor distance L and x = L − l0 the tension is T = max(0, F0 + k x) and the energy
+/// V = F0 x + ½ k x² while T > 0, constant below (docs/KNEE_EXO4BAR.md §5).
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct Spring {
+    /// k a r, N·m.
+    kar: f64,
+    /// ½ k (a² + r²), J: the zero-free-length energy's constant part.
+    half_k_a2_r2: f64,
+    /// The turn α of the hip-belt anchor, when it is not zero.
+    anchor: Option<Rot>,
+    /// Zero free length and no preload: V = ½ k L², the seed's eq. 8 spring, whose energy and
+    /// torque need no square root (and the default parameters evaluate exactly as this
+    /// formula always did).
+    zero_free_length: bool,
+}
+
+impl Spring {
+    fn new(p: &Params, k: f64) -> Spring {
+        Spring {
+            kar: k * p.spring_a * p.spring_r,
+            half_k_a2_r2: 0.5 * k * (p.spring_a.powi(2) + p.spring_r.powi(2)),
+            anchor: (p.spring_anchor_angle != 0.0).then(|| Rot::of(p.spring_anchor_angle)),
+            zero_free_length: p.spring_free_length == 0.0 && p.spring_preload == 0.0,
+        }
+    }
 }
 
 impl Default for KneeExo4Bar {
@@ -454,6 +485,8 @@ impl KneeExo4Bar {
             ("i_motor", p.i_motor),
             ("spring_fraction", p.spring_fraction),
             ("k_spring", p.k_spring),
+            ("spring_free_length", p.spring_free_length),
+            ("spring_preload", p.spring_preload),
             ("d_hip", p.d_hip),
             ("d_knee", p.d_knee),
             ("contact_damping", p.contact.damping),
@@ -469,6 +502,7 @@ impl KneeExo4Bar {
             ("foot_com_y", p.foot_com_y),
             ("ankle_angle", p.ankle_angle),
             ("knee_at_limit", p.knee_at_limit),
+            ("spring_anchor_angle", p.spring_anchor_angle),
             ("shift_time", p.shift_time),
             ("return_time", p.return_time),
         ] {
@@ -606,6 +640,7 @@ impl KneeExo4Bar {
             toe,
             ankle,
             k_spring,
+            spring: Spring::new(&params, k_spring),
             rots,
         })
     }
@@ -770,7 +805,14 @@ impl KneeExo4Bar {
             contra: hip
                 .add(self.contra_length(t).0, &an.torso, &Rot::HALF, &z)
                 .p,
-            spring_torso: hip.add(self.params.spring_a, &an.torso, id, &z).p,
+            spring_torso: hip
+                .add(
+                    self.params.spring_a,
+                    &an.torso,
+                    self.spring.anchor.as_ref().unwrap_or(id),
+                    &z,
+                )
+                .p,
             spring_thigh: hip.add(self.params.spring_r, &an.thigh, id, &z).p,
         }
     }
@@ -843,15 +885,7 @@ impl KneeExo4Bar {
                 mass[(k, l)] = mass[(l, k)];
             }
         }
-        // Balance spring (zero free length): V = ½k(a² + r²) + k a r cos(θ_thigh − θ_torso).
-        let kar = self.k_spring * p.spring_a * p.spring_r;
-        // From the unit vectors: thigh.a − torso.a = hip_angle − π, and e(α)·e(β) = cos(β − α),
-        // e(α) × e(β) = sin(β − α).
-        let (ut, ub) = (an.torso.u, an.thigh.u);
-        let (sin_hip, cos_hip) = (ub.x * ut.y - ub.y * ut.x, -(ut.x * ub.x + ut.y * ub.y));
-        let e_spring =
-            0.5 * self.k_spring * (p.spring_a.powi(2) + p.spring_r.powi(2)) + kar * cos_hip;
-        let spring_torque = kar * sin_hip; // −∂V/∂θ_thigh
+        let (e_spring, spring_torque) = self.spring_at(an.torso.u, an.thigh.u);
         grad_v[QB] -= spring_torque;
         grad_v[QT] += spring_torque;
         Terms {
@@ -862,6 +896,46 @@ impl KneeExo4Bar {
             e_grav,
             e_spring,
             spring_torque,
+        }
+    }
+
+    /// The balance spring's energy (J) and its torque on the thigh about the hip (N·m,
+    /// counter-clockwise, −∂V/∂θ_thigh = +∂V/∂θ_torso), from the unit vectors of the torso axis
+    /// `ut` and of the thigh `ub`.
+    ///
+    /// With the belt anchor's direction u_a (`ut` turned by α), the relative angle β =
+    /// hip_angle − α satisfies sin β = u_b × u_a and cos β = −u_a·u_b, and the anchor distance is
+    /// L = |a u_a − r u_b|, L² = a² + r² + 2 a r cos β. Then V(L) gives the torque
+    /// −∂V/∂θ_thigh = −T ∂L/∂β = T a r sin β / L.
+    #[inline(always)]
+    fn spring_at(&self, ut: Vector2<f64>, ub: Vector2<f64>) -> (f64, f64) {
+        let sp = &self.spring;
+        let ua = match &sp.anchor {
+            Some(rot) => rot.apply(ut),
+            None => ut,
+        };
+        let (sin_b, cos_b) = (ub.x * ua.y - ub.y * ua.x, -(ua.x * ub.x + ua.y * ub.y));
+        if sp.zero_free_length {
+            // V = ½ k L² = ½ k (a² + r²) + k a r cos β: T / L = k.
+            return (sp.half_k_a2_r2 + sp.kar * cos_b, sp.kar * sin_b);
+        }
+        let p = &self.params;
+        let d = ua * p.spring_a - ub * p.spring_r;
+        let len = d.norm();
+        let x = len - p.spring_free_length;
+        let (k, f0) = (self.k_spring, p.spring_preload);
+        let tension = f0 + k * x;
+        if tension > 0.0 && len > 0.0 {
+            let torque = tension * p.spring_a * p.spring_r * sin_b / len;
+            (f0 * x + 0.5 * k * x * x, torque)
+        } else if tension > 0.0 {
+            // The anchors coincide (only with a = r and the thigh along the anchor's ray): the
+            // force has no direction, and the torque's limit is zero.
+            (f0 * x + 0.5 * k * x * x, 0.0)
+        } else {
+            // Slack: the energy where the tension reached zero, x = −F0/k (k > 0 here, or
+            // F0 = k = 0 and V = 0 throughout).
+            (if k > 0.0 { -0.5 * f0 * f0 / k } else { 0.0 }, 0.0)
         }
     }
 

@@ -67,7 +67,7 @@ pub const SEED_DURATION: f64 = 1.5;
 /// The physical parameters, declared once, in table order (value references 0..): every field
 /// of [`Params`] with its FMU name, type, unit, bounds and description. The solver settings
 /// follow them in the table.
-pub const PARAMETERS: [Param<Params>; 52] = [
+pub const PARAMETERS: [Param<Params>; 55] = [
     real!("g", g, "m/s2", Some(0.0), "gravitational acceleration, along -y"),
     real!("l_thigh", l_thigh, "m", Some(0.0), "hip-knee length (seed Table 1); also the frame link of the four-bar"),
     real!("l_shank", l_shank, "m", Some(0.0), "knee-ankle length (seed Table 1)"),
@@ -114,6 +114,9 @@ pub const PARAMETERS: [Param<Params>; 52] = [
     real!("i_motor", i_motor, "kg.m2", Some(0.0), "motor rotor and gearbox inertia reflected to the crank axis (turns with the crank relative to the hip belt)"),
     real!("spring_a", spring_a, "m", Some(0.0), "balance spring anchor on the hip belt, above the hip along the torso axis (seed's a)"),
     real!("spring_r", spring_r, "m", Some(0.0), "balance spring anchor on the thigh, from the hip (seed's r)"),
+    real!("spring_free_length", spring_free_length, "m", Some(0.0), "free length l0 of the balance spring (0: zero free length, the seed's eq. 8 spring)"),
+    real!("spring_preload", spring_preload, "N", Some(0.0), "tension F0 of the balance spring at its free length: tension F0 + k (L - l0) at anchor distance L, 0 where that is negative (slack)"),
+    real!("spring_anchor_angle", spring_anchor_angle, "rad", None, "turn of the hip-belt anchor about the hip from the torso axis, counter-clockwise (negative: forward of the torso); a nonzero turn biases the hip"),
     real!("spring_fraction", spring_fraction, "1", Some(0.0), "compensation fraction f: with spring_auto, k = f m g s / (a r) for the thigh body (seed eq. 8); 0 removes the spring"),
     Param {
         name: "spring_auto",

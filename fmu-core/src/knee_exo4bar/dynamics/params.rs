@@ -108,6 +108,17 @@ pub struct Params {
     pub spring_a: f64,
     /// Balance spring anchor on the thigh, from the hip along the thigh, m (seed's r).
     pub spring_r: f64,
+    /// Free length l0 of the balance spring, m (0: the zero-free-length spring of the seed's
+    /// eq. 8).
+    pub spring_free_length: f64,
+    /// Tension of the balance spring at its free length, N (F0 ≥ 0): the tension is
+    /// F0 + k (L − l0) at anchor distance L, and zero where that is negative (the spring goes
+    /// slack).
+    pub spring_preload: f64,
+    /// Turn of the hip-belt anchor about the hip from the torso axis, rad (counter-clockwise;
+    /// negative moves it forward of the torso): the spring then pulls the thigh towards the
+    /// direction hip_angle = π + spring_anchor_angle and biases the hip.
+    pub spring_anchor_angle: f64,
     /// Compensation fraction f (1): with `spring_auto`, k = f m g s / (a r).
     pub spring_fraction: f64,
     /// Size the spring by the seed's eq. 8 (true) or take `k_spring` as given (false).
@@ -202,6 +213,9 @@ impl Default for Params {
             i_motor: 0.01,
             spring_a: 0.10,
             spring_r: 0.20,
+            spring_free_length: 0.0,
+            spring_preload: 0.0,
+            spring_anchor_angle: 0.0,
             spring_fraction: 0.5,
             spring_auto: true,
             k_spring: 0.0,

@@ -212,9 +212,7 @@ impl KneeExo4Bar {
             }
         }
         // The balance spring's torque, as in terms_at.
-        let kar = self.k_spring * p.spring_a * p.spring_r;
-        let (ut, ub) = (an.torso.u, an.thigh.u);
-        let spring_torque = kar * (ub.x * ut.y - ub.y * ut.x);
+        let (_, spring_torque) = self.spring_at(an.torso.u, an.thigh.u);
         grad_v[QB] -= spring_torque;
         grad_v[QT] += spring_torque;
         out.chol = Cholesky::new(mass).ok_or(ModelError::MassMatrixNotPositiveDefinite)?;

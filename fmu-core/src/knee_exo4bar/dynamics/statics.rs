@@ -1,24 +1,23 @@
 //! Statics of KneeExo4Bar: the hip torque that holds the thigh alone, and the static
 //! equilibrium of the whole model solved by Newton's method on the generalized-force residual.
 
+use std::f64::consts::PI;
+
 use nalgebra::{SMatrix, SVector};
 
-use super::{Coords, KneeExo4Bar, QB, QP, QT, QY};
+use super::{e, Coords, KneeExo4Bar, QB, QP, QT, QY};
 use crate::error::ModelError;
 
 impl KneeExo4Bar {
     /// The static hip torque (N·m, counter-clockwise on the thigh) needed to hold the thigh
     /// body alone (human thigh + exoskeleton thigh bar, nothing below the knee) at thigh angle
     /// `theta_thigh` with the torso at `theta_torso`: gravity moment plus balance spring. With
-    /// full compensation (f = 1) it vanishes at every angle; with fraction f it is (1 − f) times
-    /// the gravity moment.
+    /// full compensation (f = 1) of the zero-free-length spring with its anchor on the torso
+    /// axis it vanishes at every angle; with fraction f it is (1 − f) times the gravity moment.
     pub fn thigh_holding_torque(&self, theta_thigh: f64, theta_torso: f64) -> f64 {
         let gravity = self.thigh.mass * self.params.g * self.thigh.com_len * theta_thigh.sin();
-        let spring = self.k_spring
-            * self.params.spring_a
-            * self.params.spring_r
-            * (theta_thigh - theta_torso).sin();
-        gravity - spring
+        let (ut, ub) = (e(PI / 2.0 + theta_torso), e(-PI / 2.0 + theta_thigh));
+        gravity - self.spring_at(ut, ub).1
     }
 
     /// Static equilibrium: from a start configuration `q0`, keeps x_hip, θ_torso and the crank

@@ -372,3 +372,127 @@ fn the_right_hand_side_evaluation_gives_the_full_evaluation_s_accelerations_and_
         }
     }
 }
+
+/// A balance spring with a free length, a preload and a forward anchor: the parameters of the
+/// tests below.
+fn biased_spring(p: &mut Params) {
+    p.spring_fraction = 1.0;
+    p.spring_free_length = 0.1;
+    p.spring_preload = 40.0;
+    p.spring_anchor_angle = -0.5;
+}
+
+#[test]
+fn the_spring_with_free_length_preload_and_anchor_angle_is_the_gradient_of_its_energy() {
+    let mut r = Rng(31);
+    for case in 0..100 {
+        let mut p = perturbed(&mut r);
+        p.spring_fraction = r.range(0.0, 2.0);
+        // Half the cases with zero free length (the tension F0 + k L), half with a free length
+        // short enough that the spring stays taut at every angle (L ≥ |a − r|).
+        p.spring_free_length = if case % 2 == 0 { 0.0 } else { r.range(0.0, 0.08) };
+        p.spring_preload = r.range(0.0, 200.0);
+        p.spring_anchor_angle = r.range(-PI, PI);
+        let model = KneeExo4Bar::new(p).unwrap();
+        let (q, _) = random_state(&mut r);
+        let t = model.terms(&q, &Coords::zeros());
+        let v = |x: &Coords| {
+            let t = model.terms(x, &Coords::zeros());
+            t.e_grav + t.e_spring
+        };
+        for k in 0..NQ {
+            let eps = 1e-7;
+            let mut dq = Coords::zeros();
+            dq[k] = eps;
+            let fd = (v(&(q + dq)) - v(&(q - dq))) / (2.0 * eps);
+            assert!(
+                (fd - t.grad_v[k]).abs() <= 1e-6 * t.grad_v.abs().max().max(1.0),
+                "case {case}, q[{k}]: {fd} vs {}",
+                t.grad_v[k]
+            );
+        }
+        // The torque on the thigh is −∂V_spring/∂θ_thigh.
+        let mut dq = Coords::zeros();
+        dq[QB] = 1e-7;
+        let e = |x: &Coords| model.terms(x, &Coords::zeros()).e_spring;
+        let fd = (e(&(q + dq)) - e(&(q - dq))) / 2e-7;
+        assert!(
+            (fd + t.spring_torque).abs() <= 1e-6 * t.spring_torque.abs().max(1.0),
+            "case {case}: torque {} vs {}",
+            t.spring_torque,
+            -fd
+        );
+    }
+}
+
+#[test]
+fn the_spring_goes_slack_below_its_zero_tension_length_and_its_energy_is_continuous() {
+    let model = |l0: f64, f0: f64| {
+        let mut p = Params::default();
+        p.spring_free_length = l0;
+        p.spring_preload = f0;
+        KneeExo4Bar::new(p).unwrap()
+    };
+    let (q, _, _) = crate::knee_exo4bar::default_standing(&KneeExo4Bar::default()).unwrap();
+    let pts = KneeExo4Bar::default().points(&q, 0.0);
+    let len = (pts.spring_torso - pts.spring_thigh).norm();
+    // Longer than the anchor distance with no preload: slack, no energy, no torque.
+    let slack = model(len + 0.01, 0.0).terms(&q, &Coords::zeros());
+    assert_eq!((slack.e_spring, slack.spring_torque), (0.0, 0.0));
+    // With a preload the tension reaches zero at l0 − F0/k: the energy there is −F0²/(2k) on
+    // both sides (the slack branch and the taut one), so V is continuous.
+    let k = KneeExo4Bar::default().k_spring();
+    for (l0, taut) in [(len + 20.0 / k - 1e-9, true), (len + 20.0 / k + 1e-9, false)] {
+        let t = model(l0, 20.0).terms(&q, &Coords::zeros());
+        assert!(
+            (t.e_spring + 0.5 * 20.0 * 20.0 / k).abs() < 1e-6,
+            "l0 {l0}: {}",
+            t.e_spring
+        );
+        assert_eq!(t.spring_torque != 0.0, taut);
+    }
+    // Tension F0 + k (L − l0) at the standing anchor distance, along the line of the anchors:
+    // the torque is T a r sin β / L.
+    let (l0, f0) = (0.1, 30.0);
+    let t = model(l0, f0).terms(&q, &Coords::zeros());
+    let tension = f0 + k * (len - l0);
+    let p = Params::default();
+    let beta = q[QB] - q[QT];
+    let want = tension * p.spring_a * p.spring_r * beta.sin() / len;
+    assert!((t.spring_torque - want).abs() < 1e-9 * want.abs(), "{} vs {want}", t.spring_torque);
+}
+
+#[test]
+fn energy_is_conserved_with_a_preloaded_offset_spring() {
+    let mut p = Params::default();
+    biased_spring(&mut p);
+    p.d_hip = 0.0;
+    p.d_knee = 0.0;
+    p.contact.damping = 0.0;
+    p.contact.mu_static = 0.0;
+    p.contact.mu_dynamic = 0.0;
+    p.contra_extension = 0.0;
+    let (worst, scale, w_diss) = drop_test(p, (0.0, 0.0));
+    assert!(w_diss.abs() < 1e-9, "nothing dissipates, W_diss = {w_diss}");
+    assert!(scale > 5.0, "scale {scale}");
+    assert!(
+        worst < 1e-6 * scale,
+        "energy drift {worst} J (scale {scale} J)"
+    );
+}
+
+#[test]
+fn energy_balance_holds_with_a_preloaded_offset_spring_damping_friction_and_inputs() {
+    let mut p = Params::default();
+    biased_spring(&mut p);
+    p.d_hip = 2.0;
+    p.d_knee = 1.0;
+    p.shift_time = 0.1;
+    p.contra_extension = 0.035;
+    let (worst, scale, w_diss) = drop_test(p, (3.0, -5.0));
+    assert!(w_diss > 1.0, "damping and friction dissipate, W_diss = {w_diss}");
+    assert!(
+        worst < 1e-6 * scale,
+        "balance off by {worst} J (scale {scale} J)"
+    );
+}
