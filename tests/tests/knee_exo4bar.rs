@@ -464,6 +464,47 @@ fn the_new_spring_parameters_change_the_co_simulation() {
     );
 }
 
+/// The three balance springs of docs/ASSIST.md §2 in the seed co-simulation: every figure of
+/// its table, to its last digit (hip excursion from standing in degrees; RMS and peak torques in
+/// N·m; positive and negative work of each input in J), and that only the biased spring moves
+/// the hip forward by the seed's 10°.
+#[test]
+fn the_assist_designs_give_the_documented_hip_motion_and_torques() {
+    let fmu = knee_fmu();
+    // (hip min, hip max, crank RMS, crank peak, crank +W, crank −W, stab RMS, stab peak,
+    // stab +W, stab −W), as docs/ASSIST.md prints them.
+    let table = [
+        ("none", ["-10.5", "0.4", "4.66", "14.75", "0.57", "1.17", "7.78", "19.19", "0.01", "0.06"]),
+        ("balancer", ["-10.2", "1.1", "4.65", "14.26", "0.54", "1.17", "7.37", "17.99", "0.01", "0.05"]),
+        ("biased", ["-0.4", "22.9", "5.24", "11.34", "0.18", "0.21", "16.76", "26.09", "0.05", "0.21"]),
+    ];
+    for ((name, f, params), (want_name, want)) in knee_pi::DESIGNS.iter().zip(table) {
+        assert_eq!(*name, want_name);
+        let rec = knee_pi::run_with(&fmu, *f, true, params).unwrap();
+        let m = knee_pi::metrics(&rec);
+        let e = knee_pi::effort(&rec);
+        let got = [
+            format!("{:.1}", m.hip_excursion.0),
+            format!("{:.1}", m.hip_excursion.1),
+            format!("{:.2}", e.crank_rms),
+            format!("{:.2}", e.crank_peak),
+            format!("{:.2}", e.crank_work.0),
+            format!("{:.2}", e.crank_work.1),
+            format!("{:.2}", e.stab_rms),
+            format!("{:.2}", e.stab_peak),
+            format!("{:.2}", e.stab_work.0),
+            format!("{:.2}", e.stab_work.1),
+        ];
+        assert_eq!(got, want, "{name}: {m:?} {e:?}");
+        assert_eq!(m.hip_excursion.1 >= 10.0, *name == "biased");
+        assert!(m.torso_tilt < 1.0 && m.crank_error < 10.0, "{name}: {m:?}");
+    }
+    // The strongest zero-offset spring within the bounds of docs/ASSIST.md (tension ≤ 210 N),
+    // eq. 8's full balancer, lifts the hip by less than 2°.
+    let full = knee_pi::metrics(&knee_pi::run(&fmu, 1.0, true).unwrap());
+    assert!(full.hip_excursion.1 < 2.0, "{full:?}");
+}
+
 #[test]
 fn without_the_crank_loop_the_crank_does_not_follow_its_profile() {
     let fmu = knee_fmu();
