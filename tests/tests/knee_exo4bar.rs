@@ -497,6 +497,14 @@ fn the_assist_designs_give_the_documented_hip_motion_and_torques() {
         ];
         assert_eq!(got, want, "{name}: {m:?} {e:?}");
         assert_eq!(m.hip_excursion.1 >= 10.0, *name == "biased");
+        // Zero free length, no preload: the tension k L, within the 210 N of docs/ASSIST.md.
+        let k = f * KneeExo4Bar::default().k_spring_full();
+        let (ax, ay) = (rec.col("spring_torso_x"), rec.col("spring_torso_y"));
+        let (bx, by) = (rec.col("spring_thigh_x"), rec.col("spring_thigh_y"));
+        for j in 0..ax.len() {
+            let t = k * (ax[j] - bx[j]).hypot(ay[j] - by[j]);
+            assert!(t <= 210.0 && (*f == 0.0 || t > 100.0), "{name}: tension {t} N");
+        }
         assert!(m.torso_tilt < 1.0 && m.crank_error < 10.0, "{name}: {m:?}");
     }
     // The strongest zero-offset spring within the bounds of docs/ASSIST.md (tension ≤ 210 N),
