@@ -235,6 +235,9 @@ fn the_fmu_has_the_interface_of_issue_6() {
         "spring_r",
         "spring_fraction",
         "k_spring",
+        "spring_free_length",
+        "spring_preload",
+        "spring_anchor_angle",
         "mu_static",
         "mu_dynamic",
         "solver_rtol",
@@ -387,6 +390,127 @@ fn the_seed_co_simulation_with_and_without_the_spring() {
     // 1e-6 (absolute 1e-6 rad/s on the velocities the loops read) through the PI gains.
     let tau = with.col("tau_crank");
     assert!((tau[0] - tau[100]).abs() < 1e-5, "{} {}", tau[0], tau[100]);
+}
+
+/// The default balance spring (zero free length, no preload, anchor on the torso axis) takes
+/// the floating-point path of the zero-free-length formula ½ k L² = ½ k (a² + r²) + k a r cos β:
+/// tests/data/knee_pi_spring_reference.csv holds every 50th communication point of the seed
+/// co-simulation with the spring (f = 0.5), the states, works, energy, angles and torques as
+/// `knee_pi_control` writes them (`{:e}`, the shortest decimal that reads back to the same f64),
+/// from the code before the spring had a free length, a preload and an anchor angle; the run
+/// must reproduce them bit for bit. A deliberate change of the trajectory (the model, the
+/// integrator, the master) regenerates the file from `out/knee_pi_spring_rust.csv`.
+#[test]
+fn the_default_spring_reproduces_the_reference_run_bit_for_bit() {
+    let reference = include_str!("../data/knee_pi_spring_reference.csv");
+    let mut lines = reference.lines();
+    let cols: Vec<&str> = lines.next().unwrap().split(',').collect();
+    let fmu = knee_fmu();
+    let run = knee_pi::run(&fmu, knee_pi::SPRING_WITH, true).unwrap();
+    let got: Vec<Vec<f64>> = cols.iter().map(|c| run.col(c)).collect();
+    let mut n = 0;
+    for (i, line) in lines.enumerate() {
+        let k = 50 * i;
+        for (j, v) in line.split(',').enumerate() {
+            let want: f64 = v.parse().unwrap();
+            assert_eq!(
+                got[j][k].to_bits(),
+                want.to_bits(),
+                "{} at row {k}: {:e} against {:e}",
+                cols[j],
+                got[j][k],
+                want
+            );
+        }
+        n += 1;
+    }
+    assert_eq!(n, 31);
+    // Setting the new parameters to their defaults changes nothing.
+    let zeros = [
+        ("spring_free_length", 0.0),
+        ("spring_preload", 0.0),
+        ("spring_anchor_angle", 0.0),
+    ];
+    let same = knee_pi::run_with(&fmu, knee_pi::SPRING_WITH, true, &zeros).unwrap();
+    assert_eq!(same.rows, run.rows);
+}
+
+/// Each of the spring's free length, preload and anchor angle, set alone, changes the seed
+/// co-simulation (so the reference test above is not vacuous), in the direction its physics
+/// says: a free length slackens the spring (the hip rises less than with the zero-free-length
+/// spring of the same k), a preload and a forward anchor both raise the hip.
+#[test]
+fn the_new_spring_parameters_change_the_co_simulation() {
+    let fmu = knee_fmu();
+    let f = knee_pi::SPRING_WITH;
+    let base = knee_pi::metrics(&knee_pi::run(&fmu, f, true).unwrap());
+    let with = |name: &str, v: f64| {
+        knee_pi::metrics(&knee_pi::run_with(&fmu, f, true, &[(name, v)]).unwrap())
+    };
+    let slack = with("spring_free_length", 0.1);
+    let preload = with("spring_preload", 25.0);
+    let forward = with("spring_anchor_angle", -10.0 * DEG);
+    assert!(
+        slack.hip_excursion.1 < base.hip_excursion.1 - 0.1,
+        "{slack:?}"
+    );
+    assert!(
+        preload.hip_excursion.1 > base.hip_excursion.1 + 0.1,
+        "{preload:?}"
+    );
+    assert!(
+        forward.hip_excursion.1 > base.hip_excursion.1 + 1.0,
+        "{forward:?}"
+    );
+}
+
+/// The three balance springs of docs/ASSIST.md §2 in the seed co-simulation: every figure of
+/// its table, to its last digit (hip excursion from standing in degrees; RMS and peak torques in
+/// N·m; positive and negative work of each input in J), and that only the biased spring moves
+/// the hip forward by the seed's 10°.
+#[test]
+fn the_assist_designs_give_the_documented_hip_motion_and_torques() {
+    let fmu = knee_fmu();
+    // (hip min, hip max, crank RMS, crank peak, crank +W, crank −W, stab RMS, stab peak,
+    // stab +W, stab −W), as docs/ASSIST.md prints them.
+    let table = [
+        ("none", ["-10.5", "0.4", "4.66", "14.75", "0.57", "1.17", "7.78", "19.19", "0.01", "0.06"]),
+        ("balancer", ["-10.2", "1.1", "4.65", "14.26", "0.54", "1.17", "7.37", "17.99", "0.01", "0.05"]),
+        ("biased", ["-0.4", "22.9", "5.24", "11.34", "0.18", "0.21", "16.76", "26.09", "0.05", "0.21"]),
+    ];
+    for ((name, f, params), (want_name, want)) in knee_pi::DESIGNS.iter().zip(table) {
+        assert_eq!(*name, want_name);
+        let rec = knee_pi::run_with(&fmu, *f, true, params).unwrap();
+        let m = knee_pi::metrics(&rec);
+        let e = knee_pi::effort(&rec);
+        let got = [
+            format!("{:.1}", m.hip_excursion.0),
+            format!("{:.1}", m.hip_excursion.1),
+            format!("{:.2}", e.crank_rms),
+            format!("{:.2}", e.crank_peak),
+            format!("{:.2}", e.crank_work.0),
+            format!("{:.2}", e.crank_work.1),
+            format!("{:.2}", e.stab_rms),
+            format!("{:.2}", e.stab_peak),
+            format!("{:.2}", e.stab_work.0),
+            format!("{:.2}", e.stab_work.1),
+        ];
+        assert_eq!(got, want, "{name}: {m:?} {e:?}");
+        assert_eq!(m.hip_excursion.1 >= 10.0, *name == "biased");
+        // Zero free length, no preload: the tension k L, within the 210 N of docs/ASSIST.md.
+        let k = f * KneeExo4Bar::default().k_spring_full();
+        let (ax, ay) = (rec.col("spring_torso_x"), rec.col("spring_torso_y"));
+        let (bx, by) = (rec.col("spring_thigh_x"), rec.col("spring_thigh_y"));
+        for j in 0..ax.len() {
+            let t = k * (ax[j] - bx[j]).hypot(ay[j] - by[j]);
+            assert!(t <= 210.0 && (*f == 0.0 || t > 100.0), "{name}: tension {t} N");
+        }
+        assert!(m.torso_tilt < 1.0 && m.crank_error < 10.0, "{name}: {m:?}");
+    }
+    // The strongest zero-offset spring within the bounds of docs/ASSIST.md (tension ≤ 210 N),
+    // eq. 8's full balancer, lifts the hip by less than 2°.
+    let full = knee_pi::metrics(&knee_pi::run(&fmu, 1.0, true).unwrap());
+    assert!(full.hip_excursion.1 < 2.0, "{full:?}");
 }
 
 #[test]
