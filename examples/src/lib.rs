@@ -6,6 +6,9 @@
 //!   table.
 //! - [`knee_pi`]: KneeExo4Bar's co-simulation: the scenario, the crank and torso PI loops, the
 //!   master that steps the FMU and the figures it is judged by.
+//! - [`spring_design`]: PassiveExo5's hinge springs chosen to minimise the human's torque along
+//!   the reference motion (docs/ASSIST.md §1).
 
 pub mod knee_pi;
 pub mod passive_pi;
+pub mod spring_design;
