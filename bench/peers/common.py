@@ -31,8 +31,8 @@ PARAMS = dict(
     xi_rest=(0.085, 0.077, 0.077, 0.085, 0.171),
     k_link=(40000.0,) * 5,
     b_link=(0.0,) * 5,
-    c_hinge=(50.0, 60.0, 30.0, 60.0, 30.0),
-    phi_rest=(math.pi / 2, 0.0, 0.0, 0.0, 0.0),
+    c_hinge=(100.0, 100.0, 15.0, 10.0, 0.0),
+    phi_rest=tuple(math.radians(d) for d in (122.0, 17.0, -25.0, -68.0, 0.0)),
     d_hinge=(0.0,) * 5,
 )
 PARENT = (None, 0, 1, 2, 1)  # link 5 (torso) starts at the hip, the end of link 2

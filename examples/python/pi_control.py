@@ -59,21 +59,21 @@ Gains and their reasoning:
 Results and documented bounds (fmpy 0.3.32, default parameters, tolerance 1e-6):
 
 - Tracking error phi[i] - phi_ref[i] over the 361 samples, deg:
-  RMS (0.134, 0.123, 0.186, 0.292, 0.197), max (0.268, 0.214, 0.438, 0.687, 0.409).
+  RMS (0.134, 0.123, 0.201, 0.292, 0.201), max (0.268, 0.215, 0.462, 0.618, 0.417).
   The tests require RMS < 1 deg and max < 0.7 deg per hinge (``RMS_LIMIT_DEG``, ``MAX_LIMIT_DEG``).
-- Torques, N.m: tau ranges [-172.9, 241.2], [-135.6, 141.4], [-24.0, 33.3], [-66.7, 0.54], [-48.4, 49.2]
-  against the feed-forward [-173.2, 244.8], [-134.9, 142.6], [-24.0, 36.3], [-66.0, 1.42], [-48.8, 48.8].
+- Torques, N.m: tau ranges [-230.9, 178.1], [-155.2, 115.6], [-25.7, 29.1], [-10.3, 12.8], [-42.2, 47.9]
+  against the feed-forward [-231.2, 181.8], [-154.5, 116.7], [-23.3, 32.0], [-9.3, 13.7], [-42.5, 47.4].
   Bound (``torque_bounds``): |tau_i| <= TAU_BOUND_FACTOR * max_t |tau_ff_i| + TAU_BOUND_MARGIN
-  = 1.25 * max|tau_ff_i| + 5 N.m (about 311, 183, 50, 88, 66 N.m). Tighter, the feedback share
+  = 1.25 * max|tau_ff_i| + 5 N.m (about 294, 198, 45, 22, 64 N.m). Tighter, the feedback share
   |tau_i - tau_ff_i| over the applied rows 0..359 stays below ``FEEDBACK_BOUND`` = (15, 6, 5, 4, 9) N.m,
-  about 1.5 times the observed (10.6, 3.9, 3.0, 2.4, 6.0) N.m; the largest, 10.6 N.m at the stance ankle near
-  t = 0.28 s, is 4 % of that hinge's feed-forward peak.
+  about 1.5 times the observed (10.6, 4.0, 3.2, 2.4, 6.1) N.m; the largest, 10.6 N.m at the stance ankle near
+  t = 0.28 s, is 5 % of that hinge's feed-forward peak.
   Note: the feed-forward is piecewise linear with kinks at the knots (the natural cubic spline of the
-  reference has a piecewise linear acceleration), and its peaks (ankle 245 N.m, knee 143 N.m) are those the
+  reference has a piecewise linear acceleration), and its peaks (ankle 231 N.m, knee 155 N.m) are those the
   spline's accelerations demand of a 79 kg model, above a person's normal walking ankle torque.
-- Controller off (tau = tau_ff(0) held): max errors (15.5, 14.1, 14.8, 69.2, 46.9) deg, largest at the
+- Controller off (tau = tau_ff(0) held): max errors (22.2, 23.8, 7.2, 64.9, 45.2) deg, largest at the
   swing knee and the torso (test: the largest exceeds 10 deg).
-- Energy balance: E_total - E_total(0) - (W_in - W_diss) stays below about 6e-6 J, against an energy scale
+- Energy balance: E_total - E_total(0) - (W_in - W_diss) stays below about 5e-6 J, against an energy scale
   (``energy_scale``: the largest of max E_kin, max |E_total - E_total(0)|, max |W_in|) of about 91 J, i.e.
   below 1e-7 relative (test: < 1e-6).
 

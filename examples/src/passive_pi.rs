@@ -23,6 +23,9 @@
 
 use std::path::Path;
 
+use fmu_core::passive_exo5::reference::feedforward_table;
+use fmu_core::passive_exo5::{Params, PassiveExo5};
+
 /// Proportional gains in N·m·s/rad, hinges 1..5.
 pub const KP: [f64; 5] = [120.0, 75.0, 20.0, 6.0, 35.0];
 /// Integral gains in N·m/rad (10 Kp).
@@ -70,6 +73,23 @@ pub fn read_feedforward(path: &Path) -> Result<Vec<FeedForward>, String> {
         });
     }
     Ok(rows)
+}
+
+/// The feed-forward table of `params` (the rows the shipped CSV holds for the defaults), for a
+/// master that runs the FMU with other parameters.
+pub fn feedforward_of(params: &Params) -> Result<Vec<FeedForward>, String> {
+    let model = PassiveExo5::new(*params).map_err(|e| e.to_string())?;
+    let rows = feedforward_table(&model, 0.36, 1e-3).map_err(|e| e.to_string())?;
+    Ok(rows
+        .iter()
+        .map(|r| FeedForward {
+            t: r.t,
+            phi_ref: r.phi,
+            dphi_ref: r.dphi,
+            xi_eq: r.xi,
+            tau_ff: r.tau,
+        })
+        .collect())
 }
 
 /// The PI + feed-forward controller state.

@@ -53,8 +53,8 @@ _DEFAULTS = {
     "xi_rest": [0.085, 0.077, 0.077, 0.085, 0.171],
     "k_link": [40000.0] * 5,
     "b_link": [0.0] * 5,
-    "c_hinge": [50.0, 60.0, 30.0, 60.0, 30.0],
-    "phi_rest": [math.pi / 2, 0.0, 0.0, 0.0, 0.0],
+    "c_hinge": [100.0, 100.0, 15.0, 10.0, 0.0],
+    "phi_rest": [math.radians(122.0), math.radians(17.0), math.radians(-25.0), math.radians(-68.0), 0.0],
     "d_hinge": [0.0] * 5,
 }
 

@@ -114,8 +114,8 @@ MODEL_MD_DEFAULTS = {
     **dict(zip(names("I_part"), [0.011, 0.060, 0.060, 0.011, 0.434])),
     **dict(zip(names("xi_rest"), [0.085, 0.077, 0.077, 0.085, 0.171])),
     **dict(zip(names("k_link"), [40000.0] * 5)), **dict(zip(names("b_link"), [0.0] * 5)),
-    **dict(zip(names("c_hinge"), [50.0, 60.0, 30.0, 60.0, 30.0])),
-    **dict(zip(names("phi_rest"), [math.pi / 2, 0.0, 0.0, 0.0, 0.0])),
+    **dict(zip(names("c_hinge"), [100.0, 100.0, 15.0, 10.0, 0.0])),
+    **dict(zip(names("phi_rest"), [math.radians(d) for d in (122.0, 17.0, -25.0, -68.0, 0.0)])),
     **dict(zip(names("d_hinge"), [0.0] * 5)),
 }
 

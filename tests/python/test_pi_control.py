@@ -29,7 +29,7 @@ import pi_control as pc  # noqa: E402
 
 RUST_EXAMPLE = REPO / "examples" / "examples" / "pi_control.rs"
 #: The README: "both track the reference within 0.7° at every hinge". Observed max |phi - phi_ref|
-#: (deg): 0.268, 0.214, 0.438, 0.687, 0.409 (the swing knee is the largest). The integrator's error
+#: (deg): 0.268, 0.215, 0.462, 0.618, 0.417 (the swing knee is the largest). The integrator's error
 #: at tolerance 1e-6 is about 1e-5 deg, so the figure moves only when the model, the reference, the
 #: feed-forward or the controller do, and then the README's figure must be checked again.
 MAX_ERROR_DEG = 0.7
@@ -256,9 +256,9 @@ def test_rust_master_agrees(which, fmu, result_on, result_off, tmp_path):
 #: solver -> (max angle error as the README / DESIGN.md write it, accepted internal steps or None) at
 #: the default tolerance, rtol 1e-6 with each state's absolute tolerance rtol × its nominal, against
 #: Dormand-Prince 5(4) at rtol = atol = 1e-13 (bench/results/RESULTS.md's accuracy). Observed:
-#: 6.57e-8 rad in 667 steps (Kutta-Nystrom 3(2)), 2.26e-7 rad in 685 (Runge-Kutta-Nystrom 3(2)),
-#: 3.00e-7 rad in 685 (Bogacki-Shampine 3(2)), 6.54e-8 rad (auto).
-ACCURACY = {5: ("6.6e-8", 667), 4: ("2.3e-7", 685), 2: ("3.0e-7", 685), 0: ("6.5e-8", None)}
+#: 5.95e-8 rad in 679 steps (Kutta-Nystrom 3(2)), 1.76e-7 rad in 680 (Runge-Kutta-Nystrom 3(2)),
+#: 3.18e-7 rad in 680 (Bogacki-Shampine 3(2)), 5.93e-8 rad (auto).
+ACCURACY = {5: ("6.0e-8", 679), 4: ("1.8e-7", 680), 2: ("3.2e-7", 680), 0: ("5.9e-8", None)}
 
 
 def _bench_phase(fmu, tmp_path, solver, tol, atol=None):

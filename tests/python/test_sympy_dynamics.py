@@ -316,15 +316,18 @@ def test_sympy_euler_lagrange_by_finite_differences():
 
 
 def test_sympy_standing_upright_static():
-    """phi = (pi/2, 0, 0, 0, 0), xi = xi_rest, default params: hinge torques vanish (all links vertical,
-    springs relaxed); dV/dxi_i = +-g * (mass beyond the spring of link i), + where the link points up."""
+    """phi = (pi/2, 0, 0, 0, 0), xi = xi_rest, default params: gravity has no moment about any hinge (all links
+    vertical), so the hinge rows of dV/dq are the hinge springs' c_i (phi_i - phi_rest_i) alone;
+    dV/dxi_i = +-g * (mass beyond the spring of link i), + where the link points up."""
     p = ref.default_params()
     d = ref._DEFAULTS
     g, mf = d["g"], d["mass_factor"]
     part = [mf * mi / 2 for mi in d["m"]]  # one part of each link
     q = np.array([math.pi / 2, 0, 0, 0, 0] + d["xi_rest"])
     M, h, gV, T, V = ref.evaluate(p, q, np.zeros(10))
-    assert np.allclose(gV[:5], 0, atol=1e-12)
+    springs = [c * (qi - r) for c, qi, r in zip(d["c_hinge"], q[:5], d["phi_rest"])]
+    assert any(abs(s) > 1.0 for s in springs), "the default springs are preloaded upright"
+    assert np.allclose(gV[:5], springs, rtol=0, atol=1e-12)
     assert np.all(h == 0) and T == 0
     beyond = [
         part[0] + 2 * (part[1] + part[2] + part[3] + part[4]),  # link 1 up: everything above lifts

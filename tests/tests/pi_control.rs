@@ -4,7 +4,8 @@
 
 use std::path::Path;
 
-use exo_examples::passive_pi::{read_feedforward, Controller, FeedForward};
+use exo_examples::passive_pi::{feedforward_of, read_feedforward, Controller, FeedForward};
+use exo_examples::spring_design::Design;
 use exo_tests::built_fmu;
 use fmu_import::Fmu;
 
@@ -13,6 +14,17 @@ struct Run {
     tau: Vec<[f64; 5]>,
     energy_balance: Vec<f64>,
     energy_scale: f64,
+}
+
+impl Run {
+    /// J_tau2 = ∫ Σ τ² dt of the applied torques (N²·m²·s): each is held over its 1 ms step, so
+    /// the sum over the steps is the integral exactly.
+    fn j_tau2(&self) -> f64 {
+        self.tau
+            .iter()
+            .map(|t| t.iter().map(|x| x * x).sum::<f64>() * 1e-3)
+            .sum()
+    }
 }
 
 fn feedforward() -> Vec<FeedForward> {
@@ -31,7 +43,18 @@ fn run(controller_on: bool) -> Run {
 /// the `solver` parameter `solver` (None: the FMU's default, auto); every other setting the FMU's
 /// default.
 fn run_with(controller_on: bool, tolerance: Option<f64>, solver: Option<i32>) -> Run {
-    let ff = feedforward();
+    run_springs(controller_on, tolerance, solver, None, &feedforward())
+}
+
+/// [`run_with`] with the hinge springs `springs` (None: the FMU's defaults) set before
+/// initialization, and the feed-forward `ff`.
+fn run_springs(
+    controller_on: bool,
+    tolerance: Option<f64>,
+    solver: Option<i32>,
+    springs: Option<&Design>,
+    ff: &[FeedForward],
+) -> Run {
     let fmu = Fmu::load(&built_fmu("PassiveExo5")).unwrap();
     let i = fmu.instantiate("pi").unwrap();
     let vrs = |p: &str| {
@@ -42,6 +65,10 @@ fn run_with(controller_on: bool, tolerance: Option<f64>, solver: Option<i32>) ->
     i.setup_experiment(tolerance, 0.0, Some(0.36)).unwrap();
     if let Some(code) = solver {
         i.set_integer(&[fmu.vr("solver")], &[code]).unwrap();
+    }
+    if let Some(d) = springs {
+        i.set_real(&vrs("c_hinge"), &d.c_hinge).unwrap();
+        i.set_real(&vrs("phi_rest"), &d.phi_rest).unwrap();
     }
     i.set_real(&vrs("phi"), &ff[0].phi_ref).unwrap();
     i.set_real(&vrs("dphi"), &ff[0].dphi_ref).unwrap();
@@ -113,7 +140,7 @@ fn the_rust_master_tracks_the_reference_motion() {
     let r = run(true);
     let (rms, max) = errors_deg(&r, &ff);
     // The README: "both track the reference within 0.7° at every hinge". Observed max errors
-    // (deg): 0.268, 0.214, 0.438, 0.687, 0.409; the integrator's share at tolerance 1e-6 is about
+    // (deg): 0.268, 0.215, 0.462, 0.618, 0.417; the integrator's share at tolerance 1e-6 is about
     // 1e-5 deg, so only a change of the model, the reference or the controller moves them.
     for j in 0..5 {
         assert!(
@@ -201,6 +228,46 @@ fn the_shipped_feedforward_table_is_what_fmu_core_generates() {
                 b.tau_ff[j]
             );
             assert!((a.phi[j] - b.phi_ref[j]).abs() <= 1e-15);
+        }
+    }
+}
+
+#[test]
+fn the_default_springs_lower_the_human_torque_in_closed_loop() {
+    // The PI + feed-forward co-simulation with the FMU's default springs and without springs,
+    // each with the inverse-dynamics feed-forward of its own parameters: J_tau2 of the applied
+    // (human) torques falls by the spring design's share (docs/ASSIST.md §1), and the tracking
+    // is as good without the springs' help as with it.
+    let none = Design::none();
+    let ff_none = feedforward_of(&none.apply(&fmu_core::passive_exo5::Params::default())).unwrap();
+    let ff = feedforward();
+    let with = run_springs(true, Some(1e-6), None, None, &ff);
+    let without = run_springs(true, Some(1e-6), None, Some(&none), &ff_none);
+    let (j, j0) = (with.j_tau2(), without.j_tau2());
+    assert!(
+        j <= 0.9 * j0,
+        "J_tau2 {j} with the default springs vs {j0} without"
+    );
+    // docs/ASSIST.md §1: 8107 vs 11073 N²·m²·s, ratio 0.732 (the integrator's share at
+    // tolerance 1e-6 is far below these digits).
+    assert!(
+        (j - 8107.0).abs() < 0.5 && (j0 - 11073.0).abs() < 0.5 && (j / j0 - 0.732).abs() < 5e-4,
+        "J_tau2 {j} vs {j0}: docs/ASSIST.md's figures moved"
+    );
+    assert!(
+        j0 > 1e4,
+        "the run without springs must load the human: {j0}"
+    );
+    for (r, f) in [(&with, &ff), (&without, &ff_none)] {
+        let (rms, max) = errors_deg(r, f);
+        for k in 0..5 {
+            assert!(
+                rms[k] < 1.0 && max[k] < 0.7,
+                "hinge {}: rms {} deg, max {} deg",
+                k + 1,
+                rms[k],
+                max[k]
+            );
         }
     }
 }

@@ -149,8 +149,16 @@ impl Default for Params {
             xi_rest: [0.085, 0.077, 0.077, 0.085, 0.171],
             k_link: [40000.0; NL],
             b_link: [0.0; NL],
-            c_hinge: [50.0, 60.0, 30.0, 60.0, 30.0],
-            phi_rest: [PI / 2.0, 0.0, 0.0, 0.0, 0.0],
+            // The spring design of docs/ASSIST.md §1 (examples/src/spring_design.rs), rounded
+            // to 5 N·m/rad and whole degrees; the torso spring does not help, so there is none.
+            c_hinge: [100.0, 100.0, 15.0, 10.0, 0.0],
+            phi_rest: [
+                122f64.to_radians(),
+                17f64.to_radians(),
+                (-25f64).to_radians(),
+                (-68f64).to_radians(),
+                0.0,
+            ],
             d_hinge: [0.0; NL],
         }
     }

@@ -35,7 +35,7 @@
 //!   (new inputs) a further update for them and a fourth solve; Bogacki–Shampine three position
 //!   evaluations. On the
 //!   reference phase at 1 ms steps [`KN32`] is also the most accurate of the three (at the
-//!   default tolerance 6.6e-8 rad against 2.3e-7 and 3.0e-7 rad). Evaluations are still counted one each in the statistics;
+//!   default tolerance 6.0e-8 rad against 1.8e-7 and 3.2e-7 rad). Evaluations are still counted one each in the statistics;
 //!   the auto policy counts only those at new coordinates, which leaves out the velocity and
 //!   input updates (a fifth to two fifths of a full evaluation each) and the stepper's own work,
 //!   so it leans a little towards Kutta–Nyström 3(2); where the tolerance forces the 3(2) pair
@@ -584,6 +584,8 @@ mod tests {
         let e0 = values[vr::E_TOTAL as usize];
         let mut derivs = vec![0.0; values.len()];
         let mut worst: f64 = 0.0;
+        // The largest |W_in| along the way: the input work can return near zero at the end.
+        let mut w_in_max: f64 = 0.0;
         for k in 0..360 {
             let t = k as f64 * 1e-3;
             for i in 0..NL {
@@ -596,13 +598,11 @@ mod tests {
                 .unwrap();
             sim.step_outputs(&mut values).unwrap();
             worst = worst.max(energy_residual(&values, e0).abs());
+            w_in_max = w_in_max.max(values[vr::W_IN as usize].abs());
         }
-        let scale = e0
-            .abs()
-            .max(values[vr::W_IN as usize].abs())
-            .max(values[vr::W_DISS as usize]);
+        let scale = e0.abs().max(w_in_max).max(values[vr::W_DISS as usize]);
         assert!(
-            values[vr::W_DISS as usize] > 0.1 && values[vr::W_IN as usize].abs() > 0.1,
+            values[vr::W_DISS as usize] > 0.1 && w_in_max > 0.1,
             "inputs and damping must do work"
         );
         assert!(

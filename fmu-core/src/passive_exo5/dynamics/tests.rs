@@ -227,7 +227,14 @@ fn standing_upright_link_springs_carry_the_weight_above_them() {
     // Link 2 (stance thigh, up): its upper part + links 3, 4, 5.
     // Link 3 (swing thigh, hanging down): its lower part + link 4 → extension.
     // Link 4 (swing shin, down): its lower part → extension. Link 5 (torso, up): its upper part.
-    let m = PassiveExo5::default();
+    // The hinge springs relaxed upright, so that standing still there is an equilibrium (the
+    // default springs are preloaded upright, and the link springs' equilibrium does not depend on
+    // them).
+    let m = PassiveExo5::new(Params {
+        phi_rest: [PI / 2.0, 0.0, 0.0, 0.0, 0.0],
+        ..Params::default()
+    })
+    .unwrap();
     let p = *m.params();
     let mp: Vec<f64> = p.m.iter().map(|mi| 1.5 * mi / 2.0).collect();
     let g = 9.81;
