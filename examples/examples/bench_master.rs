@@ -44,6 +44,7 @@ use std::time::Instant;
 use clap::{Args, Parser, Subcommand};
 use exo_examples::knee_pi;
 use exo_examples::passive_pi::{read_feedforward, FeedForward, KI, KP};
+use fmu_core::passive_exo5::Params;
 use fmu_import::{Fmu, Instance};
 
 /// The Rust side of bench/run_bench.py: times PassiveExo5.fmu under the reference PI +
@@ -257,7 +258,6 @@ impl Vrs {
 }
 
 const H: f64 = 1e-3;
-const C_HINGE: [f64; 5] = [50.0, 60.0, 30.0, 60.0, 30.0];
 
 /// Times of one run in s, and φ at every communication point if asked.
 struct RunOut {
@@ -308,7 +308,11 @@ fn run_once(
         c(inst.set_real(&vrs.k_link, &[40000.0 * s.k_scale; 5]))?;
     }
     if s.c_scale != 1.0 {
-        c(inst.set_real(&vrs.c_hinge, &C_HINGE.map(|x| x * s.c_scale)))?;
+        // The FMU's default springs scaled (Params::default is what the FMU declares).
+        c(inst.set_real(
+            &vrs.c_hinge,
+            &Params::default().c_hinge.map(|x| x * s.c_scale),
+        ))?;
     }
     c(inst.enter_initialization_mode())?;
     c(inst.exit_initialization_mode())?;

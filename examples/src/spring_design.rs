@@ -18,13 +18,13 @@
 //! ([`Costs`]) but not minimised: the work terms have kinks at τ φ̇ = 0.
 //!
 //! # Bounds ([`C_MAX`], [`REST_MIN_DEG`], [`REST_MAX_DEG`])
-//! - 0 ≤ c_hinge ≤ 100 N·m/rad. A spring cannot push the human at no cost, so c ≥ 0. The upper
+//! - 0 ≤ c_hinge ≤ 100 N·m/rad. A passive spring has no negative stiffness, so c ≥ 0. The upper
 //!   bound is what a torsion spring worn at a joint can offer: at 100 N·m/rad a deflection of
-//!   one radian (the largest in the reference, the swing knee's 63°) already stores 100 N·m, the
-//!   order of the largest joint torques of walking, which the frame, the cuffs and the skin under
-//!   them must carry; it is also about two thirds of the quasi-stiffness of a human knee or ankle
-//!   in stance (the older defaults' note in docs/MODEL.md put a third at 50–60 N·m/rad), beyond
-//!   which the spring would dominate the joint rather than assist it.
+//!   one radian (about the largest joint excursion of the reference, the swing knee's 63°)
+//!   already gives 100 N·m, the order of the largest joint torques of walking, which the frame,
+//!   the cuffs and the skin under them must carry. Without the bound the least squares takes
+//!   several times that at the stance ankle and knee, springs that would carry the joint rather
+//!   than assist it.
 //! - Rest angles within each joint's range of motion, in the model's relative angles (§1.1):
 //!   ankle 30° dorsiflexion to 50° plantarflexion (φ_1 in [60°, 140°]); stance knee straight to
 //!   140° flexion (φ_2 in [0°, 140°]); between the thighs at most 150° either way (a hip's 120°

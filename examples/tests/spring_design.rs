@@ -177,12 +177,12 @@ fn the_defaults_are_the_shipped_design_rounded_and_assist() {
     // The exact optimum as docs/ASSIST.md §1 writes it.
     let c = [100.0, 100.0, 17.3, 10.8, 0.0];
     let rest = [122.1, 17.4, -25.4, -67.6];
-    for i in 0..NL {
-        assert!((optimized.c_hinge[i] - c[i]).abs() <= 0.05, "c[{}]", i + 1);
+    for (i, (got, want)) in optimized.c_hinge.iter().zip(c).enumerate() {
+        assert!((got - want).abs() <= 0.05, "c[{}]: {got}", i + 1);
     }
-    for i in 0..4 {
-        let deg = optimized.phi_rest[i].to_degrees();
-        assert!((deg - rest[i]).abs() <= 0.05, "rest[{}]: {deg}", i + 1);
+    for (i, (got, want)) in optimized.phi_rest.iter().zip(rest).enumerate() {
+        let deg = got.to_degrees();
+        assert!((deg - want).abs() <= 0.05, "rest[{}]: {deg}", i + 1);
     }
     assert!((jopt - 8258.0).abs() < 0.5, "{jopt}");
 }

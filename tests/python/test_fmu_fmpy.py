@@ -751,7 +751,10 @@ def test_every_solver_choice_runs_and_agrees_with_the_tight_reference(fmu_path, 
     if solver == 5:  # "Kutta-Nystrom 3(2)" is also the end of the other pair's name
         assert "Runge-Kutta-Nystrom" not in text, text
     col, err = worst(column_errors(r, tight_reference, PHI + XI))
-    assert err < 1e-6, (solver, col, err)
+    # TR-BDF2 is second order and its step control lets more through at this tolerance: 2.2e-6 rad
+    # observed on the default experiment, where the preloaded default springs fold the model from
+    # upright (the explicit methods stay below 1e-8).
+    assert err < (1e-5 if solver == 6 else 1e-6), (solver, col, err)
     assert err > 0.0, "a different method must not give the reference's bits"
 
 
@@ -887,17 +890,20 @@ def test_calls_in_the_wrong_state_are_refused(new_exo):
     refused(e.fmu.doStep, 0.0, DT, exo=e, expect=["InitializationMode"])
     e.fmu.exitInitializationMode()
     e.step()
+    phi1 = e.get(["phi[1]"])[0]
     e.fmu.terminate()
     refused(e.fmu.doStep, e.t, DT, exo=e, expect=["Terminated"])
     refused(e.fmu.setReal, [e.vr("tau[1]")], [1.0], exo=e, expect=["Terminated"])
-    assert e.get(["phi[1]"])[0] == pytest.approx(math.pi / 2)  # getters stay allowed
+    assert e.get(["phi[1]"])[0] == phi1  # getters stay allowed, and give the last state
 
 
 def test_parameters_can_be_set_before_exit_initialization(new_exo):
-    e = new_exo().setup(values={"g": 0.0, "k_link[1]": 1e4, "solver": 1, "init_equilibrium": False})
-    assert e.get(["g", "k_link[1]"]).tolist() == [0.0, 1e4]
+    upright = dict(zip(names("phi_rest"), [math.pi / 2, 0.0, 0.0, 0.0, 0.0]))
+    e = new_exo().setup(values={"g": 0.0, "k_link[1]": 1e4, "solver": 1, "init_equilibrium": False, **upright})
+    assert e.get(["g", "k_link[1]", "phi_rest[1]"]).tolist() == [0.0, 1e4, math.pi / 2]
     e.run(20)
-    assert e.get(["dxi[1]"])[0] == 0.0, "without gravity the upright pose at rest stays at rest"
+    assert e.get(["dxi[1]"])[0] == 0.0, "without gravity, springs relaxed, the upright pose at rest stays at rest"
+    assert e.get(["dphi[1]"])[0] == 0.0
 
 
 def test_status_kinds_the_slave_cannot_answer_are_discard(new_exo):

@@ -21,8 +21,9 @@ L_PART = (0.15, 0.20, 0.20, 0.15, 0.30)
 I_PART = (0.011, 0.060, 0.060, 0.011, 0.434)
 XI_REST = np.array((0.085, 0.077, 0.077, 0.085, 0.171))
 K_LINK = np.full(5, 40000.0)
-C_HINGE = np.array((50.0, 60.0, 30.0, 60.0, 30.0))
-PHI_REST = np.array((math.pi / 2, 0.0, 0.0, 0.0, 0.0))
+C_HINGE = np.array((100.0, 100.0, 15.0, 10.0, 0.0))
+PHI_REST = np.radians((122.0, 17.0, -25.0, -68.0, 0.0))
+UPRIGHT = np.array((math.pi / 2, 0.0, 0.0, 0.0, 0.0))
 PARENT = (None, 0, 1, 2, 1)
 # d theta_a / d phi_k
 T = np.array([[1, 0, 0, 0, 0], [1, 1, 0, 0, 0], [1, 1, 1, 0, 0], [1, 1, 1, 1, 0], [1, 1, 0, 0, 1]], float)
@@ -78,7 +79,7 @@ class PassiveExo5Py(Fmi2Slave):
 
     def __init__(self, **kwargs):
         super().__init__(**kwargs)
-        self.q = np.concatenate([PHI_REST, XI_REST])
+        self.q = np.concatenate([UPRIGHT, XI_REST])
         self.qd = np.zeros(NQ)
         self.tau = np.zeros(NL)
         self.substeps = 1
