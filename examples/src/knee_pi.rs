@@ -49,7 +49,11 @@ pub const SPRING_WITH: f64 = 0.5;
 pub const DESIGNS: [(&str, f64, [(&str, f64); 3]); 3] = [
     ("none", 0.0, spring(0.0, 0.0, 0.0)),
     ("balancer", SPRING_WITH, spring(0.0, 0.0, 0.0)),
-    ("biased", 1.0, spring(0.0, 0.0, -30.0 * std::f64::consts::PI / 180.0)),
+    (
+        "biased",
+        1.0,
+        spring(0.0, 0.0, -30.0 * std::f64::consts::PI / 180.0),
+    ),
 ];
 
 /// The spring parameters [`run_with`] sets: free length (m), preload (N), anchor angle (rad).

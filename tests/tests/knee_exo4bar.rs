@@ -474,9 +474,24 @@ fn the_assist_designs_give_the_documented_hip_motion_and_torques() {
     // (hip min, hip max, crank RMS, crank peak, crank +W, crank −W, stab RMS, stab peak,
     // stab +W, stab −W), as docs/ASSIST.md prints them.
     let table = [
-        ("none", ["-10.5", "0.4", "4.66", "14.75", "0.57", "1.17", "7.78", "19.19", "0.01", "0.06"]),
-        ("balancer", ["-10.2", "1.1", "4.65", "14.26", "0.54", "1.17", "7.37", "17.99", "0.01", "0.05"]),
-        ("biased", ["-0.4", "22.9", "5.24", "11.34", "0.18", "0.21", "16.76", "26.09", "0.05", "0.21"]),
+        (
+            "none",
+            [
+                "-10.5", "0.4", "4.66", "14.75", "0.57", "1.17", "7.78", "19.19", "0.01", "0.06",
+            ],
+        ),
+        (
+            "balancer",
+            [
+                "-10.2", "1.1", "4.65", "14.26", "0.54", "1.17", "7.37", "17.99", "0.01", "0.05",
+            ],
+        ),
+        (
+            "biased",
+            [
+                "-0.4", "22.9", "5.24", "11.34", "0.18", "0.21", "16.76", "26.09", "0.05", "0.21",
+            ],
+        ),
     ];
     for ((name, f, params), (want_name, want)) in knee_pi::DESIGNS.iter().zip(table) {
         assert_eq!(*name, want_name);
@@ -503,7 +518,10 @@ fn the_assist_designs_give_the_documented_hip_motion_and_torques() {
         let (bx, by) = (rec.col("spring_thigh_x"), rec.col("spring_thigh_y"));
         for j in 0..ax.len() {
             let t = k * (ax[j] - bx[j]).hypot(ay[j] - by[j]);
-            assert!(t <= 210.0 && (*f == 0.0 || t > 100.0), "{name}: tension {t} N");
+            assert!(
+                t <= 210.0 && (*f == 0.0 || t > 100.0),
+                "{name}: tension {t} N"
+            );
         }
         assert!(m.torso_tilt < 1.0 && m.crank_error < 10.0, "{name}: {m:?}");
     }

@@ -14,6 +14,8 @@ struct Run {
     tau: Vec<[f64; 5]>,
     energy_balance: Vec<f64>,
     energy_scale: f64,
+    /// The FMU's effort outputs at the end: W_human_pos, W_human_neg, J_tau2, W_in.
+    effort: [f64; 4],
 }
 
 impl Run {
@@ -90,6 +92,7 @@ fn run_springs(
         tau: vec![],
         energy_balance: vec![],
         energy_scale: 0.0,
+        effort: [0.0; 4],
     };
     let mut e0 = None;
     for k in 0..=360 {
@@ -104,6 +107,9 @@ fn run_springs(
         out.energy_scale = out.energy_scale.max(e[0].abs()).max(e[1].abs()).max(e[3]);
         out.phi.push(phi);
         if k == 360 {
+            let names = ["W_human_pos", "W_human_neg", "J_tau2", "W_in"];
+            let v: Vec<u32> = names.iter().map(|n| fmu.vr(n)).collect();
+            i.get_real(&v, &mut out.effort).unwrap();
             break;
         }
         let tau = if controller_on {
@@ -232,6 +238,10 @@ fn the_shipped_feedforward_table_is_what_fmu_core_generates() {
     }
 }
 
+/// (W_human_pos, W_human_neg) in J of the closed-loop run with the default springs and without
+/// springs, as docs/ASSIST.md §1 gives them (to 0.1 J).
+const ASSIST_WORK: [[f64; 2]; 2] = [[42.4, 40.5], [33.5, 81.5]];
+
 #[test]
 fn the_default_springs_lower_the_human_torque_in_closed_loop() {
     // The PI + feed-forward co-simulation with the FMU's default springs and without springs,
@@ -244,6 +254,30 @@ fn the_default_springs_lower_the_human_torque_in_closed_loop() {
     let with = run_springs(true, Some(1e-6), None, None, &ff);
     let without = run_springs(true, Some(1e-6), None, Some(&none), &ff_none);
     let (j, j0) = (with.j_tau2(), without.j_tau2());
+    // The FMU measures the same: its J_tau2 integrates the held torques exactly, and its positive
+    // minus its negative work is the input work (F = 0).
+    for r in [&with, &without] {
+        let [pos, neg, fmu_j, w_in] = r.effort;
+        assert!(
+            (fmu_j - r.j_tau2()).abs() <= 1e-12 * fmu_j,
+            "FMU J_tau2 {fmu_j} against the master's {}",
+            r.j_tau2()
+        );
+        assert!(
+            ((pos - neg) - w_in).abs() <= 1e-7 * (pos + neg),
+            "{:?}",
+            r.effort
+        );
+    }
+    // docs/ASSIST.md §1: the human's positive work, measured by the FMU, with the defaults and
+    // without springs.
+    for (r, want) in [(&with, ASSIST_WORK[0]), (&without, ASSIST_WORK[1])] {
+        let got = [r.effort[0], r.effort[1]];
+        assert!(
+            (got[0] - want[0]).abs() < 0.05 && (got[1] - want[1]).abs() < 0.05,
+            "W_human_pos, W_human_neg {got:?} against {want:?}: docs/ASSIST.md's figures moved"
+        );
+    }
     assert!(
         j <= 0.9 * j0,
         "J_tau2 {j} with the default springs vs {j0} without"

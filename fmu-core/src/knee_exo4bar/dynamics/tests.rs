@@ -390,7 +390,11 @@ fn the_spring_with_free_length_preload_and_anchor_angle_is_the_gradient_of_its_e
         p.spring_fraction = r.range(0.0, 2.0);
         // Half the cases with zero free length (the tension F0 + k L), half with a free length
         // short enough that the spring stays taut at every angle (L ≥ |a − r|).
-        p.spring_free_length = if case % 2 == 0 { 0.0 } else { r.range(0.0, 0.08) };
+        p.spring_free_length = if case % 2 == 0 {
+            0.0
+        } else {
+            r.range(0.0, 0.08)
+        };
         p.spring_preload = r.range(0.0, 200.0);
         p.spring_anchor_angle = r.range(-PI, PI);
         let model = KneeExo4Bar::new(p).unwrap();
@@ -442,7 +446,10 @@ fn the_spring_goes_slack_below_its_zero_tension_length_and_its_energy_is_continu
     // With a preload the tension reaches zero at l0 − F0/k: the energy there is −F0²/(2k) on
     // both sides (the slack branch and the taut one), so V is continuous.
     let k = KneeExo4Bar::default().k_spring();
-    for (l0, taut) in [(len + 20.0 / k - 1e-9, true), (len + 20.0 / k + 1e-9, false)] {
+    for (l0, taut) in [
+        (len + 20.0 / k - 1e-9, true),
+        (len + 20.0 / k + 1e-9, false),
+    ] {
         let t = model(l0, 20.0).terms(&q, &Coords::zeros());
         assert!(
             (t.e_spring + 0.5 * 20.0 * 20.0 / k).abs() < 1e-6,
@@ -459,7 +466,11 @@ fn the_spring_goes_slack_below_its_zero_tension_length_and_its_energy_is_continu
     let p = Params::default();
     let beta = q[QB] - q[QT];
     let want = tension * p.spring_a * p.spring_r * beta.sin() / len;
-    assert!((t.spring_torque - want).abs() < 1e-9 * want.abs(), "{} vs {want}", t.spring_torque);
+    assert!(
+        (t.spring_torque - want).abs() < 1e-9 * want.abs(),
+        "{} vs {want}",
+        t.spring_torque
+    );
 }
 
 #[test]
@@ -490,7 +501,10 @@ fn energy_balance_holds_with_a_preloaded_offset_spring_damping_friction_and_inpu
     p.shift_time = 0.1;
     p.contra_extension = 0.035;
     let (worst, scale, w_diss) = drop_test(p, (3.0, -5.0));
-    assert!(w_diss > 1.0, "damping and friction dissipate, W_diss = {w_diss}");
+    assert!(
+        w_diss > 1.0,
+        "damping and friction dissipate, W_diss = {w_diss}"
+    );
     assert!(
         worst < 1e-6 * scale,
         "balance off by {worst} J (scale {scale} J)"
