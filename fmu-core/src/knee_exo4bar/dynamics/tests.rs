@@ -248,9 +248,9 @@ fn drop_test(p: Params, tau: (f64, f64)) -> (f64, f64, f64) {
     (worst, scale.max(1.0), st.x()[11])
 }
 
-#[test]
-fn energy_is_conserved_without_friction_and_damping() {
-    let mut p = Params::default();
+/// With friction and every damping off, the drop test of `p` conserves energy to 1e-6 of the
+/// energy exchanged and dissipates nothing.
+fn assert_conserves_energy(mut p: Params) {
     p.d_hip = 0.0;
     p.d_knee = 0.0;
     p.contact.damping = 0.0;
@@ -267,12 +267,12 @@ fn energy_is_conserved_without_friction_and_damping() {
     );
 }
 
-#[test]
-fn energy_balance_holds_with_damping_friction_and_inputs() {
-    let mut p = Params::default();
+/// With hip and knee damping, friction, inputs and the contralateral leg extending during the
+/// run (0.1 to 0.3 s, doing work too), the drop test of `p` keeps E − E0 = W_in − W_diss to
+/// 1e-6 of the energy scale.
+fn assert_energy_balance(mut p: Params) {
     p.d_hip = 2.0;
     p.d_knee = 1.0;
-    // The contralateral leg extends during the run (0.1 to 0.3 s) and does work too.
     p.shift_time = 0.1;
     p.contra_extension = 0.035;
     let (worst, scale, w_diss) = drop_test(p, (3.0, -5.0));
@@ -284,6 +284,16 @@ fn energy_balance_holds_with_damping_friction_and_inputs() {
         worst < 1e-6 * scale,
         "balance off by {worst} J (scale {scale} J)"
     );
+}
+
+#[test]
+fn energy_is_conserved_without_friction_and_damping() {
+    assert_conserves_energy(Params::default());
+}
+
+#[test]
+fn energy_balance_holds_with_damping_friction_and_inputs() {
+    assert_energy_balance(Params::default());
 }
 
 #[test]
@@ -477,36 +487,12 @@ fn the_spring_goes_slack_below_its_zero_tension_length_and_its_energy_is_continu
 fn energy_is_conserved_with_a_preloaded_offset_spring() {
     let mut p = Params::default();
     biased_spring(&mut p);
-    p.d_hip = 0.0;
-    p.d_knee = 0.0;
-    p.contact.damping = 0.0;
-    p.contact.mu_static = 0.0;
-    p.contact.mu_dynamic = 0.0;
-    p.contra_extension = 0.0;
-    let (worst, scale, w_diss) = drop_test(p, (0.0, 0.0));
-    assert!(w_diss.abs() < 1e-9, "nothing dissipates, W_diss = {w_diss}");
-    assert!(scale > 5.0, "scale {scale}");
-    assert!(
-        worst < 1e-6 * scale,
-        "energy drift {worst} J (scale {scale} J)"
-    );
+    assert_conserves_energy(p);
 }
 
 #[test]
 fn energy_balance_holds_with_a_preloaded_offset_spring_damping_friction_and_inputs() {
     let mut p = Params::default();
     biased_spring(&mut p);
-    p.d_hip = 2.0;
-    p.d_knee = 1.0;
-    p.shift_time = 0.1;
-    p.contra_extension = 0.035;
-    let (worst, scale, w_diss) = drop_test(p, (3.0, -5.0));
-    assert!(
-        w_diss > 1.0,
-        "damping and friction dissipate, W_diss = {w_diss}"
-    );
-    assert!(
-        worst < 1e-6 * scale,
-        "balance off by {worst} J (scale {scale} J)"
-    );
+    assert_energy_balance(p);
 }
