@@ -6,6 +6,9 @@
 //!   table.
 //! - [`knee_pi`]: KneeExo4Bar's co-simulation: the scenario, the crank and torso PI loops, the
 //!   master that steps the FMU and the figures it is judged by.
+//! - [`sweep`]: PassiveExo5's hinge-spring sweep: the parameter design, each set's exact
+//!   feed-forward, the run through the FMU on all cores and the table of the human's effort.
 
 pub mod knee_pi;
 pub mod passive_pi;
+pub mod sweep;
