@@ -184,8 +184,42 @@ def _slave(md, unzipdir: str, name: str):
                      instanceName=name)
 
 
+def default_springs(md) -> dict[str, list[float]]:
+    """The FMU's default hinge springs: the start values of ``c_hinge[i]`` and ``phi_rest[i]`` in its model
+    description (the springs the feed-forward table was made for), as {"c_hinge": [...], "phi_rest": [...]}."""
+    start = {v.name: v.start for v in md.modelVariables}
+    out = {}
+    for base in ("c_hinge", "phi_rest"):
+        missing = [n for n in _names(base) if start.get(n) is None]
+        if missing:
+            raise ValueError(f"the FMU has no start value for {missing}: is it PassiveExo5.fmu?")
+        out[base] = [float(start[n]) for n in _names(base)]
+    return out
+
+
+def feedforward_for(table: dict[str, np.ndarray], c_hinge, phi_rest, defaults: dict[str, list[float]]
+                    ) -> dict[str, np.ndarray]:
+    """The feed-forward table for the hinge springs (c_hinge, phi_rest), from ``table`` made for ``defaults``.
+
+    Exact: a hinge spring adds -c (phi - phi_rest) to its own hinge's equation only, and the table's link
+    springs sit at static equilibrium whatever c_hinge is, so
+    tau_ff[i](t) = tau_table[i](t) + ((c[i] - c_def[i]) * phi_ref[i](t) - (c[i] * phi_rest[i] - c_def[i] *
+    phi_rest_def[i])), in this order (the Rust sweep, exo_examples::sweep::feedforward_for, does the same
+    operations)."""
+    out = dict(table)
+    for i in range(NL):
+        c, pr = float(c_hinge[i]), float(phi_rest[i])
+        cd, prd = defaults["c_hinge"][i], defaults["phi_rest"][i]
+        ref = table[f"phi_ref[{i + 1}]"]
+        out[f"tau_ff[{i + 1}]"] = np.array(
+            [float(tf) + ((c - cd) * float(p) - (c * pr - cd * prd))
+             for tf, p in zip(table[f"tau_ff[{i + 1}]"], ref)])
+    return out
+
+
 def run(fmu_path: str | Path, controller_on: bool = True,
-        feedforward_csv: str | Path = DEFAULT_FEEDFORWARD) -> np.ndarray:
+        feedforward_csv: str | Path = DEFAULT_FEEDFORWARD, springs: dict | None = None,
+        table: dict[str, np.ndarray] | None = None, unzipdir: str | None = None) -> np.ndarray:
     """Co-simulate the FMU over the single-support phase; return the record as a structured array. The FMU may
     be an FMI 2.0 or an FMI 3.0 one (`cargo run --release -p fmu-export -- build --out DIR --fmi-version 3`):
     the loop is the same.
@@ -193,12 +227,21 @@ def run(fmu_path: str | Path, controller_on: bool = True,
     Fields: "time", every output of the FMU in modelDescription order ("phi[1]", ..., "xi[i]", "dphi[i]",
     "dxi[i]", "ddphi[i]", "ddxi[i]", "E_kin", "E_pot", "E_total", "W_in", "W_diss", "A_x[i]", ...), then the
     applied inputs "tau[i]" and the table rows "phi_ref[i]", "dphi_ref[i]", "tau_ff[i]". 361 rows, t_k = k h.
+
+    ``springs`` = {"c_hinge": 5 values, "phi_rest": 5 values}: set these parameters before initialization and
+    use their exact feed-forward (``feedforward_for``, from the FMU's default springs); None leaves the FMU's
+    defaults and the table as they are. ``table``: an already loaded feed-forward table (instead of reading
+    ``feedforward_csv``). ``unzipdir``: the FMU already extracted there (kept; the sweep extracts once per
+    worker), else it is extracted into a temporary folder and removed.
     """
     from fmpy import extract, read_model_description
 
     fmu_path = str(fmu_path)
-    table = load_feedforward(feedforward_csv)
-    md = read_model_description(fmu_path)
+    if table is None:
+        table = load_feedforward(feedforward_csv)
+    md = read_model_description(unzipdir if unzipdir is not None else fmu_path)
+    if springs is not None:
+        table = feedforward_for(table, springs["c_hinge"], springs["phi_rest"], default_springs(md))
     fmi3 = md.fmiVersion.startswith("3")
     vr = {v.name: v.valueReference for v in md.modelVariables}
     outputs = [v.name for v in md.modelVariables if v.causality == "output"]
@@ -222,7 +265,9 @@ def run(fmu_path: str | Path, controller_on: bool = True,
     ref_xi = [table[n] for n in _names("xi_eq")]
     ref_tau = [table[n] for n in _names("tau_ff")]
 
-    unzipdir = extract(fmu_path)
+    keep = unzipdir is not None
+    if not keep:
+        unzipdir = extract(fmu_path)
     fmu = _slave(md, unzipdir, "pi_control")
     # The same calls in FMI 2.0 and FMI 3.0, apart from their names: FMI 3.0 reads and writes
     # Float64 instead of Real, and takes the experiment with fmi3EnterInitializationMode.
@@ -237,6 +282,9 @@ def run(fmu_path: str | Path, controller_on: bool = True,
         set_real(vr_xi, [float(ref_xi[i][0]) for i in range(NL)])
         set_real(vr_dxi, [0.0] * NL)
         fmu.setBoolean([vr["init_equilibrium"]], [True])
+        if springs is not None:
+            set_real([vr[n] for n in _names("c_hinge")], [float(x) for x in springs["c_hinge"]])
+            set_real([vr[n] for n in _names("phi_rest")], [float(x) for x in springs["phi_rest"]])
         if fmi3:
             fmu.enterInitializationMode(tolerance=TOLERANCE, startTime=0.0, stopTime=T_END)
         else:
@@ -273,7 +321,8 @@ def run(fmu_path: str | Path, controller_on: bool = True,
         fmu.terminate()
     finally:
         fmu.freeInstance()
-        shutil.rmtree(unzipdir, ignore_errors=True)
+        if not keep:
+            shutil.rmtree(unzipdir, ignore_errors=True)
     return result
 
 
