@@ -174,8 +174,11 @@ def sweep(client, fmu_path, sets: list[dict], table, batch: int = 20, progress=N
     ``progress(done, total)`` is called as batches finish."""
     from dask.distributed import as_completed
 
+    # The workers of a remote cluster import these two modules from the uploaded copies. load=False: the
+    # scheduler of a LocalCluster runs in this process, and loading would re-execute the modules here from
+    # the scratch copies (their paths to the repository then point into the scratch folder).
     for p in (HERE / "pi_control.py", HERE / "sweep_dask.py"):
-        client.upload_file(str(p))
+        client.upload_file(str(p), load=False)
     fmu_f = client.scatter(Path(fmu_path).read_bytes(), broadcast=True)
     table_f = client.scatter(table, broadcast=True)
     indexed = list(enumerate(sets))
