@@ -16,8 +16,8 @@ want_fmi_sim=0
 # needed for this check); cargo-zigbuild is a program, checked apart.
 if [ "$want_fmi_sim" = 1 ]; then
   requirements=tests/python/requirements.txt
-  modules="fmpy numpy matplotlib PIL ziglang pytest sympy ecospy libcosimpy"
-  what="fmpy, numpy, matplotlib, pillow, cargo-zigbuild, ziglang, pytest, sympy, ecospy, libcosimpy"
+  modules="fmpy numpy matplotlib PIL ziglang pytest sympy ecospy libcosimpy dask distributed"
+  what="fmpy, numpy, matplotlib, pillow, cargo-zigbuild, ziglang, pytest, sympy, ecospy, libcosimpy, dask[distributed]"
 else
   requirements=scripts/requirements-demo.txt
   modules="fmpy numpy matplotlib PIL ziglang"
