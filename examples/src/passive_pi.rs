@@ -1,5 +1,5 @@
 //! PassiveExo5's reference controller, PI + feed-forward on the hinge angular velocities, and the
-//! reader of its feed-forward table. The Rust masters (the examples `pi_control` and
+//! reader of its feed-forward table. The Rust masters (the examples `pi_control`, `sweep` and
 //! `bench_master`) and tests/tests/pi_control.rs all run this code, so the tests check the
 //! algorithm the examples ship. The Python master (examples/python/pi_control.py) implements the
 //! same algorithm; the tests require the two to agree to 1e-9.
