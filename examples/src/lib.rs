@@ -8,7 +8,10 @@
 //!   master that steps the FMU and the figures it is judged by.
 //! - [`spring_design`]: PassiveExo5's hinge springs chosen to minimise the human's torque along
 //!   the reference motion (docs/ASSIST.md §1).
+//! - [`sweep`]: PassiveExo5's hinge-spring sweep: the parameter design, each set's exact
+//!   feed-forward, the run through the FMU on all cores and the table of the human's effort.
 
 pub mod knee_pi;
 pub mod passive_pi;
 pub mod spring_design;
+pub mod sweep;
