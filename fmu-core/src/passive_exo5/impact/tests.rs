@@ -475,3 +475,62 @@ fn default_parameters_are_symmetric_under_the_leg_exchange() {
     let p = Params::default();
     assert_eq!(relabel_params(&p), p);
 }
+
+/// Walking-like velocities at the heel-strike postures: the stance leg rotating forward
+/// (φ̇1 ∈ [−2, −0.5] rad/s), the swing thigh's absolute rate θ̇3 ∈ [−1, 1] rad/s, the knees
+/// ±0.5 and ±1 rad/s, the torso's absolute rate within ±0.3 rad/s, ξ̇ within ±0.1 m/s.
+fn walking_velocities(model: &PassiveExo5, q: &Coords, rng: &mut Rng) -> Option<Coords> {
+    let mut qd = Coords::zeros();
+    qd[0] = rng.uniform(-2.0, -0.5);
+    qd[1] = rng.uniform(-0.5, 0.5);
+    qd[2] = rng.uniform(-1.0, 1.0) - qd[0] - qd[1];
+    qd[3] = rng.uniform(-1.0, 1.0);
+    qd[4] = rng.uniform(-0.3, 0.3) - qd[0] - qd[1];
+    for i in 0..NL {
+        qd[NL + i] = rng.uniform(-0.1, 0.1);
+    }
+    let v = swing_ankle_jacobian(model, q) * single_support_velocities(&qd);
+    (v.y < 0.0).then_some(qd)
+}
+
+#[test]
+fn at_walking_velocities_the_rear_foot_mostly_leaves_and_its_ankle_moves_normal_to_the_shin() {
+    let mut rng = Rng::new(4242);
+    let model = PassiveExo5::default();
+    let (mut leaves, mut stays, mut n) = (0, 0, 0);
+    let mut worst_axial: f64 = 0.0;
+    let mut loss_frac = (f64::INFINITY, 0.0f64);
+    while n < 100 {
+        let (q, _) = heel_strike_state(&model, &mut rng);
+        let Some(qd) = walking_velocities(&model, &q, &mut rng) else {
+            continue;
+        };
+        n += 1;
+        let hs = heel_strike(&model, &q, &qd).unwrap();
+        assert!(!hs.both_consistent);
+        match hs.post.case {
+            ImpactCase::RearFootLeaves => leaves += 1,
+            ImpactCase::BothFeetDown => stays += 1,
+        }
+        // The spring sections carry no impulse, so the stance shin's lower part gets no axial
+        // impulse when the rear foot leaves: the old stance ankle moves normal to the shin.
+        let a = solve_case(
+            &model,
+            &q,
+            &single_support_velocities(&qd),
+            ImpactCase::RearFootLeaves,
+        )
+        .unwrap();
+        let e1 = Vector2::new(q[0].cos(), q[0].sin());
+        let v1 = Vector2::new(a.qd_plus[IX0], a.qd_plus[IX0 + 1]);
+        worst_axial = worst_axial.max(v1.dot(&e1).abs() / qd.abs().max());
+        let f = hs.post.energy_loss / kinetic_energy(&model, &q, &single_support_velocities(&qd));
+        loss_frac = (loss_frac.0.min(f), loss_frac.1.max(f));
+    }
+    println!(
+        "walking velocities: rear foot leaves {leaves}, both down {stays}; energy lost {:.4}..{:.4} of T⁻",
+        loss_frac.0, loss_frac.1
+    );
+    assert!(worst_axial <= 1e-13, "axial velocity of A1 {worst_axial:e}");
+    assert!(leaves >= 80, "rear foot leaves in only {leaves} of 100");
+}
