@@ -148,6 +148,7 @@ def _rel(x, r, scale):
 def test_rust_impact_matches_sympy(cases, rust_results):
     worst = {}
     counts = {0: 0, 1: 0, 2: 0}
+    n_ambiguous = 0
     losses = []
 
     def note(key, e, k):
@@ -174,12 +175,14 @@ def test_rust_impact_matches_sympy(cases, rust_results):
         assert int(x["chosen"][0]) == chosen, f"case {k}: chosen {x['chosen'][0]} vs {chosen}"
         assert bool(x["ambiguous"][0]) == ambiguous
         counts[chosen] += 1
+        n_ambiguous += ambiguous
         chosen_loss = a["loss"] if chosen == 1 else b["loss"] if chosen == 2 else float("nan")
         losses.append((k, chosen, a["T_minus"], chosen_loss))
     print("\nworst relative error (case):")
     for key, (e, k) in worst.items():
         print(f"  {key:12s} {e:.2e} ({k})")
-    print(f"chosen: none {counts[0]}, rear foot leaves {counts[1]}, both feet down {counts[2]}")
+    print(f"chosen: none {counts[0]}, rear foot leaves {counts[1]}, both feet down {counts[2]}, "
+          f"both consistent {n_ambiguous}")
     for k, c, t, loss in losses[:6]:
         print(f"  case {k}: chosen {c}, T- = {t:.3f} J, lost {loss:.3f} J")
     bad = {key: v for key, v in worst.items() if not v[0] <= RTOL}

@@ -126,6 +126,7 @@ fn extended_mass_matrix_is_spd_and_its_q_block_is_the_single_support_mass_matrix
         assert!((me[(IX0 + 1, IX0 + 1)] - mtot).abs() <= 1e-14 * mtot);
         assert_eq!(me[(IX0, IX0 + 1)], 0.0);
     }
+    println!("q-block of M_e against M: {worst:e}");
     assert!(
         worst <= 1e-12,
         "q-block differs from M by {worst:e} relative"
@@ -177,6 +178,7 @@ fn kinetic_energy_matches_finite_differences_of_the_part_positions() {
         let t = kinetic_energy(&model, &q, &qde);
         worst = worst.max((t - t_fd).abs() / t);
     }
+    println!("T against finite differences: {worst:e}");
     assert!(
         worst <= 1e-9,
         "T differs from finite differences by {worst:e}"
@@ -283,9 +285,7 @@ fn heel_strike_chooses_the_consistent_case() {
 /// The end of the reference motion (t = 0.36 s, docs/MODEL.md §1.6), the hip angle adjusted so
 /// that the swing ankle is on the floor, the springs in static equilibrium, at the reference
 /// velocities: the rear foot leaves.
-#[test]
-fn the_reference_heel_strike_lets_the_rear_foot_leave() {
-    let model = PassiveExo5::default();
+fn reference_strike(model: &PassiveExo5) -> (Coords, Coords) {
     let (phi, dphi, _) = ReferenceMotion::new().at(0.36);
     let xi = model
         .static_equilibrium_xi(&phi, &model.params().xi_rest, &[0.0; NL])
@@ -299,15 +299,39 @@ fn the_reference_heel_strike_lets_the_rear_foot_leave() {
     }
     // Newton on φ3 for A5_y = 0 (∂A5_y/∂φ3 from E2).
     for _ in 0..20 {
-        let y = Kin::new(&model, &q).a5().y;
-        let d = swing_ankle_jacobian(&model, &q)[(1, 2)];
+        let y = Kin::new(model, &q).a5().y;
+        let d = swing_ankle_jacobian(model, &q)[(1, 2)];
         q[2] -= y / d;
     }
-    assert!(Kin::new(&model, &q).a5().y.abs() < 1e-12);
+    assert!(Kin::new(model, &q).a5().y.abs() < 1e-12);
+    (q, qd)
+}
+
+#[test]
+fn the_reference_heel_strike_lets_the_rear_foot_leave() {
+    let model = PassiveExo5::default();
+    let (q, qd) = reference_strike(&model);
     let hs = heel_strike(&model, &q, &qd).unwrap();
     assert_eq!(hs.post.case, ImpactCase::RearFootLeaves);
     assert!(!hs.both_consistent);
     let t = kinetic_energy(&model, &q, &single_support_velocities(&qd));
+    // The figures docs/WALKING.md quotes, to the bounds stated there.
+    let post = &hs.post;
+    assert!(t > 54.6 && t < 54.8, "T⁻ = {t}");
+    assert!(post.energy_loss > 2.3 && post.energy_loss < 2.45);
+    assert!(post.lambda2.y > 0.85 && post.lambda2.y < 0.95);
+    assert!(post.lambda2.x > -2.8 && post.lambda2.x < -2.7);
+    assert!(post.qd_plus[IX0 + 1] > 0.0 && post.qd_plus[IX0 + 1] < 1e-3);
+    // The strike compresses the swing shin's spring.
+    println!(
+        "reference strike: ξ̇⁺ = {:?}",
+        &post.qd_plus.as_slice()[NL..NQ]
+    );
+    assert!(
+        post.qd_plus[NL + 3] > -0.95 && post.qd_plus[NL + 3] < -0.88,
+        "ξ̇4⁺ = {}",
+        post.qd_plus[NL + 3]
+    );
     println!(
         "reference strike: φ3 = {:.4} rad, T⁻ = {t:.4} J, lost {:.4} J, Λ2 = {:?}, ẏ0⁺ = {:.4}",
         q[2],
@@ -466,6 +490,7 @@ fn relabelling_keeps_every_point_velocity_and_the_kinetic_energy_and_is_an_invol
         );
         assert!(n.qd[IX0].abs() + n.qd[IX0 + 1].abs() <= 1e-12 * qd.abs().max());
     }
+    println!("relabelling: positions {worst_x:e} m, velocities {worst_v:e}");
     assert!(worst_x <= 1e-14, "positions differ by {worst_x:e} m");
     assert!(worst_v <= 1e-13, "velocities differ by {worst_v:e}");
 }
@@ -500,6 +525,7 @@ fn at_walking_velocities_the_rear_foot_mostly_leaves_and_its_ankle_moves_normal_
     let (mut leaves, mut stays, mut n) = (0, 0, 0);
     let mut worst_axial: f64 = 0.0;
     let mut loss_frac = (f64::INFINITY, 0.0f64);
+    let mut max_rise: f64 = 0.0;
     while n < 100 {
         let (q, _) = heel_strike_state(&model, &mut rng);
         let Some(qd) = walking_velocities(&model, &q, &mut rng) else {
@@ -509,7 +535,10 @@ fn at_walking_velocities_the_rear_foot_mostly_leaves_and_its_ankle_moves_normal_
         let hs = heel_strike(&model, &q, &qd).unwrap();
         assert!(!hs.both_consistent);
         match hs.post.case {
-            ImpactCase::RearFootLeaves => leaves += 1,
+            ImpactCase::RearFootLeaves => {
+                leaves += 1;
+                max_rise = max_rise.max(hs.post.qd_plus[IX0 + 1]);
+            }
             ImpactCase::BothFeetDown => stays += 1,
         }
         // The spring sections carry no impulse, so the stance shin's lower part gets no axial
@@ -531,6 +560,37 @@ fn at_walking_velocities_the_rear_foot_mostly_leaves_and_its_ankle_moves_normal_
         "walking velocities: rear foot leaves {leaves}, both down {stays}; energy lost {:.4}..{:.4} of T⁻",
         loss_frac.0, loss_frac.1
     );
+    println!("old stance ankle: axial {worst_axial:e}, largest ẏ0⁺ {max_rise:e} m/s");
     assert!(worst_axial <= 1e-13, "axial velocity of A1 {worst_axial:e}");
+    assert!(max_rise < 1e-3, "ẏ0⁺ = {max_rise}");
+    assert!(loss_frac.0 > 1e-3 && loss_frac.1 < 0.1, "{loss_frac:?}");
     assert!(leaves >= 80, "rear foot leaves in only {leaves} of 100");
+}
+
+/// The potential energy across the leg exchange at the reference strike: gravity (y = 0 at the
+/// stance ankle, both ankles on the floor), the link springs and the knee and thigh hinge springs
+/// are unchanged; the ankle spring (hinge 1) and the torso spring (hinge 5) are not the same
+/// physical joints in the new labels, and their energy jumps (docs/WALKING.md §5).
+#[test]
+fn the_leg_exchange_keeps_the_potential_energy_except_hinges_1_and_5() {
+    let model = PassiveExo5::default();
+    let (q, _) = reference_strike(&model);
+    let mut qe = ExtCoords::zeros();
+    qe.fixed_rows_mut::<NQ>(0).copy_from(&q);
+    let n = relabel(
+        &model,
+        &ExtState {
+            q: qe,
+            qd: ExtCoords::zeros(),
+        },
+    );
+    let new_model = PassiveExo5::new(relabel_params(model.params())).unwrap();
+    let v0 = model.terms(&q, &Coords::zeros()).e_pot;
+    let v1 = new_model.terms(&n.coords(), &Coords::zeros()).e_pot;
+    let p = model.params();
+    let hinge = |phi: f64, i: usize| 0.5 * p.c_hinge[i] * (phi - p.phi_rest[i]).powi(2);
+    let jump = hinge(n.q[0], 0) - hinge(q[0], 0) + hinge(n.q[4], 4) - hinge(q[4], 4);
+    assert!((v1 - v0 - jump).abs() <= 1e-12 * v0.abs());
+    println!("hinge 1 and 5 spring energy jump at the reference strike: {jump:.4} J");
+    assert!(jump > 2.5 && jump < 3.5, "{jump}");
 }
