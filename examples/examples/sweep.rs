@@ -95,7 +95,7 @@ fn run(cli: Cli) -> Result<(), String> {
     })?;
     let defaults =
         sweep::default_springs(&fmu).map_err(|e| format!("{}: {e}", fmu_path.display()))?;
-    let bounds = sweep::bounds(&ff);
+    let bounds = sweep::bounds();
     let sets = sweep::design(cli.runs, cli.seed, defaults, &bounds);
 
     let bar = if cli.quiet {

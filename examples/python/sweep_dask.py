@@ -16,7 +16,7 @@ c_hinge and phi_rest, set before initialization, and its exact feed-forward ``pi
 
 Parameter sets: generated here by the same design as the Rust sweep, implemented in both languages (row 0 the
 FMU's default springs, read from its model description; rows 1..N-1 a Latin hypercube from SplitMix64(seed);
-c_hinge[i] in [0, 100] N.m/rad, phi_rest[i] in the reference's range of hinge i +- 10 deg; see ``design``).
+c_hinge[i] in [0, 100] N.m/rad, phi_rest[i] within each joint's range of motion; see ``design``).
 For the same --runs and --seed the two sweeps run the same doubles (tests/python/test_sweep.py checks it).
 
 Output: one CSV with the columns of the Rust table (``COLUMNS``): set, c_hinge[1..5], phi_rest[1..5], J_tau2,
@@ -48,7 +48,10 @@ if str(HERE) not in sys.path:
 import pi_control  # noqa: E402
 
 C_MAX = 100.0  # N.m/rad, upper bound of every c_hinge[i] (lower bound 0)
-REST_MARGIN_DEG = 10.0  # phi_rest[i] may lie this far beyond hinge i's range along the reference
+# phi_rest[i] within each joint's range of motion, deg: the spring design's bounds
+# (exo_examples::spring_design::REST_MIN_DEG, REST_MAX_DEG)
+REST_MIN_DEG = [60.0, 0.0, -150.0, -140.0, -120.0]
+REST_MAX_DEG = [140.0, 140.0, 150.0, 0.0, 30.0]
 DEFAULT_SEED = 2026
 EFF_POS = 0.25  # metabolic proxy W_pos / 0.25 + W_neg / 1.2
 EFF_NEG = 1.2
@@ -76,15 +79,11 @@ class SplitMix64:
         return (self.next_u64() >> 11) * (1.0 / (1 << 53))
 
 
-def bounds(table) -> tuple[list[float], list[float]]:
-    """(lower, upper) bounds in the order c_hinge[1..5], phi_rest[1..5]: c in [0, C_MAX], phi_rest within the
-    reference's range of each hinge over the table's rows +- REST_MARGIN_DEG."""
-    margin = math.radians(REST_MARGIN_DEG)
-    lo, hi = [0.0] * 5, [C_MAX] * 5
-    for i in range(1, 6):
-        ref = [float(x) for x in table[f"phi_ref[{i}]"]]
-        lo.append(min(ref) - margin)
-        hi.append(max(ref) + margin)
+def bounds() -> tuple[list[float], list[float]]:
+    """(lower, upper) bounds in the order c_hinge[1..5], phi_rest[1..5]: c in [0, C_MAX], phi_rest within each
+    joint's range of motion (REST_MIN_DEG, REST_MAX_DEG)."""
+    lo = [0.0] * 5 + [math.radians(x) for x in REST_MIN_DEG]
+    hi = [C_MAX] * 5 + [math.radians(x) for x in REST_MAX_DEG]
     return lo, hi
 
 
@@ -249,7 +248,7 @@ def main(argv=None) -> int:
 
     table = pi_control.load_feedforward(args.feedforward)
     defaults = pi_control.default_springs(read_model_description(args.fmu))
-    sets = design(args.runs, args.seed, defaults, bounds(table))
+    sets = design(args.runs, args.seed, defaults, bounds())
 
     def progress(done, total):
         if not args.quiet:

@@ -12,11 +12,10 @@
 //! random permutation π_j of 0..N−2 and per point m a jitter r ∈ [0, 1),
 //! u_mj = (π_j(m) + r) / (N − 1), mapped linearly onto the parameter's bounds:
 //!
-//! - `c_hinge[i]` ∈ [0, [`C_MAX`]] N·m/rad (0: no spring; 100: about two thirds of a human
-//!   joint's quasi-stiffness, and twice the largest default);
-//! - `phi_rest[i]` ∈ [min φ_ref,i − [`REST_MARGIN_DEG`], max φ_ref,i + [`REST_MARGIN_DEG`]], the
-//!   range hinge i sweeps along the reference motion (read from the feed-forward table) widened
-//!   by 10°, so the spring can be relaxed anywhere along the motion and a little beyond.
+//! - `c_hinge[i]` ∈ [0, [`C_MAX`]] N·m/rad and `phi_rest[i]` within the joint's range of motion
+//!   ([`REST_MIN_DEG`], [`REST_MAX_DEG`]): the bounds of the spring design
+//!   ([`crate::spring_design`], whose module documentation gives their reasons), so the sweep
+//!   covers the box the optimization searched.
 //!
 //! The random numbers are SplitMix64 ([`SplitMix64`]) from `seed`: permutations by Fisher–Yates
 //! (i from N−2 down to 1, k = next_u64 mod (i + 1), swap π(i), π(k)), then the N − 1 jitters,
@@ -38,11 +37,7 @@ use std::sync::Mutex;
 use fmu_import::{Fmu, Instance};
 
 use crate::passive_pi::{Controller, FeedForward};
-
-/// Upper bound of every hinge stiffness in N·m/rad (the lower bound is 0).
-pub const C_MAX: f64 = 100.0;
-/// How far beyond the reference motion's range of each hinge the rest angle may lie, in degrees.
-pub const REST_MARGIN_DEG: f64 = 10.0;
+pub use crate::spring_design::{C_MAX, REST_MAX_DEG, REST_MIN_DEG};
 /// The seed of the example's design.
 pub const DEFAULT_SEED: u64 = 2026;
 /// Communication step in s and number of steps of the phase (those of `pi_control`).
@@ -142,23 +137,14 @@ pub fn default_springs(fmu: &Fmu) -> Result<Springs, String> {
     Ok(s)
 }
 
-/// The design's bounds: c_hinge in [0, C_MAX], phi_rest within the reference's range of each
-/// hinge (over the table's rows) ± REST_MARGIN_DEG.
-pub fn bounds(ff: &[FeedForward]) -> Bounds {
-    let margin = REST_MARGIN_DEG.to_radians();
+/// The design's bounds: c_hinge in [0, C_MAX], phi_rest within each joint's range of motion
+/// ([`REST_MIN_DEG`], [`REST_MAX_DEG`]).
+pub fn bounds() -> Bounds {
     let mut lo = [0.0; 10];
     let mut hi = [C_MAX; 10];
     for i in 0..5 {
-        let min = ff
-            .iter()
-            .map(|r| r.phi_ref[i])
-            .fold(f64::INFINITY, f64::min);
-        let max = ff
-            .iter()
-            .map(|r| r.phi_ref[i])
-            .fold(f64::NEG_INFINITY, f64::max);
-        lo[5 + i] = min - margin;
-        hi[5 + i] = max + margin;
+        lo[5 + i] = REST_MIN_DEG[i].to_radians();
+        hi[5 + i] = REST_MAX_DEG[i].to_radians();
     }
     Bounds { lo, hi }
 }

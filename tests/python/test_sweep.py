@@ -43,7 +43,7 @@ def dask_rows(fmu_path, tmp_path_factory):
 
     table = pc.load_feedforward()
     sets = sd.design(SETS, sd.DEFAULT_SEED, pc.default_springs(read_model_description(str(fmu_path))),
-                     sd.bounds(table))
+                     sd.bounds())
     client, cluster = sd.start_client(None, 2)
     try:
         assert len(client.scheduler_info()["workers"]) == 2

@@ -72,7 +72,7 @@ fn small_sweep() {
             phi_rest: p.phi_rest
         }
     );
-    let bounds = sweep::bounds(&ff);
+    let bounds = sweep::bounds();
     let sets = sweep::design(SETS, sweep::DEFAULT_SEED, defaults, &bounds);
     assert_eq!(sets.len(), SETS);
     assert_eq!(sets[0], defaults);
@@ -134,21 +134,18 @@ fn small_sweep() {
 
 #[test]
 fn design_is_a_latin_hypercube_within_the_bounds() {
+    let bounds = sweep::bounds();
+    // c_hinge in [0, 100]; phi_rest within each joint's range of motion, the spring design's
+    // bounds, which contain the reference motion and the optimized design of docs/ASSIST.md §1.
     let ff = feedforward();
-    let bounds = sweep::bounds(&ff);
-    // c_hinge in [0, 100]; phi_rest in the reference's range of each hinge ± 10°.
+    let optimized = fmu_core::passive_exo5::Params::default();
     for i in 0..5 {
         assert_eq!((bounds.lo[i], bounds.hi[i]), (0.0, sweep::C_MAX));
-        let min = ff
-            .iter()
-            .map(|r| r.phi_ref[i])
-            .fold(f64::INFINITY, f64::min);
-        let max = ff
-            .iter()
-            .map(|r| r.phi_ref[i])
-            .fold(f64::NEG_INFINITY, f64::max);
-        assert!((bounds.lo[5 + i] - (min - 10f64.to_radians())).abs() < 1e-15);
-        assert!((bounds.hi[5 + i] - (max + 10f64.to_radians())).abs() < 1e-15);
+        assert_eq!(bounds.lo[5 + i], sweep::REST_MIN_DEG[i].to_radians());
+        assert_eq!(bounds.hi[5 + i], sweep::REST_MAX_DEG[i].to_radians());
+        let inside = |x: f64| x >= bounds.lo[5 + i] && x <= bounds.hi[5 + i];
+        assert!(ff.iter().all(|r| inside(r.phi_ref[i])), "hinge {}", i + 1);
+        assert!(inside(optimized.phi_rest[i]) && optimized.c_hinge[i] <= sweep::C_MAX);
     }
     let defaults = Springs {
         c_hinge: [1.0; 5],
