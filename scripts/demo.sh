@@ -14,6 +14,8 @@ cargo run --release -q -p exo-examples --example pi_control -- --fmu dist/Passiv
 echo "== KneeExo4Bar: seed 001's crank-velocity and torso PI loops, with and without the spring =="
 cargo run --release -q -p exo-examples --example knee_pi_control -- --fmu dist/KneeExo4Bar.fmu --out out
 .venv/bin/python examples/python/knee_pi_control.py --fmu dist/KneeExo4Bar.fmu --out out
+echo "== Does the exoskeleton help? The human's effort with and without the springs (docs/ASSIST.md) =="
+cargo run --release -q -p exo-examples --example assist -- --dist dist
 echo
 echo "FMUs:        $(ls dist/*.fmu | tr '\n' ' ')"
 echo "Results:     $(ls out/*.csv | tr '\n' ' ')"

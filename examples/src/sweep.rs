@@ -71,14 +71,9 @@ pub const COLUMNS: [&str; 17] = [
     "status",
 ];
 
-/// One parameter set: the hinge spring stiffnesses (N·m/rad) and rest angles (rad).
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct Springs {
-    /// `c_hinge[1..5]`.
-    pub c_hinge: [f64; 5],
-    /// `phi_rest[1..5]`.
-    pub phi_rest: [f64; 5],
-}
+/// One parameter set: the hinge spring stiffnesses (N·m/rad) and rest angles (rad), the spring
+/// design's type.
+pub use crate::spring_design::Design as Springs;
 
 /// The bounds of the design.
 #[derive(Debug, Clone, Copy, PartialEq)]
