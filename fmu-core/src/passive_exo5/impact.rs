@@ -482,8 +482,9 @@ pub fn relabel(model: &PassiveExo5, s: &ExtState) -> ExtState {
 /// φ2' = −φ4, φ4' = −φ2 and φ3' = −φ3, their rest angles and hinge 3's change sign, so that each
 /// knee's and the thighs' spring torque is unchanged. Hinges 1 (the stance ankle) and 5 (torso to
 /// the *stance* thigh) are not the same physical joints after the exchange: they keep their
-/// labels' parameters (docs/WALKING.md §5 says what that implies). With the default parameters
-/// (links 1/4 and 2/3 equal, the knee and thigh rest angles 0) the result equals the input.
+/// labels' parameters (docs/WALKING.md §5 says what that implies). With leg-symmetric
+/// parameters (links 1/4 and 2/3 equal, equal knee springs, the knee and thigh rest angles 0)
+/// the result equals the input; the default springs are not leg-symmetric.
 pub fn relabel_params(p: &Params) -> Params {
     let perm = |a: &[f64; NL]| -> [f64; NL] { std::array::from_fn(|j| a[LINK_PERM[j]]) };
     let hinge = |a: &[f64; NL]| -> [f64; NL] { [a[0], a[3], a[2], a[1], a[4]] };

@@ -496,9 +496,22 @@ fn relabelling_keeps_every_point_velocity_and_the_kinetic_energy_and_is_an_invol
 }
 
 #[test]
-fn default_parameters_are_symmetric_under_the_leg_exchange() {
-    let p = Params::default();
+fn leg_symmetric_parameters_are_unchanged_by_the_leg_exchange() {
+    let p = leg_symmetric();
     assert_eq!(relabel_params(&p), p);
+    // The default springs (the spring design of docs/ASSIST.md §1) differ between the stance
+    // and the swing leg, so the exchange changes them.
+    assert_ne!(relabel_params(&Params::default()), Params::default());
+}
+
+/// The default parameters with the first version's leg-symmetric hinge springs: equal knee
+/// springs (60 N·m/rad) and every spring relaxed standing upright.
+fn leg_symmetric() -> Params {
+    Params {
+        c_hinge: [50.0, 60.0, 30.0, 60.0, 30.0],
+        phi_rest: [std::f64::consts::FRAC_PI_2, 0.0, 0.0, 0.0, 0.0],
+        ..Params::default()
+    }
 }
 
 /// Walking-like velocities at the heel-strike postures: the stance leg rotating forward
@@ -573,7 +586,7 @@ fn at_walking_velocities_the_rear_foot_mostly_leaves_and_its_ankle_moves_normal_
 /// physical joints in the new labels, and their energy jumps (docs/WALKING.md §5).
 #[test]
 fn the_leg_exchange_keeps_the_potential_energy_except_hinges_1_and_5() {
-    let model = PassiveExo5::default();
+    let model = PassiveExo5::new(leg_symmetric()).unwrap();
     let (q, _) = reference_strike(&model);
     let mut qe = ExtCoords::zeros();
     qe.fixed_rows_mut::<NQ>(0).copy_from(&q);
