@@ -50,6 +50,7 @@
 pub mod dynamics;
 #[cfg(test)]
 mod effort_tests;
+pub mod double_support;
 pub mod impact;
 pub mod reference;
 mod trig;
