@@ -11,7 +11,8 @@ use super::*;
 use crate::ode::{AdaptiveSettings, AdaptiveStepper, Stepper, DOPRI5};
 use crate::passive_exo5::dynamics::Params;
 use crate::passive_exo5::impact::{
-    extended_mass_matrix, stance_ankle_jacobian, swing_ankle_jacobian, NE,
+    extended_mass_matrix, relabel, relabel_params, single_support_velocities, solve_case,
+    stance_ankle_jacobian, swing_ankle_jacobian, ExtCoords, ExtState, ImpactCase, NE,
 };
 
 /// Small deterministic generator (xorshift).
@@ -661,4 +662,73 @@ fn refuses_non_physical_states() {
         ),
         Err(ModelError::NonFinite { .. })
     ));
+}
+
+#[test]
+fn a_both_feet_down_strike_and_the_exchange_give_a_consistent_double_support_start() {
+    // The default link parameters, a double-support posture
+    // in the new labels, the same configuration in the old labels by the involution `relabel`
+    // (the old stance ankle at the anchor, the old swing ankle at the origin), random pre-impact
+    // velocities with the swing ankle moving down, the both-feet-down impact, the exchange back.
+    let model = PassiveExo5::default();
+    // The link parameters are symmetric (links 1/4, 2/3), so one model serves both labels for
+    // the kinematics and the impact (the hinge springs differ, and enter neither).
+    let (p, r) = (model.params(), relabel_params(model.params()));
+    assert!(p.l_part == r.l_part && p.m == r.m && p.i_part == r.i_part);
+    let mut rng = Rng::new(10);
+    for _ in 0..10 {
+        let xi = model.params().xi_rest;
+        let q_new = posture(&model, rng.uniform(0.1, 0.3), 0.05, 0.4, &xi);
+        let mut qe = ExtCoords::zeros();
+        qe.fixed_rows_mut::<NQ>(0).copy_from(&q_new);
+        let old = relabel(
+            &model,
+            &ExtState {
+                q: qe,
+                qd: ExtCoords::zeros(),
+            },
+        );
+        let (q_old, base_old) = (old.coords(), old.base());
+        let mut qd_old = Coords::zeros();
+        for i in 0..NL {
+            qd_old[i] = rng.uniform(-2.0, 2.0);
+            qd_old[NL + i] = rng.uniform(-0.2, 0.2);
+        }
+        if (swing_ankle_jacobian(&model, &q_old) * single_support_velocities(&qd_old))[1] > 0.0 {
+            qd_old = -qd_old;
+        }
+        let qdm = single_support_velocities(&qd_old);
+        let strike = solve_case(&model, &q_old, &qdm, ImpactCase::BothFeetDown).unwrap();
+        let mut qe_old = ExtCoords::zeros();
+        qe_old.fixed_rows_mut::<NQ>(0).copy_from(&q_old);
+        qe_old[NQ] = base_old.x;
+        qe_old[NQ + 1] = base_old.y;
+        let new = relabel(
+            &model,
+            &ExtState {
+                q: qe_old,
+                qd: strike.qd_plus,
+            },
+        );
+        let speed = qd_old.abs().max();
+        assert!(new.base().norm() < 1e-14, "new base {}", new.base());
+        assert!(new.qd.fixed_rows::<2>(NQ).norm() < 1e-12 * speed);
+        // The anchor: the old stance ankle's world position relative to the new A1.
+        let anchor = base_old - new.base();
+        assert!(anchor.y.abs() < 1e-14 && anchor.x < 0.0);
+        let (q, qd) = (new.coords(), new.velocities());
+        let kin = ankle_kinematics(&model, &q, &qd);
+        assert!((kin.a5 - anchor).norm() < 1e-14, "{} vs {anchor}", kin.a5);
+        assert!(kin.v5.norm() < 1e-12 * speed, "v5 {}", kin.v5);
+        let ds = solve(
+            &model,
+            &q,
+            &qd,
+            &[0.0; NL],
+            &[0.0; NL],
+            &anchor,
+            Baumgarte::DEFAULT,
+        );
+        assert!(ds.is_ok());
+    }
 }
