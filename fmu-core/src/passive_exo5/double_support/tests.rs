@@ -86,8 +86,8 @@ fn random_inputs(rng: &mut Rng) -> ([f64; NL], [f64; NL]) {
 /// A double-support posture after the leg exchange: the stance leg (links 1, 2) leaning back by
 /// `lean` from A1 (more if the rear leg cannot reach the floor otherwise), the rear leg spread
 /// from it by the φ3 that puts A5 on the floor (bisection, then Newton), the torso
-/// upright, ξ at `xi`. `spread` is not used beyond the first guess of the Newton polish.
-fn posture(model: &PassiveExo5, lean: f64, knee: f64, spread: f64, xi: &[f64; NL]) -> Coords {
+/// upright, ξ at `xi`.
+fn posture(model: &PassiveExo5, lean: f64, knee: f64, xi: &[f64; NL]) -> Coords {
     let a5y = |q: &Coords| ankle_kinematics(model, q, &Coords::zeros()).a5.y;
     let mut q = Coords::zeros();
     q[1] = knee;
@@ -119,7 +119,6 @@ fn posture(model: &PassiveExo5, lean: f64, knee: f64, spread: f64, xi: &[f64; NL
             hi = q[2];
         }
     }
-    let _ = spread;
     for _ in 0..5 {
         let k = ankle_kinematics(model, &q, &Coords::zeros());
         q[2] -= k.a5.y / k.jac[(1, 2)];
@@ -311,13 +310,7 @@ fn agrees_with_an_extended_coordinates_solve_at_rest() {
     for k in 0..20 {
         let model = model_for(k, &mut rng);
         let xi = model.params().xi_rest;
-        let q = posture(
-            &model,
-            rng.uniform(0.05, 0.3),
-            rng.uniform(0.0, 0.2),
-            rng.uniform(0.3, 0.6),
-            &xi,
-        );
+        let q = posture(&model, rng.uniform(0.05, 0.3), rng.uniform(0.0, 0.2), &xi);
         let (tau, force) = random_inputs(&mut rng);
         let anchor = zero_anchor_y(&model, &q);
         let ds = solve(
@@ -345,7 +338,7 @@ fn agrees_with_an_extended_coordinates_solve_at_rest() {
 /// space of J5. The state vector in the layout of `State`.
 fn consistent_start(model: &PassiveExo5, rng: &mut Rng, speed: f64) -> (State, Vector2<f64>) {
     let xi = model.params().xi_rest;
-    let q = posture(model, 0.2, 0.1, 0.45, &xi);
+    let q = posture(model, 0.2, 0.1, &xi);
     let mut v = Coords::zeros();
     for i in 0..NL {
         v[i] = speed * rng.uniform(-1.0, 1.0);
@@ -564,7 +557,7 @@ fn standing_with_both_feet_down_the_floor_carries_the_weight() {
         };
         let weight = 2.0 * model.part_mass().iter().sum::<f64>() * model.params().g;
         let xi = model.params().xi_rest;
-        let guess = posture(&model, 0.15, 0.05, 0.35, &xi);
+        let guess = posture(&model, 0.15, 0.05, &xi);
         let anchor = zero_anchor_y(&model, &guess);
         let zero = Coords::zeros();
         let split = Vector2::new(0.0, 0.4 * weight);
@@ -625,7 +618,7 @@ fn lift_off_indicator_and_strict_test() {
 fn refuses_non_physical_states() {
     let model = PassiveExo5::default();
     let xi = model.params().xi_rest;
-    let q = posture(&model, 0.2, 0.0, 0.4, &xi);
+    let q = posture(&model, 0.2, 0.0, &xi);
     let anchor = zero_anchor_y(&model, &q);
     let z = [0.0; NL];
     let mut bad = q;
@@ -678,7 +671,7 @@ fn a_both_feet_down_strike_and_the_exchange_give_a_consistent_double_support_sta
     let mut rng = Rng::new(10);
     for _ in 0..10 {
         let xi = model.params().xi_rest;
-        let q_new = posture(&model, rng.uniform(0.1, 0.3), 0.05, 0.4, &xi);
+        let q_new = posture(&model, rng.uniform(0.1, 0.3), 0.05, &xi);
         let mut qe = ExtCoords::zeros();
         qe.fixed_rows_mut::<NQ>(0).copy_from(&q_new);
         let old = relabel(
