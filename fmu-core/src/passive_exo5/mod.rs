@@ -7,9 +7,10 @@
 //! integrates them.
 //!
 //! # Decisions where docs/MODEL.md is silent
-//! - The integrated state is `x = (φ, ξ, φ̇, ξ̇, W_in, W_diss)` (22 values): the two works are
-//!   integrated with the motion, so `E_total(t) − E_total(0) = W_in − W_diss` holds to the
-//!   integrator's tolerance.
+//! - The integrated state is `x = (φ, ξ, φ̇, ξ̇, W_in, W_diss, W_human_pos, W_human_neg, J_tau2)`
+//!   (25 values): the two works are integrated with the motion, so `E_total(t) − E_total(0) =
+//!   W_in − W_diss` holds to the integrator's tolerance; the last three are the human's effort
+//!   (docs/MODEL.md §1.5), quadratures outside the step-size control.
 //! - Solver settings are parameters: `solver` (0 auto, 1 Dormand–Prince 5(4), 2 Bogacki–Shampine
 //!   3(2), 3 fixed-step RK4 with step `solver_max_step`, 4 Runge–Kutta–Nyström 3(2), 5
 //!   Kutta–Nyström 3(2)), `solver_rtol`, `solver_atol`, `solver_max_step`, `solver_max_steps`
