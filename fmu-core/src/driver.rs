@@ -9,7 +9,7 @@
 use nalgebra::SVector;
 
 use crate::error::{IntegratorError, ModelError};
-use crate::model::{AutoSolver, Cache, Model};
+use crate::model::{AutoSolver, Cache, EventOutcome, Model};
 use crate::ode::auto::AutoPolicy;
 use crate::ode::{
     AdaptiveSettings, AdaptiveStepper, Integrator, OdeSystem, SolverChoice, Stats, Stepper, KN32,
@@ -126,6 +126,214 @@ fn advance_avx<M: Model<NX, NU>, const NX: usize, const NU: usize>(
     t_end: f64,
 ) -> Result<(), IntegratorError> {
     st.advance_to(sys, t_end)
+}
+
+/// The most events one communication step handles with [`Model::LOCATE_EVENTS`]: the next one
+/// fails the step with [`IntegratorError::TooManyEvents`] (chattering or a Zeno sequence), the
+/// state kept at the last accepted internal step before it.
+pub const MAX_EVENTS_PER_STEP: usize = 100;
+
+/// The located event time is within this many seconds after the crossing of the step's dense
+/// output: the root finder's final bracket is at most half of it wide (at times beyond 1e5 s
+/// the rounding of t, 4 ulp, when that is larger), and an event within the other half of the
+/// end of an internal step is moved to that end (so that no sliver of a step below the
+/// stepper's smallest is left before a communication point).
+pub const EVENT_TIME_TOL: f64 = 1e-10;
+
+/// The most event indicators a model with [`Model::LOCATE_EVENTS`] may declare (the driver
+/// keeps their values in fixed arrays of this size).
+pub const MAX_LOCATED_INDICATORS: usize = 16;
+
+/// The cubic Hermite interpolant at `t` of the step from `(ta, xa)` with slope `fa` to
+/// `(tb, xb)` with slope `fb`: third order (local error O(h⁴)), exact at both ends, C¹ across
+/// steps, and it needs no stage of the method, so it serves every stepper alike.
+fn hermite<const NX: usize>(
+    (ta, xa, fa): (f64, &SVector<f64, NX>, &SVector<f64, NX>),
+    (tb, xb, fb): (f64, &SVector<f64, NX>, &SVector<f64, NX>),
+    t: f64,
+) -> SVector<f64, NX> {
+    let h = tb - ta;
+    let s = (t - ta) / h;
+    let (s2, s3) = (s * s, s * s * s);
+    xa * (2.0 * s3 - 3.0 * s2 + 1.0)
+        + fa * (h * (s3 - 2.0 * s2 + s))
+        + xb * (3.0 * s2 - 2.0 * s3)
+        + fb * (h * (s3 - s2))
+}
+
+/// Whether an indicator went from `za` to `zb` across zero: `za` not 0 (an indicator exactly 0
+/// at the start never triggers) and `zb` 0 or of the other sign.
+#[inline]
+fn crossed(za: f64, zb: f64) -> bool {
+    za != 0.0 && (zb == 0.0 || (za > 0.0) != (zb > 0.0))
+}
+
+/// The earliest time in (a, b] where `g` reaches zero or the sign opposite to `ga`, to half of
+/// [`EVENT_TIME_TOL`]: the right end of the final bracket of the Illinois method (regula falsi
+/// whose retained end has its value halved when it is retained twice), with a bisection whenever
+/// two iterations did not halve the bracket. `g(a) = ga` ≠ 0, `g(b) = gb` is 0 or of the other
+/// sign. Errors of `g` are passed on.
+fn illinois(
+    mut a: f64,
+    mut ga: f64,
+    mut b: f64,
+    mut gb: f64,
+    mut g: impl FnMut(f64) -> Result<f64, IntegratorError>,
+) -> Result<f64, IntegratorError> {
+    let tol = (0.5 * EVENT_TIME_TOL).max(4.0 * f64::EPSILON * b.abs());
+    let mut retained = 0i32;
+    let mut width = b - a;
+    let mut iterations = 0u32;
+    while gb != 0.0 && b - a > tol && iterations < 200 {
+        iterations += 1;
+        let secant = (a * gb - b * ga) / (gb - ga);
+        let even = iterations & 1 == 0;
+        let m = if even && b - a > 0.5 * width {
+            0.5 * (a + b)
+        } else if secant > a && secant < b {
+            secant
+        } else {
+            0.5 * (a + b)
+        };
+        if even {
+            width = b - a;
+        }
+        if !(m > a && m < b) {
+            break;
+        }
+        let gm = g(m)?;
+        if gm != 0.0 && (gm > 0.0) == (ga > 0.0) {
+            a = m;
+            ga = gm;
+            if retained < 0 {
+                gb *= 0.5;
+            }
+            retained = -1;
+        } else {
+            b = m;
+            gb = gm;
+            if retained > 0 {
+                ga *= 0.5;
+            }
+            retained = 1;
+        }
+    }
+    Ok(b)
+}
+
+/// A co-simulation step to `t_end` that locates the crossings of the event indicators
+/// ([`Model::LOCATE_EVENTS`]): one accepted internal step at a time, the indicators checked at
+/// its end; at a crossing the earliest root on the cubic Hermite interpolant of the step (slopes
+/// f evaluated at both ends), the step redone by the stepper from its start to that time (the
+/// state there has the accuracy of the method, not of the interpolant), the model's event map,
+/// and a restart of the stepper (no FSAL stage, a fresh step-size estimate). An event found at
+/// `t_end` is handled in this step: the next starts from the mapped state.
+fn advance_locating_events<M: Model<NX, NU>, const NX: usize, const NU: usize>(
+    integ: &mut Integrator<NX>,
+    sys: &mut System<'_, M, NX, NU>,
+    t_end: f64,
+) -> Result<(), IntegratorError> {
+    let n = M::EVENT_INDICATORS;
+    if n > MAX_LOCATED_INDICATORS {
+        return Err(IntegratorError::InvalidSettings {
+            reason: "more event indicators than the driver locates (MAX_LOCATED_INDICATORS)",
+        });
+    }
+    if !t_end.is_finite() || t_end < integ.t() {
+        return Err(IntegratorError::InvalidTarget {
+            t: integ.t(),
+            t_end,
+        });
+    }
+    let max_steps = match integ {
+        Integrator::Adaptive(st) => st.settings().max_steps,
+        Integrator::Implicit(st) => st.settings().max_steps,
+        Integrator::Rk4(_) => u64::MAX,
+    };
+    let steps = |i: &Integrator<NX>| i.stats().accepted + i.stats().rejected;
+    let first_step = steps(integ);
+    let indicators = |sys: &mut System<'_, M, NX, NU>, t: f64, x: &SVector<f64, NX>| {
+        let mut z = [0.0; MAX_LOCATED_INDICATORS];
+        let u = sys.held.unwrap_or_else(|| sys.inputs.at(t));
+        sys.model
+            .event_indicators(t, x, &u, &mut z[..n])
+            .map_err(|source| IntegratorError::Model { t, source })?;
+        Ok::<_, IntegratorError>(z)
+    };
+    let mut za = indicators(sys, integ.t(), integ.x())?;
+    let mut events = 0;
+    while integ.t() < t_end {
+        if steps(integ) - first_step >= max_steps {
+            return Err(IntegratorError::MaxStepsExceeded {
+                t: integ.t(),
+                max_steps,
+            });
+        }
+        let before = integ.clone();
+        let (ta, xa) = (integ.t(), *integ.x());
+        integ.step_toward(sys, t_end)?;
+        let (tb, xb) = (integ.t(), *integ.x());
+        let zb = indicators(sys, tb, &xb)?;
+        if !(0..n).any(|i| crossed(za[i], zb[i])) {
+            za = zb;
+            continue;
+        }
+        if events == MAX_EVENTS_PER_STEP {
+            *integ = before;
+            return Err(IntegratorError::TooManyEvents {
+                t: ta,
+                max_events: MAX_EVENTS_PER_STEP,
+            });
+        }
+        // The dense output of the step: the slopes at both ends, evaluated here (an event step
+        // pays two evaluations more).
+        let (mut fa, mut fb) = (SVector::zeros(), SVector::zeros());
+        sys.rhs(ta, &xa, &mut fa)
+            .and_then(|()| sys.rhs(tb, &xb, &mut fb))
+            .map_err(|source| IntegratorError::Model { t: ta, source })?;
+        let mut first: Option<(f64, usize)> = None;
+        for i in (0..n).filter(|&i| crossed(za[i], zb[i])) {
+            // A later crossing cannot come first: search only up to the earliest so far.
+            let (b, gb) = match first {
+                Some((t, _)) => {
+                    let g = indicators(sys, t, &hermite((ta, &xa, &fa), (tb, &xb, &fb), t))?[i];
+                    if !crossed(za[i], g) {
+                        continue;
+                    }
+                    (t, g)
+                }
+                None => (tb, zb[i]),
+            };
+            let t = illinois(ta, za[i], b, gb, |t| {
+                Ok(indicators(sys, t, &hermite((ta, &xa, &fa), (tb, &xb, &fb), t))?[i])
+            })?;
+            match first {
+                Some((t0, _)) if t >= t0 => {}
+                _ => first = Some((t, i)),
+            }
+        }
+        let (mut t_event, index) = first.expect("an indicator crossed");
+        if tb - t_event <= 0.5 * EVENT_TIME_TOL {
+            t_event = tb;
+        }
+        // The state at the event by the method itself: the step redone from its start.
+        if t_event < tb {
+            *integ = before;
+            integ.advance_to(sys, t_event)?;
+        }
+        let mut x = *integ.x();
+        events += 1;
+        let outcome = sys
+            .model
+            .event_map(index, t_event, &mut x)
+            .map_err(|source| IntegratorError::Model { t: t_event, source })?;
+        integ.restart(t_event, x);
+        if outcome == EventOutcome::Terminate {
+            return Err(IntegratorError::Terminated { t: t_event, index });
+        }
+        za = indicators(sys, t_event, &x)?;
+    }
+    Ok(())
 }
 
 const SOLVER_CODES: &str = "must be 0 (auto), 1 (Dormand-Prince 5(4)), 2 (Bogacki-Shampine 3(2)), 3 (RK4), 4 (Runge-Kutta-Nystrom 3(2)), 5 (Kutta-Nystrom 3(2)) or 6 (TR-BDF2)";
@@ -372,6 +580,24 @@ impl<M: Model<NX, NU>, const NX: usize, const NU: usize> Simulation for Driver<M
             })?;
         let layout = M::LAYOUT.states;
         let result = match integ {
+            _ if M::LOCATE_EVENTS => {
+                if let Integrator::Adaptive(st) = integ {
+                    if !same_inputs {
+                        st.invalidate_rhs_cache();
+                    }
+                }
+                let steps = |i: &Integrator<NX>| i.stats().accepted + i.stats().rejected;
+                let before = steps(integ);
+                let r = advance_locating_events(integ, &mut sys, t_end);
+                layout.write(values, integ.x());
+                if let (Ok(()), Some(policy), Integrator::Adaptive(st)) =
+                    (&r, self.auto.as_mut(), &mut *integ)
+                {
+                    let taken = st.stats().accepted + st.stats().rejected - before;
+                    policy.after_step(st, taken, t_end - t0);
+                }
+                r
+            }
             Integrator::Adaptive(st) => {
                 if !same_inputs {
                     st.invalidate_rhs_cache();

@@ -86,6 +86,25 @@ pub enum IntegratorError {
         /// Requested time in s.
         t_end: f64,
     },
+    /// The model's event map ended the simulation ([`crate::model::EventOutcome::Terminate`])
+    /// at the event of indicator `index` located at `t`; the state is the mapped one at `t`.
+    #[error("the model ended the simulation at the event of indicator {index} at t = {t} s")]
+    Terminated {
+        /// Time in s of the event (the last successful time).
+        t: f64,
+        /// The event indicator that crossed zero.
+        index: usize,
+    },
+    /// One communication step located more events than [`crate::driver::MAX_EVENTS_PER_STEP`]
+    /// (chattering, or a Zeno sequence of events the model does not stop): the state is kept at
+    /// the last event handled.
+    #[error("more than {max_events} events in one communication step, the last at t = {t} s: the model chatters (see docs/ADDING_A_MODEL.md on re-arming an event indicator)")]
+    TooManyEvents {
+        /// Time in s of the last event handled (the last successful time).
+        t: f64,
+        /// The limit.
+        max_events: usize,
+    },
 }
 
 impl IntegratorError {
@@ -93,7 +112,8 @@ impl IntegratorError {
     /// ([`IntegratorError::MaxStepsExceeded`]) leaves a sound state from which the same settings
     /// get further: a shorter communication step from a restored state spends less of the budget
     /// per call. A collapsed or non-physical state, a non-finite value and a step size that
-    /// underflowed mean the model cannot be integrated on from where it stopped.
+    /// underflowed mean the model cannot be integrated on from where it stopped; so do a model
+    /// that ended the simulation at an event and one that chatters.
     pub fn is_recoverable(&self) -> bool {
         matches!(self, IntegratorError::MaxStepsExceeded { .. })
     }
@@ -104,7 +124,9 @@ impl IntegratorError {
             IntegratorError::StepSizeTooSmall { t, .. }
             | IntegratorError::MaxStepsExceeded { t, .. }
             | IntegratorError::Model { t, .. }
-            | IntegratorError::InvalidTarget { t, .. } => Some(t),
+            | IntegratorError::InvalidTarget { t, .. }
+            | IntegratorError::Terminated { t, .. }
+            | IntegratorError::TooManyEvents { t, .. } => Some(t),
             IntegratorError::InvalidSettings { .. } => None,
         }
     }

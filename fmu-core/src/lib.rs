@@ -15,7 +15,8 @@
 //! - [`declare`]: every variable declared once ([`declare::Param`] for the parameters,
 //!   [`declare::Var`] for the rest), from which value references, readers, writers and table rows
 //!   derive; [`cpu`]: the one AVX dispatch decision;
-//! - `damped_pendulum` (feature `test-models`): the test-only model of docs/ADDING_A_MODEL.md.
+//! - `damped_pendulum` (feature `test-models`): the test-only model of docs/ADDING_A_MODEL.md;
+//!   `bouncing_ball` (same feature): the test-only model of event location in co-simulation.
 //!
 //! Units are SI throughout (m, kg, s, rad, N, N·m, J); every public physical quantity states its
 //! unit and frame in its doc comment. The frame is planar and sagittal: x forward (walking
@@ -23,6 +24,8 @@
 
 #![warn(missing_docs)]
 
+#[cfg(feature = "test-models")]
+pub mod bouncing_ball;
 pub mod cpu;
 #[cfg(feature = "test-models")]
 pub mod damped_pendulum;

@@ -147,8 +147,25 @@ pub trait Model<const NX: usize, const NU: usize>:
     /// The number of event indicators: functions of (t, x, u), continuous along a continuous
     /// phase, whose zero crossings mark where the right-hand side switches (a contact onset) or
     /// a continuous phase ends (a heel strike). Model Exchange importers locate their crossings;
-    /// the co-simulation driver does not yet.
+    /// the co-simulation driver does when the model opts in with [`Model::LOCATE_EVENTS`].
     const EVENT_INDICATORS: usize = 0;
+
+    /// Whether the co-simulation step locates the crossings of the event indicators and applies
+    /// [`Model::event_map`] there (docs/DESIGN.md, "Events in co-simulation"). False (the
+    /// default): the indicators serve Model Exchange importers only and a step integrates
+    /// straight through, as it always did (bit for bit).
+    ///
+    /// When true, after each accepted internal step from t_a to t_b the driver evaluates the
+    /// indicators at t_b; indicator i has crossed when z_i(t_a) ≠ 0 and z_i(t_b) is 0 or of the
+    /// other sign (either direction: a model that wants one direction only, or needs its
+    /// indicator re-armed after an event, says so in its indicator; see the contract of
+    /// [`Model::event_map`]). An indicator exactly 0 at a step's start does not trigger. The
+    /// earliest crossing is located on the step's cubic Hermite interpolant to 1e-10 s
+    /// ([`crate::driver::EVENT_TIME_TOL`]), the step is redone by the stepper up to the event
+    /// time, `event_map` maps the state there and the stepper restarts from it. At most
+    /// [`crate::driver::MAX_EVENTS_PER_STEP`] events per communication step; at most
+    /// [`crate::driver::MAX_LOCATED_INDICATORS`] indicators.
+    const LOCATE_EVENTS: bool = false;
 
     /// The declaration: name, documentation, every variable and the default experiment.
     fn info() -> ModelInfo;
@@ -205,6 +222,17 @@ pub trait Model<const NX: usize, const NU: usize>:
 
     /// Maps the state across the event whose indicator `index` crossed zero at `t` (for example
     /// an impact and the relabelling of the legs). A model without events has no index to map.
+    ///
+    /// With [`Model::LOCATE_EVENTS`], `t` is within 1e-10 s after the crossing (the indicator
+    /// there is 0 or already of the new sign), and the driver compares the indicators after the
+    /// map with their values at the end of the next internal step. So the map must leave every
+    /// indicator where the continuing motion does not cross zero again at once: an indicator
+    /// that would (a foot height that is 0 or slightly negative after the impact, rising) is
+    /// disarmed by the model itself, with discrete state kept in x and changed here (an armed
+    /// flag, or the time of the last event with a minimum time before the indicator counts
+    /// again). Discrete state lives in entries of x whose derivative the right-hand side sets to
+    /// 0: it is then saved and restored with the FMU state like every state, and the steppers'
+    /// error estimates of it are exactly 0 (it still counts in the mean of their RMS norm).
     fn event_map(
         &self,
         _index: usize,

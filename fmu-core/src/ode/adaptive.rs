@@ -387,24 +387,54 @@ impl<const N: usize> Stepper<N> for AdaptiveStepper<N> {
         sys: &mut S,
         t_end: f64,
     ) -> Result<(), IntegratorError> {
-        // The two built-in pairs get a copy of the stepper specialized for their coefficients;
-        // the same operations in the same order as the general one, hence the same bits.
-        if std::ptr::eq(self.method, &BS32) {
-            self.advance_with::<S, 4>(sys, t_end, &BS32_TAB)
-        } else if std::ptr::eq(self.method, &DOPRI5) {
-            self.advance_with::<S, 7>(sys, t_end, &DOPRI5_TAB)
-        } else if std::ptr::eq(self.method, &RKN32) {
-            self.advance_with::<S, 4>(sys, t_end, &RKN32_TAB)
-        } else if std::ptr::eq(self.method, &KN32) {
-            self.advance_with::<S, 3>(sys, t_end, &KN32_TAB)
-        } else {
-            let tab = self.method;
-            self.advance_with::<S, 0>(sys, t_end, tab)
-        }
+        self.dispatch(sys, t_end, false)
     }
 }
 
 impl<const N: usize> AdaptiveStepper<N> {
+    /// One accepted internal step towards `t_end` (the step [`Stepper::advance_to`] would take
+    /// from here, landing on `t_end` the same way), after as many rejected ones as it needs; the
+    /// FSAL stage f(t, x) of the new state is then known ([`AdaptiveStepper::fsal_stage`]). The
+    /// event-locating driver steps with it; `max_steps` counts the rejections of this call only.
+    pub fn step_toward<S: OdeSystem<N>>(
+        &mut self,
+        sys: &mut S,
+        t_end: f64,
+    ) -> Result<(), IntegratorError> {
+        self.dispatch(sys, t_end, true)
+    }
+
+    /// [`Stepper::advance_to`] (`one` false) or [`AdaptiveStepper::step_toward`] (`one` true).
+    #[inline(always)]
+    fn dispatch<S: OdeSystem<N>>(
+        &mut self,
+        sys: &mut S,
+        t_end: f64,
+        one: bool,
+    ) -> Result<(), IntegratorError> {
+        // The two built-in pairs get a copy of the stepper specialized for their coefficients;
+        // the same operations in the same order as the general one, hence the same bits.
+        if std::ptr::eq(self.method, &BS32) {
+            self.advance_with::<S, 4>(sys, t_end, &BS32_TAB, one)
+        } else if std::ptr::eq(self.method, &DOPRI5) {
+            self.advance_with::<S, 7>(sys, t_end, &DOPRI5_TAB, one)
+        } else if std::ptr::eq(self.method, &RKN32) {
+            self.advance_with::<S, 4>(sys, t_end, &RKN32_TAB, one)
+        } else if std::ptr::eq(self.method, &KN32) {
+            self.advance_with::<S, 3>(sys, t_end, &KN32_TAB, one)
+        } else {
+            let tab = self.method;
+            self.advance_with::<S, 0>(sys, t_end, tab, one)
+        }
+    }
+
+    /// Restarts at `(t, x)` after a discontinuity (an event map): forgets the FSAL stage and the
+    /// proposed step (the next call estimates an initial one), keeps settings and statistics.
+    pub fn restart(&mut self, t: f64, x: SVector<f64, N>) {
+        self.reset_to(t, x);
+        self.h_next = 0.0;
+    }
+
     /// Stage `i` of `s` of a step of size `h` from `(t, x)`: its state in `self.y`
     /// (x + Σ_j (h a_ij) k_j element by element, the positions of a Nyström pair as it says),
     /// its derivative in `self.k[i]`. The last stage of an FSAL pair is at the end of the step
@@ -453,13 +483,14 @@ impl<const N: usize> AdaptiveStepper<N> {
     }
 
     /// [`Stepper::advance_to`] with the tableau `tab` of `STAGES` stages (0: `tab.stages`, known
-    /// at run time only).
+    /// at run time only); with `one`, returns after the first accepted step.
     #[inline(always)]
     fn advance_with<S: OdeSystem<N>, const STAGES: usize>(
         &mut self,
         sys: &mut S,
         t_end: f64,
         tab: &Tableau,
+        one: bool,
     ) -> Result<(), IntegratorError> {
         if !t_end.is_finite() || t_end < self.t {
             return Err(IntegratorError::InvalidTarget { t: self.t, t_end });
@@ -613,7 +644,7 @@ impl<const N: usize> AdaptiveStepper<N> {
                         .map_err(|source| IntegratorError::Model { t, source })?;
                     self.fsal_valid = true;
                 }
-                if last {
+                if last || one {
                     return Ok(());
                 }
             } else {

@@ -4,7 +4,8 @@
 use nalgebra::SVector;
 
 use super::{
-    AdaptiveSettings, AdaptiveStepper, ImplicitStepper, Rk4Stepper, Stats, Stepper, Tableau,
+    AdaptiveSettings, AdaptiveStepper, ImplicitStepper, OdeSystem, Rk4Stepper, Stats, Stepper,
+    Tableau,
 };
 use super::{BS32, DOPRI5, KN32, RKN32};
 use crate::error::IntegratorError;
@@ -128,6 +129,60 @@ impl<const N: usize> Integrator<N> {
             Integrator::Adaptive(st) => st.t(),
             Integrator::Rk4(st) => st.t(),
             Integrator::Implicit(st) => st.t(),
+        }
+    }
+
+    /// Current state.
+    pub fn x(&self) -> &SVector<f64, N> {
+        match self {
+            Integrator::Adaptive(st) => st.x(),
+            Integrator::Rk4(st) => st.x(),
+            Integrator::Implicit(st) => st.x(),
+        }
+    }
+
+    /// Integrates to exactly `t_end` ([`Stepper::advance_to`]).
+    pub fn advance_to<S: OdeSystem<N>>(
+        &mut self,
+        sys: &mut S,
+        t_end: f64,
+    ) -> Result<(), IntegratorError> {
+        match self {
+            Integrator::Adaptive(st) => st.advance_to(sys, t_end),
+            Integrator::Rk4(st) => st.advance_to(sys, t_end),
+            Integrator::Implicit(st) => st.advance_to(sys, t_end),
+        }
+    }
+
+    /// One accepted internal step towards `t_end`, landing on it as [`Stepper::advance_to`]
+    /// does ([`AdaptiveStepper::step_toward`], [`ImplicitStepper::step_toward`]; RK4 takes the
+    /// first of the `ceil((t_end − t)/h)` equal steps its `advance_to` would divide the rest
+    /// into).
+    pub fn step_toward<S: OdeSystem<N>>(
+        &mut self,
+        sys: &mut S,
+        t_end: f64,
+    ) -> Result<(), IntegratorError> {
+        match self {
+            Integrator::Adaptive(st) => st.step_toward(sys, t_end),
+            Integrator::Rk4(st) => {
+                let span = t_end - st.t();
+                let n = ((span / st.h()) * (1.0 - 1e-12)).ceil().max(1.0);
+                let to = if n <= 1.0 { t_end } else { st.t() + span / n };
+                st.advance_to(sys, to)
+            }
+            Integrator::Implicit(st) => st.step_toward(sys, t_end),
+        }
+    }
+
+    /// Restarts at `(t, x)` after a discontinuity of the state (an event map): no FSAL stage, a
+    /// fresh initial step-size estimate ([`AdaptiveStepper::restart`],
+    /// [`ImplicitStepper::restart`]); RK4 starts its grid anew at `t`.
+    pub fn restart(&mut self, t: f64, x: SVector<f64, N>) {
+        match self {
+            Integrator::Adaptive(st) => st.restart(t, x),
+            Integrator::Rk4(st) => st.reset_to(t, x),
+            Integrator::Implicit(st) => st.restart(t, x),
         }
     }
 

@@ -496,6 +496,38 @@ impl<const N: usize> Stepper<N> for ImplicitStepper<N> {
         sys: &mut S,
         t_end: f64,
     ) -> Result<(), IntegratorError> {
+        self.advance(sys, t_end, false)
+    }
+}
+
+impl<const N: usize> ImplicitStepper<N> {
+    /// One accepted internal step towards `t_end` (as [`Stepper::advance_to`] would take it from
+    /// here, except that f(t, x) is evaluated anew at its start, as at the start of every call),
+    /// after as many rejected ones as it needs. The event-locating driver steps with it.
+    pub fn step_toward<S: OdeSystem<N>>(
+        &mut self,
+        sys: &mut S,
+        t_end: f64,
+    ) -> Result<(), IntegratorError> {
+        self.advance(sys, t_end, true)
+    }
+
+    /// Restarts at `(t, x)` after a discontinuity (an event map): forgets the proposed step and
+    /// the step-size controller's memory; the Jacobian is kept but no longer current (a failing
+    /// Newton solve recomputes it).
+    pub fn restart(&mut self, t: f64, x: SVector<f64, N>) {
+        self.reset_to(t, x);
+        self.h_next = 0.0;
+        self.err_prev = 1.0;
+    }
+
+    /// [`Stepper::advance_to`] (`one` false) or [`ImplicitStepper::step_toward`] (`one` true).
+    fn advance<S: OdeSystem<N>>(
+        &mut self,
+        sys: &mut S,
+        t_end: f64,
+        one: bool,
+    ) -> Result<(), IntegratorError> {
         if !t_end.is_finite() || t_end < self.t {
             return Err(IntegratorError::InvalidTarget { t: self.t, t_end });
         }
@@ -628,7 +660,7 @@ impl<const N: usize> Stepper<N> for ImplicitStepper<N> {
                     h * fac
                 };
                 last_model_error = None;
-                if last {
+                if last || one {
                     return Ok(());
                 }
             } else {
