@@ -122,7 +122,7 @@ struct Passive {
     dphi: [usize; 5],
 }
 
-impl Scenario<PassiveExo5, 25, 10> for Passive {
+impl Scenario<PassiveExo5, { fmu_core::passive_exo5::NX }, 10> for Passive {
     fn steps(&self) -> usize {
         360
     }
@@ -131,7 +131,7 @@ impl Scenario<PassiveExo5, 25, 10> for Passive {
         code: f64,
         tol: f64,
         atol: Option<f64>,
-    ) -> (Vec<f64>, Driver<PassiveExo5, 25, 10>) {
+    ) -> (Vec<f64>, Driver<PassiveExo5, { fmu_core::passive_exo5::NX }, 10>) {
         let info = PassiveExo5::info();
         let mut v = info.start_values();
         let r0 = &self.ff[0];
@@ -150,7 +150,7 @@ impl Scenario<PassiveExo5, 25, 10> for Passive {
     fn controller(
         &self,
         _v0: &[f64],
-    ) -> Box<dyn FnMut(usize, &SVector<f64, 22>, &[f64]) -> [f64; 10] + '_> {
+    ) -> Box<dyn FnMut(usize, &SVector<f64, { fmu_core::passive_exo5::NX }>, &[f64]) -> [f64; 10] + '_> {
         // The operations of bench_master's loop (and of passive_pi::Controller). φ and φ̇ are
         // the states 0..5 and 10..15 (q = (φ, ξ), q̇ = (φ̇, ξ̇)).
         let mut integral = [0.0; 5];
@@ -167,7 +167,7 @@ impl Scenario<PassiveExo5, 25, 10> for Passive {
             u
         })
     }
-    fn measured(&self, x: &SVector<f64, 22>, _v: &[f64]) -> Vec<f64> {
+    fn measured(&self, x: &SVector<f64, { fmu_core::passive_exo5::NX }>, _v: &[f64]) -> Vec<f64> {
         (0..5).map(|i| x[i]).collect()
     }
     fn through_fmu(&self, fmu: &fmu_import::Fmu) -> Result<Vec<Vec<f64>>, String> {
@@ -192,7 +192,7 @@ impl Scenario<PassiveExo5, 25, 10> for Passive {
         let mut both = phi.clone();
         both.extend(&dphi);
         let mut y = [0.0; 10];
-        let mut x = SVector::<f64, 22>::zeros();
+        let mut x = SVector::<f64, { fmu_core::passive_exo5::NX }>::zeros();
         let mut ctl = self.controller(&[]);
         let mut traj = Vec::with_capacity(n + 1);
         for k in 0..=n {
@@ -408,6 +408,12 @@ where
                 .get_or_insert(format!("{e} at t = {t}"));
             dx.fill(f64::NAN);
         }
+        // The model's quadratures (the effort integrals), which our steppers leave out of their
+        // error control, are held at 0 here, so they add nothing to diffsol's error norm either
+        // (see `controlled` below for its mean).
+        for k in NX - M::QUADRATURES..NX {
+            dx[k] = 0.0;
+        }
     };
     let rhs = |x: &[f64], _p: &[f64], t: f64, y: &mut [f64]| {
         n_rhs.set(n_rhs.get() + 1);
@@ -446,10 +452,14 @@ where
         let r = m * SVector::<f64, NX>::from_column_slice(v);
         y.copy_from_slice(r.as_slice());
     };
+    // diffsol's RMS norm averages over all NX states, ours over the NX − Q controlled ones: with
+    // the Q quadratures at 0 its norm is sqrt((NX − Q)/NX) times ours, so its tolerances are
+    // scaled by that factor and both accept the same errors in the controlled states.
+    let controlled = ((NX - M::QUADRATURES) as f64 / NX as f64).sqrt();
     let mut problem = OdeBuilder::<NalgebraMat<f64>>::new()
         .t0(0.0)
-        .rtol(tol)
-        .atol([tol])
+        .rtol(tol * controlled)
+        .atol([tol * controlled])
         .rhs_implicit(rhs, jac_mul)
         .init(move |_p, _t, y| y.copy_from_slice(x0.as_slice()), NX)
         .build()
