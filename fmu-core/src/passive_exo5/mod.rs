@@ -48,10 +48,10 @@
 //!   communication step only; the next step does not reuse them.
 //! - E_pot takes gravity with y = 0 at the stance ankle and the springs at their rest values.
 
+pub mod double_support;
 pub mod dynamics;
 #[cfg(test)]
 mod effort_tests;
-pub mod double_support;
 pub mod impact;
 pub mod reference;
 mod trig;
