@@ -107,7 +107,9 @@ def main() -> int:
         for t in [float(s) for s in args.times.split(",")]:
             k = min(int(round(t / kp.H)), kp.N_STEPS)
             row = rec[k]
-            x0 = np.array([row[s] for s in states], dtype=float)
+            # The effort integrals are quadratures, not in the master's record: they do not feed back
+            # (zero columns of the Jacobian, eigenvalues 0), so any value does; 0 is taken.
+            x0 = np.array([row[s] if s in row.dtype.names else 0.0 for s in states], dtype=float)
             fmu.setTime(row["time"])
             fmu.setReal([vr["tau_crank"], vr["tau_stab"]], [row["tau_crank"], row["tau_stab"]])
 

@@ -782,7 +782,8 @@ def knee_bench(paths, quick: bool) -> dict:
     if p.returncode == 0:
         out["stiffness"] = json.loads(p.stdout.strip().splitlines()[-1])
     else:
-        out["stiffness_failed"] = p.stderr.strip()[-300:]
+        # Paths relative to the repository, so the results cite nothing outside it.
+        out["stiffness_failed"] = p.stderr.strip().replace(str(REPO) + "/", "")[-300:]
     return out
 
 
