@@ -10,12 +10,8 @@
 use std::io::{self, BufRead, Write};
 
 use fmu_core::passive_exo5::double_support::{solve, Baumgarte};
-use fmu_core::passive_exo5::{Coords, Params, PassiveExo5};
+use fmu_core::passive_exo5::{params_from_values, Coords, PassiveExo5};
 use nalgebra::Vector2;
-
-fn five(v: &[f64]) -> [f64; 5] {
-    [v[0], v[1], v[2], v[3], v[4]]
-}
 
 fn main() {
     let stdin = io::stdin();
@@ -40,25 +36,14 @@ fn main() {
             lineno + 1,
             v.len()
         );
-        let p = Params {
-            g: v[0],
-            mass_factor: v[1],
-            m: five(&v[2..]),
-            l_part: five(&v[7..]),
-            i_part: five(&v[12..]),
-            xi_rest: five(&v[17..]),
-            k_link: five(&v[22..]),
-            b_link: five(&v[27..]),
-            c_hinge: five(&v[32..]),
-            phi_rest: five(&v[37..]),
-            d_hinge: five(&v[42..]),
-        };
+        // The first 47 numbers are the parameters in the variable table's order.
+        let p = params_from_values(&v);
         let fail = |e: &dyn std::fmt::Display| -> ! { panic!("line {}: {e}", lineno + 1) };
         let model = PassiveExo5::new(p).unwrap_or_else(|e| fail(&e));
         let q = Coords::from_column_slice(&v[47..57]);
         let qd = Coords::from_column_slice(&v[57..67]);
-        let tau = five(&v[67..]);
-        let force = five(&v[72..]);
+        let tau: [f64; 5] = v[67..72].try_into().expect("five torques");
+        let force: [f64; 5] = v[72..77].try_into().expect("five forces");
         let anchor = Vector2::new(v[77], v[78]);
         let stab = Baumgarte {
             alpha: v[79],

@@ -7,11 +7,7 @@
 
 use std::io::{self, BufRead, Write};
 
-use fmu_core::passive_exo5::{Coords, Params, PassiveExo5};
-
-fn five(v: &[f64]) -> [f64; 5] {
-    [v[0], v[1], v[2], v[3], v[4]]
-}
+use fmu_core::passive_exo5::{params_from_values, Coords, PassiveExo5};
 
 fn main() {
     let stdin = io::stdin();
@@ -36,19 +32,8 @@ fn main() {
             lineno + 1,
             v.len()
         );
-        let p = Params {
-            g: v[0],
-            mass_factor: v[1],
-            m: five(&v[2..]),
-            l_part: five(&v[7..]),
-            i_part: five(&v[12..]),
-            xi_rest: five(&v[17..]),
-            k_link: five(&v[22..]),
-            b_link: five(&v[27..]),
-            c_hinge: five(&v[32..]),
-            phi_rest: five(&v[37..]),
-            d_hinge: five(&v[42..]),
-        };
+        // The first 47 numbers are the parameters in the variable table's order.
+        let p = params_from_values(&v);
         let model = PassiveExo5::new(p).unwrap_or_else(|e| panic!("line {}: {e}", lineno + 1));
         let q = Coords::from_column_slice(&v[47..57]);
         let qd = Coords::from_column_slice(&v[57..67]);
