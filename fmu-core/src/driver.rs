@@ -14,7 +14,7 @@ use crate::ode::auto::AutoPolicy;
 use crate::ode::{
     AdaptiveSettings, AdaptiveStepper, Integrator, OdeSystem, SolverChoice, Stats, Stepper, KN32,
 };
-use crate::sim::{InputSignal, Role, Simulation, VarType};
+use crate::sim::{DiscreteUpdate, InputSignal, Role, Simulation, VarType};
 
 /// A simulation of the model `M` (state size `NX`, `NU` inputs) behind [`Simulation`].
 #[derive(Debug, Clone)]
@@ -499,7 +499,7 @@ impl<M: Model<NX, NU>, const NX: usize, const NU: usize> Simulation for Driver<M
         };
         let mut integrator =
             Integrator::for_choice(choice, auto_low, settings, &M::NOMINALS, t0, x).map_err(bad)?;
-        integrator.exclude_from_error_control(NX - M::QUADRATURES);
+        integrator.exclude_from_error_control(NX - M::QUADRATURES - M::DISCRETE);
         self.integrator = Some(integrator);
         // Below rtol 1e-7 auto stays with Dormand-Prince 5(4): a tight tolerance asks for
         // accuracy, and at equal tolerance the 5(4) pair is the more accurate one.
@@ -548,6 +548,33 @@ impl<M: Model<NX, NU>, const NX: usize, const NU: usize> Simulation for Driver<M
 
     fn next_time_event(&self, t: f64) -> Option<f64> {
         self.model.next_time_event(t)
+    }
+
+    fn update_discrete_states(&mut self, values: &mut [f64]) -> Result<DiscreteUpdate, ModelError> {
+        let layout = M::LAYOUT.states;
+        let mut x = layout.read::<NX>(values);
+        let u = Self::held_inputs(values);
+        let t = self.time();
+        let mut update = DiscreteUpdate::default();
+        while let Some(index) = self.model.pending_event(t, &x, &u)? {
+            if update.events == MAX_EVENTS_PER_STEP {
+                return Err(ModelError::Inconsistent {
+                    what: "events still pending after MAX_EVENTS_PER_STEP at one instant (chattering); time, events",
+                    values: [t, update.events as f64, index as f64, 0.0],
+                });
+            }
+            update.events += 1;
+            if self.model.event_map(index, t, &mut x)? == EventOutcome::Terminate {
+                update.terminate = true;
+                break;
+            }
+        }
+        if update.events > 0 {
+            self.cache.invalidate();
+            layout.write(values, &x);
+            self.compute_outputs(values)?;
+        }
+        Ok(update)
     }
 
     fn do_step(
@@ -730,7 +757,7 @@ impl<M: Model<NX, NU>, const NX: usize, const NU: usize> Simulation for Driver<M
         }
         let words = Integrator::<NX>::WORDS;
         let mut integrator = Integrator::restore_words(&w[..words], &M::NOMINALS).ok_or(bad)?;
-        integrator.exclude_from_error_control(NX - M::QUADRATURES);
+        integrator.exclude_from_error_control(NX - M::QUADRATURES - M::DISCRETE);
         self.integrator = Some(integrator);
         let rest = &w[words..];
         self.fsal_inputs = InputSignal::restore(rest);

@@ -33,6 +33,16 @@ pub enum ModelError {
         /// What is required.
         reason: &'static str,
     },
+    /// An event has no physically consistent outcome (a heel strike whose every contact case
+    /// would need the floor to pull, say); `values` are the numbers that decided it, as `what`
+    /// names them.
+    #[error("{what}: {values:?}")]
+    Inconsistent {
+        /// What has no consistent outcome, and what the four numbers are.
+        what: &'static str,
+        /// The deciding numbers.
+        values: [f64; 4],
+    },
     /// An iterative solve (static equilibrium) did not converge.
     #[error("{what} did not converge in {iterations} iterations (residual {residual})")]
     NoConvergence {

@@ -128,6 +128,15 @@ pub trait Model<const NX: usize, const NU: usize>:
     /// them like any state.
     const QUADRATURES: usize = 0;
 
+    /// The number of discrete states: the last states of x, after the quadratures, which only
+    /// [`Model::event_map`] changes (the right-hand side sets their derivatives to 0). A walking
+    /// model keeps its stance leg, counters and contact mode there. They are saved and restored
+    /// with x, left out of the co-simulation steppers' error control like the quadratures, and
+    /// they are not continuous states of Model Exchange: their variables are outputs (Integer,
+    /// Boolean or piecewise-constant Real) whose values Model Exchange keeps in the value array,
+    /// where [`crate::sim::Simulation::update_discrete_states`] changes them at events.
+    const DISCRETE: usize = 0;
+
     /// The number P of positions: the first P states are positions, the next P their velocities
     /// (so the Nyström pairs apply).
     const POSITIONS: usize;
@@ -218,6 +227,21 @@ pub trait Model<const NX: usize, const NU: usize>:
     /// there; a model whose right-hand side is smooth in t has none.
     fn next_time_event(&self, _t: f64) -> Option<f64> {
         None
+    }
+
+    /// Model Exchange: the event [`Model::event_map`] has to apply at (t, x, u) now, if any: the
+    /// index of an indicator whose condition holds (a foot at or below the floor while the
+    /// strike is armed, say). The importer enters event mode when it saw an indicator change
+    /// sign; fmi2NewDiscreteStates then asks this until it answers None (at most
+    /// [`crate::driver::MAX_EVENTS_PER_STEP`] times). Must agree with the indicators: after
+    /// `event_map(i)` the condition of `i` no longer holds. A model without events has none.
+    fn pending_event(
+        &self,
+        _t: f64,
+        _x: &SVector<f64, NX>,
+        _u: &[f64; NU],
+    ) -> Result<Option<usize>, ModelError> {
+        Ok(None)
     }
 
     /// Maps the state across the event whose indicator `index` crossed zero at `t` (for example

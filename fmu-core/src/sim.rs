@@ -158,6 +158,16 @@ impl ModelInfo {
     }
 }
 
+/// What [`Simulation::update_discrete_states`] did.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub struct DiscreteUpdate {
+    /// The number of events applied.
+    pub events: usize,
+    /// Whether the simulation cannot continue (an event map returned
+    /// [`crate::model::EventOutcome::Terminate`]).
+    pub terminate: bool,
+}
+
 /// A simulation instance of a model, driven by an exporter.
 ///
 /// `values` is always the exporter's array of all variable values, indexed by value reference.
@@ -224,6 +234,10 @@ pub trait Simulation: Send {
     fn event_indicators(&mut self, values: &[f64], z: &mut [f64]) -> Result<(), ModelError>;
     /// The first time event after `t`, if any.
     fn next_time_event(&self, t: f64) -> Option<f64>;
+    /// Model Exchange, event mode (fmi2NewDiscreteStates): applies the model's pending events
+    /// at the current time to the states in `values` ([`crate::model::Model::pending_event`],
+    /// [`crate::model::Model::event_map`]) until none is pending, and recomputes the outputs.
+    fn update_discrete_states(&mut self, values: &mut [f64]) -> Result<DiscreteUpdate, ModelError>;
     /// Appends the model's internal state (integrator state included) to `out`.
     fn save_state(&self, out: &mut Vec<f64>);
     /// Restores a state written by `save_state`; refuses a slice of the wrong length or content.

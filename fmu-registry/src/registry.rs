@@ -97,7 +97,12 @@ mod tests {
         let l = M::LAYOUT.states;
         let p = M::POSITIONS;
         assert_eq!(2 * p + l.integrals.len(), NX);
-        assert_eq!(l.integrals.len(), 2 + M::QUADRATURES, "{}", M::NAME);
+        assert_eq!(
+            l.integrals.len(),
+            2 + M::QUADRATURES + M::DISCRETE,
+            "{}",
+            M::NAME
+        );
         for i in 0..2 * p {
             let derivative_of = match &v[l.first + i].role {
                 Role::State { derivative_of, .. } => *derivative_of,
@@ -121,10 +126,20 @@ mod tests {
             .iter()
             .map(|(s, _)| *s as usize)
             .collect();
-        let driver_states: Vec<usize> = l.vrs(NX).collect();
+        // The discrete states, the last of x, are outputs that Model Exchange keeps in the value
+        // array, not continuous states.
+        let driver_states: Vec<usize> = l.vrs(NX).take(NX - M::DISCRETE).collect();
         assert_eq!(me_states, driver_states, "{}", M::NAME);
-        for &k in l.integrals {
+        let (continuous, discrete) = l.integrals.split_at(l.integrals.len() - M::DISCRETE);
+        for &k in continuous {
             assert!(matches!(v[k].role, Role::State { .. }), "{}", v[k].name);
+        }
+        for &k in discrete {
+            assert!(
+                matches!(&v[k].role, Role::Output { derivative_of: None, depends_on } if depends_on.is_empty()),
+                "{} is a discrete state: an output of nothing",
+                v[k].name
+            );
         }
         assert_eq!(info.event_indicators, M::EVENT_INDICATORS, "{}", M::NAME);
         let s = M::LAYOUT.solver;
