@@ -325,7 +325,12 @@ fn advance_locating_events<M: Model<NX, NU>, const NX: usize, const NU: usize>(
         events += 1;
         let outcome = sys
             .model
-            .event_map(index, t_event, &mut x)
+            .event_map(
+                index,
+                t_event,
+                &mut x,
+                &sys.held.unwrap_or_else(|| sys.inputs.at(t_event)),
+            )
             .map_err(|source| IntegratorError::Model { t: t_event, source })?;
         integ.restart(t_event, x);
         if outcome == EventOutcome::Terminate {
@@ -564,7 +569,7 @@ impl<M: Model<NX, NU>, const NX: usize, const NU: usize> Simulation for Driver<M
                 });
             }
             update.events += 1;
-            if self.model.event_map(index, t, &mut x)? == EventOutcome::Terminate {
+            if self.model.event_map(index, t, &mut x, &u)? == EventOutcome::Terminate {
                 update.terminate = true;
                 break;
             }

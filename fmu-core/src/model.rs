@@ -244,8 +244,9 @@ pub trait Model<const NX: usize, const NU: usize>:
         Ok(None)
     }
 
-    /// Maps the state across the event whose indicator `index` crossed zero at `t` (for example
-    /// an impact and the relabelling of the legs). A model without events has no index to map.
+    /// Maps the state across the event whose indicator `index` crossed zero at `t`, with the
+    /// inputs `u` there (for example an impact and the relabelling of the legs, where what
+    /// follows the impact depends on the accelerations the inputs give). A model without events has no index to map.
     ///
     /// With [`Model::LOCATE_EVENTS`], `t` is within 1e-10 s after the crossing (the indicator
     /// there is 0 or already of the new sign), and the driver compares the indicators after the
@@ -262,6 +263,7 @@ pub trait Model<const NX: usize, const NU: usize>:
         _index: usize,
         _t: f64,
         _x: &mut SVector<f64, NX>,
+        _u: &[f64; NU],
     ) -> Result<EventOutcome, ModelError> {
         Err(ModelError::InvalidParameter {
             name: "event indicator",

@@ -323,7 +323,13 @@ impl Model<NX, NU> for BouncingBall {
         Ok(())
     }
 
-    fn event_map(&self, index: usize, t: f64, x: &mut State) -> Result<EventOutcome, ModelError> {
+    fn event_map(
+        &self,
+        index: usize,
+        t: f64,
+        x: &mut State,
+        _u: &[f64; NU],
+    ) -> Result<EventOutcome, ModelError> {
         let Params { m, e, v_rest, .. } = self.p;
         if index != 0 {
             return Err(ModelError::InvalidParameter {

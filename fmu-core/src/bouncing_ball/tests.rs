@@ -243,7 +243,13 @@ impl Model<NX, NU> for Chatter {
         z[0] = x[1];
         Ok(())
     }
-    fn event_map(&self, _: usize, _: f64, x: &mut State) -> Result<EventOutcome, ModelError> {
+    fn event_map(
+        &self,
+        _: usize,
+        _: f64,
+        x: &mut State,
+        _: &[f64; NU],
+    ) -> Result<EventOutcome, ModelError> {
         x[2] += 1.0;
         Ok(EventOutcome::Continue)
     }
