@@ -260,8 +260,37 @@ fn advance_locating_events<M: Model<NX, NU>, const NX: usize, const NU: usize>(
             .map_err(|source| IntegratorError::Model { t, source })?;
         Ok::<_, IntegratorError>(z)
     };
-    let mut za = indicators(sys, integ.t(), integ.x())?;
+    // The inputs change at a communication point, and an indicator that depends on them (a
+    // contact force) can jump across zero there, where no step sees it cross: the events whose
+    // condition holds at the step's start are applied first, as Model Exchange's event mode
+    // would ([`Model::pending_event`]).
     let mut events = 0;
+    loop {
+        let t = integ.t();
+        let u = sys.held.unwrap_or_else(|| sys.inputs.at(t));
+        let pending = sys
+            .model
+            .pending_event(t, integ.x(), &u)
+            .map_err(|source| IntegratorError::Model { t, source })?;
+        let Some(index) = pending else { break };
+        if events == MAX_EVENTS_PER_STEP {
+            return Err(IntegratorError::TooManyEvents {
+                t,
+                max_events: MAX_EVENTS_PER_STEP,
+            });
+        }
+        events += 1;
+        let mut x = *integ.x();
+        let outcome = sys
+            .model
+            .event_map(index, t, &mut x, &u)
+            .map_err(|source| IntegratorError::Model { t, source })?;
+        integ.restart(t, x);
+        if outcome == EventOutcome::Terminate {
+            return Err(IntegratorError::Terminated { t, index });
+        }
+    }
+    let mut za = indicators(sys, integ.t(), integ.x())?;
     while integ.t() < t_end {
         if steps(integ) - first_step >= max_steps {
             return Err(IntegratorError::MaxStepsExceeded {

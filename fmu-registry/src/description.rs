@@ -52,6 +52,9 @@ fn unit_definition(name: &str) -> Option<(BaseUnit, &'static str)> {
         "N2.m2" => (b(2, 4, -4, 0), "TorqueSquared"),
         "N2.m2.s" => (b(2, 4, -3, 0), "TorqueSquaredTime"),
         "1" => (b(0, 0, 0, 0), "Dimensionless"),
+        "1/s" => (b(0, 0, -1, 0), "Frequency"),
+        "kg.m/s" => (b(1, 1, -1, 0), "Momentum"),
+        "kg.m2/s" => (b(1, 2, -1, 0), "AngularMomentum"),
         _ => return None,
     })
 }

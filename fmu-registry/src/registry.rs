@@ -49,6 +49,7 @@ pub fn models() -> Vec<ModelEntry> {
     let mut all = vec![
         entry::<exo5::PassiveExo5, { exo5::NX }, { 2 * exo5::NL }>(),
         entry::<knee::KneeExo4Bar, { knee::NX }, { knee::NU }>(),
+        entry::<exo5::walk::PassiveExo5Walk, { exo5::walk::NX }, { exo5::walk::NU }>(),
     ];
     #[cfg(feature = "test-models")]
     all.push(test_entry::<fmu_core::damped_pendulum::DampedPendulum, 4, 1>());
@@ -165,6 +166,11 @@ mod tests {
         use fmu_core::{knee_exo4bar as knee, passive_exo5 as exo5};
         layout_matches_the_declaration::<exo5::PassiveExo5, { exo5::NX }, { 2 * exo5::NL }>();
         layout_matches_the_declaration::<knee::KneeExo4Bar, { knee::NX }, { knee::NU }>();
+        layout_matches_the_declaration::<
+            exo5::walk::PassiveExo5Walk,
+            { exo5::walk::NX },
+            { exo5::walk::NU },
+        >();
         #[cfg(feature = "test-models")]
         layout_matches_the_declaration::<fmu_core::damped_pendulum::DampedPendulum, 4, 1>();
     }

@@ -55,6 +55,7 @@ mod effort_tests;
 pub mod impact;
 pub mod reference;
 mod trig;
+pub mod walk;
 
 use std::f64::consts::PI;
 
