@@ -50,6 +50,7 @@
 
 pub mod double_support;
 pub mod dynamics;
+pub mod gait;
 #[cfg(test)]
 mod effort_tests;
 pub mod impact;

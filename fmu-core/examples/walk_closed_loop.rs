@@ -1,0 +1,93 @@
+//! Simulates the closed-loop walk of the reference gait (fmu_core::passive_exo5::gait) without
+//! the FMU and prints one line per step, then the post-impact states.
+//!
+//! Usage: `walk_closed_loop [STEPS] [DESIGN_FILE]` (default 10 steps, `Design::DEFAULT`, the
+//! gains of `Gains::WALK`). A design file holds whitespace-separated numbers: T, the strike
+//! posture (5), the strike rates (5), the 5×5 knot offsets, and optionally Kp (5) and Ki (5):
+//! the way to try a variant without rebuilding.
+
+use fmu_core::passive_exo5::gait::closed_loop::{walk, Gains, WalkSettings};
+use fmu_core::passive_exo5::gait::{walk_model, Design, Gait};
+
+fn main() {
+    let mut args = std::env::args().skip(1);
+    let steps = args
+        .next()
+        .map(|s| s.parse().expect("STEPS is a number"))
+        .unwrap_or(10);
+    let mut design = Design::DEFAULT;
+    let mut gains = Gains::WALK;
+    // GAIT_B_XI=b (N.s/m): damp the link springs through the F inputs, F = -b dxi.
+    if let Ok(b) = std::env::var("GAIT_B_XI") {
+        gains.b_xi = [b.parse().expect("GAIT_B_XI is a number"); 5];
+    }
+    if let Some(path) = args.next() {
+        let text = std::fs::read_to_string(&path).expect("the design file is readable");
+        let v: Vec<f64> = text
+            .split_whitespace()
+            .map(|s| s.parse().expect("a number"))
+            .collect();
+        assert!(v.len() == 36 || v.len() == 46, "36 or 46 numbers");
+        design.step_time = v[0];
+        for j in 0..5 {
+            design.strike_deg[j] = v[1 + j];
+            design.strike_rate[j] = v[6 + j];
+            for k in 0..5 {
+                design.offset_deg[k][j] = v[11 + 5 * k + j];
+            }
+        }
+        if v.len() == 46 {
+            for j in 0..5 {
+                gains.kp[j] = v[36 + j];
+                gains.ki[j] = v[41 + j];
+            }
+        }
+    }
+    // GAIT_B_LINK=b (N.s/m): link damping in every link spring, to see what it changes (the
+    // walking model's default is none).
+    let model = match std::env::var("GAIT_B_LINK") {
+        Ok(b) => {
+            let b: f64 = b.parse().expect("GAIT_B_LINK is a number");
+            fmu_core::passive_exo5::PassiveExo5::new(fmu_core::passive_exo5::Params {
+                b_link: [b; 5],
+                ..fmu_core::passive_exo5::gait::walk_params()
+            })
+            .expect("valid parameters")
+        }
+        Err(_) => walk_model(),
+    };
+    let gait = Gait::with_design(&model, &design).expect("the gait builds");
+    println!("{}", gait.summary(&model));
+    let table = gait.feedforward_table(&model, 1e-3).expect("feed-forward");
+    let settings = WalkSettings {
+        steps,
+        gains,
+        ..WalkSettings::default()
+    };
+    let w = walk(&model, &gait, &table, &settings);
+    println!("step t_strike duration ds clearance lowest step_len Ekin- loss case came_back err_max(deg) tau_max");
+    for (i, r) in w.steps.iter().enumerate() {
+        println!(
+            "{:2} {:.4} {:.4} {:.4} {:7.4} {:7.4} {:.4} {:6.2} {:5.2} {:?} {} {:?} {:?}",
+            i + 1,
+            r.t_strike,
+            r.duration,
+            r.double_support,
+            r.clearance,
+            r.lowest,
+            r.step_length,
+            r.e_kin_before,
+            r.energy_loss,
+            r.case,
+            r.came_back,
+            r.err_max.map(|e| (e.to_degrees() * 10.0).round() / 10.0),
+            r.tau_max.map(|e| e.round()),
+        );
+    }
+    for (i, r) in w.steps.iter().enumerate() {
+        let q: Vec<String> = r.post.0.iter().map(|v| format!("{v:.5}")).collect();
+        let qd: Vec<String> = r.post.1.iter().map(|v| format!("{v:.4}")).collect();
+        println!("post {:2} q [{}] qd [{}]", i + 1, q.join(" "), qd.join(" "));
+    }
+    println!("end: {:?}", w.end);
+}

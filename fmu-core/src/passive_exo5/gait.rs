@@ -1,0 +1,457 @@
+//! A step-to-step periodic reference gait for the walking model (PassiveExo5Walk) and its
+//! inverse-dynamics feed-forward.
+//!
+//! (Module documentation: see the construction section written at the end of the design.)
+
+pub mod closed_loop;
+
+use std::f64::consts::FRAC_PI_2;
+
+use super::dynamics::{Coords, Params, PassiveExo5, NL};
+use super::impact::{self, ExtCoords, ExtState, HeelStrike};
+use super::reference::FeedForwardRow;
+use crate::error::ModelError;
+
+/// The design of a gait: what [`Gait::with_design`] builds the knots and end slopes from.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Design {
+    /// Duration of one step T (s): from one heel strike to the next, double support included.
+    pub step_time: f64,
+    /// The posture at the strike (s = T) in degrees: φ1, φ2, φ3, φ4 and the torso's absolute
+    /// direction θ5 = φ1 + φ2 + φ5 (not φ5). φ3 (the angle between the thighs) is only the first
+    /// guess of the solve that puts A5 on the floor.
+    pub strike_deg: [f64; NL],
+    /// The reference velocity at the strike, φ̇_ref(T) (rad/s), φ1..φ4, and θ̇5 in the last
+    /// entry.
+    pub strike_rate: [f64; NL],
+    /// The interior knots (s = T/6 .. 5T/6): offsets in degrees from the straight line between
+    /// the start and the strike posture, φ1..φ4, and θ5 (the torso's absolute direction) in the
+    /// last column.
+    pub offset_deg: [[f64; NL]; 5],
+}
+
+impl Design {
+    /// The gait the walking model's demo uses (module docs).
+    pub const DEFAULT: Design = Design {
+        step_time: 0.45,
+        strike_deg: [72.0, 5.0, 38.0, -3.0, 90.0],
+        strike_rate: [-1.7969, -0.0657, 0.5544, -0.0321, 0.0],
+        offset_deg: [
+            [3.006, -4.646, -0.552, -38.393, 0.0],
+            [4.852, -7.122, 3.951, -44.324, 0.0],
+            [5.197, -6.730, 13.874, -45.168, 0.0],
+            [3.604, -3.429, 20.682, -42.448, 0.0],
+            [1.477, -0.363, 18.376, -36.370, 0.0],
+        ],
+    };
+}
+
+/// Knot positions as fractions of the step time.
+pub const KNOT_U: [f64; 7] = [0.0, 1.0 / 6.0, 2.0 / 6.0, 3.0 / 6.0, 4.0 / 6.0, 5.0 / 6.0, 1.0];
+
+/// The hinge parameters of the walking model: leg-symmetric knee and between-thigh springs,
+/// relaxed upright, no ankle or torso spring (so the leg exchange leaves them unchanged).
+pub fn walk_params() -> Params {
+    Params {
+        c_hinge: [0.0, 60.0, 30.0, 60.0, 0.0],
+        phi_rest: [FRAC_PI_2, 0.0, 0.0, 0.0, 0.0],
+        ..Params::default()
+    }
+}
+
+/// The walking model with [`walk_params`].
+pub fn walk_model() -> PassiveExo5 {
+    PassiveExo5::new(walk_params()).expect("the walking parameters are valid")
+}
+
+/// A cubic spline with prescribed end slopes (the "clamped" or complete spline).
+#[derive(Debug, Clone, PartialEq)]
+pub struct ClampedSpline {
+    t: Vec<f64>,
+    y: Vec<f64>,
+    /// Second derivatives at the knots.
+    m: Vec<f64>,
+}
+
+impl ClampedSpline {
+    /// The spline through (t_i, y_i) with y'(t_0) = `d0` and y'(t_n) = `dn`; `t` strictly
+    /// increasing, at least two knots.
+    pub fn new(t: &[f64], y: &[f64], d0: f64, dn: f64) -> Self {
+        let n = t.len();
+        assert!(n >= 2 && y.len() == n);
+        assert!(t.windows(2).all(|w| w[1] > w[0]), "knot times must increase");
+        let h: Vec<f64> = t.windows(2).map(|w| w[1] - w[0]).collect();
+        // Tridiagonal system a m_{i-1} + b m_i + c m_{i+1} = d (first and last rows from the
+        // end slopes), solved by the Thomas algorithm.
+        let mut a = vec![0.0; n];
+        let mut b = vec![0.0; n];
+        let mut c = vec![0.0; n];
+        let mut d = vec![0.0; n];
+        b[0] = 2.0 * h[0];
+        c[0] = h[0];
+        d[0] = 6.0 * ((y[1] - y[0]) / h[0] - d0);
+        for i in 1..n - 1 {
+            a[i] = h[i - 1];
+            b[i] = 2.0 * (h[i - 1] + h[i]);
+            c[i] = h[i];
+            d[i] = 6.0 * ((y[i + 1] - y[i]) / h[i] - (y[i] - y[i - 1]) / h[i - 1]);
+        }
+        a[n - 1] = h[n - 2];
+        b[n - 1] = 2.0 * h[n - 2];
+        d[n - 1] = 6.0 * (dn - (y[n - 1] - y[n - 2]) / h[n - 2]);
+        for i in 1..n {
+            let w = a[i] / b[i - 1];
+            b[i] -= w * c[i - 1];
+            d[i] -= w * d[i - 1];
+        }
+        let mut m = vec![0.0; n];
+        m[n - 1] = d[n - 1] / b[n - 1];
+        for i in (0..n - 1).rev() {
+            m[i] = (d[i] - c[i] * m[i + 1]) / b[i];
+        }
+        ClampedSpline {
+            t: t.to_vec(),
+            y: y.to_vec(),
+            m,
+        }
+    }
+
+    /// Value, first and second derivative at `x` (clamped to the knot range: beyond the ends the
+    /// end values are held).
+    pub fn eval(&self, x: f64) -> (f64, f64, f64) {
+        let n = self.t.len();
+        let x = x.clamp(self.t[0], self.t[n - 1]);
+        let mut i = 0;
+        while i + 2 < n && x > self.t[i + 1] {
+            i += 1;
+        }
+        let h = self.t[i + 1] - self.t[i];
+        let a = (self.t[i + 1] - x) / h;
+        let b = (x - self.t[i]) / h;
+        let (m0, m1) = (self.m[i], self.m[i + 1]);
+        let (y0, y1) = (self.y[i], self.y[i + 1]);
+        let v = a * y0 + b * y1 + ((a * a * a - a) * m0 + (b * b * b - b) * m1) * h * h / 6.0;
+        let d = (y1 - y0) / h + (-(3.0 * a * a - 1.0) * m0 + (3.0 * b * b - 1.0) * m1) * h / 6.0;
+        let dd = a * m0 + b * m1;
+        (v, d, dd)
+    }
+}
+
+/// The posture part of the leg exchange (docs/WALKING.md §5), angles wrapped into (−π, π].
+pub fn relabel_angles(phi: &[f64; NL]) -> [f64; NL] {
+    let a = [
+        phi[0] + phi[1] + phi[2] + phi[3],
+        -phi[3],
+        -phi[2],
+        -phi[1],
+        phi[4] - phi[2],
+    ];
+    a.map(impact::wrap_angle)
+}
+
+/// The coordinates (φ, ξ) with the link springs in static equilibrium for F = 0.
+pub fn equilibrium_coords(
+    model: &PassiveExo5,
+    phi: &[f64; NL],
+    xi_guess: &[f64; NL],
+) -> Result<Coords, ModelError> {
+    let xi = model.static_equilibrium_xi(phi, xi_guess, &[0.0; NL])?;
+    let mut q = Coords::zeros();
+    for j in 0..NL {
+        q[j] = phi[j];
+        q[NL + j] = xi[j];
+    }
+    Ok(q)
+}
+
+/// The swing ankle's height (m) at the angles φ with the link springs in static equilibrium.
+pub fn swing_ankle_height(model: &PassiveExo5, phi: &[f64; NL]) -> Result<f64, ModelError> {
+    let q = equilibrium_coords(model, phi, &model.params().xi_rest)?;
+    Ok(model.points(&q).a[4].y)
+}
+
+/// The reference gait: one step in the current labels, s ∈ [0, T].
+#[derive(Debug, Clone, PartialEq)]
+pub struct Gait {
+    splines: Vec<ClampedSpline>,
+    /// Knot times (s).
+    pub knot_t: [f64; 7],
+    /// Knot angles (rad), rows knots, columns φ1..φ5.
+    pub knot_phi: [[f64; NL]; 7],
+    /// The reference velocity at the strike, φ̇_ref(T) (rad/s).
+    pub dphi_strike: [f64; NL],
+    /// The heel strike of the reference pre-impact state (ξ at equilibrium, ξ̇ = 0).
+    pub strike: HeelStrike,
+    /// The post-impact velocities relabelled (φ̇ part): φ̇_ref(0) (rad/s).
+    pub dphi_start: [f64; NL],
+}
+
+impl Gait {
+    /// Builds the gait of [`Design::DEFAULT`] for `model` (the walking model).
+    pub fn new(model: &PassiveExo5) -> Result<Self, ModelError> {
+        Self::with_design(model, &Design::DEFAULT)
+    }
+
+    /// Builds the gait of `design` for `model`.
+    pub fn with_design(model: &PassiveExo5, design: &Design) -> Result<Self, ModelError> {
+        let t_end = design.step_time;
+        let knot_t = KNOT_U.map(|u| u * t_end);
+        // The strike posture: φ5 from the torso direction, φ3 by Newton's method (central
+        // differences) so that A5 is on the floor with the springs in static equilibrium.
+        let d = design.strike_deg.map(f64::to_radians);
+        let mut end = [d[0], d[1], d[2], d[3], d[4] - d[0] - d[1]];
+        for _ in 0..50 {
+            let y = swing_ankle_height(model, &end)?;
+            if y.abs() < 1e-15 {
+                break;
+            }
+            let hd = 1e-7;
+            let mut p = end;
+            let mut m = end;
+            p[2] += hd;
+            m[2] -= hd;
+            let dy = (swing_ankle_height(model, &p)? - swing_ankle_height(model, &m)?) / (2.0 * hd);
+            end[2] -= y / dy;
+        }
+        // The start posture: the leg exchange of the strike posture (posture periodicity).
+        let start = relabel_angles(&end);
+        let mut knot_phi = [[0.0; NL]; 7];
+        knot_phi[0] = start;
+        knot_phi[6] = end;
+        let theta5 = |p: &[f64; NL]| p[0] + p[1] + p[4];
+        for (k, row) in design.offset_deg.iter().enumerate() {
+            let u = KNOT_U[k + 1];
+            let r = row.map(f64::to_radians);
+            let mut p = [0.0; NL];
+            for j in 0..4 {
+                p[j] = start[j] + u * (end[j] - start[j]) + r[j];
+            }
+            let th5 = theta5(&start) + u * (theta5(&end) - theta5(&start)) + r[4];
+            p[4] = th5 - p[0] - p[1];
+            knot_phi[k + 1] = p;
+        }
+        let sr = design.strike_rate;
+        let dphi_strike = [sr[0], sr[1], sr[2], sr[3], sr[4] - sr[0] - sr[1]];
+        // The start slopes: the heel strike and leg exchange of the reference pre-impact state
+        // (springs in equilibrium, ξ̇ = 0).
+        let q = equilibrium_coords(model, &end, &model.params().xi_rest)?;
+        let mut qd = Coords::zeros();
+        for j in 0..NL {
+            qd[j] = dphi_strike[j];
+        }
+        let strike = impact::heel_strike(model, &q, &qd).map_err(|e| match e {
+            impact::ImpactError::Model(m) => m,
+            _ => ModelError::NonFinite {
+                what: "reference heel strike (no consistent case)",
+            },
+        })?;
+        let mut qe = ExtCoords::zeros();
+        qe.fixed_rows_mut::<10>(0).copy_from(&q);
+        let post = impact::relabel(
+            model,
+            &ExtState {
+                q: qe,
+                qd: strike.post.qd_plus,
+            },
+        );
+        let dphi_start: [f64; NL] = std::array::from_fn(|j| post.qd[j]);
+        let splines = (0..NL)
+            .map(|j| {
+                let y: Vec<f64> = knot_phi.iter().map(|r| r[j]).collect();
+                ClampedSpline::new(&knot_t, &y, dphi_start[j], dphi_strike[j])
+            })
+            .collect();
+        Ok(Gait {
+            splines,
+            knot_t,
+            knot_phi,
+            dphi_strike,
+            strike,
+            dphi_start,
+        })
+    }
+
+    /// The step time T (s).
+    pub fn step_time(&self) -> f64 {
+        self.knot_t[6]
+    }
+
+    /// φ_ref, φ̇_ref, φ̈_ref at phase s (s), held at the ends outside [0, T].
+    pub fn at(&self, s: f64) -> ([f64; NL], [f64; NL], [f64; NL]) {
+        let mut q = [0.0; NL];
+        let mut qd = [0.0; NL];
+        let mut qdd = [0.0; NL];
+        for j in 0..NL {
+            let (a, b, c) = self.splines[j].eval(s);
+            q[j] = a;
+            qd[j] = b;
+            qdd[j] = c;
+        }
+        (q, qd, qdd)
+    }
+
+    /// The inverse-dynamics feed-forward along the gait every `dt` seconds from 0 to T, the link
+    /// springs in static equilibrium, F = 0 (as `reference::feedforward_table`).
+    pub fn feedforward_table(
+        &self,
+        model: &PassiveExo5,
+        dt: f64,
+    ) -> Result<Vec<FeedForwardRow>, ModelError> {
+        let t_end = self.step_time();
+        let n = (t_end / dt).round() as usize;
+        let mut rows = Vec::with_capacity(n + 1);
+        let mut xi = model.params().xi_rest;
+        for i in 0..=n {
+            let t = if i == n { t_end } else { i as f64 * dt };
+            let (phi, dphi, ddphi) = self.at(t);
+            let q = equilibrium_coords(model, &phi, &xi)?;
+            for j in 0..NL {
+                xi[j] = q[NL + j];
+            }
+            let mut qd = Coords::zeros();
+            for j in 0..NL {
+                qd[j] = dphi[j];
+            }
+            let (tau, _) = model.inverse_dynamics(&q, &qd, &ddphi);
+            rows.push(FeedForwardRow {
+                t,
+                phi,
+                dphi,
+                xi,
+                tau,
+            });
+        }
+        Ok(rows)
+    }
+}
+
+/// The swing ankle's height (m) along the gait (springs in static equilibrium) at `n + 1`
+/// evenly spaced phases from 0 to T: (s, A5_y).
+pub fn ankle_heights(gait: &Gait, model: &PassiveExo5, n: usize) -> Vec<(f64, f64)> {
+    let t_end = gait.step_time();
+    (0..=n)
+        .map(|i| {
+            let s = t_end * i as f64 / n as f64;
+            let (phi, _, _) = gait.at(s);
+            (s, swing_ankle_height(model, &phi).unwrap_or(f64::NAN))
+        })
+        .collect()
+}
+
+/// The lowest swing-ankle height (m) between the fractions `u0` and `u1` of the step.
+pub fn clearance(gait: &Gait, model: &PassiveExo5, u0: f64, u1: f64) -> f64 {
+    let t_end = gait.step_time();
+    ankle_heights(gait, model, 2000)
+        .into_iter()
+        .filter(|p| p.0 >= u0 * t_end - 1e-12 && p.0 <= u1 * t_end + 1e-12)
+        .map(|p| p.1)
+        .fold(f64::INFINITY, f64::min)
+}
+
+impl Gait {
+    /// The swing ankle's position (m) and velocity (m/s) at phase s with the springs in static
+    /// equilibrium (ξ̇ = 0).
+    pub fn swing_ankle(&self, model: &PassiveExo5, s: f64) -> ([f64; 2], [f64; 2]) {
+        let (phi, dphi, _) = self.at(s);
+        let q = equilibrium_coords(model, &phi, &model.params().xi_rest).expect("equilibrium");
+        let mut qd = Coords::zeros();
+        for j in 0..NL {
+            qd[j] = dphi[j];
+        }
+        let k = super::double_support::ankle_kinematics(model, &q, &qd);
+        ([k.a5.x, k.a5.y], [k.v5.x, k.v5.y])
+    }
+
+    /// A human-readable summary of the gait's properties (the example prints it).
+    pub fn summary(&self, model: &PassiveExo5) -> String {
+        let t_end = self.step_time();
+        let (p_end, v_end) = self.swing_ankle(model, t_end);
+        let (p0, _) = self.swing_ankle(model, 0.0);
+        let mut out = String::new();
+        out += &format!(
+            "T = {t_end} s, step length {:.4} m, speed {:.3} m/s\n",
+            p_end[0],
+            p_end[0] / t_end
+        );
+        out += &format!(
+            "A5 at T: y = {:.3e} m, velocity ({:.4}, {:.4}) m/s; A5 at 0: ({:.4}, {:.4}) m\n",
+            p_end[1], v_end[0], v_end[1], p0[0], p0[1]
+        );
+        out += &format!(
+            "clearance 15-85 %: {:.4} m; 10-90 %: {:.4} m; 20-80 %: {:.4} m\n",
+            clearance(self, model, 0.15, 0.85),
+            clearance(self, model, 0.10, 0.90),
+            clearance(self, model, 0.20, 0.80)
+        );
+        for (t, row) in self.knot_t.iter().zip(&self.knot_phi) {
+            let d = row.map(f64::to_degrees);
+            out += &format!(
+                "knot {t:.4}: {:8.3} {:8.3} {:8.3} {:8.3} {:8.3} (torso {:6.2})\n",
+                d[0],
+                d[1],
+                d[2],
+                d[3],
+                d[4],
+                d[0] + d[1] + d[4]
+            );
+        }
+        out += &format!("dphi(T) = {:?}\n", self.dphi_strike.map(|v| (v * 1e4).round() / 1e4));
+        out += &format!("dphi(0) = {:?}\n", self.dphi_start.map(|v| (v * 1e4).round() / 1e4));
+        let p = &self.strike.post;
+        out += &format!(
+            "strike: {:?} (both consistent {}), energy lost {:.3} J, Lambda2 ({:.3}, {:.3}) N.s, rear ankle vy+ {:.2e} m/s, dxi+ {:?}\n",
+            p.case,
+            self.strike.both_consistent,
+            p.energy_loss,
+            p.lambda2.x,
+            p.lambda2.y,
+            p.qd_plus[super::impact::IX0 + 1],
+            (5..10).map(|i| (p.qd_plus[i] * 1e4).round() / 1e4).collect::<Vec<_>>()
+        );
+        let heights = ankle_heights(self, model, 45);
+        out += "A5_y(s) mm:";
+        for (_, y) in heights.iter().step_by(3) {
+            out += &format!(" {:.1}", y * 1e3);
+        }
+        out += "\n";
+        if let Ok(rows) = self.feedforward_table(model, 1e-3) {
+            let mut mx = [0.0_f64; NL];
+            for r in &rows {
+                for j in 0..NL {
+                    mx[j] = mx[j].max(r.tau[j].abs());
+                }
+            }
+            out += &format!("max |tau_ff| = {:?} N.m\n", mx.map(|v| v.round()));
+        }
+        out
+    }
+}
+
+/// The feed-forward table as CSV text, in the columns of examples/data/passive_exo5_feedforward.csv.
+pub fn table_csv(rows: &[FeedForwardRow]) -> String {
+    let names = |p: &str| {
+        (1..=NL)
+            .map(|i| format!("{p}[{i}]"))
+            .collect::<Vec<_>>()
+            .join(",")
+    };
+    let mut text = format!(
+        "time,{},{},{},{}\n",
+        names("phi_ref"),
+        names("dphi_ref"),
+        names("xi_eq"),
+        names("tau_ff")
+    );
+    for r in rows {
+        let mut fields = vec![format!("{:.3}", r.t)];
+        for a in [&r.phi, &r.dphi, &r.xi, &r.tau] {
+            fields.extend(a.iter().map(|x| format!("{x:.17e}")));
+        }
+        text += &fields.join(",");
+        text += "\n";
+    }
+    text
+}
+
+#[cfg(test)]
+mod tests;
