@@ -65,10 +65,10 @@ fn main() {
         ..WalkSettings::default()
     };
     let w = walk(&model, &gait, &table, &settings);
-    println!("step t_strike duration ds clearance lowest step_len Ekin- loss case came_back err_max(deg) tau_max");
+    println!("step t_strike duration ds clearance lowest step_len Ekin- loss case came_back projected err_max(deg) tau_max");
     for (i, r) in w.steps.iter().enumerate() {
         println!(
-            "{:2} {:.4} {:.4} {:.4} {:7.4} {:7.4} {:.4} {:6.2} {:5.2} {:?} {} {:?} {:?}",
+            "{:2} {:.4} {:.4} {:.4} {:7.4} {:7.4} {:.4} {:6.2} {:5.2} {:?} {} {} {:?} {:?}",
             i + 1,
             r.t_strike,
             r.duration,
@@ -80,6 +80,7 @@ fn main() {
             r.energy_loss,
             r.case,
             r.came_back,
+            r.projected,
             r.err_max.map(|e| (e.to_degrees() * 10.0).round() / 10.0),
             r.tau_max.map(|e| e.round()),
         );
@@ -88,6 +89,28 @@ fn main() {
         let q: Vec<String> = r.post.0.iter().map(|v| format!("{v:.5}")).collect();
         let qd: Vec<String> = r.post.1.iter().map(|v| format!("{v:.4}")).collect();
         println!("post {:2} q [{}] qd [{}]", i + 1, q.join(" "), qd.join(" "));
+    }
+    // The spread of the post-impact states over steps 5..10 and 6..10 (angles, ξ, rates).
+    for from in [4, 5] {
+        if w.steps.len() > from + 1 {
+            let spread = |k: usize, vel: bool| {
+                let v: Vec<f64> = w.steps[from..]
+                    .iter()
+                    .map(|r| if vel { r.post.1[k] } else { r.post.0[k] })
+                    .collect();
+                v.iter().cloned().fold(f64::MIN, f64::max)
+                    - v.iter().cloned().fold(f64::MAX, f64::min)
+            };
+            let a = (0..5).map(|k| spread(k, false)).fold(0.0, f64::max);
+            let x = (5..10).map(|k| spread(k, false)).fold(0.0, f64::max);
+            let da = (0..5).map(|k| spread(k, true)).fold(0.0, f64::max);
+            let dx = (5..10).map(|k| spread(k, true)).fold(0.0, f64::max);
+            println!(
+                "post-impact spread over steps {}..{}: angles {a:.2e} rad, xi {x:.2e} m, dphi {da:.2e} rad/s, dxi {dx:.2e} m/s",
+                from + 1,
+                w.steps.len()
+            );
+        }
     }
     println!("end: {:?}", w.end);
 }

@@ -1,7 +1,68 @@
 //! A step-to-step periodic reference gait for the walking model (PassiveExo5Walk) and its
 //! inverse-dynamics feed-forward.
 //!
-//! (Module documentation: see the construction section written at the end of the design.)
+//! # What it is
+//! One step, s ∈ [0, T] with T = 0.45 s, in the current labels (docs/MODEL.md §1.1: link 1 the
+//! current stance shin, A1 the stance ankle at the origin, A5 the swing ankle): φ_ref(s),
+//! φ̇_ref(s), φ̈_ref(s), one cubic spline per angle through seven knots at s = kT/6, with
+//! prescribed end slopes (clamped splines, [`ClampedSpline`]). s is the time since the last
+//! heel strike; double support, when the walker has one, is part of the step. Beyond T the end
+//! values are held. The walking model is [`walk_model`]: PassiveExo5's link parameters,
+//! c_hinge = (0, 60, 30, 60, 0) N·m/rad relaxed upright, no damping; it is leg-symmetric, so the
+//! same model holds whichever leg stands.
+//!
+//! # Construction ([`Gait::with_design`] from a [`Design`])
+//! 1. **Strike posture** φ(T): φ1 = 72° (stance shin 18° ahead of upright), φ2 = 5° (stance
+//!    knee), φ4 = −3° (swing knee), the torso upright (θ5 = φ1 + φ2 + φ5 = 90°), and φ3 (between
+//!    the thighs) solved by Newton's method so that the swing ankle A5 is on the floor, y = 0,
+//!    **with the link springs in static equilibrium** (`static_equilibrium_xi`, F = 0): φ3 =
+//!    36.967°. The equilibrium ξ are used along the whole reference (the feed-forward's ξ too):
+//!    the stance leg's shin and thigh springs are compressed by about 19 and 16 mm, the swing
+//!    leg's stretched by under 3 mm, so the stance leg is about 37 mm shorter than the swing leg.
+//! 2. **Start posture** φ(0) = the posture part of the leg exchange of φ(T) (φ1' = φ1 + φ2 + φ3 +
+//!    φ4 wrapped, φ2' = −φ4, φ3' = −φ3, φ4' = −φ2, φ5' = φ5 − φ3; [`relabel_angles`]), so
+//!    relabel(φ_ref(T)) = φ_ref(0) to rounding.
+//! 3. **Interior knots**: the straight line from φ(0) to φ(T) plus the offsets of
+//!    [`Design::offset_deg`] for φ1..φ4; the torso's absolute direction θ5 stays on its line
+//!    (90° throughout), φ5 = θ5 − φ1 − φ2.
+//! 4. **End slopes**: φ̇(T) = [`Design::strike_rate`] (φ̇5 from θ̇5 = 0); φ̇(0) = the φ̇ part of
+//!    `impact::relabel` after `impact::heel_strike` of the reference pre-impact state (φ(T),
+//!    equilibrium ξ, φ̇(T), ξ̇ = 0). So the reference velocity at s = 0 *is* the impact map of the
+//!    one at s = T: the mismatch is zero by construction (to rounding; the strike also leaves
+//!    ξ̇ ≠ 0, chiefly ξ̇4⁺ = −0.93 m/s in the old labels, which the reference, with ξ at
+//!    equilibrium, does not carry).
+//!
+//! The offsets and strike rates come from `fmu-core/examples/gait_design.rs`: a Nelder–Mead
+//! search from a hand-made start on the squared feed-forward torques plus penalties (A5 at least
+//! 35 mm up from 12 % to 90 % of the step, a straight descent at 0.5 m/s over the last 10 %, the
+//! knees' rates at the strike near zero, A5's velocity at the strike near (0.2, −0.6) m/s, the
+//! smoothness of the offsets, the strike's energy loss), rounded.
+//!
+//! # Properties (unit tests in `gait/tests.rs`)
+//! - Step length (A5_x at T) 0.5498 m, speed 1.222 m/s; the torso upright at every knot.
+//! - A5 at T: on the floor (|y| below 1e-9 m), velocity (0.408, −0.837) m/s (down, slowly
+//!   forward).
+//! - Clearance: A5 (equilibrium ξ) at least 34.8 mm above the floor from 15 % to 85 % of the
+//!   step; highest 107 mm at s = 0.103 s (23 %). At s = 0 the reference's A5 is 69 mm *below* the floor:
+//!   the leg exchange turns the loaded stance leg into the swing leg and the unloaded swing leg
+//!   into the stance leg, and the equilibrium ξ of the new labels lengthen the one and shorten the
+//!   other by about 37 mm each. The real walker has the springs the strike left it, its rear foot
+//!   on the floor, and keeps it there (double support) until the rear leg unloads; the
+//!   reference lifts the foot kinematically, above the floor from s = 0.042 s (9 %).
+//! - The reference strike: the rear foot leaves (the other case inconsistent), 0.943 J lost,
+//!   impulse at A5 (−0.84, 1.85) N·s.
+//! - Feed-forward peaks |τ_ff| = 280, 132, 132, 73, 38 N·m (hinges 1..5).
+//!
+//! # The closed loop ([`closed_loop`])
+//! Without the FMU: RK4 at 0.1 ms, the PI + feed-forward at 1 ms, strikes located on A5's height,
+//! double support until λ_y = 0. With the gains of [`closed_loop::Gains::WALK`] it walks 10 steps
+//! periodically: strikes every 0.460 s (T = 0.45 s, the last 10 ms on the held end values), step
+//! length 0.557 m, clearance 36 mm, a 19.5 ms double support after each strike, 1.04 J lost per
+//! strike, post-impact states of steps 5–10 within 1.1e-3 rad and 3.6e-5 m. That needs the link
+//! springs damped: the walking model has no link damping, and undamped, the strike and the load
+//! transfer leave the stance leg's springs oscillating (compressed by up to 55 mm), the hip
+//! drops, and the swing foot touches down early from the second step on; the master damps them
+//! through the F inputs, F = −2000 N·s/m · ξ̇, sampled with the torques.
 
 pub mod closed_loop;
 
@@ -47,7 +108,15 @@ impl Design {
 }
 
 /// Knot positions as fractions of the step time.
-pub const KNOT_U: [f64; 7] = [0.0, 1.0 / 6.0, 2.0 / 6.0, 3.0 / 6.0, 4.0 / 6.0, 5.0 / 6.0, 1.0];
+pub const KNOT_U: [f64; 7] = [
+    0.0,
+    1.0 / 6.0,
+    2.0 / 6.0,
+    3.0 / 6.0,
+    4.0 / 6.0,
+    5.0 / 6.0,
+    1.0,
+];
 
 /// The hinge parameters of the walking model: leg-symmetric knee and between-thigh springs,
 /// relaxed upright, no ankle or torso spring (so the leg exchange leaves them unchanged).
@@ -79,7 +148,10 @@ impl ClampedSpline {
     pub fn new(t: &[f64], y: &[f64], d0: f64, dn: f64) -> Self {
         let n = t.len();
         assert!(n >= 2 && y.len() == n);
-        assert!(t.windows(2).all(|w| w[1] > w[0]), "knot times must increase");
+        assert!(
+            t.windows(2).all(|w| w[1] > w[0]),
+            "knot times must increase"
+        );
         let h: Vec<f64> = t.windows(2).map(|w| w[1] - w[0]).collect();
         // Tridiagonal system a m_{i-1} + b m_i + c m_{i+1} = d (first and last rows from the
         // end slopes), solved by the Thomas algorithm.
@@ -395,8 +467,14 @@ impl Gait {
                 d[0] + d[1] + d[4]
             );
         }
-        out += &format!("dphi(T) = {:?}\n", self.dphi_strike.map(|v| (v * 1e4).round() / 1e4));
-        out += &format!("dphi(0) = {:?}\n", self.dphi_start.map(|v| (v * 1e4).round() / 1e4));
+        out += &format!(
+            "dphi(T) = {:?}\n",
+            self.dphi_strike.map(|v| (v * 1e4).round() / 1e4)
+        );
+        out += &format!(
+            "dphi(0) = {:?}\n",
+            self.dphi_start.map(|v| (v * 1e4).round() / 1e4)
+        );
         let p = &self.strike.post;
         out += &format!(
             "strike: {:?} (both consistent {}), energy lost {:.3} J, Lambda2 ({:.3}, {:.3}) N.s, rear ankle vy+ {:.2e} m/s, dxi+ {:?}\n",

@@ -50,9 +50,9 @@
 
 pub mod double_support;
 pub mod dynamics;
-pub mod gait;
 #[cfg(test)]
 mod effort_tests;
+pub mod gait;
 pub mod impact;
 pub mod reference;
 mod trig;

@@ -3,11 +3,54 @@
 //! strike, a fixed-step RK4 (0.1 ms) and the PI + feed-forward controller of
 //! examples/src/passive_pi.rs at 1 ms on the hinge angular velocities.
 //!
-//! What the walking FMU does is mimicked where the master sees it: the torques are held over each
-//! 1 ms communication step (also across a strike inside the step, in the new labels), and the
-//! master learns of a strike at the next communication point, where it restarts the phase
-//! s = t − t_strike and sets the integral terms to the angle error, I = φ_ref(s) − φ, so that
-//! the PI acts as a PD on the angle error from the start of every step.
+//! # What the walking FMU does, mimicked where the master sees it
+//! - The inputs are held over each 1 ms communication step, also across a strike inside the step
+//!   (then in the new labels).
+//! - The master learns of a strike at the next communication point, where it restarts the phase
+//!   s = t − t_strike and sets the integral terms to the angle error, I = φ_ref(s) − φ, so that
+//!   the PI acts as a PD on the angle error from the start of every step. Beyond T the feed-forward
+//!   table's last row is held. The table is interpolated linearly in s.
+//! - Strike: A5's height crosses zero downwards after it rose above 5 mm, located to 1e-13 m by
+//!   regula falsi (Illinois) on the RK4 step. Lift-off: λ_y of the rear ankle crosses zero.
+//!
+//! # "The rear foot would come right back"
+//! After the rear-foot-leaves map the rear ankle rises at under 1 mm/s, but its leg's springs are
+//! still loaded (the stance leg's compression), so in single support the foot accelerates *down*
+//! at 150–350 m/s². The walk takes that as the test: if the rear ankle's vertical acceleration
+//! (J5 q̈ + J̇5 q̇, single support, the held inputs) is negative, the foot stays down: the
+//! both-feet-down impact if it is consistent, else the rear-foot-leaves velocities projected onto
+//! J5 q̇ = 0 (`double_support::project_velocity`; the ankle's velocity it removes is a few mm/s).
+//! At every strike of the walk below the second applies ([`StepRecord::projected`]).
+//!
+//! # Gains ([`Gains::WALK`])
+//! Kp = (360, 225, 100, 30, 105) N·m·s/rad, Ki = 10 Kp: three times passive_pi's on the stance
+//! ankle, the stance knee and the torso, five times on the hip between the thighs and the swing
+//! knee. With passive_pi's gains the stance ankle's angle stiffness, Ki = 1200 N·m/rad, barely
+//! exceeds the toppling stiffness of the body over the ankle (m g h ≈ 79 kg · 9.81 m/s² · 0.9 m ≈
+//! 700 N·m/rad): the strikes' perturbations accumulate, the steps shorten from 0.42 to 0.24 s and
+//! the angle errors reach 100° within ten steps. Three times leaves about 2900 N·m/rad net on
+//! the ankle's 76 kg·m²; five times on the swing side (Ki/I ≈ 340 and 1300 s⁻², Kp h/I ≈ 0.03 and
+//! 0.13 at 1 ms) keeps the swing foot on its path, which is what the clearance and the strike
+//! time depend on. Four times on the stance side collapses the torso's spring (ξ5 < 0) in the
+//! first step.
+//!
+//! The link springs are damped through the F inputs, F = −b_xi ξ̇ with b_xi = 2000 N·s/m on every
+//! link, sampled with the torques: the walking model has no link damping, and undamped the strike
+//! and the load transfer leave the stance leg's springs ringing (compressed by up to 55 mm, not
+//! 19 and 16 mm), the hip drops and the swing foot touches down at s ≈ 0.13 s from the second
+//! step on. 2000 N·s/m is, for the stance leg (two 40 kN/m springs in series under 79 kg,
+//! 15.9 rad/s), a damping ratio of 0.4; on the lightest part (a shin part, 2.2 kg) the sampled
+//! damper's b h / m = 0.92 stays below 2, its stability limit at 1 ms. 600 to 3000 N·s/m walk
+//! (clearance 14 to 36 mm); 300 N·s/m walks with 4 mm of clearance; the same damping as b_link
+//! in the model instead of through F gives the same walk.
+//!
+//! # Result (10 steps, `WalkSettings::default()`, from the reference's own strike)
+//! Strikes every 0.4600 s (T = 0.45 s), a 19.5 ms double support after each, clearance 36.5 mm,
+//! step length 0.5566 m, 1.04 J lost per strike (71.5 J before it), post-impact states of steps
+//! 5–10 within 1.1e-3 rad and 3.6e-5 m (steps 6–10: 2.5e-4 rad, 7.8e-6 m), angle errors at most
+//! 1.6, 0.6, 2.4, 2.4, 1.6°, torques at most 315, 400, 118, 82, 65 N·m (the stance knee's peak
+//! right after the strike, where the post-impact knee rate is 1.39 rad/s against the reference's
+//! 0.28).
 
 use nalgebra::Vector2;
 
@@ -92,7 +135,8 @@ pub struct StepRecord {
     pub step_length: f64,
     /// Kinetic energy before the strike and lost in it (J).
     pub e_kin_before: f64,
-    /// Kinetic energy lost in the strike (J).
+    /// Kinetic energy lost in the strike (J): T⁻ minus the kinetic energy right after it (the
+    /// projection onto the double-support constraint included).
     pub energy_loss: f64,
     /// The impact case chosen at the strike, and whether the rear foot was kept down because it
     /// would come right back.
@@ -100,6 +144,10 @@ pub struct StepRecord {
     /// The rear foot left in the impact map but its vertical acceleration was downward, so the
     /// both-feet-down solution was used.
     pub came_back: bool,
+    /// With `came_back`: the both-feet-down impact was not consistent either, so the
+    /// rear-foot-leaves velocities were projected onto the double-support constraint
+    /// (`double_support::project_velocity`).
+    pub projected: bool,
     /// The state right after the strike, in the new labels: (q, q̇).
     pub post: (Coords, Coords),
     /// Largest |τ| during the step (N·m), per hinge.
@@ -170,8 +218,7 @@ fn deriv(model: &PassiveExo5, mode: Mode, x: &X, u: &Inputs) -> Result<X, ModelE
     let qdd = match mode {
         Mode::Single => model.accelerations(&x.0, &x.1, &u.0, &u.1)?.0,
         Mode::Double(anchor) => {
-            double_support::solve(model, &x.0, &x.1, &u.0, &u.1, &anchor, Baumgarte::DEFAULT)?
-                .qdd
+            double_support::solve(model, &x.0, &x.1, &u.0, &u.1, &anchor, Baumgarte::DEFAULT)?.qdd
         }
     };
     Ok((x.1, qdd))
@@ -194,17 +241,13 @@ fn rk4(model: &PassiveExo5, mode: Mode, x: &X, u: &Inputs, dt: f64) -> Result<X,
 fn event(model: &PassiveExo5, mode: Mode, x: &X, u: &Inputs) -> Result<f64, ModelError> {
     match mode {
         Mode::Single => Ok(model.points(&x.0).a[4].y),
-        Mode::Double(anchor) => Ok(double_support::solve(
-            model,
-            &x.0,
-            &x.1,
-            &u.0,
-            &u.1,
-            &anchor,
-            Baumgarte::DEFAULT,
-        )?
-        .lambda
-        .y),
+        Mode::Double(anchor) => {
+            Ok(
+                double_support::solve(model, &x.0, &x.1, &u.0, &u.1, &anchor, Baumgarte::DEFAULT)?
+                    .lambda
+                    .y,
+            )
+        }
     }
 }
 
@@ -343,10 +386,11 @@ pub fn walk_from(
                 Ok(v) => v,
                 Err(e) => break 'outer WalkEnd::Model(e.to_string()),
             };
-            let fires = skip_record || match mode {
-                Mode::Single => armed && g1 <= 0.0 && g0 > 0.0,
-                Mode::Double(_) => g1 <= 0.0,
-            };
+            let fires = skip_record
+                || match mode {
+                    Mode::Single => armed && g1 <= 0.0 && g0 > 0.0,
+                    Mode::Double(_) => g1 <= 0.0,
+                };
             if !fires {
                 x = x1;
                 tc += dt;
@@ -387,10 +431,17 @@ pub fn walk_from(
                     };
                     let mut post = hs.post;
                     let mut came_back = false;
+                    let mut projected = false;
                     let mut qe = ExtCoords::zeros();
                     qe.fixed_rows_mut::<NQ>(0).copy_from(&x.0);
                     let relabelled = |qd_plus: &ExtCoords| {
-                        impact::relabel(model, &ExtState { q: qe, qd: *qd_plus })
+                        impact::relabel(
+                            model,
+                            &ExtState {
+                                q: qe,
+                                qd: *qd_plus,
+                            },
+                        )
                     };
                     let mut ns = relabelled(&post.qd_plus);
                     if post.case == ImpactCase::RearFootLeaves {
@@ -432,6 +483,7 @@ pub fn walk_from(
                                         }
                                     }
                                     post.case = ImpactCase::BothFeetDown;
+                                    projected = true;
                                 }
                             }
                         }
@@ -440,31 +492,29 @@ pub fn walk_from(
                     let qd = ns.velocities();
                     let duration = tc - t_strike;
                     let lowest = swing.iter().map(|p| p.1).fold(f64::INFINITY, f64::min);
-                    let (w0, w1) = (
-                        t_lift + 0.15 * (tc - t_lift),
-                        t_lift + 0.85 * (tc - t_lift),
-                    );
+                    let (w0, w1) = (t_lift + 0.15 * (tc - t_lift), t_lift + 0.85 * (tc - t_lift));
                     let clearance = swing
                         .iter()
                         .filter(|p| p.0 >= w0 && p.0 <= w1)
                         .map(|p| p.1)
                         .fold(f64::INFINITY, f64::min);
                     if !skip_record {
-                    records.push(StepRecord {
-                        t_strike: tc,
-                        duration,
-                        double_support: ds_time,
-                        clearance,
-                        lowest,
-                        step_length: a5.norm(),
-                        e_kin_before,
-                        energy_loss: post.energy_loss,
-                        case: post.case,
-                        came_back,
-                        post: (q, qd),
-                        tau_max,
-                        err_max,
-                    });
+                        records.push(StepRecord {
+                            t_strike: tc,
+                            duration,
+                            double_support: ds_time,
+                            clearance,
+                            lowest,
+                            step_length: a5.norm(),
+                            e_kin_before,
+                            energy_loss: e_kin_before - kinetic(model, &(q, qd)),
+                            case: post.case,
+                            came_back,
+                            projected,
+                            post: (q, qd),
+                            tau_max,
+                            err_max,
+                        });
                     }
                     skip_record = false;
                     tau_max = [0.0; NL];
