@@ -148,8 +148,8 @@ fn main() {
             } else {
                 let best = simplex[0].0.clone();
                 for p in simplex.iter_mut().skip(1) {
-                    for i in 0..n {
-                        p.0[i] = best[i] + 0.5 * (p.0[i] - best[i]);
+                    for (x, b) in p.0.iter_mut().zip(&best) {
+                        *x = b + 0.5 * (*x - b);
                     }
                     p.1 = f(&p.0);
                 }

@@ -6,8 +6,8 @@
 //! posture (5), the strike rates (5), the 5×5 knot offsets, and optionally Kp (5) and Ki (5):
 //! the way to try a variant without rebuilding.
 
-use fmu_core::passive_exo5::gait::closed_loop::{walk, Gains, WalkSettings};
-use fmu_core::passive_exo5::gait::{walk_model, Design, Gait};
+use fmu_core::passive_exo5::gait::closed_loop::{walk, walk_from, Gains, WalkSettings};
+use fmu_core::passive_exo5::gait::{equilibrium_coords, walk_model, Design, Gait};
 
 fn main() {
     let mut args = std::env::args().skip(1);
@@ -37,10 +37,8 @@ fn main() {
             }
         }
         if v.len() == 46 {
-            for j in 0..5 {
-                gains.kp[j] = v[36 + j];
-                gains.ki[j] = v[41 + j];
-            }
+            gains.kp.copy_from_slice(&v[36..41]);
+            gains.ki.copy_from_slice(&v[41..46]);
         }
     }
     // GAIT_B_LINK=b (N.s/m): link damping in every link spring, to see what it changes (the
@@ -64,7 +62,21 @@ fn main() {
         gains,
         ..WalkSettings::default()
     };
-    let w = walk(&model, &gait, &table, &settings);
+    // GAIT_SCALE_V=f: start from the reference's strike with the velocities scaled by f (a
+    // perturbation, to see whether the walk comes back to its cycle).
+    let w = match std::env::var("GAIT_SCALE_V") {
+        Ok(f) => {
+            let f: f64 = f.parse().expect("GAIT_SCALE_V is a number");
+            let (phi, dphi, _) = gait.at(gait.step_time());
+            let q = equilibrium_coords(&model, &phi, &model.params().xi_rest).expect("equilibrium");
+            let mut qd = fmu_core::passive_exo5::Coords::zeros();
+            for j in 0..5 {
+                qd[j] = f * dphi[j];
+            }
+            walk_from(&model, &gait, &table, &settings, (q, qd), true)
+        }
+        Err(_) => walk(&model, &gait, &table, &settings),
+    };
     println!("step t_strike duration ds clearance lowest step_len Ekin- loss case came_back projected err_max(deg) tau_max");
     for (i, r) in w.steps.iter().enumerate() {
         println!(

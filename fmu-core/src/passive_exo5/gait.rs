@@ -495,8 +495,8 @@ impl Gait {
         if let Ok(rows) = self.feedforward_table(model, 1e-3) {
             let mut mx = [0.0_f64; NL];
             for r in &rows {
-                for j in 0..NL {
-                    mx[j] = mx[j].max(r.tau[j].abs());
+                for (m, t) in mx.iter_mut().zip(&r.tau) {
+                    *m = m.max(t.abs());
                 }
             }
             out += &format!("max |tau_ff| = {:?} N.m\n", mx.map(|v| v.round()));

@@ -31,8 +31,9 @@
 //! the angle errors reach 100° within ten steps. Three times leaves about 2900 N·m/rad net on
 //! the ankle's 76 kg·m²; five times on the swing side (Ki/I ≈ 340 and 1300 s⁻², Kp h/I ≈ 0.03 and
 //! 0.13 at 1 ms) keeps the swing foot on its path, which is what the clearance and the strike
-//! time depend on. Four times on the stance side collapses the torso's spring (ξ5 < 0) in the
-//! first step.
+//! time depend on (three times there walks too, with 33 mm of clearance). Four times on the
+//! stance side goes unstable in the first step (torques of 10⁵ N·m, the torso's spring
+//! collapses).
 //!
 //! The link springs are damped through the F inputs, F = −b_xi ξ̇ with b_xi = 2000 N·s/m on every
 //! link, sampled with the torques: the walking model has no link damping, and undamped the strike

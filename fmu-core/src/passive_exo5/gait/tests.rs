@@ -96,8 +96,8 @@ fn start_velocity_is_the_impact_map_of_the_strike_velocity() {
     let (model, g) = gait();
     let (phi_t, dphi_t, _) = g.at(g.step_time());
     let (_, dphi_0, _) = g.at(0.0);
-    for j in 0..NL {
-        assert!((dphi_t[j] - g.dphi_strike[j]).abs() < 1e-12);
+    for (a, b) in dphi_t.iter().zip(&g.dphi_strike) {
+        assert!((a - b).abs() < 1e-12);
     }
     let q = equilibrium_coords(&model, &phi_t, &model.params().xi_rest).unwrap();
     let mut qd = Coords::zeros();
@@ -120,8 +120,8 @@ fn start_velocity_is_the_impact_map_of_the_strike_velocity() {
             qd: hs.post.qd_plus,
         },
     );
-    for j in 0..NL {
-        assert!((post.qd[j] - dphi_0[j]).abs() < 1e-12, "{j}");
+    for (j, d) in dphi_0.iter().enumerate() {
+        assert!((post.qd[j] - d).abs() < 1e-12, "{j}");
     }
 }
 
@@ -142,8 +142,8 @@ fn feedforward_is_of_human_size() {
         let xi = model
             .static_equilibrium_xi(&r.phi, &model.params().xi_rest, &[0.0; NL])
             .unwrap();
-        for j in 0..NL {
-            assert!((xi[j] - r.xi[j]).abs() < 1e-12);
+        for (a, b) in xi.iter().zip(&r.xi) {
+            assert!((a - b).abs() < 1e-12);
         }
     }
 }
