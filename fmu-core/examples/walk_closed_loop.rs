@@ -102,6 +102,13 @@ fn main() {
         let qd: Vec<String> = r.post.1.iter().map(|v| format!("{v:.4}")).collect();
         println!("post {:2} q [{}] qd [{}]", i + 1, q.join(" "), qd.join(" "));
     }
+    for (i, r) in w.steps.iter().enumerate() {
+        println!(
+            "tau_max_at {:2} {:?}",
+            i + 1,
+            r.tau_max_at.map(|v| (v * 1e3).round() / 1e3)
+        );
+    }
     // The spread of the post-impact states over steps 5..10 and 6..10 (angles, ξ, rates).
     for from in [4, 5] {
         if w.steps.len() > from + 1 {

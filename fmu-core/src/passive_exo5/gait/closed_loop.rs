@@ -49,9 +49,15 @@
 //! Strikes every 0.4600 s (T = 0.45 s), a 19.5 ms double support after each, clearance 36.5 mm,
 //! step length 0.5566 m, 1.04 J lost per strike (71.5 J before it), post-impact states of steps
 //! 5–10 within 1.1e-3 rad and 3.6e-5 m (steps 6–10: 2.5e-4 rad, 7.8e-6 m), angle errors at most
-//! 1.6, 0.6, 2.4, 2.4, 1.6°, torques at most 315, 400, 118, 82, 65 N·m (the stance knee's peak
-//! right after the strike, where the post-impact knee rate is 1.39 rad/s against the reference's
-//! 0.28).
+//! 1.6, 0.6, 2.4, 2.4, 1.6°, torques at most 315, 400, 118, 82, 65 N·m. The stance ankle's,
+//! the stance knee's and the torso's peaks are at the first communication point after the
+//! strike ([`StepRecord::tau_max_at`]): the post-impact rates there, (−2.12, 1.39, −1.08, −0.01,
+//! 0.89) rad/s, differ from φ̇_ref(0) = (−1.57, 0.28, −0.57, 0.06, 1.29) rad/s (the reference's
+//! strike is its own, at s = T with ξ̇ = 0; the walk's is 10 ms later, with the springs moving,
+//! and followed by double support), and Kp turns the difference into torque.
+//!
+//! Started with the reference strike's velocities scaled by 0.7 to 1.3, the walk returns to the
+//! same cycle (strikes every 0.4600 s, 36.5 mm clearance by step 5).
 
 use nalgebra::Vector2;
 
@@ -153,6 +159,8 @@ pub struct StepRecord {
     pub post: (Coords, Coords),
     /// Largest |τ| during the step (N·m), per hinge.
     pub tau_max: [f64; NL],
+    /// The phase s (s) where each of `tau_max` occurred.
+    pub tau_max_at: [f64; NL],
     /// Largest |φ − φ_ref| during the step (rad), per hinge.
     pub err_max: [f64; NL],
 }
@@ -345,6 +353,7 @@ pub fn walk_from(
     let mut ds_time = 0.0;
     let mut swing: Vec<(f64, f64)> = Vec::new(); // (t, A5_y) in single support
     let mut tau_max = [0.0_f64; NL];
+    let mut tau_max_at = [0.0_f64; NL];
     let mut err_max = [0.0_f64; NL];
     let mut records = Vec::new();
     let mut k: u64 = 0;
@@ -364,7 +373,10 @@ pub fn walk_from(
             let e = ff.dphi[j] - x.1[j];
             integral[j] += e * h;
             tau[j] = ff.tau[j] + g.kp[j] * e + g.ki[j] * integral[j];
-            tau_max[j] = tau_max[j].max(tau[j].abs());
+            if tau[j].abs() > tau_max[j] {
+                tau_max[j] = tau[j].abs();
+                tau_max_at[j] = s;
+            }
             force[j] = -g.b_xi[j] * x.1[NL + j];
             err_max[j] = err_max[j].max((ff.phi[j] - x.0[j]).abs());
         }
@@ -514,11 +526,13 @@ pub fn walk_from(
                             projected,
                             post: (q, qd),
                             tau_max,
+                            tau_max_at,
                             err_max,
                         });
                     }
                     skip_record = false;
                     tau_max = [0.0; NL];
+                    tau_max_at = [0.0; NL];
                     err_max = [0.0; NL];
                     x = (q, qd);
                     t_strike = tc;

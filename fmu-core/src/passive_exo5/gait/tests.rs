@@ -239,3 +239,28 @@ fn print_properties() {
     let up = h.iter().find(|p| p.0 > 0.0 && p.1 > 0.0).unwrap();
     println!("highest {top:?}, first above the floor {up:?}");
 }
+
+/// Started with the reference's strike velocities scaled by 0.8 or 1.2, the walk returns to the
+/// same cycle: its 10th post-impact state is the nominal walk's to 2e-3 rad and 1e-4 m.
+#[test]
+fn closed_loop_returns_to_its_cycle_after_a_perturbed_start() {
+    let (model, g) = gait();
+    let table = g.feedforward_table(&model, 1e-3).unwrap();
+    let settings = WalkSettings::default();
+    let nominal = walk(&model, &g, &table, &settings);
+    let (phi, dphi, _) = g.at(g.step_time());
+    let q = equilibrium_coords(&model, &phi, &model.params().xi_rest).unwrap();
+    for f in [0.8, 1.2] {
+        let mut qd = Coords::zeros();
+        for j in 0..NL {
+            qd[j] = f * dphi[j];
+        }
+        let w = closed_loop::walk_from(&model, &g, &table, &settings, (q, qd), true);
+        assert_eq!(w.end, closed_loop::WalkEnd::Done, "{f}");
+        let (a, b) = (&w.steps[9].post.0, &nominal.steps[9].post.0);
+        for j in 0..NL {
+            assert!((a[j] - b[j]).abs() < 2e-3, "{f}: angle {j}");
+            assert!((a[NL + j] - b[NL + j]).abs() < 1e-4, "{f}: xi {j}");
+        }
+    }
+}
