@@ -4,7 +4,7 @@
 //!
 //! Cost: the squared feed-forward torques ∫ Σ (τ_ff,j / τ_scale,j)² ds, plus penalties: the swing
 //! ankle (springs in static equilibrium) below `CLEAR` between 12 % and 90 % of the step, above
-//! the line `DESCENT` (T − s) before the strike in the last 10 % (so that it comes down steadily
+//! off the line `DESCENT` (T − s) in the last 10 % before the strike (so that it comes down steadily
 //! and a late or early strike moves little), and the kinetic energy the reference strike loses.
 //!
 //! Usage: `gait_design [DESIGN_FILE] [ITERATIONS]` (the file format of `walk_closed_loop`; the

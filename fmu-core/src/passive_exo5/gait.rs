@@ -17,7 +17,7 @@
 //!    the thighs) solved by Newton's method so that the swing ankle A5 is on the floor, y = 0,
 //!    **with the link springs in static equilibrium** (`static_equilibrium_xi`, F = 0): φ3 =
 //!    36.967°. The equilibrium ξ are used along the whole reference (the feed-forward's ξ too):
-//!    the stance leg's shin and thigh springs are compressed by about 19 and 16 mm, the swing
+//!    the stance leg's shin and thigh springs are compressed by about 18 and 16 mm, the swing
 //!    leg's stretched by under 3 mm, so the stance leg is about 37 mm shorter than the swing leg.
 //! 2. **Start posture** φ(0) = the posture part of the leg exchange of φ(T) (φ1' = φ1 + φ2 + φ3 +
 //!    φ4 wrapped, φ2' = −φ4, φ3' = −φ3, φ4' = −φ2, φ5' = φ5 − φ3; [`relabel_angles`]), so

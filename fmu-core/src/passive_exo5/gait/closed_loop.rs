@@ -38,7 +38,7 @@
 //! The link springs are damped through the F inputs, F = −b_xi ξ̇ with b_xi = 2000 N·s/m on every
 //! link, sampled with the torques: the walking model has no link damping, and undamped the strike
 //! and the load transfer leave the stance leg's springs ringing (compressed by up to 55 mm, not
-//! 19 and 16 mm), the hip drops and the swing foot touches down at s ≈ 0.13 s from the second
+//! 18 and 16 mm), the hip drops and the swing foot touches down at s ≈ 0.13 s from the second
 //! step on. 2000 N·s/m is, for the stance leg (two 40 kN/m springs in series under 79 kg,
 //! 15.9 rad/s), a damping ratio of 0.4; on the lightest part (a shin part, 2.2 kg) the sampled
 //! damper's b h / m = 0.92 stays below 2, its stability limit at 1 ms. 600 to 3000 N·s/m walk
