@@ -52,6 +52,7 @@ pub mod double_support;
 pub mod dynamics;
 #[cfg(test)]
 mod effort_tests;
+pub mod gait;
 pub mod impact;
 pub mod reference;
 mod trig;
