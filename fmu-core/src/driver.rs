@@ -570,9 +570,16 @@ impl<M: Model<NX, NU>, const NX: usize, const NU: usize> Simulation for Driver<M
             }
         }
         if update.events > 0 {
+            // An error leaves `values` as they were: the states are written only once every map
+            // succeeded, and taken back with the outputs if the outputs at the new state fail.
+            let before = values.to_vec();
             self.cache.invalidate();
             layout.write(values, &x);
-            self.compute_outputs(values)?;
+            if let Err(e) = self.compute_outputs(values) {
+                values.copy_from_slice(&before);
+                self.cache.invalidate();
+                return Err(e);
+            }
         }
         Ok(update)
     }

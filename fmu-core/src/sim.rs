@@ -237,6 +237,7 @@ pub trait Simulation: Send {
     /// Model Exchange, event mode (fmi2NewDiscreteStates): applies the model's pending events
     /// at the current time to the states in `values` ([`crate::model::Model::pending_event`],
     /// [`crate::model::Model::event_map`]) until none is pending, and recomputes the outputs.
+    /// On an error `values` are left as they were.
     fn update_discrete_states(&mut self, values: &mut [f64]) -> Result<DiscreteUpdate, ModelError>;
     /// Appends the model's internal state (integrator state included) to `out`.
     fn save_state(&self, out: &mut Vec<f64>);

@@ -52,6 +52,12 @@ pub fn models() -> Vec<ModelEntry> {
     ];
     #[cfg(feature = "test-models")]
     all.push(test_entry::<fmu_core::damped_pendulum::DampedPendulum, 4, 1>());
+    #[cfg(feature = "test-models")]
+    all.push(test_entry::<
+        fmu_core::bouncing_ball::BouncingBall,
+        { fmu_core::bouncing_ball::NX },
+        { fmu_core::bouncing_ball::NU },
+    >());
     all
 }
 
@@ -167,5 +173,7 @@ mod tests {
         layout_matches_the_declaration::<knee::KneeExo4Bar, { knee::NX }, { knee::NU }>();
         #[cfg(feature = "test-models")]
         layout_matches_the_declaration::<fmu_core::damped_pendulum::DampedPendulum, 4, 1>();
+        #[cfg(feature = "test-models")]
+        layout_matches_the_declaration::<fmu_core::bouncing_ball::BouncingBall, 6, 1>();
     }
 }

@@ -1,20 +1,24 @@
 //! BouncingBall: a point mass m falling under gravity g onto the ground h = 0, with a vertical
 //! force input F, bouncing with the coefficient of restitution e. A test-only model (cargo
-//! feature `test-models`, not in the registry, so no FMU is built of it): it exercises event
-//! location in co-simulation ([`Model::LOCATE_EVENTS`]) against closed-form impact times.
+//! feature `test-models`; a test entry of the registry, so `--model BouncingBall` packages it):
+//! it exercises event location in co-simulation ([`Model::LOCATE_EVENTS`]) and Model Exchange's
+//! event mode ([`Model::pending_event`], discrete states) against closed-form impact times.
 //!
 //! In flight m v̇ = F − m g, ḣ = v, Ẇ_in = F v. The event indicator is the height h; at an
 //! impact (h reaching 0 with v < 0) the event map sets v ← −e v and books the kinetic energy
 //! lost, ½ m v² (1 − e²), into W_diss, so that E(t) − E(0) = W_in − W_diss with
 //! E = ½ m v² + m g h holds across impacts.
 //!
-//! Discrete state, kept in x with a zero derivative (docs/ADDING_A_MODEL.md, "Events"): the
-//! number of impacts and the time of the last one. Against chattering and Zeno sequences the
-//! indicator is disarmed for `t_min` after an impact (it reads 1 m, no crossing), and the ball
-//! comes to rest when its rebound speed would be below `v_rest`: the event map then returns
-//! [`EventOutcome::Terminate`].
+//! Discrete states, the last [`Model::DISCRETE`] = 2 entries of x with a zero derivative
+//! (docs/ADDING_A_MODEL.md, "Events"): the number of impacts (an Integer output) and the time of
+//! the last one (a Real output), which only the event map changes. In Model Exchange they are
+//! not continuous states: the importer integrates (h, v, W_in, W_diss) and the FMU keeps the
+//! discrete states in its value array, changed by fmi2NewDiscreteStates. Against chattering and
+//! Zeno sequences the indicator is disarmed for `t_min` after an impact (it reads 1 m, no
+//! crossing), and the ball comes to rest when its rebound speed would be below `v_rest`: the
+//! event map then returns [`EventOutcome::Terminate`].
 //!
-//! x = (h, v, impacts, t_impact, W_in, W_diss).
+//! x = (h, v, W_in, W_diss, impacts, t_impact).
 
 use nalgebra::SVector;
 
@@ -24,9 +28,9 @@ use crate::error::ModelError;
 use crate::model::{AutoSolver, EventOutcome, Layout, Model};
 use crate::ode::BS32;
 use crate::real;
-use crate::sim::{Experiment, ModelInfo, StateLayout, TableBuilder};
+use crate::sim::{Experiment, ModelInfo, StateLayout, TableBuilder, VarType};
 
-/// Size of the integrated state (h, v, impacts, t_impact, W_in, W_diss).
+/// Size of the integrated state (h, v, W_in, W_diss, impacts, t_impact).
 pub const NX: usize = 6;
 /// Number of inputs (F).
 pub const NU: usize = 1;
@@ -88,7 +92,10 @@ pub const PARAMETERS: [Param<Params>; 5] = [
 ];
 
 /// Every variable after the parameters and the solver settings, declared once, in table order.
-pub const VARIABLES: [Var; 8] = [
+/// The derivative variables (v, a, P_in, P_diss) are in the order of x's continuous part, which
+/// is Model Exchange's state vector (h, v, W_in, W_diss); the discrete states impacts and
+/// t_impact are outputs of nothing, which only the event map changes.
+pub const VARIABLES: [Var; 11] = [
     Var::real(
         "F",
         Names::One,
@@ -115,23 +122,6 @@ pub const VARIABLES: [Var; 8] = [
         "vertical velocity, upward positive",
     ),
     Var::real(
-        "impacts",
-        Names::One,
-        1,
-        Kind::state(None),
-        "1",
-        "number of impacts so far (discrete state)",
-    ),
-    Var::real(
-        "t_impact",
-        Names::One,
-        1,
-        Kind::state(None),
-        "s",
-        "time of the last impact (discrete state)",
-    )
-    .start(-1e9),
-    Var::real(
         "W_in",
         Names::One,
         1,
@@ -146,6 +136,57 @@ pub const VARIABLES: [Var; 8] = [
         Kind::state(None),
         "J",
         "energy lost in the impacts since the start",
+    ),
+    Var::real(
+        "impacts",
+        Names::One,
+        1,
+        Kind::output(&[]),
+        "",
+        "number of impacts so far (discrete state: changed only at events)",
+    )
+    .of_type(VarType::Integer),
+    Var::real(
+        "t_impact",
+        Names::One,
+        1,
+        Kind::output(&[]),
+        "s",
+        "time of the last impact (discrete state: changed only at events)",
+    )
+    .start(-1e9),
+    Var::real(
+        "a",
+        Names::One,
+        1,
+        Kind::Output {
+            derivative_of: Some("v"),
+            depends_on: &["F"],
+        },
+        "m/s2",
+        "vertical acceleration between impacts, F/m - g; the derivative of v",
+    ),
+    Var::real(
+        "P_in",
+        Names::One,
+        1,
+        Kind::Output {
+            derivative_of: Some("W_in"),
+            depends_on: &["F", "v"],
+        },
+        "W",
+        "power of F, F v; the derivative of W_in",
+    ),
+    Var::real(
+        "P_diss",
+        Names::One,
+        1,
+        Kind::Output {
+            derivative_of: Some("W_diss"),
+            depends_on: &[],
+        },
+        "W",
+        "dissipated power between impacts (0: the impacts book their loss at once); the derivative of W_diss",
     ),
     Var::real(
         "E_total",
@@ -186,8 +227,16 @@ pub mod vr {
     pub const W_IN: u32 = var("W_in");
     /// W_diss (J).
     pub const W_DISS: u32 = var("W_diss");
+    /// a (m/s²), the derivative of v.
+    pub const A: u32 = var("a");
+    /// P_in (W), the derivative of W_in.
+    pub const P_IN: u32 = var("P_in");
+    /// P_diss (W), the derivative of W_diss.
+    pub const P_DISS: u32 = var("P_diss");
     /// E_total (J).
     pub const E_TOTAL: u32 = var("E_total");
+    // h and v are one run of value references (q, q̇ of the layout).
+    const _: () = assert!(V == H + 1);
 }
 
 /// The ball with its parameters.
@@ -231,13 +280,19 @@ impl Model<NX, NU> for BouncingBall {
     const LAYOUT: Layout<NU> = Layout {
         states: StateLayout {
             first: vr::H as usize,
-            integrals: &[vr::W_IN as usize, vr::W_DISS as usize],
+            integrals: &[
+                vr::W_IN as usize,
+                vr::W_DISS as usize,
+                vr::IMPACTS as usize,
+                vr::T_IMPACT as usize,
+            ],
         },
         inputs: [vr::F as usize],
         solver: vr::SOLVERS,
     };
     const NOMINALS: [f64; NX] =
         crate::declare::state_nominals(&PARAMETERS, &VARIABLES, Self::LAYOUT.states);
+    const DISCRETE: usize = 2;
     const POSITIONS: usize = 1;
     const AUTO: AutoSolver = AutoSolver::Method(&BS32);
     const EVENT_INDICATORS: usize = 1;
@@ -289,10 +344,10 @@ impl Model<NX, NU> for BouncingBall {
         let Params { g, m, .. } = self.p;
         dx[0] = x[1];
         dx[1] = u[0] / m - g;
-        // The discrete state does not move between events.
-        dx[2] = 0.0;
+        dx[2] = u[0] * x[1];
         dx[3] = 0.0;
-        dx[4] = u[0] * x[1];
+        // The discrete states do not move between events.
+        dx[4] = 0.0;
         dx[5] = 0.0;
         Ok(())
     }
@@ -302,10 +357,14 @@ impl Model<NX, NU> for BouncingBall {
         _cache: &mut (),
         _t: f64,
         x: &State,
-        _u: &[f64; NU],
+        u: &[f64; NU],
         values: &mut [f64],
     ) -> Result<(), ModelError> {
         let Params { g, m, .. } = self.p;
+        // The derivative variables as rhs computes them.
+        values[vr::A as usize] = u[0] / m - g;
+        values[vr::P_IN as usize] = u[0] * x[1];
+        values[vr::P_DISS as usize] = 0.0;
         values[vr::E_TOTAL as usize] = 0.5 * m * x[1] * x[1] + m * g * x[0];
         Ok(())
     }
@@ -319,8 +378,27 @@ impl Model<NX, NU> for BouncingBall {
     ) -> Result<(), ModelError> {
         // Disarmed for t_min after an impact: a positive constant, so the rebound from a height
         // at or just below 0 is not a crossing.
-        z[0] = if t - x[3] < self.p.t_min { 1.0 } else { x[0] };
+        z[0] = if t - x[5] < self.p.t_min { 1.0 } else { x[0] };
         Ok(())
+    }
+
+    fn pending_event(
+        &self,
+        t: f64,
+        x: &State,
+        _u: &[f64; NU],
+    ) -> Result<Option<usize>, ModelError> {
+        // The last impact after the current time: the importer went back past an event without
+        // restoring the FMU state from before it, so the discrete states are not those of t.
+        if t < x[5] {
+            return Err(ModelError::Inconsistent {
+                what: "the last impact is later than the current time (went back past an event without restoring the FMU state); t, t_impact",
+                values: [t, x[5], 0.0, 0.0],
+            });
+        }
+        // An impact: on or below the ground, falling, and armed (as the indicator says).
+        let armed = t - x[5] >= self.p.t_min;
+        Ok((armed && x[0] <= 0.0 && x[1] < 0.0).then_some(0))
     }
 
     fn event_map(&self, index: usize, t: f64, x: &mut State) -> Result<EventOutcome, ModelError> {
@@ -335,13 +413,13 @@ impl Model<NX, NU> for BouncingBall {
         let v = x[1];
         // Arming at a height below 0 (a rebound shorter than t_min) counts as an impact too; a
         // crossing upwards (v ≥ 0) changes nothing but re-arms.
-        x[3] = t;
+        x[5] = t;
         if v >= 0.0 {
             return Ok(EventOutcome::Continue);
         }
-        x[2] += 1.0;
+        x[4] += 1.0;
         x[1] = -e * v;
-        x[5] += 0.5 * m * v * v * (1.0 - e * e);
+        x[3] += 0.5 * m * v * v * (1.0 - e * e);
         if -e * v < v_rest {
             return Ok(EventOutcome::Terminate);
         }

@@ -187,7 +187,7 @@ fn a_zeno_sequence_without_disarming_stalls_without_hanging() {
 }
 
 /// The ball with a chattering switch instead of the ground: the acceleration is −g or +g by the
-/// parity of the counter x[2], the indicator is the velocity, and each event flips the parity,
+/// parity of the counter x[4], the indicator is the velocity, and each event flips the parity,
 /// so that the velocity turns back across zero at once after every event.
 #[derive(Debug, Clone, Copy, Default)]
 struct Chatter;
@@ -220,7 +220,7 @@ impl Model<NX, NU> for Chatter {
     ) -> Result<(), ModelError> {
         *dx = State::zeros();
         dx[0] = x[1];
-        dx[1] = if x[2] % 2.0 == 0.0 { -9.81 } else { 9.81 };
+        dx[1] = if x[4] % 2.0 == 0.0 { -9.81 } else { 9.81 };
         Ok(())
     }
     fn outputs(
@@ -244,7 +244,7 @@ impl Model<NX, NU> for Chatter {
         Ok(())
     }
     fn event_map(&self, _: usize, _: f64, x: &mut State) -> Result<EventOutcome, ModelError> {
-        x[2] += 1.0;
+        x[4] += 1.0;
         Ok(EventOutcome::Continue)
     }
 }
@@ -378,4 +378,134 @@ fn the_shipped_models_do_not_locate_events() {
         <crate::damped_pendulum::DampedPendulum as Model<4, 1>>::LOCATE_EVENTS,
     ];
     assert_eq!(locate, [false; 3]);
+}
+
+/// A Model Exchange instance at `t` with the state (h, v) and the parameters edited by `edit`,
+/// after initialization.
+fn me_at(t: f64, h: f64, v_: f64, edit: impl Fn(&mut [f64])) -> (BouncingBallSim, Vec<f64>) {
+    let mut v = values(0.0, |v| {
+        v[vr::H as usize] = h;
+        v[vr::V as usize] = v_;
+        edit(v);
+    });
+    let mut sim = BouncingBallSim::new();
+    sim.load_parameters(&v).unwrap();
+    sim.initialize_model_exchange(&mut v, 0.0).unwrap();
+    sim.set_time(t);
+    (sim, v)
+}
+
+#[test]
+fn update_discrete_states_applies_the_pending_impact_once_and_recomputes_the_outputs() {
+    // On the ground at 4 m/s downward: one impact, v ← 3.2 m/s, ½ · 16 · (1 − 0.64) = 2.88 J
+    // dissipated, the counter and the time of the impact set, E_total of the new state.
+    let (mut sim, mut v) = me_at(0.5, -1e-9, -4.0, |_| {});
+    let update = sim.update_discrete_states(&mut v).unwrap();
+    assert_eq!(update.events, 1);
+    assert!(!update.terminate);
+    assert_eq!(v[vr::V as usize], 0.8 * 4.0);
+    assert_eq!(v[vr::IMPACTS as usize], 1.0);
+    assert_eq!(v[vr::T_IMPACT as usize], 0.5);
+    assert!((v[vr::W_DISS as usize] - 2.88).abs() < 1e-12);
+    let e = 0.5 * 3.2 * 3.2 + 9.81 * -1e-9;
+    assert!((v[vr::E_TOTAL as usize] - e).abs() < 1e-12);
+    // The fixed point: nothing pending after the map (rising, and disarmed for t_min).
+    let again = v.clone();
+    assert_eq!(sim.update_discrete_states(&mut v).unwrap().events, 0);
+    assert!(v == again);
+    // Not an impact: above the ground, or rising.
+    for (h, vel) in [(1e-9, -4.0), (-1e-9, 1.0)] {
+        let (mut sim, mut v) = me_at(0.5, h, vel, |_| {});
+        assert_eq!(sim.update_discrete_states(&mut v).unwrap().events, 0);
+        assert_eq!(v[vr::IMPACTS as usize], 0.0);
+    }
+    // Resting: the map's Terminate is reported, with the mapped state.
+    let (mut sim, mut v) = me_at(0.5, -1e-9, -4.0, |v| v[vr::V_REST as usize] = 5.0);
+    let update = sim.update_discrete_states(&mut v).unwrap();
+    assert_eq!((update.events, update.terminate), (1, true));
+    assert_eq!(v[vr::IMPACTS as usize], 1.0);
+}
+
+#[test]
+fn a_failed_update_leaves_the_values_as_they_were() {
+    // Back before the last impact without restoring the state: the model refuses, nothing is
+    // written.
+    let (mut sim, mut v) = me_at(0.5, -1e-9, -4.0, |_| {});
+    sim.update_discrete_states(&mut v).unwrap();
+    sim.set_time(0.4);
+    v[vr::H as usize] = -1e-3;
+    v[vr::V as usize] = -4.0;
+    let before: Vec<u64> = v.iter().map(|x| x.to_bits()).collect();
+    let r = sim.update_discrete_states(&mut v);
+    assert!(matches!(r, Err(ModelError::Inconsistent { .. })), "{r:?}");
+    assert!(before == v.iter().map(|x| x.to_bits()).collect::<Vec<_>>());
+    // A map that succeeds and outputs that then fail: the states written are taken back.
+    let mut v = values(0.0, |v| {
+        v[vr::H as usize] = -1e-9;
+        v[vr::V as usize] = -4.0;
+    });
+    let mut sim = Driver::<FailingOutputs, NX, NU>::new();
+    sim.load_parameters(&v).unwrap();
+    sim.initialize_model_exchange(&mut v, 0.5).unwrap();
+    let before: Vec<u64> = v.iter().map(|x| x.to_bits()).collect();
+    let r = sim.update_discrete_states(&mut v);
+    assert!(matches!(r, Err(ModelError::Inconsistent { .. })), "{r:?}");
+    assert!(before == v.iter().map(|x| x.to_bits()).collect::<Vec<_>>());
+}
+
+/// The ball whose outputs fail after an impact (and write part of them first).
+#[derive(Debug, Clone, Copy, Default)]
+struct FailingOutputs(BouncingBall);
+
+impl Model<NX, NU> for FailingOutputs {
+    type Cache = ();
+    const NAME: &'static str = "FailingOutputs";
+    const LAYOUT: Layout<NU> = BouncingBall::LAYOUT;
+    const NOMINALS: [f64; NX] = BouncingBall::NOMINALS;
+    const DISCRETE: usize = 2;
+    const POSITIONS: usize = 1;
+    const AUTO: AutoSolver = AutoSolver::Method(&BS32);
+    const EVENT_INDICATORS: usize = 1;
+    fn info() -> ModelInfo {
+        info()
+    }
+    fn from_parameters(values: &[f64]) -> Result<Self, ModelError> {
+        BouncingBall::from_parameters(values).map(FailingOutputs)
+    }
+    fn start(&self, _: &mut [f64], _: f64) -> Result<(), ModelError> {
+        Ok(())
+    }
+    fn rhs(
+        &self,
+        c: &mut (),
+        t: f64,
+        x: &State,
+        u: &[f64; NU],
+        dx: &mut State,
+    ) -> Result<(), ModelError> {
+        self.0.rhs(c, t, x, u, dx)
+    }
+    fn outputs(
+        &self,
+        c: &mut (),
+        t: f64,
+        x: &State,
+        u: &[f64; NU],
+        values: &mut [f64],
+    ) -> Result<(), ModelError> {
+        self.0.outputs(c, t, x, u, values)?;
+        if x[4] > 0.0 {
+            return Err(ModelError::Inconsistent {
+                what: "test: outputs after an impact",
+                values: [t, 0.0, 0.0, 0.0],
+            });
+        }
+        Ok(())
+    }
+    fn pending_event(&self, t: f64, x: &State, u: &[f64; NU]) -> Result<Option<usize>, ModelError> {
+        self.0.pending_event(t, x, u)
+    }
+    fn event_map(&self, i: usize, t: f64, x: &mut State) -> Result<EventOutcome, ModelError> {
+        self.0.event_map(i, t, x)
+    }
 }
