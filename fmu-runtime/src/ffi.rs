@@ -958,7 +958,8 @@ pub extern "C" fn fmi2EnterEventMode(c: fmi2Component) -> fmi2Status {
     })
 }
 
-/// fmi2NewDiscreteStates: the models have no discrete states; reports the next time event.
+/// fmi2NewDiscreteStates: applies the model's pending events to its discrete (and continuous)
+/// states, iterated to the fixed point; reports the next time event.
 #[no_mangle]
 pub unsafe extern "C" fn fmi2NewDiscreteStates(
     c: fmi2Component,

@@ -811,8 +811,8 @@ not_provided! {
 
 // --- Model Exchange ------------------------------------------------------------------------
 
-/// fmi3UpdateDiscreteStates (FMI 2.0's fmi2NewDiscreteStates): no discrete states; the next
-/// time event.
+/// fmi3UpdateDiscreteStates (FMI 2.0's fmi2NewDiscreteStates): applies the model's pending
+/// events, iterated to the fixed point (discreteStatesNeedUpdate is false); the next time event.
 #[no_mangle]
 pub unsafe extern "C" fn fmi3UpdateDiscreteStates(
     instance: fmi3Instance,

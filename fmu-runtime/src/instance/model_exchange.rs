@@ -2,10 +2,18 @@
 //! states x, setting the time and x and reading ẋ and the event indicators; the FMU evaluates.
 //!
 //! The state vector is the one `<Derivatives>` declares, in its order: every model integrates
-//! x = (q, q̇, W_in, W_diss), and the derivative variables are q̇, q̈ and the powers P_in, P_diss.
-//! The models have no discrete states: an event (a zero crossing of an event indicator, a time
-//! event, a step event) changes nothing but lets the importer restart its integration where the
-//! right-hand side switches, so fmi2NewDiscreteStates asks for no further iteration.
+//! x = (q, q̇, W_in, W_diss, quadratures), and the derivative variables are q̇, q̈, the powers
+//! P_in, P_diss and the quadratures' rates. A model's discrete states (`Model::DISCRETE`, the
+//! last entries of the driver's x: a counter, the time of the last impact, a contact mode) are
+//! not among them: they are outputs whose values the instance keeps in its value array. In
+//! Event Mode, fmi2NewDiscreteStates applies the model's pending events to that array
+//! (`Simulation::update_discrete_states`: the event maps until none is pending, a fixed point
+//! the driver iterates to itself, so newDiscreteStatesNeeded is always false); the maps may
+//! change continuous states too (the velocity at an impact), which valuesOfContinuousStatesChanged
+//! then says. A model without discrete states has no pending event: an event (a zero crossing
+//! of an indicator, a time event) changes nothing but lets the importer restart its
+//! integration where the right-hand side switches. The importer finds state events through the
+//! indicators; fmi2CompletedIntegratorStep never asks for one.
 
 use fmi::{fmi2EventInfo, fmi2False, fmi2True, Status};
 use fmu_registry::LogCategory;
@@ -155,15 +163,48 @@ impl Instance {
         Ok(())
     }
 
-    /// fmi2NewDiscreteStates: no discrete state changes, so no further iteration is needed;
-    /// the next time event, if the model has one after the current time.
+    /// fmi2NewDiscreteStates (and fmi3UpdateDiscreteStates): applies the model's pending events
+    /// at the current time to the value array ([`fmu_core::sim::Simulation::update_discrete_states`],
+    /// which iterates to the fixed point itself, so no further iteration is needed). An event map
+    /// may change continuous states (the velocity at an impact), so their values are reported
+    /// changed whenever an event was applied. The update works on a copy: a model error is
+    /// fmi2Error with the reason logged, and leaves every value as it was. Also reports the next
+    /// time event, if the model has one after the current time.
     pub fn new_discrete_states(&mut self, info: &mut fmi2EventInfo) -> FmiResult {
+        const F: &str = "fmi2NewDiscreteStates";
+        self.scratch.copy_from_slice(&self.values);
+        let update = self
+            .sim
+            .update_discrete_states(&mut self.scratch)
+            .map_err(|e| Refusal::error(format!("{F} at t = {} s: {e}", self.time)))?;
+        if update.events > 0 {
+            self.values.copy_from_slice(&self.scratch);
+            // The driver computed the outputs of the new state into the copy; they are marked
+            // stale all the same, so that the next get recomputes them from the values.
+            self.outputs_valid = false;
+            self.log(
+                Status::Ok,
+                LogCategory::Solver,
+                &format!(
+                    "{F}: {} event{} applied at t = {} s{}",
+                    update.events,
+                    if update.events == 1 { "" } else { "s" },
+                    self.time,
+                    if update.terminate {
+                        "; the model asks to terminate the simulation"
+                    } else {
+                        ""
+                    }
+                ),
+            );
+        }
         let next = self.sim.next_time_event(self.time);
+        let flag = |b: bool| if b { fmi2True } else { fmi2False };
         info.newDiscreteStatesNeeded = fmi2False;
-        info.terminateSimulation = fmi2False;
+        info.terminateSimulation = flag(update.terminate);
         info.nominalsOfContinuousStatesChanged = fmi2False;
-        info.valuesOfContinuousStatesChanged = fmi2False;
-        info.nextEventTimeDefined = if next.is_some() { fmi2True } else { fmi2False };
+        info.valuesOfContinuousStatesChanged = flag(update.events > 0);
+        info.nextEventTimeDefined = flag(next.is_some());
         info.nextEventTime = next.unwrap_or(0.0);
         if let Some(t) = next {
             self.log(
