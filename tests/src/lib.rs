@@ -24,6 +24,27 @@ pub fn built_fmu3(model: &str) -> PathBuf {
         .join(format!("{model}.fmu"))
 }
 
+/// Path of a test-only model's `<model>.fmu` (a `test_entry` of the registry, such as
+/// BouncingBall): the packager builds it when named (`--model <model>`, which builds the library
+/// with the `test-models` feature), into `target/fmu-test-models/<model>-fmi<version>/`, once
+/// per process and model and version (2 or 3).
+pub fn built_test_fmu(model: &str, fmi_version: u8) -> PathBuf {
+    static BUILT: std::sync::Mutex<Vec<(String, PathBuf)>> = std::sync::Mutex::new(Vec::new());
+    let key = format!("{model}-fmi{fmi_version}");
+    let mut built = BUILT.lock().unwrap_or_else(|e| e.into_inner());
+    if let Some((_, p)) = built.iter().find(|(k, _)| *k == key) {
+        return p.clone();
+    }
+    let version = fmi_version.to_string();
+    let out = package(
+        &format!("fmu-test-models/{key}"),
+        &["--model", model, "--fmi-version", &version],
+    );
+    let path = out.join(format!("{model}.fmu"));
+    built.push((key, path.clone()));
+    path
+}
+
 /// Runs the workspace's packager into `target/<folder>` with `extra` arguments.
 fn package(folder: &str, extra: &[&str]) -> PathBuf {
     let root = Path::new(env!("CARGO_MANIFEST_DIR"))
