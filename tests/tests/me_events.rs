@@ -222,6 +222,8 @@ struct Seen {
     w_diss: f64,
     e_total: f64,
     h: f64,
+    /// terminateSimulation of the update.
+    terminate: bool,
 }
 
 /// Runs the importer from the current time `t0` (in Continuous-Time Mode) to `t_end`: RK4 steps
@@ -258,7 +260,6 @@ fn run(i: &dyn MeApi, r: &Vrs, t0: f64, t_end: f64) -> Vec<Seen> {
         assert!(indicator_at(i, te, &xe) <= 0.0);
         i.enter_event_mode();
         let (changed, stop) = i.update().expect("the update succeeds");
-        assert!(!stop);
         let mut after = [0.0; NX];
         i.states(&mut after);
         assert!(changed, "an impact at {te} changes the velocity");
@@ -271,7 +272,11 @@ fn run(i: &dyn MeApi, r: &Vrs, t0: f64, t_end: f64) -> Vec<Seen> {
             w_diss: i.real(r.w_diss),
             e_total: i.real(r.e_total),
             h: after[0],
+            terminate: stop,
         });
+        if stop {
+            return seen;
+        }
         assert_eq!(after[1], i.real(r.v));
         // A second update at the same instant finds nothing pending.
         assert_eq!(i.update(), Ok((false, false)));
@@ -301,6 +306,7 @@ fn check_impacts(seen: &[Seen]) -> f64 {
             "impact {k}: reversed by e"
         );
         assert_eq!(s.impacts, k as i32 + 1);
+        assert!(!s.terminate);
         assert_eq!(s.t_impact, s.t);
         w_diss += 0.5 * M * s.v_before * s.v_before * (1.0 - E * E);
         assert!((s.w_diss - w_diss).abs() < 1e-9, "impact {k}: W_diss");
@@ -354,6 +360,32 @@ fn fmi2_impacts_are_located_by_the_importer_and_applied_by_new_discrete_states()
             .starts_with("fmi2NewDiscreteStates: 1 event applied at t = 0.4515"),
         "{}",
         log.message
+    );
+}
+
+#[test]
+fn fmi2_a_resting_ball_sets_terminate_simulation() {
+    // v_rest = 3.6 m/s: the first rebound, 0.8 · 4.43 = 3.54 m/s, is slower; the update applies
+    // the impact and asks to terminate.
+    let f = Fmu::load(&built_test_fmu("BouncingBall", 2)).unwrap();
+    let r = vrs(&f);
+    let i = f.instantiate_model_exchange("me").unwrap();
+    i.setup_experiment(None, 0.0, None).unwrap();
+    i.set_real(&[f.vr("v_rest")], &[3.6]).unwrap();
+    i.enter_initialization_mode().unwrap();
+    i.exit_initialization_mode().unwrap();
+    assert_eq!(MeApi::update(&i), Ok((false, false)));
+    MeApi::enter_continuous_time_mode(&i);
+    let seen = run(&i, &r, 0.0, 3.0);
+    assert_eq!(seen.len(), 1);
+    assert!(seen[0].terminate);
+    assert_eq!(seen[0].impacts, 1);
+    assert!((seen[0].t - exact_impacts(1)[0].0).abs() < 1e-9);
+    assert!((seen[0].v_after - E * exact_impacts(1)[0].1).abs() < 1e-9);
+    let m = i.messages();
+    assert!(
+        m.iter().all(|l| l.status == fmi2OK),
+        "a requested termination is no refusal: {m:?}"
     );
 }
 

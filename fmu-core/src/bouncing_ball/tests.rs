@@ -243,6 +243,10 @@ impl Model<NX, NU> for Chatter {
         z[0] = x[1];
         Ok(())
     }
+    /// In Model Exchange an event is always pending: the update never reaches a fixed point.
+    fn pending_event(&self, _: f64, _: &State, _: &[f64; NU]) -> Result<Option<usize>, ModelError> {
+        Ok(Some(0))
+    }
     fn event_map(&self, _: usize, _: f64, x: &mut State) -> Result<EventOutcome, ModelError> {
         x[4] += 1.0;
         Ok(EventOutcome::Continue)
@@ -508,4 +512,20 @@ impl Model<NX, NU> for FailingOutputs {
     fn event_map(&self, i: usize, t: f64, x: &mut State) -> Result<EventOutcome, ModelError> {
         self.0.event_map(i, t, x)
     }
+}
+
+#[test]
+fn an_update_that_never_reaches_a_fixed_point_fails_after_max_events_per_step() {
+    let mut v = values(0.0, |_| {});
+    let mut sim = Driver::<Chatter, NX, NU>::new();
+    sim.load_parameters(&v).unwrap();
+    sim.initialize_model_exchange(&mut v, 0.0).unwrap();
+    let before = v.clone();
+    let r = sim.update_discrete_states(&mut v);
+    let Err(ModelError::Inconsistent { values, .. }) = r else {
+        panic!("{r:?}")
+    };
+    assert_eq!(values[1], MAX_EVENTS_PER_STEP as f64);
+    assert_eq!(MAX_EVENTS_PER_STEP, 100);
+    assert!(v == before);
 }
