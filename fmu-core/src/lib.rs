@@ -16,7 +16,8 @@
 //!   [`declare::Var`] for the rest), from which value references, readers, writers and table rows
 //!   derive; [`cpu`]: the one AVX dispatch decision;
 //! - `damped_pendulum` (feature `test-models`): the test-only model of docs/ADDING_A_MODEL.md;
-//!   `bouncing_ball` (same feature): the test-only model of event location in co-simulation.
+//!   `bouncing_ball` (same feature): the test-only model of events, in co-simulation (located by
+//!   the driver) and in Model Exchange (discrete states, `pending_event`).
 //!
 //! Units are SI throughout (m, kg, s, rad, N, N·m, J); every public physical quantity states its
 //! unit and frame in its doc comment. The frame is planar and sagittal: x forward (walking
