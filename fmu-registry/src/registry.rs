@@ -53,11 +53,7 @@ pub fn models() -> Vec<ModelEntry> {
     #[cfg(feature = "test-models")]
     all.push(test_entry::<fmu_core::damped_pendulum::DampedPendulum, 4, 1>());
     #[cfg(feature = "test-models")]
-    all.push(test_entry::<
-        fmu_core::bouncing_ball::BouncingBall,
-        { fmu_core::bouncing_ball::NX },
-        { fmu_core::bouncing_ball::NU },
-    >());
+    all.push(test_entry::<fmu_core::bouncing_ball::BouncingBall, 6, 1>());
     all
 }
 
