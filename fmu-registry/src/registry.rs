@@ -53,6 +53,8 @@ pub fn models() -> Vec<ModelEntry> {
     ];
     #[cfg(feature = "test-models")]
     all.push(test_entry::<fmu_core::damped_pendulum::DampedPendulum, 4, 1>());
+    #[cfg(feature = "test-models")]
+    all.push(test_entry::<fmu_core::bouncing_ball::BouncingBall, 6, 1>());
     all
 }
 
@@ -173,5 +175,7 @@ mod tests {
         >();
         #[cfg(feature = "test-models")]
         layout_matches_the_declaration::<fmu_core::damped_pendulum::DampedPendulum, 4, 1>();
+        #[cfg(feature = "test-models")]
+        layout_matches_the_declaration::<fmu_core::bouncing_ball::BouncingBall, 6, 1>();
     }
 }
