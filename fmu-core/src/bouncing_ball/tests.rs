@@ -161,8 +161,11 @@ fn a_zeno_sequence_without_disarming_stalls_without_hanging() {
     // No disarming (t_min = 0) and a small restitution: impacts accumulate geometrically towards
     // t = 0.45 (1 + 2e/(1 − e)) s = 0.84 s. Each is located until a rebound is shorter than one
     // internal step: its crossing up and down within the step is not seen (the driver compares
-    // the indicators at the ends of the internal steps only), and the ball falls through the
-    // ground. Wrong physics, which the model must prevent (t_min, v_rest), but a run that ends.
+    // the indicators at the ends of the internal steps only), and the ball sinks below the
+    // ground. Each co-simulation step then starts with the impact condition holding (below the
+    // ground, falling, armed), which the driver applies first (Model::pending_event): the ball
+    // rattles just below the ground, one impact per communication step. Wrong physics, which
+    // the model must prevent (t_min, v_rest), but a run that ends.
     for solver in SOLVERS {
         let mut v = values(solver, |v| {
             v[vr::E as usize] = 0.3;
@@ -175,14 +178,19 @@ fn a_zeno_sequence_without_disarming_stalls_without_hanging() {
         let t_zeno = (2.0 / 9.81f64).sqrt() * (1.0 + 2.0 * 0.3 / 0.7);
         let n = v[vr::IMPACTS as usize];
         assert!(
-            (4.0..=20.0).contains(&n) && most <= MAX_EVENTS_PER_STEP,
+            n >= 4.0 && most <= MAX_EVENTS_PER_STEP,
             "solver {solver}: {n}"
         );
+        // After the Zeno point about one impact per communication step (0.01 s) to t = 2 s.
         assert!(
-            (v[vr::T_IMPACT as usize] - t_zeno).abs() < 0.01,
-            "solver {solver}"
+            n > (2.0 - t_zeno) / 0.01 * 0.9,
+            "solver {solver}: {n} impacts"
         );
-        assert!(v[vr::H as usize] < -1.0, "solver {solver}: fell through");
+        assert!(
+            (-0.05..0.0).contains(&v[vr::H as usize]),
+            "solver {solver}: h = {}",
+            v[vr::H as usize]
+        );
     }
 }
 
@@ -243,9 +251,11 @@ impl Model<NX, NU> for Chatter {
         z[0] = x[1];
         Ok(())
     }
-    /// In Model Exchange an event is always pending: the update never reaches a fixed point.
-    fn pending_event(&self, _: f64, _: &State, _: &[f64; NU]) -> Result<Option<usize>, ModelError> {
-        Ok(Some(0))
+    /// At zero velocity an event is always pending (the map does not change the velocity): in
+    /// Model Exchange, from a state at rest, the update never reaches a fixed point. A
+    /// co-simulation step starts at zero velocity only by chance.
+    fn pending_event(&self, _: f64, x: &State, _: &[f64; NU]) -> Result<Option<usize>, ModelError> {
+        Ok((x[1] == 0.0).then_some(0))
     }
     fn event_map(
         &self,
@@ -515,8 +525,14 @@ impl Model<NX, NU> for FailingOutputs {
     fn pending_event(&self, t: f64, x: &State, u: &[f64; NU]) -> Result<Option<usize>, ModelError> {
         self.0.pending_event(t, x, u)
     }
-    fn event_map(&self, i: usize, t: f64, x: &mut State) -> Result<EventOutcome, ModelError> {
-        self.0.event_map(i, t, x)
+    fn event_map(
+        &self,
+        i: usize,
+        t: f64,
+        x: &mut State,
+        u: &[f64; NU],
+    ) -> Result<EventOutcome, ModelError> {
+        self.0.event_map(i, t, x, u)
     }
 }
 
