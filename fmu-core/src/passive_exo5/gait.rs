@@ -8,8 +8,8 @@
 //! prescribed end slopes (clamped splines, [`ClampedSpline`]). s is the time since the last
 //! heel strike; double support, when the walker has one, is part of the step. Beyond T the end
 //! values are held. The walking model is [`walk_model`]: PassiveExo5's link parameters,
-//! c_hinge = (0, 60, 30, 60, 0) N·m/rad relaxed upright, no damping; it is leg-symmetric, so the
-//! same model holds whichever leg stands.
+//! c_hinge = (0, 60, 30, 60, 0) N·m/rad relaxed upright, link damping 2000 N·s/m (PassiveExo5Walk's
+//! defaults); it is leg-symmetric, so the same model holds whichever leg stands.
 //!
 //! # Construction ([`Gait::with_design`] from a [`Design`])
 //! 1. **Strike posture** φ(T): φ1 = 72° (stance shin 18° ahead of upright), φ2 = 5° (stance
@@ -59,10 +59,9 @@
 //! periodically: strikes every 0.460 s (T = 0.45 s, the last 10 ms on the held end values), step
 //! length 0.557 m, clearance 36 mm, a 19.5 ms double support after each strike, 1.04 J lost per
 //! strike, post-impact states of steps 5–10 within 1.1e-3 rad and 3.6e-5 m. That needs the link
-//! springs damped: the walking model has no link damping, and undamped, the strike and the load
+//! springs damped (the walking model's b_link = 2000 N·s/m): undamped, the strike and the load
 //! transfer leave the stance leg's springs oscillating (compressed by up to 55 mm), the hip
-//! drops, and the swing foot touches down early from the second step on; the master damps them
-//! through the F inputs, F = −2000 N·s/m · ξ̇, sampled with the torques.
+//! drops, and the swing foot touches down early from the second step on.
 
 pub mod closed_loop;
 
@@ -118,14 +117,10 @@ pub const KNOT_U: [f64; 7] = [
     1.0,
 ];
 
-/// The hinge parameters of the walking model: leg-symmetric knee and between-thigh springs,
-/// relaxed upright, no ankle or torso spring (so the leg exchange leaves them unchanged).
+/// The walking model's parameters in the current labels: PassiveExo5Walk's defaults
+/// ([`super::walk::default_body`]), leg-symmetric, so the leg exchange leaves them unchanged.
 pub fn walk_params() -> Params {
-    Params {
-        c_hinge: [0.0, 60.0, 30.0, 60.0, 0.0],
-        phi_rest: [FRAC_PI_2, 0.0, 0.0, 0.0, 0.0],
-        ..Params::default()
-    }
+    super::walk::default_body()
 }
 
 /// The walking model with [`walk_params`].

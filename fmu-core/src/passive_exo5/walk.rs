@@ -130,15 +130,21 @@ impl Default for WalkParams {
 }
 
 /// PassiveExo5's parameters with leg-symmetric springs: knee springs of 60 N·m/rad and a
-/// 30 N·m/rad spring between the thighs, relaxed standing upright; no ankle or torso springs
-/// (docs/WALKING.md §10 says why).
+/// 30 N·m/rad spring between the thighs, relaxed standing upright; no ankle or torso springs;
+/// the link springs damped by 2000 N·s/m (docs/WALKING.md §10 says why).
 pub fn default_body() -> Params {
     Params {
         c_hinge: [0.0, 60.0, 30.0, 60.0, 0.0],
         phi_rest: [FRAC_PI_2, 0.0, 0.0, 0.0, 0.0],
+        b_link: [LINK_DAMPING; NL],
         ..Params::default()
     }
 }
+
+/// The walking model's default link damping (N·s/m): a damping ratio of about 0.4 for the
+/// loaded stance leg's springs. Undamped, the strike and the transfer of the weight leave them
+/// ringing (compressed by up to 55 mm), the hip drops and the swing foot touches down early.
+pub const LINK_DAMPING: f64 = 2000.0;
 
 const LINK_NAMES: [&str; NL] = [
     "leg 1 shin",

@@ -35,15 +35,15 @@
 //! stance side goes unstable in the first step (torques of 10⁵ N·m, the torso's spring
 //! collapses).
 //!
-//! The link springs are damped through the F inputs, F = −b_xi ξ̇ with b_xi = 2000 N·s/m on every
-//! link, sampled with the torques: the walking model has no link damping, and undamped the strike
-//! and the load transfer leave the stance leg's springs ringing (compressed by up to 55 mm, not
-//! 18 and 16 mm), the hip drops and the swing foot touches down at s ≈ 0.13 s from the second
-//! step on. 2000 N·s/m is, for the stance leg (two 40 kN/m springs in series under 79 kg,
-//! 15.9 rad/s), a damping ratio of 0.4; on the lightest part (a shin part, 2.2 kg) the sampled
-//! damper's b h / m = 0.92 stays below 2, its stability limit at 1 ms. 600 to 3000 N·s/m walk
-//! (clearance 14 to 36 mm); 300 N·s/m walks with 4 mm of clearance; the same damping as b_link
-//! in the model instead of through F gives the same walk.
+//! The link springs are damped by the model's own b_link = 2000 N·s/m (PassiveExo5Walk's
+//! default, `walk::LINK_DAMPING`); [`Gains::b_xi`] can add damping through the F inputs
+//! instead (F = −b_xi ξ̇, sampled with the torques), 0 by default. Undamped, the strike and the
+//! load transfer leave the stance leg's springs ringing (compressed by up to 55 mm, not 18 and
+//! 16 mm), the hip drops and the swing foot touches down at s ≈ 0.13 s from the second step on.
+//! 2000 N·s/m is, for the stance leg (two 40 kN/m springs in series under 79 kg, 15.9 rad/s), a
+//! damping ratio of 0.4. Through F, sampled at 1 ms, 600 to 3000 N·s/m walk (clearance 14 to
+//! 36 mm) and 300 N·s/m with 4 mm of clearance; on the lightest part (a shin part, 2.2 kg) the
+//! sampled damper's b h / m = 0.92 stays below 2, its stability limit at 1 ms.
 //!
 //! # Result (10 steps, `WalkSettings::default()`, from the reference's own strike)
 //! Strikes every 0.4600 s (T = 0.45 s), a 19.5 ms double support after each, clearance 36.5 mm,
@@ -92,7 +92,7 @@ impl Gains {
     pub const WALK: Gains = Gains {
         kp: [360.0, 225.0, 100.0, 30.0, 105.0],
         ki: [3600.0, 2250.0, 1000.0, 300.0, 1050.0],
-        b_xi: [2000.0; NL],
+        b_xi: [0.0; NL],
     };
 }
 

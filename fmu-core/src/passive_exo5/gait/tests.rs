@@ -205,20 +205,18 @@ fn closed_loop_walks_ten_periodic_steps() {
     }
 }
 
-/// Without the link damping through F, the same loop loses the gait within two steps
+/// Without the link damping (b_link = 0), the same loop loses the gait within two steps
 /// (module docs): the swing foot touches down early.
 #[test]
 fn without_link_damping_the_closed_loop_does_not_walk() {
     let (model, g) = gait();
     let table = g.feedforward_table(&model, 1e-3).unwrap();
-    let settings = WalkSettings {
-        gains: Gains {
-            b_xi: [0.0; NL],
-            ..Gains::WALK
-        },
-        ..WalkSettings::default()
-    };
-    let w = walk(&model, &g, &table, &settings);
+    let undamped = PassiveExo5::new(Params {
+        b_link: [0.0; NL],
+        ..walk_params()
+    })
+    .unwrap();
+    let w = walk(&undamped, &g, &table, &WalkSettings::default());
     assert!(
         w.steps.iter().take(3).any(|r| r.duration < 0.3),
         "{:?}",
