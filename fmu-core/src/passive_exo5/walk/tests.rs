@@ -91,8 +91,16 @@ fn the_walker_strikes_holds_both_feet_lifts_off_and_the_energy_balance_closes() 
 #[test]
 fn the_strike_map_is_the_impact_map_and_the_leg_exchange() {
     let (mut sim, mut values) = walker(|_| {});
-    // Just before the first strike (located at 0.3306 s).
-    run(&mut sim, &mut values, 0.330, |_| {});
+    // The communication point just before the first strike.
+    loop {
+        let (before_sim, before) = (sim.clone(), values.clone());
+        let t = sim.time();
+        run(&mut sim, &mut values, t + 1e-3, |_| {});
+        if values[vr::N_STRIKES as usize] == 1.0 {
+            (sim, values) = (before_sim, before);
+            break;
+        }
+    }
     assert_eq!(values[vr::N_STRIKES as usize], 0.0);
     let walk = sim.model().clone();
     let x: State = LAYOUT.read(&values);
@@ -230,7 +238,8 @@ fn asymmetric_physical_springs_keep_the_balance_and_the_leg_2_model_has_leg_2_sp
 #[test]
 fn a_restore_before_the_strike_reproduces_the_run_bit_for_bit() {
     let (mut sim, mut values) = walker(|_| {});
-    run(&mut sim, &mut values, 0.32, |_| {});
+    run(&mut sim, &mut values, 0.25, |_| {});
+    assert_eq!(values[vr::N_STRIKES as usize], 0.0);
     let mut saved = Vec::new();
     sim.save_state(&mut saved);
     let values_saved = values.clone();
