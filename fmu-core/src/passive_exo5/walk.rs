@@ -15,7 +15,8 @@
 //! | fall (3) | the hip A3 comes down to `fall_height` | the simulation ends ([`EventOutcome::Terminate`]) |
 //!
 //! Discrete state, the last [`DISCRETE`] entries of x: W_impact, x_stance, stance_leg,
-//! n_strikes, t_strike, double_support, x_rear, swing_armed.
+//! n_strikes, t_strike, double_support, x_rear, swing_armed and the floor's impulses on the two
+//! feet at the last impact.
 //!
 //! # The springs belong to physical joints
 //! The parameters are PassiveExo5's, named as when leg 1 stands (link 1 leg 1's shin, link 4
@@ -46,12 +47,12 @@ use crate::ode::DOPRI5;
 use crate::real;
 use crate::sim::{Experiment, ModelInfo, StateLayout, TableBuilder, VarType, Variable};
 
-/// Size of the integrated state: PassiveExo5's 25 and the 8 discrete states.
-pub const NX: usize = 33;
+/// Size of the integrated state: PassiveExo5's 25 and the 12 discrete states.
+pub const NX: usize = 37;
 /// Number of inputs (τ[1..5], F[1..5]).
 pub const NU: usize = 2 * NL;
 /// Number of discrete states at the end of x.
-pub const DISCRETE: usize = 8;
+pub const DISCRETE: usize = 12;
 /// The integrated state.
 pub type State = SVector<f64, NX>;
 type Body = super::State;
@@ -80,6 +81,7 @@ const I_T_STRIKE: usize = 29;
 const I_DOUBLE: usize = 30;
 const I_X_REAR: usize = 31;
 const I_ARMED: usize = 32;
+const I_IMPULSE: usize = 33;
 
 /// Indicator indices.
 pub mod event {
@@ -275,7 +277,7 @@ const fn acceleration(of: &'static str) -> Kind {
 }
 
 /// Every variable after the parameters and the solver settings, in table order.
-pub const VARIABLES: [Var; 47] = [
+pub const VARIABLES: [Var; 49] = [
     Var::real("init_equilibrium", Names::One, 1, Kind::Parameter, "", "start the link springs in static equilibrium for the start angles (the xi start values are then the first guess)").of_type(VarType::Boolean).start(1.0),
     Var::real("tau", Names::Indexed, NL, Kind::Input, "N.m", "hinge torque, hinge {i} in the current labels: {label}; acts on the child link, counter-clockwise positive").labelled(&CURRENT_HINGES),
     Var::real("F", Names::Indexed, NL, Kind::Input, "N", "axial force in link {i} in the current labels ({label}), extending positive").labelled(&CURRENT_LINKS),
@@ -319,6 +321,8 @@ pub const VARIABLES: [Var; 47] = [
     Var::real("double_support", Names::One, 1, Kind::output(NOTHING), "", "both feet on the floor (the rear ankle pinned at x_rear)").of_type(VarType::Boolean),
     Var::real("x_rear", Names::One, 1, Kind::output(NOTHING), "m", "x of the rear ankle's contact point in double support (world frame; the last one otherwise)"),
     Var::real("swing_armed", Names::One, 1, Kind::output(NOTHING), "", "the swing ankle has risen above clearance_arm since it left the floor: its return is a heel strike").of_type(VarType::Boolean),
+    Var::real("Lambda_stance_x", Names::List(&["Lambda_stance_x", "Lambda_stance_y"]), 2, Kind::output(NOTHING), "N.s", "impulse of the floor on the stance foot at the last impact (heel strike or touch-down), x and y"),
+    Var::real("Lambda_rear_x", Names::List(&["Lambda_rear_x", "Lambda_rear_y"]), 2, Kind::output(NOTHING), "N.s", "impulse of the floor on the rear foot at the last impact (0 where it left the floor), x and y"),
     Var::real("B_x", Names::Indexed, NL, Kind::output(POSITIONS), "m", "x of the bottom of the spring section of link {i} ({label}), world frame").labelled(&CURRENT_LINKS),
     Var::real("B_y", Names::Indexed, NL, Kind::output(POSITIONS), "m", "y of the bottom of the spring section of link {i} ({label})").labelled(&CURRENT_LINKS),
     Var::real("C_x", Names::Indexed, NL, Kind::output(POSITIONS), "m", "x of the top of the spring section of link {i} ({label}), world frame").labelled(&CURRENT_LINKS),
@@ -448,6 +452,10 @@ pub mod vr {
     pub const X_REAR: u32 = var("x_rear");
     /// swing_armed.
     pub const SWING_ARMED: u32 = var("swing_armed");
+    /// Lambda_stance_x, Lambda_stance_y.
+    pub const LAMBDA_STANCE: u32 = var("Lambda_stance_x");
+    /// Lambda_rear_x, Lambda_rear_y.
+    pub const LAMBDA_REAR: u32 = var("Lambda_rear_x");
     /// B_x[1..5].
     pub const B_X: u32 = var("B_x");
     /// B_y[1..5].
@@ -484,6 +492,10 @@ const LAYOUT: StateLayout = StateLayout {
         vr::DOUBLE_SUPPORT as usize,
         vr::X_REAR as usize,
         vr::SWING_ARMED as usize,
+        vr::LAMBDA_STANCE as usize,
+        vr::LAMBDA_STANCE as usize + 1,
+        vr::LAMBDA_REAR as usize,
+        vr::LAMBDA_REAR as usize + 1,
     ],
 };
 
@@ -684,6 +696,13 @@ fn split(u: &[f64; NU]) -> ([f64; NL], [f64; NL]) {
 
 fn add(a: &[f64; NL], b: &[f64; NL]) -> [f64; NL] {
     std::array::from_fn(|i| a[i] + b[i])
+}
+
+fn set_impulses(x: &mut State, stance: &Vector2<f64>, rear: &Vector2<f64>) {
+    x[I_IMPULSE] = stance.x;
+    x[I_IMPULSE + 1] = stance.y;
+    x[I_IMPULSE + 2] = rear.x;
+    x[I_IMPULSE + 3] = rear.y;
 }
 
 fn impact_error(e: ImpactError) -> ModelError {
@@ -916,6 +935,8 @@ impl PassiveExo5Walk {
         x[I_ARMED] = 0.0;
         x[I_X_REAR] = x_old;
         x[I_DOUBLE] = 0.0;
+        let mut stance_impulse = strike.post.lambda2;
+        let mut rear_impulse = strike.post.lambda1;
         let stays = match strike.post.case {
             ImpactCase::BothFeetDown => true,
             ImpactCase::RearFootLeaves => {
@@ -928,16 +949,19 @@ impl PassiveExo5Walk {
             if strike.post.case == ImpactCase::RearFootLeaves {
                 // The rear foot's small rise and return in one instant: the contact impulse that
                 // stops it, both ankles held.
-                self.hold_swing_ankle(x)?;
+                let catch = self.hold_swing_ankle(x)?;
+                stance_impulse += catch.lambda1;
+                rear_impulse += catch.lambda2;
             }
             self.settle_contact(x, u)?;
         }
+        set_impulses(x, &stance_impulse, &rear_impulse);
         self.book(x, e_before)
     }
 
     /// The contact impulse that stops the swing ankle A5 with the stance ankle held (the
     /// both-feet-down case of the impact map, in the current labels).
-    fn hold_swing_ankle(&self, x: &mut State) -> Result<(), ModelError> {
+    fn hold_swing_ankle(&self, x: &mut State) -> Result<impact::CaseSolution, ModelError> {
         let h = Hybrid::of(x)?;
         let (q, qd) = coords(x);
         let sol = impact::solve_case(
@@ -950,7 +974,7 @@ impl PassiveExo5Walk {
         for i in 0..NQ {
             x[NQ + i] = sol.qd_plus[i];
         }
-        Ok(())
+        Ok(sol)
     }
 
     /// After an impulse that stopped the rear foot on the floor: double support, unless the
@@ -975,7 +999,8 @@ impl PassiveExo5Walk {
         let e_before = self.total_energy(x)?;
         let (a5, _) = self.swing_ankle(x)?;
         x[I_X_REAR] = x[I_X_STANCE] + a5.x;
-        self.hold_swing_ankle(x)?;
+        let sol = self.hold_swing_ankle(x)?;
+        set_impulses(x, &sol.lambda1, &sol.lambda2);
         self.settle_contact(x, u)?;
         self.book(x, e_before)
     }
@@ -1038,6 +1063,10 @@ impl Model<NX, NU> for PassiveExo5Walk {
         values[vr::DOUBLE_SUPPORT as usize] = 0.0;
         values[vr::X_REAR as usize] = 0.0;
         values[vr::SWING_ARMED as usize] = 0.0;
+        for k in 0..2 {
+            values[vr::LAMBDA_STANCE as usize + k] = 0.0;
+            values[vr::LAMBDA_REAR as usize + k] = 0.0;
+        }
         let x: State = LAYOUT.read(values);
         let (a5, _) = self.swing_ankle(&x)?;
         if a5.y < 0.0 {

@@ -144,6 +144,37 @@ fn the_strike_map_is_the_impact_map_and_the_leg_exchange() {
         let d = p_new.a[new] + Vector2::new(post[I_X_STANCE], dy) - p_old.a[old];
         assert!(d.norm() < 1e-12, "A{} vs old A{}: {d}", new + 1, old + 1);
     }
+    // Momentum: the floor's impulses at the two feet change it, and about the strike point only
+    // the rear foot's does (the impulse assumption: no finite force acts in the instant).
+    let (q_new, qd_new) = coords(&post);
+    let (p0, h0) = impact::momenta(
+        walk.leg_model(0),
+        &q,
+        &Vector2::zeros(),
+        &impact::single_support_velocities(&qd),
+        &p_old.a[4],
+    );
+    let (p1, h1) = impact::momenta(
+        walk.leg_model(1),
+        &q_new,
+        &Vector2::zeros(),
+        &impact::single_support_velocities(&qd_new),
+        &Vector2::zeros(),
+    );
+    let stance = Vector2::new(post[I_IMPULSE], post[I_IMPULSE + 1]);
+    let rear = Vector2::new(post[I_IMPULSE + 2], post[I_IMPULSE + 3]);
+    let scale = p0.norm();
+    assert!(
+        (p1 - p0 - stance - rear).norm() < 1e-12 * scale,
+        "{p0} {p1}"
+    );
+    let r_rear = Vector2::new(post[I_X_REAR] - post[I_X_STANCE], -dy);
+    let dh = r_rear.x * rear.y - r_rear.y * rear.x;
+    assert!((h1 - h0 - dh).abs() < 1e-12 * h0.abs(), "{h0} {h1} {dh}");
+    assert!(
+        stance.y > 0.0,
+        "the floor pushes the new stance foot: {stance}"
+    );
     // The energy that left is booked.
     let lost = post[I_W_IMPACT] - pre[I_W_IMPACT];
     let de = walk.total_energy(&pre).unwrap() - walk.total_energy(&post).unwrap();
