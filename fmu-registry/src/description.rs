@@ -54,6 +54,7 @@ fn unit_definition(name: &str) -> Option<(BaseUnit, &'static str)> {
         "1" => (b(0, 0, 0, 0), "Dimensionless"),
         "1/s" => (b(0, 0, -1, 0), "Frequency"),
         "kg.m/s" => (b(1, 1, -1, 0), "Momentum"),
+        "N.s" => (b(1, 1, -1, 0), "Impulse"),
         "kg.m2/s" => (b(1, 2, -1, 0), "AngularMomentum"),
         _ => return None,
     })
