@@ -261,6 +261,20 @@ pub const PARAMETERS: [Param<WalkParams>; 18] = [
     ),
 ];
 
+/// What xi[i] after initialization depends on with init_equilibrium on: the static equilibrium
+/// of the link springs under gravity and F for the start angles (PassiveExo5's, in leg 1's
+/// labels): the switch, g, mass_factor, the masses, link i's free length and stiffness, the
+/// forces F and the angles.
+fn equilibrium_knowns(i: usize) -> Vec<u32> {
+    let mut k = vec![vr::INIT_EQUILIBRIUM, vr::G, vr::G + 1];
+    k.extend((0..NL as u32).map(|j| vr::M + j));
+    k.extend([vr::XI_REST + i as u32, vr::K_LINK + i as u32]);
+    k.extend((0..NL as u32).map(|j| vr::F + j));
+    k.extend((0..NL as u32).map(|j| vr::PHI + j));
+    k.sort_unstable();
+    k
+}
+
 const STATES_INPUTS: &[&str] = &["tau", "F", "phi", "xi", "dphi", "dxi"];
 const STATES: &[&str] = &["phi", "xi", "dphi", "dxi"];
 const POSITIONS: &[&str] = &["phi", "xi"];
@@ -282,7 +296,7 @@ pub const VARIABLES: [Var; 49] = [
     Var::real("tau", Names::Indexed, NL, Kind::Input, "N.m", "hinge torque, hinge {i} in the current labels: {label}; acts on the child link, counter-clockwise positive").labelled(&CURRENT_HINGES),
     Var::real("F", Names::Indexed, NL, Kind::Input, "N", "axial force in link {i} in the current labels ({label}), extending positive").labelled(&CURRENT_LINKS),
     Var::real("phi", Names::Indexed, NL, Kind::state(None), "rad", "relative angle, hinge {i} in the current labels: {label}, counter-clockwise positive").labelled(&CURRENT_HINGES).nominal(1.0),
-    Var::real("xi", Names::Indexed, NL, Kind::state(None), "m", "spring section length, link {i} in the current labels ({label}); with init_equilibrium the start value is the first guess of the static equilibrium that initialization solves").labelled(&CURRENT_LINKS).min(0.0).nominal(0.1),
+    Var::real("xi", Names::Indexed, NL, Kind::State { derivative_of: None, approx: Some(equilibrium_knowns) }, "m", "spring section length, link {i} in the current labels ({label}); with init_equilibrium the start value is the first guess of the static equilibrium that initialization solves").labelled(&CURRENT_LINKS).min(0.0).nominal(0.1),
     Var::real("dphi", Names::Indexed, NL, Kind::state(Some("phi")), "rad/s", "angular velocity of phi[{i}]").nominal(1.0),
     Var::real("dxi", Names::Indexed, NL, Kind::state(Some("xi")), "m/s", "rate of xi[{i}]").nominal(0.1),
     Var::real("ddphi", Names::Indexed, NL, acceleration("dphi"), "rad/s2", "angular acceleration of phi[{i}]"),
@@ -342,6 +356,12 @@ pub mod vr {
     pub const SOLVERS: crate::model::SolverVrs = crate::declare::solver_vrs(&super::PARAMETERS);
     /// g.
     pub const G: u32 = at("g");
+    /// m[1..5].
+    pub const M: u32 = at("m");
+    /// xi_rest[1..5].
+    pub const XI_REST: u32 = at("xi_rest");
+    /// k_link[1..5].
+    pub const K_LINK: u32 = at("k_link");
     /// c_hinge[1..5].
     pub const C_HINGE: u32 = at("c_hinge");
     /// phi_rest[1..5].
