@@ -117,3 +117,34 @@ fn a_communication_step_allocates_nothing() {
         );
     }
 }
+
+/// The walking FMU's steps through a heel strike, double support and lift-off (no inputs, from
+/// its default start: the swing foot comes down at 0.052 s) allocate nothing either: the event
+/// location, the impact map and the double-support solve work on fixed-size values.
+#[test]
+fn walking_steps_through_events_allocate_nothing() {
+    use fmu_core::passive_exo5::walk::{self, PassiveExo5WalkSim};
+    for solver in [0.0, 2.0, 6.0] {
+        let info = walk::info();
+        let mut values = info.start_values();
+        values[walk::vr::SOLVER as usize] = solver;
+        let derivs = vec![0.0; values.len()];
+        let mut sim = PassiveExo5WalkSim::new();
+        sim.initialize(&mut values, 0.0, Some(1e-6)).unwrap();
+        sim.do_step(&mut values, 1e-3, &derivs).unwrap();
+        let before = allocations();
+        let mut doubles = 0;
+        for k in 2..=300 {
+            sim.do_step(&mut values, k as f64 * 1e-3, &derivs).unwrap();
+            sim.step_outputs(&mut values).unwrap();
+            doubles += values[walk::vr::DOUBLE_SUPPORT as usize] as usize;
+        }
+        assert_eq!(
+            allocations() - before,
+            0,
+            "solver {solver}: heap allocations in 299 walking steps"
+        );
+        assert_eq!(values[walk::vr::N_STRIKES as usize], 1.0, "solver {solver}");
+        assert!(doubles > 0, "solver {solver}: the run has double support");
+    }
+}

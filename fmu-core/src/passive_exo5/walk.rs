@@ -655,30 +655,23 @@ pub struct Hybrid {
 }
 
 impl Hybrid {
-    /// Reads and checks the discrete state of x.
+    /// Reads and checks the discrete state of x. The codes are read to the nearest valid value
+    /// within 0.25: an implicit stepper's finite-difference Jacobian perturbs every entry of x,
+    /// the discrete ones too, and must see the same mode (so their columns come out 0).
     pub fn of(x: &State) -> Result<Self, ModelError> {
-        let flag = |v: f64, name: &'static str| -> Result<bool, ModelError> {
-            match v {
-                0.0 => Ok(false),
-                1.0 => Ok(true),
-                _ => Err(ModelError::InvalidParameter {
+        let code = |v: f64, valid: [f64; 2], name: &'static str, reason: &'static str| {
+            valid
+                .iter()
+                .position(|c| (v - c).abs() < 0.25)
+                .ok_or(ModelError::InvalidParameter {
                     name,
                     value: v,
-                    reason: "a discrete state of the walking model must be 0 or 1",
-                }),
-            }
-        };
-        let leg = match x[I_LEG] {
-            1.0 => 0,
-            2.0 => 1,
-            v => {
-                return Err(ModelError::InvalidParameter {
-                    name: "stance_leg",
-                    value: v,
-                    reason: "must be 1 or 2",
+                    reason,
                 })
-            }
         };
+        const FLAG: &str = "a discrete state of the walking model must be 0 or 1";
+        let leg = code(x[I_LEG], [1.0, 2.0], "stance_leg", "must be 1 or 2")?;
+        let flag = |v: f64, name: &'static str| code(v, [0.0, 1.0], name, FLAG).map(|k| k == 1);
         let h = Hybrid {
             leg,
             double: flag(x[I_DOUBLE], "double_support")?,
