@@ -305,3 +305,31 @@ fn bad_discrete_states_and_parameters_are_refused() {
         assert!(PassiveExo5Walk::from_parameters(&values).is_err(), "{k}");
     }
 }
+
+#[test]
+fn every_solver_locates_the_first_strike_at_the_same_time() {
+    // No inputs from the default start: the swing foot comes down and strikes at about 0.052 s.
+    let mut times = Vec::new();
+    for solver in 0..=6 {
+        let info = info();
+        let mut values = info.start_values();
+        values[vr::SOLVER as usize] = solver as f64;
+        values[vr::SOLVER_MAX_STEP as usize] = 1e-4;
+        let mut sim = PassiveExo5WalkSim::new();
+        sim.initialize(&mut values, 0.0, Some(1e-8)).unwrap();
+        let derivs = vec![0.0; values.len()];
+        let mut k = 1;
+        while values[vr::N_STRIKES as usize] == 0.0 && k <= 200 {
+            sim.do_step(&mut values, k as f64 * 1e-3, &derivs)
+                .unwrap_or_else(|e| panic!("solver {solver}: {e}"));
+            k += 1;
+        }
+        assert_eq!(values[vr::N_STRIKES as usize], 1.0, "solver {solver}");
+        times.push(values[vr::T_STRIKE as usize]);
+    }
+    println!("strike times {times:?}");
+    let spread = times.iter().cloned().fold(f64::MIN, f64::max)
+        - times.iter().cloned().fold(f64::MAX, f64::min);
+    assert!((0.05..0.055).contains(&times[0]), "{times:?}");
+    assert!(spread < 1e-6, "{times:?}");
+}
