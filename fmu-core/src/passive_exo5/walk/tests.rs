@@ -333,3 +333,62 @@ fn every_solver_locates_the_first_strike_at_the_same_time() {
     assert!((0.05..0.055).contains(&times[0]), "{times:?}");
     assert!(spread < 1e-6, "{times:?}");
 }
+
+/// The default experiment with no inputs (two strikes, double support, lift-off and a
+/// touch-down in 1 s) stepped at `grid`, with the values at the end.
+fn free_run(grid: &[f64]) -> Vec<f64> {
+    let info = info();
+    let mut values = info.start_values();
+    let mut sim = PassiveExo5WalkSim::new();
+    sim.initialize(&mut values, 0.0, Some(1e-10)).unwrap();
+    let derivs = vec![0.0; values.len()];
+    for &t in grid {
+        sim.do_step(&mut values, t, &derivs)
+            .unwrap_or_else(|e| panic!("to {t}: {e}"));
+    }
+    sim.step_outputs(&mut values).unwrap();
+    values
+}
+
+#[test]
+fn several_events_in_one_step_and_an_event_on_a_communication_point_are_each_handled_once() {
+    let fine: Vec<f64> = (1..=1000).map(|k| k as f64 * 1e-3).collect();
+    let a = free_run(&fine);
+    assert!(
+        a[vr::N_STRIKES as usize] >= 2.0,
+        "the free run strikes twice"
+    );
+    // One communication step over the whole second: every event inside it.
+    let b = free_run(&[1.0]);
+    // A communication point exactly at the first strike, then on to 1 s.
+    let t1 = free_run(&[0.06])[vr::T_STRIKE as usize];
+    let c = free_run(&[t1, 1.0]);
+    for (name, k) in [
+        ("n_strikes", vr::N_STRIKES),
+        ("stance_leg", vr::STANCE_LEG),
+        ("double_support", vr::DOUBLE_SUPPORT),
+    ] {
+        assert_eq!(a[k as usize], b[k as usize], "{name}");
+        assert_eq!(a[k as usize], c[k as usize], "{name}");
+    }
+    for (name, k, tol) in [
+        ("t_strike", vr::T_STRIKE, 1e-6),
+        ("x_stance", vr::X_STANCE, 1e-6),
+        ("W_impact", vr::W_IMPACT, 1e-6),
+        ("E_total", vr::E_TOTAL, 1e-6),
+    ] {
+        let scale = a[k as usize].abs().max(1.0);
+        assert!(
+            (a[k as usize] - b[k as usize]).abs() < tol * scale,
+            "{name}: {} vs {}",
+            a[k as usize],
+            b[k as usize]
+        );
+        assert!(
+            (a[k as usize] - c[k as usize]).abs() < tol * scale,
+            "{name}: {} vs {}",
+            a[k as usize],
+            c[k as usize]
+        );
+    }
+}
