@@ -1,4 +1,4 @@
-//! Drives the C ABI of the packaged PassiveExo5.fmu with random sequences of fmi2* calls and
+//! Drives the C ABI of the packaged PassiveExo5.fmu and PassiveExo5Walk.fmu with random sequences of fmi2* calls and
 //! random arguments: null pointers, wrong states, unknown value references, NaN/Inf/huge values,
 //! bad step sizes and communication points, random and mutated serialized states, stray FMU
 //! state pointers, Model Exchange calls with wrong lengths and non-finite states and times. Half
@@ -8,8 +8,11 @@
 //! must give results bit-identical to an untouched instance.
 //!
 //! The work of each sequence is bounded (a small maximum step count per communication step, set
-//! again after every reset), so 10,000 sequences take seconds in a release build. The number of
-//! sequences can be raised with EXO_FUZZ_SEQUENCES.
+//! again after every reset), so 10,000 sequences take seconds in a release build. The walking FMU
+//! gets half as many, and its normal runs go through the first heel strike (in Model Exchange
+//! the importer applies the strike when an event indicator changes sign), so that after every
+//! sequence the discrete states, events and impact outputs are compared too. The number of
+//! sequences can be raised with EXO_FUZZ_SEQUENCES (the walking FMU's is half of it).
 
 use std::ptr;
 
@@ -405,29 +408,65 @@ impl Ctx<'_> {
     }
 }
 
-/// A normal simulation: 20 steps of 1 ms with a torque at the hip.
-fn normal_run(fmu: &Fmu, inst: &Instance) -> Vec<f64> {
+/// What a normal run does for one model: its number of 1 ms steps and the Real outputs it reads.
+#[derive(Clone, Copy)]
+struct Normal {
+    steps: usize,
+    outs: &'static [&'static str],
+    /// Integer outputs read after each step too (the walker's discrete states).
+    ints: &'static [&'static str],
+}
+
+const PASSIVE_EXO5: Normal = Normal {
+    steps: 20,
+    outs: &[
+        "phi[1]", "phi[3]", "xi[2]", "dphi[4]", "E_total", "W_in", "A_x[5]",
+    ],
+    ints: &[],
+};
+
+/// The walker's first heel strike is at 0.052 s: 60 steps go through it.
+const WALK: Normal = Normal {
+    steps: 60,
+    outs: &[
+        "phi[1]", "phi[3]", "xi[2]", "dphi[4]", "E_total", "W_in", "A_x[5]", "W_impact",
+        "x_stance", "t_strike",
+    ],
+    ints: &["stance_leg", "n_strikes"],
+};
+
+fn read_ints(fmu: &Fmu, inst: &Instance, names: &[&str], all: &mut Vec<f64>) {
+    for n in names {
+        let (vr, mut v) = (fmu.vr(n), 0);
+        let s = unsafe { (fmu.api.get_integer)(inst.c, &vr, 1, &mut v) };
+        assert_eq!(s, fmi2OK, "fmi2GetInteger({n})");
+        all.push(v as f64);
+    }
+}
+
+/// A normal simulation: `normal.steps` steps of 1 ms with a torque at the hip.
+fn normal_run(fmu: &Fmu, inst: &Instance, normal: Normal) -> Vec<f64> {
     inst.setup_experiment(Some(1e-6), 0.0, Some(0.36)).unwrap();
     inst.set_real(&[fmu.vr("tau[3]"), fmu.vr("F[2]")], &[4.0, -30.0])
         .unwrap();
     inst.enter_initialization_mode().unwrap();
     inst.exit_initialization_mode().unwrap();
-    let outs: Vec<u32> = fmu.vrs(&[
-        "phi[1]", "phi[3]", "xi[2]", "dphi[4]", "E_total", "W_in", "A_x[5]",
-    ]);
+    let outs: Vec<u32> = fmu.vrs(normal.outs);
     let mut all = Vec::new();
     let mut y = vec![0.0; outs.len()];
-    for k in 0..20 {
+    for k in 0..normal.steps {
         inst.do_step(k as f64 * 1e-3, 1e-3).unwrap();
         inst.get_real(&outs, &mut y).unwrap();
         all.extend_from_slice(&y);
+        read_ints(fmu, inst, normal.ints, &mut all);
     }
     all
 }
 
-/// A normal Model Exchange run: 20 forward-Euler steps of 1 ms with a torque at the hip, through
-/// the event iteration and Continuous-Time Mode.
-fn normal_run_me(fmu: &Fmu, inst: &Instance) -> Vec<f64> {
+/// A normal Model Exchange run: `normal.steps` forward-Euler steps of 1 ms with a torque at the
+/// hip, through the event iteration and Continuous-Time Mode; where an event indicator changes
+/// sign over a step, Event Mode and fmi2NewDiscreteStates apply the event at the step's end.
+fn normal_run_me(fmu: &Fmu, inst: &Instance, normal: Normal) -> Vec<f64> {
     inst.setup_experiment(None, 0.0, None).unwrap();
     inst.set_real(&[fmu.vr("tau[3]"), fmu.vr("F[2]")], &[4.0, -30.0])
         .unwrap();
@@ -436,10 +475,13 @@ fn normal_run_me(fmu: &Fmu, inst: &Instance) -> Vec<f64> {
     inst.new_discrete_states().unwrap();
     inst.enter_continuous_time_mode().unwrap();
     let nx = fmu.continuous_state_count();
-    let outs: Vec<u32> = fmu.vrs(&["phi[1]", "E_total", "W_in", "A_x[5]"]);
+    let nz = fmu.md.number_of_event_indicators as usize;
+    let outs: Vec<u32> = fmu.vrs(normal.outs);
     let (mut x, mut dx, mut y) = (vec![0.0; nx], vec![0.0; nx], vec![0.0; outs.len()]);
+    let (mut z0, mut z) = (vec![0.0; nz], vec![0.0; nz]);
+    inst.get_event_indicators(&mut z0).unwrap();
     let mut all = Vec::new();
-    for k in 0..20 {
+    for k in 0..normal.steps {
         inst.get_continuous_states(&mut x).unwrap();
         inst.get_derivatives(&mut dx).unwrap();
         for (x, d) in x.iter_mut().zip(&dx) {
@@ -448,9 +490,18 @@ fn normal_run_me(fmu: &Fmu, inst: &Instance) -> Vec<f64> {
         inst.set_time((k + 1) as f64 * 1e-3).unwrap();
         inst.set_continuous_states(&x).unwrap();
         inst.completed_integrator_step().unwrap();
+        inst.get_event_indicators(&mut z).unwrap();
+        if z.iter().zip(&z0).any(|(a, b)| (*a > 0.0) != (*b > 0.0)) {
+            inst.enter_event_mode().unwrap();
+            inst.new_discrete_states().unwrap();
+            inst.enter_continuous_time_mode().unwrap();
+            inst.get_event_indicators(&mut z).unwrap();
+        }
+        z0.copy_from_slice(&z);
         inst.get_real(&outs, &mut y).unwrap();
         all.extend_from_slice(&y);
         all.extend_from_slice(&dx);
+        read_ints(fmu, inst, normal.ints, &mut all);
     }
     all
 }
@@ -459,24 +510,58 @@ fn bits(v: &[f64]) -> Vec<u64> {
     v.iter().map(|x| x.to_bits()).collect()
 }
 
-#[test]
-fn random_call_sequences_never_crash_always_log_and_leave_no_trace() {
-    let sequences: u64 = std::env::var("EXO_FUZZ_SEQUENCES")
+/// The number of sequences: EXO_FUZZ_SEQUENCES (default 10,000) divided by `divisor`.
+fn sequences(divisor: u64) -> u64 {
+    std::env::var("EXO_FUZZ_SEQUENCES")
         .ok()
         .and_then(|s| s.parse().ok())
-        .unwrap_or(10_000);
-    let fmu = Fmu::load(&built_fmu("PassiveExo5")).unwrap();
-    let reference = bits(&normal_run(&fmu, &fmu.instantiate("reference").unwrap()));
-    let reference_me = bits(&normal_run_me(
-        &fmu,
-        &fmu.instantiate_model_exchange("reference").unwrap(),
-    ));
+        .unwrap_or(10_000)
+        / divisor
+}
+
+#[test]
+fn random_call_sequences_never_crash_always_log_and_leave_no_trace() {
+    fuzz("PassiveExo5", PASSIVE_EXO5, sequences(1));
+}
+
+#[test]
+fn random_call_sequences_on_the_walking_fmu_never_crash_always_log_and_leave_no_trace() {
+    let reference = fuzz("PassiveExo5Walk", WALK, sequences(2));
+    // The normal runs the sequences are compared with go through the first heel strike, in
+    // both interfaces: n_strikes (the last entry of a step's record) is 1 at their end, 0 at
+    // their start, and leg 2 stands.
+    for (run, record) in [(&reference.0, 12), (&reference.1, 12 + 25)] {
+        let last = &run[run.len() - record..];
+        let first = &run[..record];
+        assert_eq!(
+            (first[record - 2], first[record - 1]),
+            (1.0, 0.0),
+            "{record}"
+        );
+        assert_eq!((last[record - 2], last[record - 1]), (2.0, 1.0), "{record}");
+    }
+}
+
+/// Runs `sequences` random call sequences on `model`; returns the normal runs (Co-Simulation,
+/// Model Exchange) every instance was compared with.
+fn fuzz(model: &str, normal_kind: Normal, sequences: u64) -> (Vec<f64>, Vec<f64>) {
+    let fmu = Fmu::load(&built_fmu(model)).unwrap();
+    let reference_values = (
+        normal_run(&fmu, &fmu.instantiate("reference").unwrap(), normal_kind),
+        normal_run_me(
+            &fmu,
+            &fmu.instantiate_model_exchange("reference").unwrap(),
+            normal_kind,
+        ),
+    );
+    let reference = bits(&reference_values.0);
+    let reference_me = bits(&reference_values.1);
     // The run each interface's instances are compared with after a reset.
     let normal = |me: bool, inst: &Instance| {
         if me {
-            bits(&normal_run_me(&fmu, inst))
+            bits(&normal_run_me(&fmu, inst, normal_kind))
         } else {
-            bits(&normal_run(&fmu, inst))
+            bits(&normal_run(&fmu, inst, normal_kind))
         }
     };
     let new_instance = |me: bool, name: &str| {
@@ -561,7 +646,7 @@ fn random_call_sequences_never_crash_always_log_and_leave_no_trace() {
         }
         // Unfreed FMU states are freed with the instance.
     }
-    eprintln!("fuzz: {sequences} sequences, {calls} calls, {refusals} refused or discarded ({discards} discards)");
+    eprintln!("fuzz {model}: {sequences} sequences, {calls} calls, {refusals} refused or discarded ({discards} discards)");
     assert!(
         refusals > calls / 10,
         "the fuzz should exercise refusals: {refusals} of {calls}"
@@ -570,4 +655,5 @@ fn random_call_sequences_never_crash_always_log_and_leave_no_trace() {
         discards > 0,
         "the fuzz should reach at least one discarded step"
     );
+    reference_values
 }
