@@ -566,6 +566,13 @@ impl<M: Model<NX, NU>, const NX: usize, const NU: usize> Simulation for Driver<M
         let t = self.time();
         self.model
             .rhs(&mut self.cache, t, &x, &Self::held_inputs(values), &mut dx)?;
+        // Finite inputs can still overflow a derivative (tau_sq = Σ τ² for |τ| above 1e154):
+        // an importer's integrator must not be handed an infinity as a valid derivative.
+        if dx.iter().any(|v| !v.is_finite()) {
+            return Err(ModelError::NonFinite {
+                what: "derivatives",
+            });
+        }
         layout.write(out, &dx);
         Ok(())
     }
