@@ -188,12 +188,12 @@ fn knee_exo4bar_output_derivatives_after_a_ramped_step_see_the_ramp_end() {
 /// initial="approx", and what replaced them is logged.
 #[test]
 fn exact_start_values_are_kept_and_replaced_ones_are_logged() {
-    for model in ["PassiveExo5", "KneeExo4Bar"] {
+    for model in ["PassiveExo5", "KneeExo4Bar", "PassiveExo5Walk"] {
         let f = load(model);
         let i = f.instantiate("init").unwrap();
         unsafe { (f.api.set_debug_logging)(i.c, fmi2True, 0, std::ptr::null()) };
         i.setup_experiment(None, 0.0, None).unwrap();
-        if model == "PassiveExo5" {
+        if model != "KneeExo4Bar" {
             i.set_boolean(&[f.vr("init_equilibrium")], &[true]).unwrap();
         } else {
             // A start 2 mm above the equilibrium height (init_equilibrium is on by default).
@@ -317,7 +317,7 @@ fn status_queries_the_slave_cannot_answer_are_discard() {
 /// variable and its bound and changes nothing.
 #[test]
 fn integer_bounds_are_checked_at_set_time() {
-    for model in ["PassiveExo5", "KneeExo4Bar"] {
+    for model in ["PassiveExo5", "KneeExo4Bar", "PassiveExo5Walk"] {
         let f = load(model);
         let i = f.instantiate("bounds").unwrap();
         let steps = f.vr("solver_max_steps");

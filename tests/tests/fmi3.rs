@@ -69,10 +69,10 @@ fn bits(v: &[f64]) -> Vec<u64> {
 
 #[test]
 fn fmi3_co_simulation_gives_the_fmi2_trajectory_bit_for_bit() {
-    for model in ["PassiveExo5", "KneeExo4Bar"] {
+    for model in ["PassiveExo5", "KneeExo4Bar", "PassiveExo5Walk"] {
         let (f3, f2) = load(model);
         let i3 = f3.instantiate_co_simulation("v3").unwrap();
-        let a = if model == "PassiveExo5" {
+        let a = if model != "KneeExo4Bar" {
             run3(&f3, &f2, &i3)
         } else {
             // The knee's inputs: its holding torques, as the FMI 2.0 run keeps them.
@@ -89,13 +89,13 @@ fn fmi3_co_simulation_gives_the_fmi2_trajectory_bit_for_bit() {
             all
         };
         let i2 = f2.instantiate("v2").unwrap();
-        if model == "PassiveExo5" {
+        if model != "KneeExo4Bar" {
             i2.set_real(&[f2.vr("tau[3]")], &[3.0]).unwrap();
         }
         i2.setup_experiment(
             Some(1e-6),
             0.0,
-            if model == "PassiveExo5" {
+            if model != "KneeExo4Bar" {
                 Some(0.36)
             } else {
                 None

@@ -232,9 +232,9 @@ fn a_fixed_step_model_exchange_importer_agrees_with_the_co_simulation() {
 
 #[test]
 fn the_derivatives_are_the_declared_derivative_variables() {
-    for model in ["PassiveExo5", "KneeExo4Bar"] {
+    for model in ["PassiveExo5", "KneeExo4Bar", "PassiveExo5Walk"] {
         let fmu = Fmu::load(&built_fmu(model)).unwrap();
-        let start: &[(&str, f64)] = if model == "PassiveExo5" {
+        let start: &[(&str, f64)] = if model != "KneeExo4Bar" {
             &[
                 ("phi[2]", 0.3),
                 ("dphi[4]", 1.5),
@@ -272,10 +272,13 @@ fn the_derivatives_are_the_declared_derivative_variables() {
 
 #[test]
 fn directional_derivatives_of_the_derivatives_match_central_differences() {
-    for model in ["PassiveExo5", "KneeExo4Bar"] {
+    for model in ["PassiveExo5", "KneeExo4Bar", "PassiveExo5Walk"] {
         let fmu = Fmu::load(&built_fmu(model)).unwrap();
         let start: &[(&str, f64)] = if model == "PassiveExo5" {
             &[("phi[2]", 0.3), ("phi[4]", -0.2), ("dphi[3]", 0.8)]
+        } else if model == "PassiveExo5Walk" {
+            // The walker's default posture (its swing foot clear of the floor), moving.
+            &[("dphi[3]", 0.8), ("dphi[2]", -0.5), ("tau[1]", 3.0)]
         } else {
             // Off the floor: the stiff contact and the steep stiction law are where no
             // difference quotient is accurate.
@@ -326,7 +329,11 @@ fn directional_derivatives_of_the_derivatives_match_central_differences() {
 
 #[test]
 fn nominals_are_the_declared_ones_and_event_indicators_are_counted() {
-    for (model, nx, nz) in [("PassiveExo5", 25, 0), ("KneeExo4Bar", 18, 6)] {
+    for (model, nx, nz) in [
+        ("PassiveExo5", 25, 0),
+        ("KneeExo4Bar", 18, 6),
+        ("PassiveExo5Walk", 25, 4),
+    ] {
         let fmu = Fmu::load(&built_fmu(model)).unwrap();
         assert_eq!(fmu.continuous_state_count(), nx);
         assert_eq!(fmu.md.number_of_event_indicators, nz);
@@ -353,7 +360,7 @@ fn nominals_are_the_declared_ones_and_event_indicators_are_counted() {
             };
             assert_eq!(nominal[k], declared, "{model} {name}");
         }
-        if model == "PassiveExo5" {
+        if model != "KneeExo4Bar" {
             // Lengths and angles differ by an order of magnitude.
             let names = state_names(&fmu);
             let at = |n: &str| nominal[names.iter().position(|m| m == n).unwrap()];
