@@ -1,7 +1,9 @@
 //! Leak checks: 10,000 instantiate/initialize/step/free cycles with every FMU-state function (each
 //! in FMI 2.0 Co-Simulation, FMI 2.0 Model Exchange and FMI 3.0 Co-Simulation), plus
 //! 20 load/unload cycles of the library, under valgrind memcheck: zero bytes definitely lost. And
-//! the peak resident memory of a native run does not grow with the number of cycles.
+//! the peak resident memory of a native run does not grow with the number of cycles. The walking
+//! FMU's cycles (100 under valgrind, each stepping through the first heel strike) lose no byte
+//! either.
 
 use std::process::Command;
 
@@ -41,6 +43,11 @@ fn ten_thousand_cycles_under_valgrind_lose_no_byte() {
         "valgrind reported errors ({:?}):\n{stderr}",
         out.status
     );
+    assert_no_definite_leak(&stderr);
+}
+
+/// Valgrind's leak summary in `stderr` says that nothing is definitely lost.
+fn assert_no_definite_leak(stderr: &str) {
     let lost = stderr
         .lines()
         .find(|l| l.contains("definitely lost:"))
@@ -54,6 +61,46 @@ fn ten_thousand_cycles_under_valgrind_lose_no_byte() {
             || stderr.contains("definitely lost: 0 bytes"),
         "{stderr}"
     );
+}
+
+/// The walking FMU's cycles: 60 steps of 1 ms each, through the first heel strike (events
+/// located in fmi2DoStep and fmi3DoStep, the strike applied by fmi2NewDiscreteStates in Model
+/// Exchange), FMU states saved after it; 100 cycles (EXO_LEAK_CYCLES / 100) and 2 load/unload
+/// cycles under valgrind lose no byte.
+#[test]
+fn the_walking_fmu_cycles_through_a_heel_strike_under_valgrind_lose_no_byte() {
+    let cycles: usize = std::env::var("EXO_LEAK_CYCLES")
+        .ok()
+        .and_then(|s| s.parse().ok())
+        .unwrap_or(10_000)
+        / 100;
+    let out = Command::new("valgrind")
+        .args([
+            "--leak-check=full",
+            "--errors-for-leak-kinds=definite",
+            "--error-exitcode=33",
+        ])
+        .arg(env!("CARGO_BIN_EXE_leak_cycles"))
+        .arg(built_fmu("PassiveExo5Walk"))
+        .arg(cycles.max(1).to_string())
+        .arg("2")
+        .arg(built_fmu3("PassiveExo5Walk"))
+        .arg("60")
+        .output()
+        .expect("valgrind runs (Debian's valgrind package; scripts/setup.sh installs it)");
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        out.status.success(),
+        "valgrind reported errors ({:?}):\n{stderr}",
+        out.status
+    );
+    assert!(
+        String::from_utf8_lossy(&out.stdout)
+            .contains(&format!("cycles {n} strikes {n} ", n = cycles.max(1))),
+        "every cycle strikes once: {}",
+        String::from_utf8_lossy(&out.stdout)
+    );
+    assert_no_definite_leak(&stderr);
 }
 
 /// A host that frees an instance twice, calls it after freeing it and calls with pointers that
