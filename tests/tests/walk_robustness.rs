@@ -742,3 +742,39 @@ fn walking_instances_on_threads_match_one_by_one() {
         assert_eq!(last[r.len() + 1], 1, "n_strikes at the end");
     }
 }
+
+/// FMI 2.0 allows fmi2GetReal, fmi2GetInteger and fmi2GetBoolean in Initialization Mode (and
+/// Model Exchange's fmi2GetDerivatives and fmi2GetEventIndicators), and importers use them there
+/// (libcosim's observers read every observed variable, and abort the process on a refusal).
+/// PassiveExo5Walk refuses them: its discrete states hold 0 until fmi2ExitInitializationMode
+/// sets them (`PassiveExo5Walk::start`), and stance_leg = 0 is invalid. A bug of
+/// fmu-core/src/passive_exo5/walk.rs, reported; remove the `ignore` once it is fixed.
+#[test]
+#[ignore = "PassiveExo5Walk refuses its outputs in Initialization Mode (stance_leg = 0 before fmi2ExitInitializationMode): walk.rs bug, reported"]
+fn calculated_outputs_can_be_read_in_initialization_mode() {
+    let f = fmu();
+    let i = f.instantiate("walk").unwrap();
+    i.setup_experiment(Some(1e-6), 0.0, Some(1.0)).unwrap();
+    i.enter_initialization_mode().unwrap();
+    let mut e = [0.0];
+    let r = i.get_real(&[f.vr("E_total")], &mut e);
+    assert!(r.is_ok(), "fmi2GetReal(E_total): {:?}", i.messages().last());
+    assert_eq!(integer(&f, &i, "stance_leg"), 1);
+    assert_eq!(integer(&f, &i, "n_strikes"), 0);
+    i.exit_initialization_mode().unwrap();
+
+    let me = f.instantiate_model_exchange("walk-me").unwrap();
+    me.setup_experiment(None, 0.0, None).unwrap();
+    me.enter_initialization_mode().unwrap();
+    let nx = f.continuous_state_count();
+    let mut dx = vec![0.0; nx];
+    let r = me.get_derivatives(&mut dx);
+    assert!(r.is_ok(), "fmi2GetDerivatives: {:?}", me.messages().last());
+    let mut z = [0.0; 4];
+    let r = me.get_event_indicators(&mut z);
+    assert!(
+        r.is_ok(),
+        "fmi2GetEventIndicators: {:?}",
+        me.messages().last()
+    );
+}
