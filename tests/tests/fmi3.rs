@@ -333,12 +333,33 @@ impl Rng {
 
 #[test]
 fn random_fmi3_call_sequences_never_crash_always_log_and_leave_no_trace() {
+    fmi3_fuzz("PassiveExo5", 5);
+}
+
+/// The same on the walking FMU (1,000 sequences); its normal run (100 steps of 1 ms with a hip
+/// torque) goes through the first heel strike.
+#[test]
+fn random_fmi3_call_sequences_on_the_walking_fmu_never_crash_always_log_and_leave_no_trace() {
+    fmi3_fuzz("PassiveExo5Walk", 10);
+    let (f3, f2) = load("PassiveExo5Walk");
+    let i = f3.instantiate_co_simulation("strikes").unwrap();
+    run3(&f3, &f2, &i);
+    let (vr, mut n) = (f2.vr("n_strikes"), -1);
+    assert_eq!(
+        unsafe { (f3.api.get_int32)(i.c, &vr, 1, &mut n, 1) },
+        fmi3OK
+    );
+    assert_eq!(n, 1, "the normal run goes through the first strike");
+}
+
+/// EXO_FUZZ_SEQUENCES (default 10,000) / `divisor` random FMI 3.0 call sequences on `model`.
+fn fmi3_fuzz(model: &str, divisor: u64) {
     let sequences: u64 = std::env::var("EXO_FUZZ_SEQUENCES")
         .ok()
         .and_then(|s| s.parse().ok())
-        .map(|n: u64| n / 5)
-        .unwrap_or(2_000);
-    let (f3, f2) = load("PassiveExo5");
+        .unwrap_or(10_000)
+        / divisor;
+    let (f3, f2) = load(model);
     let api = &f3.api;
     let reference = bits(&run3(
         &f3,
@@ -458,7 +479,7 @@ fn random_fmi3_call_sequences_never_crash_always_log_and_leave_no_trace() {
             assert_eq!(bits(&run3(&f3, &f2, &i)), reference, "sequence {seq}");
         }
     }
-    eprintln!("fmi3 fuzz: {sequences} sequences, {calls} calls, {refusals} refused");
+    eprintln!("fmi3 fuzz {model}: {sequences} sequences, {calls} calls, {refusals} refused");
     assert!(refusals > calls / 10);
 }
 
