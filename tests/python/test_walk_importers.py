@@ -121,7 +121,7 @@ def test_fmpy_model_exchange_locates_the_strikes_of_the_co_simulation(walk, walk
     """CVODE (at the default experiment's tolerance 1e-6, and at 1e-8) locates the strikes through the event
     indicators, fmi2NewDiscreteStates applies them: the same two strikes, the first within 1e-7 s of the
     co-simulation's (observed 1.5e-8 s), the second within 1e-5 s (observed 2.2e-6 s); at 1e-8, 1e-10 s and
-    1e-7 s (observed 2e-12 s and 2.6e-8 s). FMI 3.0 gives the FMI 2.0 results."""
+    1e-7 s (observed 2.4e-11 s and 2.6e-8 s). FMI 3.0 gives the FMI 2.0 results."""
     kw = {} if rtol is None else {"relative_tolerance": rtol}
     cs = strike_times(fmpy_cs["n_strikes"], fmpy_cs["t_strike"])
     results = []
