@@ -240,12 +240,9 @@ print("ok")
 """
 
 
-@pytest.mark.xfail(strict=True, reason="PassiveExo5Walk refuses fmi2GetReal/fmi2GetInteger of its calculated "
-                   "outputs in Initialization Mode (stance_leg = 0 until fmi2ExitInitializationMode; a bug of "
-                   "fmu-core/src/passive_exo5/walk.rs, reported), and libcosim aborts on the refusal")
 def test_libcosim_observes_the_calculated_outputs(walk):
     """libcosim observing n_strikes and t_strike (read in Initialization Mode as well): run in a child
-    process, since libcosim aborts its process on the refusal."""
+    process, since libcosim aborts its process on a refusal."""
     import sys
     res = subprocess.run([sys.executable, "-c", LIBCOSIM_OUTPUTS, str(walk), str(Path(__file__).parent)],
                          capture_output=True, text=True, timeout=300)

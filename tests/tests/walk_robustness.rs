@@ -744,13 +744,10 @@ fn walking_instances_on_threads_match_one_by_one() {
 }
 
 /// FMI 2.0 allows fmi2GetReal, fmi2GetInteger and fmi2GetBoolean in Initialization Mode (and
-/// Model Exchange's fmi2GetDerivatives and fmi2GetEventIndicators), and importers use them there
-/// (libcosim's observers read every observed variable, and abort the process on a refusal).
-/// PassiveExo5Walk refuses them: its discrete states hold 0 until fmi2ExitInitializationMode
-/// sets them (`PassiveExo5Walk::start`), and stance_leg = 0 is invalid. A bug of
-/// fmu-core/src/passive_exo5/walk.rs, reported; remove the `ignore` once it is fixed.
+/// Model Exchange's fmi2GetEventIndicators), and importers use them there
+/// (libcosim's observers read every observed variable, and abort the process on a refusal). The
+/// walker's discrete states hold valid values from instantiation on (stance_leg 1).
 #[test]
-#[ignore = "PassiveExo5Walk refuses its outputs in Initialization Mode (stance_leg = 0 before fmi2ExitInitializationMode): walk.rs bug, reported"]
 fn calculated_outputs_can_be_read_in_initialization_mode() {
     let f = fmu();
     let i = f.instantiate("walk").unwrap();
@@ -766,10 +763,8 @@ fn calculated_outputs_can_be_read_in_initialization_mode() {
     let me = f.instantiate_model_exchange("walk-me").unwrap();
     me.setup_experiment(None, 0.0, None).unwrap();
     me.enter_initialization_mode().unwrap();
-    let nx = f.continuous_state_count();
-    let mut dx = vec![0.0; nx];
-    let r = me.get_derivatives(&mut dx);
-    assert!(r.is_ok(), "fmi2GetDerivatives: {:?}", me.messages().last());
+    // fmi2GetDerivatives is not among the calls FMI 2.0 allows in Initialization Mode (FMI 3.0
+    // allows its counterpart); the event indicators are.
     let mut z = [0.0; 4];
     let r = me.get_event_indicators(&mut z);
     assert!(

@@ -329,7 +329,7 @@ pub const VARIABLES: [Var; 49] = [
     // The discrete states: outputs that only the events change.
     Var::real("W_impact", Names::One, 1, Kind::output(NOTHING), "J", "energy that left at the impacts and leg exchanges since the start: kinetic energy the impacts dissipate, plus ankle-spring energy released at lift-off, minus that taken up at touch-down"),
     Var::real("x_stance", Names::One, 1, Kind::output(NOTHING), "m", "x of the stance ankle on the floor (world frame)"),
-    Var::real("stance_leg", Names::One, 1, Kind::output(NOTHING), "", "which physical leg stands: 1 or 2").of_type(VarType::Integer),
+    Var::real("stance_leg", Names::One, 1, Kind::output(NOTHING), "", "which physical leg stands: 1 or 2").of_type(VarType::Integer).start(1.0),
     Var::real("n_strikes", Names::One, 1, Kind::output(NOTHING), "", "number of heel strikes since the start").of_type(VarType::Integer),
     Var::real("t_strike", Names::One, 1, Kind::output(NOTHING), "s", "time of the last heel strike (the start time before the first)"),
     Var::real("double_support", Names::One, 1, Kind::output(NOTHING), "", "both feet on the floor (the rear ankle pinned at x_rear)").of_type(VarType::Boolean),
