@@ -14,9 +14,15 @@
 //! # Construction ([`Gait::with_design`] from a [`Design`])
 //! 1. **Strike posture** φ(T): φ1 = 72° (stance shin 18° ahead of upright), φ2 = 5° (stance
 //!    knee), φ4 = −3° (swing knee), the torso upright (θ5 = φ1 + φ2 + φ5 = 90°), and φ3 (between
-//!    the thighs) solved by Newton's method so that the swing ankle A5 is on the floor, y = 0,
-//!    **with the link springs in static equilibrium** (`static_equilibrium_xi`, F = 0): φ3 =
-//!    36.967°. The equilibrium ξ are used along the whole reference (the feed-forward's ξ too):
+//!    the thighs) solved by Newton's method so that the swing ankle A5 is at
+//!    [`Design::strike_height`] = −8.7 mm, **with the link springs in static equilibrium**
+//!    (`static_equilibrium_xi`, F = 0): φ3 = 35.425°. The 8.7 mm are what the closed-loop walk's
+//!    stance leg is longer than at equilibrium late in the step (its springs unload as the body
+//!    vaults over the stance foot: the shin and thigh springs about 7 mm each longer at s = T):
+//!    with the reference's A5 on the floor the walk's swing foot is 8.7 mm up at s = T and
+//!    strikes 10 ms late, on the held end of the table; with the offset it strikes at T to
+//!    within a millisecond (docs/WALKING.md §11). The equilibrium ξ are used along the whole
+//!    reference (the feed-forward's ξ too):
 //!    the stance leg's shin and thigh springs are compressed by about 18 and 16 mm, the swing
 //!    leg's stretched by under 3 mm, so the stance leg is about 37 mm shorter than the swing leg.
 //! 2. **Start posture** φ(0) = the posture part of the leg exchange of φ(T) (φ1' = φ1 + φ2 + φ3 +
@@ -39,26 +45,26 @@
 //! smoothness of the offsets, the strike's energy loss), rounded.
 //!
 //! # Properties (unit tests in `gait/tests.rs`)
-//! - Step length (A5_x at T) 0.5498 m, speed 1.222 m/s; the torso upright at every knot.
-//! - A5 at T: on the floor (|y| below 1e-9 m), velocity (0.408, −0.837) m/s (down, slowly
+//! - Step length (A5_x at T) 0.5282 m, speed 1.174 m/s; the torso upright at every knot.
+//! - A5 at T: at `strike_height` (to 1e-9 m), velocity (0.397, −0.808) m/s (down, slowly
 //!   forward).
-//! - Clearance: A5 (equilibrium ξ) at least 34.8 mm above the floor from 15 % to 85 % of the
-//!   step; highest 107 mm at s = 0.103 s (23 %). At s = 0 the reference's A5 is 69 mm *below* the floor:
+//! - Clearance: A5 (equilibrium ξ) at least 34.7 mm above the floor from 15 % to 85 % of the
+//!   step; highest 113 mm at s = 0.102 s (23 %). At s = 0 the reference's A5 is 61 mm *below* the floor:
 //!   the leg exchange turns the loaded stance leg into the swing leg and the unloaded swing leg
 //!   into the stance leg, and the equilibrium ξ of the new labels lengthen the one and shorten the
 //!   other by about 37 mm each. The real walker has the springs the strike left it, its rear foot
 //!   on the floor, and keeps it there (double support) until the rear leg unloads; the
-//!   reference lifts the foot kinematically, above the floor from s = 0.042 s (9 %).
-//! - The reference strike: the rear foot leaves (the other case inconsistent), 0.943 J lost,
-//!   impulse at A5 (−0.84, 1.85) N·s.
-//! - Feed-forward peaks |τ_ff| = 280, 132, 132, 73, 38 N·m (hinges 1..5).
+//!   reference lifts the foot kinematically, above the floor from s = 0.039 s (9 %).
+//! - The reference strike: the rear foot leaves (the other case inconsistent), 0.880 J lost,
+//!   impulse at A5 (−0.80, 1.79) N·s.
+//! - Feed-forward peaks |τ_ff| = 221, 73, 150, 73, 72 N·m (hinges 1..5).
 //!
 //! # The closed loop ([`closed_loop`])
 //! Without the FMU: RK4 at 0.1 ms, the PI + feed-forward at 1 ms, strikes located on A5's height,
 //! double support until λ_y = 0. With the gains of [`closed_loop::Gains::WALK`] it walks 10 steps
-//! periodically: strikes every 0.460 s (T = 0.45 s, the last 10 ms on the held end values), step
-//! length 0.557 m, clearance 36 mm, a 19.5 ms double support after each strike, 1.04 J lost per
-//! strike, post-impact states of steps 5–10 within 1.1e-3 rad and 3.6e-5 m. That needs the link
+//! periodically: strikes every 0.4502 to 0.4506 s (T = 0.45 s), step length 0.531 m, clearance
+//! 36 mm, a 20.6 ms double support after each strike, 0.98 J lost per strike, post-impact states
+//! of steps 5–10 within 1.1e-3 rad and 2.7e-5 m. That needs the link
 //! springs damped (the walking model's b_link = 2000 N·s/m): undamped, the strike and the load
 //! transfer leave the stance leg's springs oscillating (compressed by up to 55 mm), the hip
 //! drops, and the swing foot touches down early from the second step on.
@@ -81,6 +87,11 @@ pub struct Design {
     /// direction θ5 = φ1 + φ2 + φ5 (not φ5). φ3 (the angle between the thighs) is only the first
     /// guess of the solve that puts A5 on the floor.
     pub strike_deg: [f64; NL],
+    /// The height (m) of the swing ankle A5 at the strike posture with the link springs in static
+    /// equilibrium: the strike posture's φ3 is solved for it. Negative puts the reference's A5
+    /// below the floor at T by what the walk's stance leg, unloaded late in the step, is longer
+    /// than at equilibrium, so that the walk's foot reaches the floor at T.
+    pub strike_height: f64,
     /// The reference velocity at the strike, φ̇_ref(T) (rad/s), φ1..φ4, and θ̇5 in the last
     /// entry.
     pub strike_rate: [f64; NL],
@@ -95,6 +106,7 @@ impl Design {
     pub const DEFAULT: Design = Design {
         step_time: 0.45,
         strike_deg: [72.0, 5.0, 38.0, -3.0, 90.0],
+        strike_height: -0.0087,
         strike_rate: [-1.7969, -0.0657, 0.5544, -0.0321, 0.0],
         offset_deg: [
             [3.006, -4.646, -0.552, -38.393, 0.0],
@@ -268,7 +280,7 @@ impl Gait {
         let d = design.strike_deg.map(f64::to_radians);
         let mut end = [d[0], d[1], d[2], d[3], d[4] - d[0] - d[1]];
         for _ in 0..50 {
-            let y = swing_ankle_height(model, &end)?;
+            let y = swing_ankle_height(model, &end)? - design.strike_height;
             if y.abs() < 1e-15 {
                 break;
             }

@@ -46,18 +46,22 @@
 //! sampled damper's b h / m = 0.92 stays below 2, its stability limit at 1 ms.
 //!
 //! # Result (10 steps, `WalkSettings::default()`, from the reference's own strike)
-//! Strikes every 0.4600 s (T = 0.45 s), a 19.5 ms double support after each, clearance 36.5 mm,
-//! step length 0.5566 m, 1.04 J lost per strike (71.5 J before it), post-impact states of steps
-//! 5–10 within 1.1e-3 rad and 3.6e-5 m (steps 6–10: 2.5e-4 rad, 7.8e-6 m), angle errors at most
-//! 1.6, 0.6, 2.4, 2.4, 1.6°, torques at most 315, 400, 118, 82, 65 N·m. The stance ankle's,
-//! the stance knee's and the torso's peaks are at the first communication point after the
-//! strike ([`StepRecord::tau_max_at`]): the post-impact rates there, (−2.12, 1.39, −1.08, −0.01,
-//! 0.89) rad/s, differ from φ̇_ref(0) = (−1.57, 0.28, −0.57, 0.06, 1.29) rad/s (the reference's
-//! strike is its own, at s = T with ξ̇ = 0; the walk's is 10 ms later, with the springs moving,
-//! and followed by double support), and Kp turns the difference into torque.
+//! Strikes every 0.4499 to 0.4506 s from step 2 on (T = 0.45 s; step 1, the transient of the
+//! reference's own strike, 0.4437 s), a 20.6 ms double support after each, clearance 36.4 mm,
+//! step length 0.531 m, 0.98 J lost per strike (69 J before it), post-impact states of steps
+//! 5–10 within 1.1e-3 rad and 2.7e-5 m (steps 6–10: 8.3e-4 rad, 2.6e-5 m), angle errors at
+//! most 1.1, 0.8, 3.0, 3.2, 2.1°, torques at most 277, 280, 138, 127, 140 N·m (steps 3–10: 199,
+//! 155, 138, 93, 118 N·m). The torso's peak is at the first communication point after the strike
+//! ([`StepRecord::tau_max_at`]), as is the stance knee's in some steps: the post-impact rates
+//! there, about (−1.70, 0.65, −0.72, 0.02, 1.10) rad/s, differ from φ̇_ref(0) = (−1.64, 0.36,
+//! −0.58, 0.06, 1.28) rad/s (the reference's strike is its own, with ξ̇ = 0; the walk's has the
+//! springs moving and is followed by double support), and Kp turns the difference into torque.
+//! The inputs held across the strike (up to 1 ms of the old step's torques in the new labels)
+//! make the post-impact states scatter by a few 1e-4 rad from step to step; the FMU masters of
+//! examples/src/passive_walk.rs add a communication point at the strike instead.
 //!
 //! Started with the reference strike's velocities scaled by 0.7 to 1.3, the walk returns to the
-//! same cycle (strikes every 0.4600 s, 36.5 mm clearance by step 5).
+//! same cycle (strikes every 0.4502 s, 36.4 mm clearance at step 10).
 
 use nalgebra::Vector2;
 

@@ -64,9 +64,11 @@ fn posture_is_periodic_under_the_leg_exchange() {
         assert!((impact::wrap_angle(r[j] - start[j])).abs() < 1e-12, "{j}");
         assert!((impact::wrap_angle(s.q[j] - start[j])).abs() < 1e-12, "{j}");
     }
-    // Both ankles are on the floor in the relabelled state (the springs as the strike left them).
+    // In the relabelled state the new swing ankle (the old stance ankle, on the floor) is
+    // −strike_height above the new stance ankle (the springs as the strike left them).
     let post = s.coords();
-    assert!(model.points(&post).a[4].y.abs() < 1e-9);
+    let y = model.points(&post).a[4].y;
+    assert!((y + Design::DEFAULT.strike_height).abs() < 1e-9, "{y}");
 }
 
 #[test]
@@ -75,7 +77,12 @@ fn swing_ankle_reaches_the_floor_at_t_moving_down() {
     let t_end = g.step_time();
     assert_eq!(t_end, Design::DEFAULT.step_time);
     let (p, v) = g.swing_ankle(&model, t_end);
-    assert!(p[1].abs() < 1e-9, "A5_y(T) = {}", p[1]);
+    assert!(
+        (p[1] - Design::DEFAULT.strike_height).abs() < 1e-9,
+        "A5_y(T) = {}",
+        p[1]
+    );
+    assert_eq!(Design::DEFAULT.strike_height, -0.0087);
     assert!(v[1] < -0.5, "A5 comes down: {v:?}");
     // A step length and speed a person has.
     assert!((0.5..0.6).contains(&p[0]), "step length {}", p[0]);
@@ -84,7 +91,7 @@ fn swing_ankle_reaches_the_floor_at_t_moving_down() {
     // And the floor is not reached before: A5 above 20 mm from 15 % to 85 %.
     let c = clearance(&g, &model, 0.15, 0.85);
     assert!(c >= 0.02, "clearance {c}");
-    assert!(c > 0.034, "the documented 34.8 mm: {c}");
+    assert!(c > 0.0345, "the documented 34.7 mm: {c}");
     // The torso stays upright at the knots.
     for row in &g.knot_phi {
         assert!((row[0] + row[1] + row[4] - FRAC_PI_2).abs() < 1e-12);
@@ -107,8 +114,8 @@ fn start_velocity_is_the_impact_map_of_the_strike_velocity() {
     let hs = impact::heel_strike(&model, &q, &qd).unwrap();
     assert_eq!(hs.post.case, impact::ImpactCase::RearFootLeaves);
     assert!(
-        (0.9..1.0).contains(&hs.post.energy_loss),
-        "{}",
+        (0.875..0.885).contains(&hs.post.energy_loss),
+        "the documented 0.880 J: {}",
         hs.post.energy_loss
     );
     let mut qe = ExtCoords::zeros();
@@ -192,15 +199,15 @@ fn closed_loop_walks_ten_periodic_steps() {
         assert!((0.5..0.6).contains(&r.step_length), "step {i}");
         assert!(r.energy_loss > 0.0 && r.energy_loss < 2.0, "step {i}");
     }
-    // Post-impact states repeat: the spread over steps 5..10 (the transient from the
-    // reference's own strike still decays at step 5: 1.2e-3 rad in φ5) and over 6..10.
+    // Post-impact states repeat: the spread over steps 5..10 (1.10e-3 rad, 2.7e-5 m) and over
+    // 6..10 (8.3e-4 rad): the inputs held across each strike scatter them (module docs).
     let spread = |from: usize, k: usize| {
         let v: Vec<f64> = w.steps[from..].iter().map(|r| r.post.0[k]).collect();
         v.iter().cloned().fold(f64::MIN, f64::max) - v.iter().cloned().fold(f64::MAX, f64::min)
     };
     for j in 0..NL {
         assert!(spread(4, j) < 1.5e-3, "angle {j}: {}", spread(4, j));
-        assert!(spread(5, j) < 5e-4, "angle {j}: {}", spread(5, j));
+        assert!(spread(5, j) < 1e-3, "angle {j}: {}", spread(5, j));
         assert!(spread(4, NL + j) < 1e-4, "xi {j}: {}", spread(4, NL + j));
     }
 }
