@@ -601,6 +601,25 @@ impl Instance<'_> {
             (self.fmu.api.get_real)(self.c, vrs.as_ptr(), vrs.len(), values.as_mut_ptr())
         })
     }
+    /// fmi2GetInteger.
+    pub fn get_integer(&self, vrs: &[u32], values: &mut [i32]) -> Result<(), CallError> {
+        assert_eq!(vrs.len(), values.len());
+        check("fmi2GetInteger", unsafe {
+            (self.fmu.api.get_integer)(self.c, vrs.as_ptr(), vrs.len(), values.as_mut_ptr())
+        })
+    }
+    /// fmi2GetBoolean.
+    pub fn get_boolean(&self, vrs: &[u32], values: &mut [bool]) -> Result<(), CallError> {
+        assert_eq!(vrs.len(), values.len());
+        let mut v = vec![fmi2False; vrs.len()];
+        check("fmi2GetBoolean", unsafe {
+            (self.fmu.api.get_boolean)(self.c, vrs.as_ptr(), vrs.len(), v.as_mut_ptr())
+        })?;
+        for (b, x) in values.iter_mut().zip(&v) {
+            *b = *x != fmi2False;
+        }
+        Ok(())
+    }
     /// fmi2SetInteger.
     pub fn set_integer(&self, vrs: &[u32], values: &[i32]) -> Result<(), CallError> {
         check("fmi2SetInteger", unsafe {
