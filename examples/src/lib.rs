@@ -4,6 +4,8 @@
 //!
 //! - [`passive_pi`]: PassiveExo5's reference PI + feed-forward controller and its feed-forward
 //!   table.
+//! - [`passive_walk`]: PassiveExo5Walk walking step after step: the gait's controller, the
+//!   master over the FMU and the per-step summary.
 //! - [`knee_pi`]: KneeExo4Bar's co-simulation: the scenario, the crank and torso PI loops, the
 //!   master that steps the FMU and the figures it is judged by.
 //! - [`spring_design`]: PassiveExo5's hinge springs chosen to minimise the human's torque along
@@ -13,5 +15,6 @@
 
 pub mod knee_pi;
 pub mod passive_pi;
+pub mod passive_walk;
 pub mod spring_design;
 pub mod sweep;

@@ -48,8 +48,23 @@ pub struct FeedForward {
 
 /// Reads the feed-forward CSV; the error names the file and the fix.
 pub fn read_feedforward(path: &Path) -> Result<Vec<FeedForward>, String> {
+    read_table(
+        path,
+        &format!(
+            "cargo run --release -p fmu-core --example feedforward_table {}",
+            path.display()
+        ),
+    )
+}
+
+/// Reads a feed-forward CSV in this table's 21 columns (time, phi_ref, dphi_ref, xi_eq, tau_ff);
+/// `regenerate` is the command that writes it, which the error for a missing file names.
+pub fn read_table(path: &Path, regenerate: &str) -> Result<Vec<FeedForward>, String> {
     let text = std::fs::read_to_string(path).map_err(|e| {
-        format!("cannot read the feed-forward table {}: {e}; regenerate it with `cargo run --release -p fmu-core --example feedforward_table {}`", path.display(), path.display())
+        format!(
+            "cannot read the feed-forward table {}: {e}; regenerate it with `{regenerate}`",
+            path.display()
+        )
     })?;
     let mut rows = Vec::new();
     for (n, line) in text.lines().enumerate().skip(1) {
