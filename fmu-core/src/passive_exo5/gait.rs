@@ -71,8 +71,6 @@
 
 pub mod closed_loop;
 
-use std::f64::consts::FRAC_PI_2;
-
 use super::dynamics::{Coords, Params, PassiveExo5, NL};
 use super::impact::{self, ExtCoords, ExtState, HeelStrike};
 use super::reference::FeedForwardRow;

@@ -1,4 +1,6 @@
-use super::closed_loop::{walk, Gains, WalkSettings};
+use std::f64::consts::FRAC_PI_2;
+
+use super::closed_loop::{walk, WalkSettings};
 use super::*;
 
 fn gait() -> (PassiveExo5, Gait) {
