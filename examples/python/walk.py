@@ -486,7 +486,7 @@ def _link_colours(stance_leg: int):
     return (stance, stance, swing, swing, TORSO_COLOUR)
 
 
-def animate(rec: np.ndarray, path: str | Path, every: int = 20, fps: int = 25,
+def animate(rec: np.ndarray, path: str | Path, every: int = 25, fps: int = 20,
             frame_png: str | Path | None = None, frame_time: float | None = None) -> Path:
     """GIF of the walk (every `every`-th grid row): a window following the hip, the floor with a metre scale,
     the footprints of the strikes and the stance foot marked. Optionally one frame (at ``frame_time``, default
@@ -502,7 +502,7 @@ def animate(rec: np.ndarray, path: str | Path, every: int = 20, fps: int = 25,
     if idx[-1] != len(rec) - 1:
         idx.append(len(rec) - 1)
     half = 1.1
-    fig, ax = plt.subplots(figsize=(6.4, 4.6), constrained_layout=True)
+    fig, ax = plt.subplots(figsize=(6.4, 4.6), dpi=80, constrained_layout=True)
     x_max = float(np.max(rec["A_x[5]"])) + 2.0
     ax.axhline(0.0, color="saddlebrown", lw=1.5, zorder=1)
     ax.fill_between([-2.0, x_max], [-0.12, -0.12], [0.0, 0.0], color="tan", alpha=0.4, zorder=0)
