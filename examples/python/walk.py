@@ -7,7 +7,8 @@ gait's PI + feed-forward controller (fmu_core::passive_exo5::gait, docs/WALKING.
 
     python examples/python/walk.py --fmu dist/PassiveExo5Walk.fmu --out out
 
-writes ``out/passive_exo5_walk.csv`` (the record) and ``out/passive_exo5_walk_steps.csv`` (one row per step),
+writes ``out/passive_exo5_walk_fmpy.csv`` (the record) and ``out/passive_exo5_walk_steps_fmpy.csv`` (one row per
+step; the Rust master writes the same as ``passive_exo5_walk.csv`` and ``passive_exo5_walk_steps.csv``),
 four PNG figures (angles, torques, energy balance, foot clearance), a GIF animation, and prints the per-step
 table. ``--docs docs/img`` also copies the figures and the animation there.
 
@@ -54,8 +55,10 @@ STRIKE_NUDGE = 1e-9
 KP = (360.0, 225.0, 100.0, 30.0, 105.0)  # N.m.s/rad
 KI = (3600.0, 2250.0, 1000.0, 300.0, 1050.0)  # N.m/rad
 
-CSV_NAME = "passive_exo5_walk.csv"
-STEPS_CSV_NAME = "passive_exo5_walk_steps.csv"
+CSV_NAME = "passive_exo5_walk_fmpy.csv"
+STEPS_CSV_NAME = "passive_exo5_walk_steps_fmpy.csv"
+#: What the Rust master writes (the same columns and values).
+RUST_CSV_NAMES = ("passive_exo5_walk.csv", "passive_exo5_walk_steps.csv")
 PREFIX = "passive_exo5_walk"
 
 HINGE_NAMES = ("stance ankle", "stance knee", "hip between the thighs", "swing knee", "hip, torso to stance thigh")

@@ -52,7 +52,7 @@ def rust(fmu, tmp_path_factory):
            "--fmu", str(fmu), "--out", str(out)]
     r = subprocess.run(cmd, cwd=REPO, capture_output=True, text=True, timeout=1800)
     assert r.returncode == 0, f"the Rust master failed ({' '.join(cmd)}):\n{r.stdout}\n{r.stderr}"
-    paths = [out / walk.CSV_NAME, out / walk.STEPS_CSV_NAME]
+    paths = [out / n for n in walk.RUST_CSV_NAMES]
     for p in paths:
         assert p.is_file(), f"the Rust master did not write {p}:\n{r.stdout}\n{r.stderr}"
     return [walk.read_csv(p) for p in paths]
@@ -104,6 +104,13 @@ def test_the_fmpy_walk_meets_the_issue_bounds(record, per_step):
     assert record["swing_y"].min() >= -1e-6 and record["y_rear"].min() >= -1e-6
     assert np.max(np.abs(walk.energy_residual(record))) <= 1e-6 * walk.energy_scale(record)
     assert np.all(np.abs(st["duration"] - 0.45) <= 1e-3), st["duration"]
+
+
+def test_the_gains_are_the_documented_ones():
+    """README.md: Kp = (360, 225, 100, 30, 105) N.m.s/rad, Ki = 10 Kp (the Rust master's Gains::WALK; the
+    records agreeing to 1e-9 checks that both use them)."""
+    assert walk.KP == (360.0, 225.0, 100.0, 30.0, 105.0)
+    assert walk.KI == tuple(10.0 * k for k in walk.KP)
 
 
 def test_fmpy_validates_the_walking_fmu(fmu):

@@ -8,7 +8,8 @@ use std::path::Path;
 use std::sync::OnceLock;
 
 use exo_examples::passive_walk::{
-    demo_walk, read_walk_table, run_walk, steps, Start, Step, WalkRun, LEAD_IN_ROW, STRIKES, TABLE,
+    demo_walk, read_walk_table, run_walk, steps, Start, Step, WalkRun, GAINS, LEAD_IN_ROW, STRIKES,
+    TABLE,
 };
 use exo_tests::built_fmu;
 use fmu_core::passive_exo5::reference::FeedForwardRow;
@@ -37,6 +38,16 @@ fn step_time() -> f64 {
 fn spread(values: impl Iterator<Item = f64>) -> f64 {
     let v: Vec<f64> = values.collect();
     v.iter().cloned().fold(f64::MIN, f64::max) - v.iter().cloned().fold(f64::MAX, f64::min)
+}
+
+#[test]
+fn the_gains_are_the_documented_ones() {
+    // README.md and docs/WALKING.md §11: Kp = (360, 225, 100, 30, 105) N·m·s/rad, Ki = 10 Kp.
+    assert_eq!(GAINS.kp, [360.0, 225.0, 100.0, 30.0, 105.0]);
+    for j in 0..5 {
+        assert_eq!(GAINS.ki[j], 10.0 * GAINS.kp[j]);
+    }
+    assert_eq!(GAINS.b_xi, [0.0; 5]);
 }
 
 #[test]
