@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
-# The main job: builds the FMUs into dist/ and runs the demonstration co-simulation of
-# PassiveExo5 under the reference PI + feed-forward controller, from Rust and from Python, with
-# CSV results, plots and an animation in out/.
+# The main job: builds the FMUs into dist/ and runs the demonstration co-simulations: PassiveExo5
+# under the reference PI + feed-forward controller and PassiveExo5Walk walking ten steps, from
+# Rust and from Python, with CSV results, plots and animations in out/.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 scripts/setup.sh
@@ -14,6 +14,10 @@ cargo run --release -q -p exo-examples --example pi_control -- --fmu dist/Passiv
 echo "== KneeExo4Bar: seed 001's crank-velocity and torso PI loops, with and without the spring =="
 cargo run --release -q -p exo-examples --example knee_pi_control -- --fmu dist/KneeExo4Bar.fmu --out out
 .venv/bin/python examples/python/knee_pi_control.py --fmu dist/KneeExo4Bar.fmu --out out
+echo "== PassiveExo5Walk: ten steps =="
+.venv/bin/fmpy validate dist/PassiveExo5Walk.fmu
+cargo run --release -q -p exo-examples --example walk -- --fmu dist/PassiveExo5Walk.fmu --out out
+.venv/bin/python examples/python/walk.py --fmu dist/PassiveExo5Walk.fmu --out out --docs docs/img
 echo "== Does the exoskeleton help? The human's effort with and without the springs (docs/ASSIST.md) =="
 cargo run --release -q -p exo-examples --example assist -- --dist dist
 echo
