@@ -53,13 +53,16 @@
 //! - double support: from strike j − 1 to the lift-off, which lies between the last
 //!   communication point in double support and the next; its time is where λ_y (`lambda_y`),
 //!   extrapolated linearly from the last two points in double support, reaches zero (within that
-//!   interval); 0 for step 1, which starts in mid-swing;
+//!   interval; in the demo λ_y stays above 0.5 N in double support, so the lift-off is its zero
+//!   and not the FMU's second condition, the free foot's upward acceleration); 0 for step 1,
+//!   which starts in mid-swing;
 //! - clearance: the lowest `swing_y` at the communication points between 15 % and 85 % of the
 //!   swing, the swing from the lift-off (the start for step 1) to strike j; `lowest`: over the
 //!   whole swing;
 //! - energy lost: the change of `W_impact` across strike j;
-//! - spring energy: max − min of `E_spring` over the communication points of the step (after
-//!   strike j − 1, before strike j): what the springs store and give back within it;
+//! - spring energy: max − min of `E_spring` over the communication points of the step (from the
+//!   point of strike j − 1, or the start, to the last one before strike j): what the springs
+//!   store and give back within it;
 //! - the post-impact state: phi, xi, dphi, dxi at the communication point of strike j (above).
 
 use std::path::Path;
