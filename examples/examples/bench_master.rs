@@ -10,6 +10,7 @@
 //!                   [--t-end T] [--spring-fraction F] [--traj OUT.csv] [--stats] [--profile DT]
 //! bench_master knee-sweep --fmu F [--runs N] [--threads T] [--t-end T] [--solver S] [--rtol R]
 //!                         [--atol A] [--max-step H]
+//! bench_master walk [--fmu F] [--reps N]
 //! ```
 //!
 //! `phase` runs the phase `reps` times, each time in a fresh instance (instantiate, set up,
@@ -35,6 +36,12 @@
 //! point. `--profile DT` adds the integrator statistics at t = DT, 2 DT, … (each from an
 //! untimed run of that length, the same steps as the prefix of the full run). `knee-sweep`
 //! varies spring_fraction in [0, 1] and contra_extension in [0.025, 0.045] m.
+//!
+//! `walk` times the demo walk of PassiveExo5Walk.fmu (`exo_examples::passive_walk::run_walk`,
+//! ten strikes from the lead-in's state, 1 ms steps), `reps` times in fresh instances: the
+//! master of the demo as it is, which saves the FMU state before every step (the rollback that
+//! puts a communication point at each strike) and reads every output it records. It prints the
+//! median and minimum wall time of a walk, the simulated time and their ratio.
 
 use std::path::PathBuf;
 use std::process::ExitCode;
@@ -42,7 +49,8 @@ use std::sync::atomic::{AtomicUsize, Ordering};
 use std::time::Instant;
 
 use clap::{Args, Parser, Subcommand};
-use exo_examples::knee_pi;
+use exo_examples::{knee_pi, passive_walk};
+use fmu_core::passive_exo5::reference::FeedForwardRow;
 use exo_examples::passive_pi::{read_feedforward, FeedForward, KI, KP};
 use fmu_core::passive_exo5::Params;
 use fmu_import::{Fmu, Instance};
@@ -98,6 +106,15 @@ enum Cmd {
         /// Also report the statistics at t = DT, 2 DT, ... (untimed runs of those lengths).
         #[arg(long)]
         profile: Option<f64>,
+    },
+    /// PassiveExo5Walk's demo walk, `reps` times in fresh instances.
+    Walk {
+        /// The FMU (default: dist/PassiveExo5Walk.fmu in the repository).
+        #[arg(long)]
+        fmu: Option<PathBuf>,
+        /// Timed repetitions (after one untimed warm-up run).
+        #[arg(long, default_value_t = 10)]
+        reps: usize,
     },
     /// KneeExo4Bar: `runs` parameter sets on `threads` threads of this process.
     KneeSweep {
@@ -718,12 +735,50 @@ fn knee_sweep(base: KneeSetup, runs: usize, threads: usize, fmu: &Fmu) -> Result
     Ok(())
 }
 
+/// The demo walk `reps` times: one JSON line.
+fn walk(fmu: &Fmu, table: &[FeedForwardRow], reps: usize) -> Result<(), String> {
+    let start = passive_walk::lead_in(fmu, table)?;
+    let start = passive_walk::Start::State(start);
+    let once = || -> Result<(f64, f64), String> {
+        let t0 = Instant::now();
+        let run = passive_walk::run_walk(fmu, table, &start, passive_walk::STRIKES)?;
+        let wall = t0.elapsed().as_secs_f64();
+        let t = run.series("time");
+        Ok((wall, t[t.len() - 1] - t[0]))
+    };
+    let (_, simulated) = once()?;
+    let mut walls = Vec::with_capacity(reps);
+    for _ in 0..reps.max(1) {
+        walls.push(once()?.0);
+    }
+    let min = walls.iter().cloned().fold(f64::INFINITY, f64::min);
+    let med = median(&mut walls);
+    println!(
+        "{{\"model\": \"PassiveExo5Walk\", \"strikes\": {}, \"simulated_s\": {simulated}, \"wall_median_s\": {med}, \"wall_min_s\": {min}, \"realtime_factor_median\": {}, \"reps\": {}}}",
+        passive_walk::STRIKES,
+        simulated / med,
+        reps.max(1)
+    );
+    Ok(())
+}
+
 fn main() -> ExitCode {
     let cli = Cli::parse();
     let run = || -> Result<(), String> {
         let root = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("..");
+        if let Cmd::Walk { fmu, reps } = &cli.cmd {
+            let path = fmu
+                .clone()
+                .unwrap_or_else(|| root.join("dist/PassiveExo5Walk.fmu"));
+            let fmu = Fmu::load(&path).map_err(|e| {
+                format!("{e} (build the FMU with `cargo run --release -p fmu-export -- build --out dist`)")
+            })?;
+            let table = passive_walk::read_walk_table(&root.join(passive_walk::TABLE))?;
+            return walk(&fmu, &table, *reps);
+        }
         let common = match &cli.cmd {
             Cmd::Phase { common, .. } | Cmd::Sweep { common, .. } => common,
+            Cmd::Walk { .. } => unreachable!(),
             Cmd::Knee { common, .. } | Cmd::KneeSweep { common, .. } => {
                 let path = common
                     .fmu
@@ -775,7 +830,7 @@ fn main() -> ExitCode {
                 runs,
                 threads,
             } => sweep(common.setup(), *runs, *threads, &fmu, &ff),
-            Cmd::Knee { .. } | Cmd::KneeSweep { .. } => unreachable!(),
+            Cmd::Knee { .. } | Cmd::KneeSweep { .. } | Cmd::Walk { .. } => unreachable!(),
         }
     };
     match run() {

@@ -42,7 +42,7 @@ def test_the_fmu_validates_in_fmpy(fmu):
 
 
 def test_the_default_build_leaves_the_test_model_out(fmu_dir):
-    assert sorted(p.name for p in fmu_dir.glob("*.fmu")) == ["KneeExo4Bar.fmu", "PassiveExo5.fmu"]
+    assert sorted(p.name for p in fmu_dir.glob("*.fmu")) == ["KneeExo4Bar.fmu", "PassiveExo5.fmu", "PassiveExo5Walk.fmu"]
 
 
 def test_the_outputs_are_the_bob_position_and_the_equation_of_motion(fmu):
