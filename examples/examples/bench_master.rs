@@ -49,9 +49,9 @@ use std::sync::atomic::{AtomicUsize, Ordering};
 use std::time::Instant;
 
 use clap::{Args, Parser, Subcommand};
+use exo_examples::passive_pi::{read_feedforward, FeedForward, KI, KP};
 use exo_examples::{knee_pi, passive_walk};
 use fmu_core::passive_exo5::reference::FeedForwardRow;
-use exo_examples::passive_pi::{read_feedforward, FeedForward, KI, KP};
 use fmu_core::passive_exo5::Params;
 use fmu_import::{Fmu, Instance};
 

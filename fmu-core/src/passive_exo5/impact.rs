@@ -1,4 +1,5 @@
-//! Heel strike and leg exchange of PassiveExo5: the foundation of a walking model (docs/WALKING.md).
+//! Heel strike and leg exchange of PassiveExo5: the maps the walking FMU (`walk`) applies at a
+//! strike (docs/WALKING.md).
 //!
 //! # Extended coordinates
 //! `q_e = (q, x0, y0)`, 12 DOF: the single-support coordinates of docs/MODEL.md §1.1 and the world
@@ -72,7 +73,8 @@ pub enum ImpactError {
     /// Jacobians are dependent).
     #[error("the contact Jacobians are singular: the impact has no unique solution")]
     SingularContacts,
-    /// Neither case satisfies its consistency conditions (a future FMU logs it and discards).
+    /// Neither case satisfies its consistency conditions (the walking FMU refuses the strike and
+    /// logs these numbers).
     #[error(
         "no heel-strike case is consistent: with the rear foot leaving, the swing ankle's vertical \
          impulse is {leave_lambda2_y} N.s and the old stance ankle's vertical velocity {leave_ankle_vy} \
