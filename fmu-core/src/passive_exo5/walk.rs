@@ -1182,9 +1182,9 @@ impl Model<NX, NU> for PassiveExo5Walk {
         // Gravity's part of V: the weight of each rigid part times the height of its centre.
         let kin = impact::Kin::new(model, &q);
         let mut gravity = 0.0;
-        for i in 0..NL {
+        for (i, m) in mp.iter().enumerate() {
             for part in 0..2 {
-                gravity += mp[i] * g * kin.point(i, kin.part_dist(i, part)).y;
+                gravity += m * g * kin.point(i, kin.part_dist(i, part)).y;
             }
         }
         values[vr::E_SPRING as usize] = terms.e_pot - gravity + extra;

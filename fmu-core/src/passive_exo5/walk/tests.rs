@@ -40,7 +40,7 @@ fn balance(values: &[f64], e0: f64) -> f64 {
 /// Steps the walker under [`pd_torques`] at 1 ms to `t_end`, calling `each` after every step.
 fn run(
     sim: &mut PassiveExo5WalkSim,
-    values: &mut Vec<f64>,
+    values: &mut [f64],
     t_end: f64,
     mut each: impl FnMut(&[f64]),
 ) {
