@@ -73,7 +73,7 @@ pub mod closed_loop;
 
 use super::dynamics::{Coords, Params, PassiveExo5, NL};
 use super::impact::{self, ExtCoords, ExtState, HeelStrike};
-use super::reference::FeedForwardRow;
+use super::reference::{CubicSpline, FeedForwardRow};
 use crate::error::ModelError;
 
 /// The design of a gait: what [`Gait::with_design`] builds the knots and end slopes from.
@@ -138,14 +138,10 @@ pub fn walk_model() -> PassiveExo5 {
     PassiveExo5::new(walk_params()).expect("the walking parameters are valid")
 }
 
-/// A cubic spline with prescribed end slopes (the "clamped" or complete spline).
+/// A cubic spline with prescribed end slopes (the "clamped" or complete spline); evaluated as
+/// the reference's [`CubicSpline`], from its second derivatives at the knots.
 #[derive(Debug, Clone, PartialEq)]
-pub struct ClampedSpline {
-    t: Vec<f64>,
-    y: Vec<f64>,
-    /// Second derivatives at the knots.
-    m: Vec<f64>,
-}
+pub struct ClampedSpline(CubicSpline);
 
 impl ClampedSpline {
     /// The spline through (t_i, y_i) with y'(t_0) = `d0` and y'(t_n) = `dn`; `t` strictly
@@ -186,31 +182,13 @@ impl ClampedSpline {
         for i in (0..n - 1).rev() {
             m[i] = (d[i] - c[i] * m[i + 1]) / b[i];
         }
-        ClampedSpline {
-            t: t.to_vec(),
-            y: y.to_vec(),
-            m,
-        }
+        ClampedSpline(CubicSpline::from_second_derivatives(t, y, m))
     }
 
     /// Value, first and second derivative at `x` (clamped to the knot range: beyond the ends the
     /// end values are held).
     pub fn eval(&self, x: f64) -> (f64, f64, f64) {
-        let n = self.t.len();
-        let x = x.clamp(self.t[0], self.t[n - 1]);
-        let mut i = 0;
-        while i + 2 < n && x > self.t[i + 1] {
-            i += 1;
-        }
-        let h = self.t[i + 1] - self.t[i];
-        let a = (self.t[i + 1] - x) / h;
-        let b = (x - self.t[i]) / h;
-        let (m0, m1) = (self.m[i], self.m[i + 1]);
-        let (y0, y1) = (self.y[i], self.y[i + 1]);
-        let v = a * y0 + b * y1 + ((a * a * a - a) * m0 + (b * b * b - b) * m1) * h * h / 6.0;
-        let d = (y1 - y0) / h + (-(3.0 * a * a - 1.0) * m0 + (3.0 * b * b - 1.0) * m1) * h / 6.0;
-        let dd = a * m0 + b * m1;
-        (v, d, dd)
+        self.0.eval(x)
     }
 }
 

@@ -19,7 +19,9 @@ pub const KNOT_DEG: [[f64; NL]; 7] = [
     [67.9, 3.3, 41.5, -0.5, 18.8],
 ];
 
-/// A natural cubic spline through (t_i, y_i).
+/// A cubic spline through (t_i, y_i), held by its second derivatives at the knots: the natural
+/// one ([`CubicSpline::natural`]) or one with other end conditions
+/// ([`CubicSpline::from_second_derivatives`]).
 #[derive(Debug, Clone, PartialEq)]
 pub struct CubicSpline {
     t: Vec<f64>,
@@ -29,6 +31,17 @@ pub struct CubicSpline {
 }
 
 impl CubicSpline {
+    /// The spline through (t_i, y_i) with second derivatives `m` at the knots (solved by the
+    /// caller for its end conditions).
+    pub fn from_second_derivatives(t: &[f64], y: &[f64], m: Vec<f64>) -> Self {
+        assert!(t.len() >= 2 && t.len() == y.len() && m.len() == t.len());
+        CubicSpline {
+            t: t.to_vec(),
+            y: y.to_vec(),
+            m,
+        }
+    }
+
     /// The natural spline (zero second derivative at both ends) through the knots; `t` must be
     /// strictly increasing with at least two knots.
     pub fn natural(t: &[f64], y: &[f64]) -> Self {

@@ -38,12 +38,7 @@ fn balance(values: &[f64], e0: f64) -> f64 {
 }
 
 /// Steps the walker under [`pd_torques`] at 1 ms to `t_end`, calling `each` after every step.
-fn run(
-    sim: &mut PassiveExo5WalkSim,
-    values: &mut [f64],
-    t_end: f64,
-    mut each: impl FnMut(&[f64]),
-) {
+fn run(sim: &mut PassiveExo5WalkSim, values: &mut [f64], t_end: f64, mut each: impl FnMut(&[f64])) {
     let derivs = vec![0.0; values.len()];
     let mut k = (sim.time() / 1e-3).round() as usize;
     while (k as f64) * 1e-3 < t_end - 1e-12 {
