@@ -32,13 +32,15 @@ floating-point operations are the same, in the same order, so the two records ag
 from __future__ import annotations
 
 import argparse
-import csv
 import math
 import shutil
 import sys
 from pathlib import Path
 
 import numpy as np
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from pi_control import _pyplot, read_csv  # noqa: E402  (PassiveExo5's master: the CSV reader, matplotlib)
 
 HERE = Path(__file__).resolve().parent
 REPO = HERE.parent.parent
@@ -363,25 +365,8 @@ def write_csv(rec: np.ndarray, path: str | Path) -> Path:
     return path
 
 
-def read_csv(path: str | Path) -> np.ndarray:
-    with open(path, newline="") as f:
-        reader = csv.reader(f)
-        header = [h.strip().strip('"') for h in next(reader)]
-        rows = [tuple(float(x) for x in r) for r in reader if r]
-    return np.array(rows, dtype=[(n, np.float64) for n in header])
-
-
 # --------------------------------------------------------------------------------------------------------
 # figures
-
-
-def _pyplot():
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    return plt
 
 
 def _strike_lines(ax, rec):
