@@ -70,7 +70,7 @@ def _names(base: str, n: int = NL) -> list[str]:
     return [f"{base}[{i}]" for i in range(1, n + 1)]
 
 
-REAL_SCALARS = ["E_total", "W_in", "W_diss", "W_impact", "E_spring", "cop_x", "lambda_y"]
+REAL_SCALARS = ["E_total", "W_in", "W_diss", "W_impact", "E_spring", "cop_x", "lambda_y", "t_lift_off"]
 COLUMNS = (["time", "n_strikes", "stance_leg", "double_support", "t_strike", "s", "x_stance", "swing_y", "y_rear"]
            + _names("phi") + _names("xi") + _names("dphi") + _names("dxi") + _names("tau") + _names("phi_ref")
            + REAL_SCALARS + _names("A_x", 6) + _names("A_y", 6)
@@ -294,14 +294,8 @@ def steps(rec: np.ndarray) -> np.ndarray:
         else:
             r = next((q for q in range(first, last + 1) if ds[q] == 0.0), None)
             if r is not None and r > first:
-                a = r - 1
-                if a > first:
-                    l0, l1 = float(rec["lambda_y"][a - 1]), float(rec["lambda_y"][a])
-                    dt = float(t[a]) - float(t[a - 1])
-                    ext = l1 * dt / (l0 - l1) if l0 > l1 else 0.0
-                    tl = float(t[a]) + min(max(ext, 0.0), float(t[r]) - float(t[a]))
-                else:
-                    tl = float(t[a])
+                # The FMU's lift-off time, read at the first point after it.
+                tl = float(rec["t_lift_off"][r])
                 t_lift, dsup = tl, tl - origin
             else:
                 t_lift, dsup = origin, 0.0

@@ -50,12 +50,9 @@
 //! Step j runs from strike j − 1 (the start for j = 1) to strike j.
 //! - duration: the phase s at strike j, t_strike − t₀ (for step 1 from the start's phase);
 //! - step length: the change of `x_stance` across strike j;
-//! - double support: from strike j − 1 to the lift-off, which lies between the last
-//!   communication point in double support and the next; its time is where λ_y (`lambda_y`),
-//!   extrapolated linearly from the last two points in double support, reaches zero (within that
-//!   interval; in the demo λ_y stays above 0.5 N in double support, so the lift-off is its zero
-//!   and not the FMU's second condition, the free foot's upward acceleration); 0 for step 1,
-//!   which starts in mid-swing;
+//! - double support: from strike j − 1 to the lift-off, whose time the FMU reports
+//!   (`t_lift_off`, read at the first communication point after it); 0 for step 1, which starts
+//!   in mid-swing;
 //! - clearance: the lowest `swing_y` at the communication points between 15 % and 85 % of the
 //!   swing, the swing from the lift-off (the start for step 1) to strike j; `lowest`: over the
 //!   whole swing;
@@ -124,8 +121,15 @@ pub fn columns() -> Vec<String> {
     c
 }
 
-const REAL_SCALARS: [&str; 7] = [
-    "E_total", "W_in", "W_diss", "W_impact", "E_spring", "cop_x", "lambda_y",
+const REAL_SCALARS: [&str; 8] = [
+    "E_total",
+    "W_in",
+    "W_diss",
+    "W_impact",
+    "E_spring",
+    "cop_x",
+    "lambda_y",
+    "t_lift_off",
 ];
 
 fn indexed(p: &str, n: usize) -> Vec<String> {
@@ -594,7 +598,7 @@ pub fn steps(run: &WalkRun) -> Vec<Step> {
     let swing_y = run.series("swing_y");
     let w_impact = run.series("W_impact");
     let e_spring = run.series("E_spring");
-    let lambda_y = run.series("lambda_y");
+    let t_lift_off = run.series("t_lift_off");
     let mut out = Vec::new();
     // Row ranges of each step: rows [first, last] have n_strikes = j − 1.
     let mut first = 0usize;
@@ -610,18 +614,8 @@ pub fn steps(run: &WalkRun) -> Vec<Step> {
             (t[first], 0.0)
         } else {
             match (first..=last).find(|&r| ds[r] == 0.0) {
-                Some(r) if r > first => {
-                    let a = r - 1; // the last point in double support
-                    let tl = if a > first {
-                        let (l0, l1) = (lambda_y[a - 1], lambda_y[a]);
-                        let dt = t[a] - t[a - 1];
-                        let ext = if l0 > l1 { l1 * dt / (l0 - l1) } else { 0.0 };
-                        t[a] + ext.clamp(0.0, t[r] - t[a])
-                    } else {
-                        t[a]
-                    };
-                    (tl, tl - origin)
-                }
+                // The FMU's lift-off time, read at the first point after it.
+                Some(r) if r > first => (t_lift_off[r], t_lift_off[r] - origin),
                 // The rear foot left at the strike.
                 _ => (origin, 0.0),
             }

@@ -15,8 +15,8 @@
 //! | fall (3) | the hip A3 comes down to `fall_height` | the simulation ends ([`EventOutcome::Terminate`]) |
 //!
 //! Discrete state, the last [`DISCRETE`] entries of x: W_impact, x_stance, stance_leg,
-//! n_strikes, t_strike, double_support, x_rear, swing_armed and the floor's impulses on the two
-//! feet at the last impact.
+//! n_strikes, t_strike, double_support, x_rear, swing_armed, the floor's impulses on the two
+//! feet at the last impact and t_lift_off.
 //!
 //! # The springs belong to physical joints
 //! The parameters are PassiveExo5's, named as when leg 1 stands (link 1 leg 1's shin, link 4
@@ -47,12 +47,12 @@ use crate::ode::DOPRI5;
 use crate::real;
 use crate::sim::{Experiment, ModelInfo, StateLayout, TableBuilder, VarType, Variable};
 
-/// Size of the integrated state: PassiveExo5's 25 and the 12 discrete states.
-pub const NX: usize = 37;
+/// Size of the integrated state: PassiveExo5's 25 and the 13 discrete states.
+pub const NX: usize = 38;
 /// Number of inputs (τ[1..5], F[1..5]).
 pub const NU: usize = 2 * NL;
 /// Number of discrete states at the end of x.
-pub const DISCRETE: usize = 12;
+pub const DISCRETE: usize = 13;
 /// The integrated state.
 pub type State = SVector<f64, NX>;
 type Body = super::State;
@@ -82,6 +82,7 @@ const I_DOUBLE: usize = 30;
 const I_X_REAR: usize = 31;
 const I_ARMED: usize = 32;
 const I_IMPULSE: usize = 33;
+const I_T_LIFT: usize = 37;
 
 /// Indicator indices.
 pub mod event {
@@ -291,7 +292,7 @@ const fn acceleration(of: &'static str) -> Kind {
 }
 
 /// Every variable after the parameters and the solver settings, in table order.
-pub const VARIABLES: [Var; 49] = [
+pub const VARIABLES: [Var; 50] = [
     Var::real("init_equilibrium", Names::One, 1, Kind::Parameter, "", "start the link springs in static equilibrium for the start angles (the xi start values are then the first guess)").of_type(VarType::Boolean).start(1.0),
     Var::real("tau", Names::Indexed, NL, Kind::Input, "N.m", "hinge torque, hinge {i} in the current labels: {label}; acts on the child link, counter-clockwise positive").labelled(&CURRENT_HINGES),
     Var::real("F", Names::Indexed, NL, Kind::Input, "N", "axial force in link {i} in the current labels ({label}), extending positive").labelled(&CURRENT_LINKS),
@@ -337,6 +338,7 @@ pub const VARIABLES: [Var; 49] = [
     Var::real("swing_armed", Names::One, 1, Kind::output(NOTHING), "", "the swing ankle has risen above clearance_arm since it left the floor: its return is a heel strike").of_type(VarType::Boolean),
     Var::real("Lambda_stance_x", Names::List(&["Lambda_stance_x", "Lambda_stance_y"]), 2, Kind::output(NOTHING), "N.s", "impulse of the floor on the stance foot at the last impact (heel strike or touch-down), x and y"),
     Var::real("Lambda_rear_x", Names::List(&["Lambda_rear_x", "Lambda_rear_y"]), 2, Kind::output(NOTHING), "N.s", "impulse of the floor on the rear foot at the last impact (0 where it left the floor), x and y"),
+    Var::real("t_lift_off", Names::One, 1, Kind::output(NOTHING), "s", "time the rear foot last left the floor: the lift-off ending a double support, or the strike it left at (the start time before the first)"),
     Var::real("B_x", Names::Indexed, NL, Kind::output(POSITIONS), "m", "x of the bottom of the spring section of link {i} ({label}), world frame").labelled(&CURRENT_LINKS),
     Var::real("B_y", Names::Indexed, NL, Kind::output(POSITIONS), "m", "y of the bottom of the spring section of link {i} ({label})").labelled(&CURRENT_LINKS),
     Var::real("C_x", Names::Indexed, NL, Kind::output(POSITIONS), "m", "x of the top of the spring section of link {i} ({label}), world frame").labelled(&CURRENT_LINKS),
@@ -476,6 +478,8 @@ pub mod vr {
     pub const LAMBDA_STANCE: u32 = var("Lambda_stance_x");
     /// Lambda_rear_x, Lambda_rear_y.
     pub const LAMBDA_REAR: u32 = var("Lambda_rear_x");
+    /// t_lift_off.
+    pub const T_LIFT_OFF: u32 = var("t_lift_off");
     /// B_x[1..5].
     pub const B_X: u32 = var("B_x");
     /// B_y[1..5].
@@ -516,6 +520,7 @@ const LAYOUT: StateLayout = StateLayout {
         vr::LAMBDA_STANCE as usize + 1,
         vr::LAMBDA_REAR as usize,
         vr::LAMBDA_REAR as usize + 1,
+        vr::T_LIFT_OFF as usize,
     ],
 };
 
@@ -966,7 +971,10 @@ impl PassiveExo5Walk {
                 stance_impulse += catch.lambda1;
                 rear_impulse += catch.lambda2;
             }
-            self.settle_contact(x, u)?;
+            self.settle_contact(t, x, u)?;
+        } else {
+            // The rear foot left at the strike.
+            x[I_T_LIFT] = t;
         }
         set_impulses(x, &stance_impulse, &rear_impulse);
         self.book(x, e_before)
@@ -993,11 +1001,12 @@ impl PassiveExo5Walk {
     /// After an impulse that stopped the rear foot on the floor: double support, unless the
     /// lift-off condition holds already (the floor would have to pull and the foot, let go,
     /// rises), in which case the foot leaves at once with zero velocity.
-    fn settle_contact(&self, x: &mut State, u: &[f64; NU]) -> Result<(), ModelError> {
+    fn settle_contact(&self, t: f64, x: &mut State, u: &[f64; NU]) -> Result<(), ModelError> {
         x[I_DOUBLE] = 1.0;
         if self.lift_off_indicator(x, u)? <= 0.0 {
             x[I_DOUBLE] = 0.0;
             x[I_ARMED] = 0.0;
+            x[I_T_LIFT] = t;
         }
         Ok(())
     }
@@ -1008,20 +1017,21 @@ impl PassiveExo5Walk {
         Ok(())
     }
 
-    fn apply_touch_down(&self, x: &mut State, u: &[f64; NU]) -> Result<(), ModelError> {
+    fn apply_touch_down(&self, t: f64, x: &mut State, u: &[f64; NU]) -> Result<(), ModelError> {
         let e_before = self.total_energy(x)?;
         let (a5, _) = self.swing_ankle(x)?;
         x[I_X_REAR] = x[I_X_STANCE] + a5.x;
         let sol = self.hold_swing_ankle(x)?;
         set_impulses(x, &sol.lambda1, &sol.lambda2);
-        self.settle_contact(x, u)?;
+        self.settle_contact(t, x, u)?;
         self.book(x, e_before)
     }
 
-    fn apply_lift_off(&self, x: &mut State) -> Result<(), ModelError> {
+    fn apply_lift_off(&self, t: f64, x: &mut State) -> Result<(), ModelError> {
         let e_before = self.total_energy(x)?;
         x[I_DOUBLE] = 0.0;
         x[I_ARMED] = 0.0;
+        x[I_T_LIFT] = t;
         self.book(x, e_before)
     }
 
@@ -1073,6 +1083,7 @@ impl Model<NX, NU> for PassiveExo5Walk {
         values[vr::STANCE_LEG as usize] = 1.0;
         values[vr::N_STRIKES as usize] = 0.0;
         values[vr::T_STRIKE as usize] = t0;
+        values[vr::T_LIFT_OFF as usize] = t0;
         values[vr::DOUBLE_SUPPORT as usize] = 0.0;
         values[vr::X_REAR as usize] = 0.0;
         values[vr::SWING_ARMED as usize] = 0.0;
@@ -1282,9 +1293,9 @@ impl Model<NX, NU> for PassiveExo5Walk {
             // it) is not landing.
             event::CONTACT if !h.double && self.swing_ankle(x)?.1.y >= 0.0 => {}
             event::CONTACT if !h.double && h.armed => self.apply_strike(t, &mut y, u)?,
-            event::CONTACT if !h.double => self.apply_touch_down(&mut y, u)?,
+            event::CONTACT if !h.double => self.apply_touch_down(t, &mut y, u)?,
             event::CLEARANCE if !h.double && !h.armed => y[I_ARMED] = 1.0,
-            event::LIFT_OFF if h.double => self.apply_lift_off(&mut y)?,
+            event::LIFT_OFF if h.double => self.apply_lift_off(t, &mut y)?,
             // An indicator that reads a constant in this mode cannot cross: nothing to do.
             0..=3 => {}
             _ => {

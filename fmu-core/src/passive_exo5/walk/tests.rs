@@ -64,7 +64,20 @@ fn the_walker_strikes_holds_both_feet_lifts_off_and_the_energy_balance_closes() 
     let (mut worst, mut scale) = (0.0f64, e0.abs());
     let (mut doubles, mut legs) = (0, [0; 2]);
     let mut last_double = 0.0;
+    let mut lift_offs = 0;
+    let mut t_prev = 0.0;
     run(&mut sim, &mut values, 0.44, |v| {
+        let t = v[vr::T_LIFT_OFF as usize];
+        if v[vr::DOUBLE_SUPPORT as usize] == 0.0 && last_double == 1.0 {
+            // The lift-off came within the step that ended double support (at its start, too,
+            // where the new inputs make it pending).
+            assert!(
+                t >= t_prev - 1e-12 && t <= t_prev + 1e-3 + 1e-12,
+                "{t} after {t_prev}"
+            );
+            lift_offs += 1;
+        }
+        t_prev += 1e-3;
         worst = worst.max(balance(v, e0).abs());
         scale = scale
             .max(v[vr::W_IN as usize].abs())
@@ -78,6 +91,7 @@ fn the_walker_strikes_holds_both_feet_lifts_off_and_the_energy_balance_closes() 
     });
     assert_eq!(values[vr::N_STRIKES as usize], 1.0);
     assert!(doubles >= 1 && legs[0] > 0 && legs[1] > 0);
+    assert!(lift_offs >= 1, "the rear foot lifts off");
     assert!(values[vr::W_IMPACT as usize] > 0.5, "the strike dissipates");
     println!("energy balance {worst:e} of {scale} J");
     assert!(worst <= 1e-6 * scale, "{worst:e} of {scale}");
