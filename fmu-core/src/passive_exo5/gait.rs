@@ -352,31 +352,7 @@ impl Gait {
         model: &PassiveExo5,
         dt: f64,
     ) -> Result<Vec<FeedForwardRow>, ModelError> {
-        let t_end = self.step_time();
-        let n = (t_end / dt).round() as usize;
-        let mut rows = Vec::with_capacity(n + 1);
-        let mut xi = model.params().xi_rest;
-        for i in 0..=n {
-            let t = if i == n { t_end } else { i as f64 * dt };
-            let (phi, dphi, ddphi) = self.at(t);
-            let q = equilibrium_coords(model, &phi, &xi)?;
-            for j in 0..NL {
-                xi[j] = q[NL + j];
-            }
-            let mut qd = Coords::zeros();
-            for j in 0..NL {
-                qd[j] = dphi[j];
-            }
-            let (tau, _) = model.inverse_dynamics(&q, &qd, &ddphi);
-            rows.push(FeedForwardRow {
-                t,
-                phi,
-                dphi,
-                xi,
-                tau,
-            });
-        }
-        Ok(rows)
+        super::reference::feedforward_along(model, |s| self.at(s), self.step_time(), dt)
     }
 }
 

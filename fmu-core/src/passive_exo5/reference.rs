@@ -166,12 +166,24 @@ pub fn feedforward_table(
     dt: f64,
 ) -> Result<Vec<FeedForwardRow>, ModelError> {
     let reference = ReferenceMotion::new();
+    feedforward_along(model, |t| reference.at(t), t_end, dt)
+}
+
+/// The same feed-forward along any motion `at(t) = (φ, φ̇, φ̈)`: every `dt` seconds from 0 to
+/// `t_end` (the last row at `t_end` itself), each row's equilibrium solve started from the
+/// previous row's ξ (the free lengths for the first).
+pub fn feedforward_along(
+    model: &PassiveExo5,
+    at: impl Fn(f64) -> ([f64; NL], [f64; NL], [f64; NL]),
+    t_end: f64,
+    dt: f64,
+) -> Result<Vec<FeedForwardRow>, ModelError> {
     let n = (t_end / dt).round() as usize;
     let mut rows = Vec::with_capacity(n + 1);
     let mut xi = model.params().xi_rest;
     for i in 0..=n {
         let t = if i == n { t_end } else { i as f64 * dt };
-        let (phi, dphi, ddphi) = reference.at(t);
+        let (phi, dphi, ddphi) = at(t);
         xi = model.static_equilibrium_xi(&phi, &xi, &[0.0; NL])?;
         let mut q = Coords::zeros();
         let mut qd = Coords::zeros();
