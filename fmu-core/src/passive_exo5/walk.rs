@@ -37,7 +37,7 @@ use std::f64::consts::FRAC_PI_2;
 use nalgebra::{SVector, Vector2};
 
 use super::double_support::{self, Baumgarte};
-use super::dynamics::{Coords, Params, PassiveExo5, RhsCache, NL, NQ, PARENT, THETA_OF_PHI};
+use super::dynamics::{Coords, Params, PassiveExo5, RhsCache, Terms, NL, NQ, PARENT, THETA_OF_PHI};
 use super::impact::{self, ExtCoords, ExtState, ImpactCase, ImpactError, IX0};
 use crate::declare::{self, Kind, Names, Param, Var};
 use crate::driver::Driver;
@@ -749,6 +749,8 @@ pub struct Motion {
     pub qdd: Coords,
     /// The floor's force on the rear ankle (N), zero in single support.
     pub lambda: Vector2<f64>,
+    /// M, h, ∂V/∂q and the energies at the state (PassiveExo5's, without the extra springs).
+    pub terms: Terms,
 }
 
 impl PassiveExo5Walk {
@@ -836,12 +838,14 @@ impl PassiveExo5Walk {
             Ok(Motion {
                 qdd: ds.qdd,
                 lambda: ds.lambda,
+                terms: ds.terms,
             })
         } else {
-            let (qdd, _) = model.accelerations(&q, &qd, &tau_eff, &f)?;
+            let (qdd, terms) = model.accelerations(&q, &qd, &tau_eff, &f)?;
             Ok(Motion {
                 qdd,
                 lambda: Vector2::zeros(),
+                terms,
             })
         }
     }
@@ -1060,6 +1064,9 @@ impl Model<NX, NU> for PassiveExo5Walk {
     const AUTO: AutoSolver = AutoSolver::Method(&DOPRI5);
     const EVENT_INDICATORS: usize = 4;
     const LOCATE_EVENTS: bool = true;
+    // The outputs cost a full evaluation without the cache (and the momenta and the points): a
+    // step leaves them to the importer's reads.
+    const LAZY_OUTPUTS: bool = true;
 
     fn info() -> ModelInfo {
         info()
@@ -1175,7 +1182,7 @@ impl Model<NX, NU> for PassiveExo5Walk {
         values[vr::P_HUMAN_POS as usize] = pos;
         values[vr::P_HUMAN_NEG as usize] = neg;
         values[vr::TAU_SQ as usize] = sq;
-        let terms = model.terms(&q, &qd);
+        let terms = &m.terms;
         let extra = self.extra[h.leg].energy(&q, h.double);
         values[vr::E_KIN as usize] = terms.e_kin;
         values[vr::E_POT as usize] = terms.e_pot + extra;
